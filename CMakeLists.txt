@@ -1,0 +1,33 @@
+cmake_minimum_required(VERSION 3.18)
+# C is needed by FindHDF5's C component (DESIGN §2).
+project(hcp VERSION 0.1.0 DESCRIPTION "Hybrid Consistency Policy research framework" LANGUAGES C CXX)
+
+# ---- Options (top level only) --------------------------------------------------------------------
+option(HCP_WITH_MUJOCO "Build the MuJoCo environments (envs/avoiding)" ON)
+option(HCP_WITH_BOX2D "Build the Box2D environments (envs/pusht)" ON)
+option(HCP_WITH_OPENCV "Build rendering, figures and video (OpenCV)" ON)
+option(HCP_BUILD_TESTS "Build the Catch2 test suite" ${PROJECT_IS_TOP_LEVEL})
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+# ---- Dependencies (Debian bookworm packages, installed by scripts/setup.sh) ----------------------
+include(cmake/HcpDependencies.cmake)
+
+# ---- Targets --------------------------------------------------------------------------------------
+include(cmake/HcpTarget.cmake)
+add_subdirectory(hcp hcp-lib)  # build/hcp is the program
+add_subdirectory(apps)
+
+if(HCP_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(test)
+endif()
+
+message(STATUS "hcp ${PROJECT_VERSION}: LibTorch ${Torch_VERSION}, MuJoCo=${HCP_WITH_MUJOCO} "
+               "Box2D=${HCP_WITH_BOX2D} OpenCV=${HCP_WITH_OPENCV} tests=${HCP_BUILD_TESTS}")

@@ -1,0 +1,11 @@
+# The `hcp` program: thin, parses the command line and calls the library.
+add_executable(hcp
+  hcp/main.cpp
+  hcp/command.cpp
+  hcp/cmd_config.cpp
+  hcp/cmd_run.cpp
+  hcp/cmd_version.cpp)
+target_link_libraries(hcp PRIVATE hcp::experiment hcp::core CLI11::CLI11)
+target_compile_options(hcp PRIVATE ${HCP_WARNINGS})
+# build/hcp, as README and the scripts call it.
+set_target_properties(hcp PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

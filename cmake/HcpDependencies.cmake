@@ -1,0 +1,33 @@
+# Finds every dependency and fails early with one line naming the package to install.
+# Required for a core build: LibTorch, yaml-cpp, spdlog (fmt comes with it), CLI11 (header-only).
+# Optional parts sit behind HCP_WITH_* so that a core build configures where they are missing.
+
+macro(hcp_require_package name debian)
+  find_package(${name} ${ARGN} QUIET)
+  if(NOT ${name}_FOUND)
+    message(FATAL_ERROR "hcp: ${name} not found: install the Debian package '${debian}' "
+                        "(scripts/setup.sh does), or point CMAKE_PREFIX_PATH at it.")
+  endif()
+endmacro()
+
+# LibTorch: Debian's CPU build, or any libtorch / Python torch share/cmake via CMAKE_PREFIX_PATH.
+hcp_require_package(Torch libtorch-dev)
+hcp_require_package(yaml-cpp libyaml-cpp-dev)
+hcp_require_package(spdlog libspdlog-dev)
+hcp_require_package(CLI11 libcli11-dev)
+hcp_require_package(nlohmann_json nlohmann-json3-dev)
+
+if(HCP_WITH_MUJOCO)
+  # Debian's MuJoCo CMake config names libqhull_r's include folder: libqhull-dev must be present.
+  hcp_require_package(mujoco "libmujoco-dev libqhull-dev (or configure with -DHCP_WITH_MUJOCO=OFF)")
+endif()
+if(HCP_WITH_BOX2D)
+  hcp_require_package(box2d "libbox2d-dev (or configure with -DHCP_WITH_BOX2D=OFF)")
+endif()
+if(HCP_WITH_OPENCV)
+  hcp_require_package(OpenCV "libopencv-dev (or configure with -DHCP_WITH_OPENCV=OFF)"
+                      COMPONENTS core imgproc imgcodecs videoio)
+endif()
+if(HCP_BUILD_TESTS)
+  hcp_require_package(Catch2 catch2)
+endif()

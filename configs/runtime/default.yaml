@@ -1,0 +1,7 @@
+# Runtime defaults: GPU when there is one, all cores, seed 0, run folders under runs/.
+runtime:
+  device: auto   # auto | cpu | cuda | cuda:N
+  threads: auto  # auto (all cores) | N
+  seed: 0        # root seed; every component derives its own from it
+run:
+  root: runs     # run folders: runs/<YYYY-MM-DD>/<HH-MM-SS>_<name>/

@@ -1,0 +1,12 @@
+#include "hcp/core/error.h"
+
+namespace hcp::detail {
+
+void check_failed(const char* file, int line, const char* condition, const std::string& message) {
+  std::ostringstream out;
+  out << "internal check failed at " << file << ":" << line << ": " << condition;
+  if (!message.empty()) out << ": " << message;
+  throw Error(out.str());
+}
+
+}  // namespace hcp::detail

@@ -1,0 +1,56 @@
+#include "hcp/core/logging.h"
+
+#include <spdlog/sinks/basic_file_sink.h>
+#include <spdlog/sinks/dist_sink.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include "hcp/core/error.h"
+
+namespace hcp {
+namespace {
+
+std::shared_ptr<spdlog::sinks::dist_sink_mt>& sinks() {
+  static auto dist = std::make_shared<spdlog::sinks::dist_sink_mt>();
+  return dist;
+}
+
+}  // namespace
+
+void init_logging(const std::string& level) {
+  const spdlog::level::level_enum parsed = spdlog::level::from_str(level);
+  if (parsed == spdlog::level::off && level != "off") {
+    throw UsageError("unknown log level '" + level + "' (trace, debug, info, warn, error, off)");
+  }
+  auto& dist = sinks();
+  dist->set_sinks({});
+  auto console = std::make_shared<spdlog::sinks::stderr_color_sink_mt>();
+  console->set_pattern("[%H:%M:%S] %^%l%$ %v");
+  dist->add_sink(console);
+  auto logger = std::make_shared<spdlog::logger>("hcp", dist);
+  logger->set_level(parsed);
+  logger->flush_on(spdlog::level::info);
+  spdlog::set_default_logger(logger);
+}
+
+void log_to_file(const std::filesystem::path& path) {
+  try {
+    auto file = std::make_shared<spdlog::sinks::basic_file_sink_mt>(path.string(), false);
+    file->set_pattern("[%Y-%m-%d %H:%M:%S.%e] [%l] %v");
+    sinks()->add_sink(file);
+  } catch (const spdlog::spdlog_ex& e) {
+    throw Error("cannot open log file '" + path.string() + "': " + e.what());
+  }
+}
+
+void close_log_files() {
+  auto& dist = sinks();
+  dist->flush();
+  std::vector<std::shared_ptr<spdlog::sinks::sink>> keep;
+  for (const auto& sink : dist->sinks()) {
+    if (!std::dynamic_pointer_cast<spdlog::sinks::basic_file_sink_mt>(sink)) keep.push_back(sink);
+  }
+  dist->set_sinks(keep);
+}
+
+}  // namespace hcp

@@ -1,0 +1,20 @@
+// Logging through spdlog: one logger, console (stderr, so stdout stays for data) and optionally
+// a run folder's log.txt. Use spdlog::info(...) etc. anywhere after init_logging().
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+namespace hcp {
+
+/// Installs the default logger with a console sink. level: trace|debug|info|warn|error|off.
+/// Throws UsageError for an unknown level.
+void init_logging(const std::string& level = "info");
+
+/// Adds a file sink (appending) so that every later message also goes to `path`.
+void log_to_file(const std::filesystem::path& path);
+
+/// Flushes and removes file sinks (at the end of a run).
+void close_log_files();
+
+}  // namespace hcp

@@ -1,0 +1,31 @@
+// metrics.csv of a run folder: one row per call, columns in first-seen order (a metric that first
+// appears later adds a column; earlier rows leave it empty). The file is rewritten atomically on
+// every append, so a reader (or a crash) never sees a half-written row.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "hcp/core/metric.h"
+
+namespace hcp {
+
+class MetricsWriter {
+ public:
+  explicit MetricsWriter(std::filesystem::path path);
+
+  /// Adds one row and rewrites the file. Non-finite values are written as "nan"/"inf" as they are:
+  /// a NaN loss must stay visible.
+  void append(const std::vector<Metric>& row);
+
+  const std::vector<std::string>& columns() const { return columns_; }
+  std::size_t rows() const { return rows_.size(); }
+
+ private:
+  std::filesystem::path path_;
+  std::vector<std::string> columns_;
+  std::vector<std::vector<std::string>> rows_;  ///< cells aligned with columns_ (may be shorter)
+};
+
+}  // namespace hcp

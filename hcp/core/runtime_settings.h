@@ -1,0 +1,72 @@
+// The `runtime:` section shared by every command: device, threads, seed.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "hcp/core/settings_io.h"
+
+namespace hcp {
+
+/// `auto | cpu | cuda | cuda:N`. auto picks CUDA when it is available, else the CPU.
+struct DeviceSpec {
+  enum class Kind { Auto, Cpu, Cuda };
+  Kind kind = Kind::Auto;
+  int index = -1;  ///< CUDA device index; -1 = the current device
+
+  /// Parses the text form; std::nullopt when it is not one of the forms above.
+  static std::optional<DeviceSpec> parse(const std::string& text);
+  std::string str() const;
+};
+
+/// `auto | N`: intra-op threads for LibTorch and OpenBLAS. 0 means auto (all cores).
+struct ThreadCount {
+  int value = 0;
+  std::string str() const { return value == 0 ? "auto" : std::to_string(value); }
+};
+
+struct RuntimeSettings {
+  DeviceSpec device;       ///< where tensors and models live
+  ThreadCount threads;     ///< intra-op threads; LibTorch would otherwise start with 1 here
+  std::uint64_t seed = 0;  ///< root seed: seeds torch, every component's RNG derives from it
+};
+
+template <class V>
+void visit_fields(V& v, RuntimeSettings& s) {
+  v.field("device", s.device);
+  v.field("threads", s.threads);
+  v.field("seed", s.seed);
+}
+
+template <>
+struct Codec<DeviceSpec> {
+  static bool decode(const YAML::Node& node, DeviceSpec& out, std::string& expected) {
+    expected = "auto, cpu, cuda or cuda:N";
+    if (!node || !node.IsScalar()) return false;
+    const auto parsed = DeviceSpec::parse(node.Scalar());
+    if (!parsed) return false;
+    out = *parsed;
+    return true;
+  }
+  static YAML::Node encode(const DeviceSpec& value) { return YAML::Node(value.str()); }
+};
+
+template <>
+struct Codec<ThreadCount> {
+  static bool decode(const YAML::Node& node, ThreadCount& out, std::string& expected) {
+    expected = "auto or an integer >= 1";
+    if (!node || !node.IsScalar()) return false;
+    if (node.Scalar() == "auto") {
+      out.value = 0;
+      return true;
+    }
+    std::int64_t n = 0;
+    if (!detail::decode_int64(node, n) || n < 1 || n > 1024) return false;
+    out.value = static_cast<int>(n);
+    return true;
+  }
+  static YAML::Node encode(const ThreadCount& value) { return YAML::Node(value.str()); }
+};
+
+}  // namespace hcp

@@ -1,0 +1,46 @@
+// The top level of an experiment file. Each subsystem adds its section here as it lands
+// (dataset, policy, train, sampler, eval, ...), with one line in visit_fields.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "hcp/core/config.h"
+#include "hcp/core/run_dir.h"
+#include "hcp/core/runtime_settings.h"
+#include "hcp/core/settings_io.h"
+
+namespace hcp {
+
+struct ExperimentSettings {
+  std::string name;         ///< required; names the run folder
+  std::string description;  ///< free text, copied into reports
+  RuntimeSettings runtime;  ///< device, threads, seed
+  RunDirSettings run;       ///< where run folders go
+};
+
+template <class V>
+void visit_fields(V& v, ExperimentSettings& s) {
+  v.field("name", s.name, Rule().required());
+  v.field("description", s.description);
+  v.section("runtime", s.runtime);
+  v.section("run", s.run);
+}
+
+/// A loaded experiment: the composed tree (for error origins) and its typed settings.
+struct Experiment {
+  Config config;
+  ExperimentSettings settings;
+  std::vector<std::string> overrides;  ///< as given on the command line
+  /// The fully resolved config as YAML: every setting in effect, defaults included.
+  std::string resolved_yaml() const;
+};
+
+/// The experiment file `hcp run` uses when none is given: experiments/quickstart.yaml in the
+/// current folder when it exists, else the copy embedded in the binary.
+std::string default_experiment_file();
+
+/// Loads, composes, overrides and validates. Throws ConfigError with file:line: key on bad input.
+Experiment load_experiment(const std::string& file, const std::vector<std::string>& overrides);
+
+}  // namespace hcp

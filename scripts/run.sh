@@ -1,0 +1,7 @@
+#!/usr/bin/env bash
+# Installs what is missing, builds, and runs the quickstart experiment.
+#   scripts/run.sh [key=value ...]     e.g. scripts/run.sh runtime.seed=3
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh
+exec build/hcp run experiments/quickstart.yaml "$@"

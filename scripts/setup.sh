@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# Installs the Debian packages HCP needs (only those missing), then configures and builds
+# Release into build/. Idempotent: a second run installs nothing and rebuilds only what changed.
+#
+#   scripts/setup.sh                 # everything (MuJoCo, Box2D, OpenCV, tests)
+#   HCP_CMAKE_ARGS="-DHCP_WITH_MUJOCO=OFF" scripts/setup.sh
+#   HCP_SKIP_INSTALL=1 scripts/setup.sh   # build only
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+# DESIGN.md §2. libopenblas0-openmp switches the libblas.so.3 alternative that Debian's LibTorch
+# links to OpenBLAS (measured 7.5x faster UNet forward than the reference BLAS).
+packages=(
+  build-essential cmake pkg-config
+  libtorch-dev libopenblas0-openmp
+  libyaml-cpp-dev libspdlog-dev libfmt-dev libcli11-dev nlohmann-json3-dev
+  libhdf5-dev libeigen3-dev
+  libmujoco-dev libqhull-dev libbox2d-dev libopencv-dev
+  catch2
+)
+
+if [ "${HCP_SKIP_INSTALL:-0}" != 1 ]; then
+  missing=()
+  for p in "${packages[@]}"; do
+    if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+      missing+=("$p")
+    fi
+  done
+  if [ ${#missing[@]} -gt 0 ]; then
+    cmd="apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends ${missing[*]}"
+    if [ "$(id -u)" -ne 0 ]; then
+      echo "setup: missing Debian packages: ${missing[*]}" >&2
+      echo "setup: run as root:  sudo sh -c '$cmd'" >&2
+      exit 1
+    fi
+    echo "setup: installing ${missing[*]}"
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  fi
+fi
+
+jobs="${HCP_BUILD_JOBS:-$(nproc)}"
+# shellcheck disable=SC2086
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release ${HCP_CMAKE_ARGS:-} >/dev/null
+cmake --build build --parallel "$jobs"
+echo "setup: built build/hcp"

@@ -1,0 +1,118 @@
+// The hcp binary as a user runs it: help, version, config show, run, exit codes, one-line errors.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+
+#include "test/support/run_process.h"
+#include "test/support/temp_dir.h"
+
+namespace fs = std::filesystem;
+using hcp::test::read_text;
+using hcp::test::run_hcp;
+using hcp::test::TempDir;
+
+namespace {
+
+const fs::path kRepo = HCP_SOURCE_DIR;
+
+// stderr must be exactly one line "hcp: error: ..." (no stack trace, no abort message).
+void check_one_line_error(const hcp::test::ProcessResult& r, const std::string& fragment) {
+  INFO("stderr: " << r.err);
+  CHECK_THAT(r.err, Catch::StartsWith("hcp: error: "));
+  CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+  CHECK_THAT(r.err, Catch::Contains(fragment));
+}
+
+}  // namespace
+
+TEST_CASE("hcp --help lists the subcommands", "[cli]") {
+  const auto r = run_hcp("--help", kRepo);
+  CHECK(r.exit_code == 0);
+  CHECK_THAT(r.out, Catch::Contains("run") && Catch::Contains("config") &&
+                        Catch::Contains("version"));
+}
+
+TEST_CASE("hcp version reports versions, CUDA, BLAS and threads", "[cli]") {
+  const auto r = run_hcp("version", kRepo);
+  REQUIRE(r.exit_code == 0);
+  CHECK_THAT(r.out, Catch::StartsWith("hcp 0."));
+  CHECK_THAT(r.out, Catch::Contains("LibTorch "));
+  CHECK_THAT(r.out, Catch::Contains("CUDA: "));
+  CHECK_THAT(r.out, Catch::Contains("BLAS: "));
+  CHECK_THAT(r.out, Catch::Contains("threads: "));
+}
+
+TEST_CASE("hcp config show prints the resolved config with overrides applied", "[cli]") {
+  const auto r = run_hcp("config show experiments/quickstart.yaml runtime.seed=3", kRepo);
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK_THAT(r.out, Catch::Contains("name: quickstart"));
+  CHECK_THAT(r.out, Catch::Contains("seed: 3"));
+  CHECK_THAT(r.out, Catch::Contains("threads: auto"));  // from configs/runtime/default.yaml
+  CHECK_THAT(r.out, Catch::Contains("root: runs"));
+}
+
+TEST_CASE("configuration errors exit 2 with one line naming file, line and key", "[cli]") {
+  TempDir dir;
+  dir.write("e.yaml", "name: e\nruntime:\n  thread: 2\n");
+  SECTION("unknown key") {
+    const auto r = run_hcp("config show e.yaml", dir.path());
+    CHECK(r.exit_code == 2);
+    check_one_line_error(r, "e.yaml:3: unknown key 'runtime.thread' (did you mean 'runtime.threads'?)");
+  }
+  SECTION("wrong type in an override") {
+    const auto r = run_hcp("config show experiments/quickstart.yaml runtime.threads=fast", kRepo);
+    CHECK(r.exit_code == 2);
+    check_one_line_error(r, "runtime.threads: expected auto or an integer >= 1, got 'fast'");
+  }
+  SECTION("missing file") {
+    const auto r = run_hcp("run nowhere.yaml", dir.path());
+    CHECK(r.exit_code == 2);
+    check_one_line_error(r, "'nowhere.yaml' not found");
+  }
+}
+
+TEST_CASE("usage errors exit 2 with one line", "[cli]") {
+  TempDir dir;
+  const auto unknown = run_hcp("frobnicate", dir.path());
+  CHECK(unknown.exit_code == 2);
+  check_one_line_error(unknown, "frobnicate");
+  const auto no_file = run_hcp("config show", dir.path());
+  CHECK(no_file.exit_code == 2);
+  check_one_line_error(no_file, "missing experiment file");
+  const auto no_sub = run_hcp("config", dir.path());
+  CHECK(no_sub.exit_code == 2);
+}
+
+TEST_CASE("hcp run writes a run folder with config.yaml, log.txt and metrics.csv", "[cli][run]") {
+  TempDir dir;
+  // From an empty folder: the embedded quickstart and fragments are used.
+  const auto r = run_hcp("run run.root=out runtime.seed=5 runtime.threads=1", dir.path());
+  INFO("stderr: " << r.err);
+  REQUIRE(r.exit_code == 0);
+  const fs::path run = dir.path() / fs::path(r.out.substr(0, r.out.find('\n')));
+  REQUIRE(fs::is_directory(run));
+  CHECK(run.parent_path().parent_path() == dir.path() / "out");
+  CHECK_THAT(run.filename().string(), Catch::EndsWith("_quickstart"));
+  const std::string config = read_text(run / "config.yaml");
+  CHECK_THAT(config, Catch::Contains("seed: 5"));
+  CHECK_THAT(config, Catch::Contains("runtime.seed=5"));  // the header records the overrides
+  CHECK_THAT(read_text(run / "log.txt"), Catch::Contains("system check"));
+  const std::string metrics = read_text(run / "metrics.csv");
+  CHECK_THAT(metrics, Catch::StartsWith("step,matmul_ms\n0,"));
+  CHECK(std::count(metrics.begin(), metrics.end(), '\n') == 21);
+  // Plain progress lines (stderr is not a terminal here), never carriage returns.
+  CHECK(r.err.find('\r') == std::string::npos);
+}
+
+TEST_CASE("hcp run with CUDA requested on a CPU-only machine exits 2", "[cli][run]") {
+  TempDir dir;
+  const auto r = run_hcp("run runtime.device=cuda run.root=out", dir.path());
+  if (r.exit_code == 0) {
+    WARN("skipped: this machine has CUDA");
+    return;
+  }
+  CHECK(r.exit_code == 2);
+  check_one_line_error(r, "CUDA is not available");
+  CHECK_FALSE(fs::exists(dir.path() / "out"));  // nothing is created before validation
+}
