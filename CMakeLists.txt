@@ -6,6 +6,7 @@ project(hcp VERSION 0.1.0 DESCRIPTION "Hybrid Consistency Policy research framew
 option(HCP_WITH_MUJOCO "Build the MuJoCo environments (envs/avoiding)" ON)
 option(HCP_WITH_BOX2D "Build the Box2D environments (envs/pusht)" ON)
 option(HCP_WITH_OPENCV "Build rendering, figures and video (OpenCV)" ON)
+option(HCP_WITH_HDF5 "Build HDF5 dataset files, `hcp import` and `hcp info dataset`" ON)
 option(HCP_BUILD_TESTS "Build the Catch2 test suite" ${PROJECT_IS_TOP_LEVEL})
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -30,4 +31,5 @@ if(HCP_BUILD_TESTS)
 endif()
 
 message(STATUS "hcp ${PROJECT_VERSION}: LibTorch ${Torch_VERSION}, MuJoCo=${HCP_WITH_MUJOCO} "
-               "Box2D=${HCP_WITH_BOX2D} OpenCV=${HCP_WITH_OPENCV} tests=${HCP_BUILD_TESTS}")
+               "Box2D=${HCP_WITH_BOX2D} OpenCV=${HCP_WITH_OPENCV} HDF5=${HCP_WITH_HDF5} "
+               "tests=${HCP_BUILD_TESTS}")

@@ -5,7 +5,10 @@ add_executable(hcp
   hcp/cmd_config.cpp
   hcp/cmd_run.cpp
   hcp/cmd_version.cpp)
-target_link_libraries(hcp PRIVATE hcp::experiment hcp::core CLI11::CLI11)
+if(HCP_WITH_HDF5)
+  target_sources(hcp PRIVATE hcp/cmd_import.cpp hcp/cmd_info.cpp)
+endif()
+target_link_libraries(hcp PRIVATE hcp::experiment hcp::data hcp::core CLI11::CLI11)
 target_compile_options(hcp PRIVATE ${HCP_WARNINGS})
 # build/hcp, as README and the scripts call it.
 set_target_properties(hcp PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

@@ -17,6 +17,10 @@ hcp_require_package(spdlog libspdlog-dev)
 hcp_require_package(CLI11 libcli11-dev)
 hcp_require_package(nlohmann_json nlohmann-json3-dev)
 
+if(HCP_WITH_HDF5)
+  # FindHDF5's C component needs the C language enabled (project(... C CXX)).
+  hcp_require_package(HDF5 "libhdf5-dev (or configure with -DHCP_WITH_HDF5=OFF)" COMPONENTS C)
+endif()
 if(HCP_WITH_MUJOCO)
   # Debian's MuJoCo CMake config names libqhull_r's include folder: libqhull-dev must be present.
   hcp_require_package(mujoco "libmujoco-dev libqhull-dev (or configure with -DHCP_WITH_MUJOCO=OFF)")

@@ -36,6 +36,22 @@ hcp_add_module(core
   PRIVATE_DEPS ${CMAKE_DL_LIBS})
 target_include_directories(hcp_core PUBLIC $<BUILD_INTERFACE:${HCP_GENERATED}>)
 
+# ---- data: datasets, the sequence sampler, the normalizer, importers -----------------------------
+set(HCP_DATA_SOURCES data/pickle_reader.cpp)
+set(HCP_DATA_TORCH_SOURCES data/normalizer.cpp data/sequence_sampler.cpp)
+if(HCP_WITH_HDF5)
+  list(APPEND HCP_DATA_SOURCES data/dataset_summary.cpp)
+  list(APPEND HCP_DATA_TORCH_SOURCES data/dataset_file.cpp data/d3il_import.cpp)
+endif()
+hcp_add_module(data
+  SOURCES ${HCP_DATA_SOURCES}
+  TORCH_SOURCES ${HCP_DATA_TORCH_SOURCES}
+  DEPS hcp::core
+  PRIVATE_DEPS nlohmann_json::nlohmann_json $<$<BOOL:${HCP_WITH_HDF5}>:hdf5::hdf5>)
+if(HCP_WITH_HDF5)
+  target_compile_definitions(hcp_data PUBLIC HCP_WITH_HDF5=1)
+endif()
+
 # ---- experiment: top-level settings and the stage pipeline behind `hcp run` -----------------------
 hcp_add_module(experiment
   SOURCES
@@ -43,4 +59,4 @@ hcp_add_module(experiment
   TORCH_SOURCES
     experiment/pipeline.cpp
     experiment/system_check.cpp
-  DEPS hcp::core)
+  DEPS hcp::data hcp::core)

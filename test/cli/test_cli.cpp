@@ -116,3 +116,42 @@ TEST_CASE("hcp run with CUDA requested on a CPU-only machine exits 2", "[cli][ru
   check_one_line_error(r, "CUDA is not available");
   CHECK_FALSE(fs::exists(dir.path() / "out"));  // nothing is created before validation
 }
+
+TEST_CASE("hcp import d3il and hcp info dataset on the real sample", "[cli][data]") {
+  const fs::path sample = hcp::test::shared_dir();
+  if (sample.empty()) {
+    WARN("skipped: ../shared/data/d3il_avoiding_sample not found (a fresh clone has no ../shared)");
+    return;
+  }
+  TempDir dir;
+  const auto imported = run_hcp(
+      "import d3il '" + (sample / "data" / "d3il_avoiding_sample").string() + "' --out d.h5",
+      dir.path());
+  INFO(imported.err);
+  REQUIRE(imported.exit_code == 0);
+  CHECK_THAT(imported.out, Catch::StartsWith("imported 8 demonstrations, 673 steps"));
+  const auto info = run_hcp("info dataset d.h5", dir.path());
+  REQUIRE(info.exit_code == 0);
+  CHECK_THAT(info.out, Catch::Contains("episodes  8, 673 steps"));
+  CHECK_THAT(info.out, Catch::Contains("min 68") && Catch::Contains("max 103"));
+  CHECK_THAT(info.out, Catch::Contains("obs/state"));
+}
+
+TEST_CASE("bad dataset input exits 1 with one line and writes nothing", "[cli][data]") {
+  TempDir dir;
+  dir.write("notes.h5", "this is not HDF5\n");
+  const auto not_hdf5 = run_hcp("info dataset notes.h5", dir.path());
+  CHECK(not_hdf5.exit_code == 1);
+  check_one_line_error(not_hdf5, "notes.h5");
+  const auto missing = run_hcp("info dataset none.h5", dir.path());
+  CHECK(missing.exit_code == 1);
+  check_one_line_error(missing, "none.h5");
+  fs::create_directories(dir.path() / "demos");
+  fs::copy_file(kRepo / "test/data/pickle/forbidden_global.pkl", dir.path() / "demos/a.pkl");
+  const auto evil = run_hcp("import d3il demos --out out.h5", dir.path());
+  CHECK(evil.exit_code == 1);
+  check_one_line_error(evil, "os.system");
+  CHECK_FALSE(fs::exists(dir.path() / "out.h5"));
+  const auto usage = run_hcp("import d3il demos", dir.path());  // --out is required
+  CHECK(usage.exit_code == 2);
+}

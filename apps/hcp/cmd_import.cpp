@@ -1,0 +1,39 @@
+// hcp import d3il DIR --out FILE.h5: real D3IL Avoiding demonstrations -> our HDF5 layout.
+#include <chrono>
+#include <iostream>
+
+#include "command.h"
+#include "hcp/core/error.h"
+#include "hcp/data/d3il_import.h"
+
+namespace hcp::cli {
+
+void add_import_command(CLI::App& root, Commands& commands) {
+  CLI::App* import = root.add_subcommand("import", "Convert external demonstrations to HDF5");
+  import->require_subcommand(1);
+
+  struct Args {
+    std::string dir;
+    std::string out;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* d3il = import->add_subcommand(
+      "d3il", "D3IL Avoiding demonstrations (one pickle per demo) -> HDF5 (robomimic layout)");
+  d3il->add_option("DIR", args->dir, "folder of D3IL *.pkl demonstrations")->required();
+  d3il->add_option("--out", args->out, "output HDF5 file (written only if every demo decodes)")
+      ->required();
+  commands.push_back({d3il, [args] {
+                        const auto start = std::chrono::steady_clock::now();
+                        const data::D3ilImportResult result =
+                            data::import_d3il_avoiding(args->dir, args->out);
+                        const double seconds = std::chrono::duration<double>(
+                                                   std::chrono::steady_clock::now() - start)
+                                                   .count();
+                        std::cout << "imported " << result.episodes << " demonstrations, "
+                                  << result.steps << " steps -> " << args->out << " ("
+                                  << seconds << " s)\n";
+                        return 0;
+                      }});
+}
+
+}  // namespace hcp::cli

@@ -1,0 +1,130 @@
+#include "hcp/data/d3il_import.h"
+
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "hcp/core/error.h"
+#include "hcp/data/dataset_file.h"
+#include "hcp/data/pickle_reader.h"
+
+namespace fs = std::filesystem;
+
+namespace hcp::data {
+namespace {
+
+// [n, >=2] float array of robot[key], as doubles in C order, with its column count.
+std::vector<double> position_array(const pickle::Value& robot, const std::string& key,
+                                   const std::string& file, std::int64_t& rows,
+                                   std::int64_t& cols) {
+  const pickle::Value* value = robot.find(key);
+  if (!value) throw Error(file + ": missing robot['" + key + "']");
+  if (!value->is_array()) {
+    throw Error(file + ": robot['" + key + "'] is a " + value->kind_name() + ", not an array");
+  }
+  const pickle::NdArray& array = value->as_array();
+  if (array.dtype != pickle::DType::kFloat64 && array.dtype != pickle::DType::kFloat32) {
+    throw Error(file + ": robot['" + key + "'] is " + array.describe() + ", expected float64");
+  }
+  if (array.shape.size() != 2 || array.shape[1] < 2 || array.shape[0] < 1) {
+    throw Error(file + ": robot['" + key + "'] is " + array.describe() +
+                ", expected a (n, 3) position array");
+  }
+  rows = array.shape[0];
+  cols = array.shape[1];
+  std::vector<double> data = array.to_double();
+  for (std::int64_t i = 0; i < rows * cols; ++i) {
+    if (!std::isfinite(data[static_cast<size_t>(i)])) {
+      throw Error(file + ": robot['" + key + "'] has a NaN or Inf at row " +
+                  std::to_string(i / cols));
+    }
+  }
+  return data;
+}
+
+}  // namespace
+
+D3ilDemo read_d3il_demo(const fs::path& file) {
+  const std::string name = file.filename().string();
+  const pickle::Value root = pickle::read_pickle_file(file.string());
+  if (!root.is_dict()) throw Error(name + ": expected a dict at the top level, got " + root.kind_name());
+  const pickle::Value* robot = root.find("robot");
+  if (!robot || !robot->is_dict()) throw Error(name + ": missing the 'robot' dict");
+
+  std::int64_t n = 0, des_cols = 0, c_rows = 0, c_cols = 0;
+  const std::vector<double> des = position_array(*robot, "des_c_pos", name, n, des_cols);
+  const std::vector<double> c = position_array(*robot, "c_pos", name, c_rows, c_cols);
+  if (c_rows != n) {
+    throw Error(name + ": des_c_pos has " + std::to_string(n) + " rows but c_pos has " +
+                std::to_string(c_rows));
+  }
+
+  D3ilDemo demo;
+  demo.source_file = name;
+  demo.steps = n;
+  demo.obs.resize(static_cast<size_t>(n * 4));
+  demo.action.assign(static_cast<size_t>(n * 2), 0.0);
+  for (std::int64_t t = 0; t < n; ++t) {
+    for (int d = 0; d < 2; ++d) {
+      demo.obs[static_cast<size_t>(t * 4 + d)] = des[static_cast<size_t>(t * des_cols + d)];
+      demo.obs[static_cast<size_t>(t * 4 + 2 + d)] = c[static_cast<size_t>(t * c_cols + d)];
+      if (t + 1 < n) {  // action[t] = des[t+1] - des[t]; the last action stays 0
+        demo.action[static_cast<size_t>(t * 2 + d)] =
+            des[static_cast<size_t>((t + 1) * des_cols + d)] - des[static_cast<size_t>(t * des_cols + d)];
+      }
+    }
+  }
+  return demo;
+}
+
+std::vector<fs::path> d3il_demo_files(const fs::path& dir) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) throw Error("'" + dir.string() + "' is not a folder");
+  std::vector<fs::path> files;
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    if (entry.is_regular_file() && entry.path().extension() == ".pkl") files.push_back(entry.path());
+  }
+  if (ec) throw Error("cannot list '" + dir.string() + "': " + ec.message());
+  if (files.empty()) throw Error("'" + dir.string() + "' holds no .pkl demonstration files");
+  std::sort(files.begin(), files.end(),
+            [](const fs::path& a, const fs::path& b) { return a.filename() < b.filename(); });
+  return files;
+}
+
+Episode to_episode(const D3ilDemo& demo) {
+  Episode episode;
+  const auto f64 = torch::TensorOptions().dtype(torch::kFloat64);
+  episode.obs[kD3ilObsKey] =
+      torch::from_blob(const_cast<double*>(demo.obs.data()), {demo.steps, 4}, f64)
+          .to(torch::kFloat32);
+  episode.actions =
+      torch::from_blob(const_cast<double*>(demo.action.data()), {demo.steps, 2}, f64)
+          .to(torch::kFloat32);
+  episode.attrs["source_file"] = demo.source_file;
+  return episode;
+}
+
+D3ilImportResult import_d3il_avoiding(const fs::path& dir, const fs::path& out) {
+  std::vector<Episode> episodes;
+  D3ilImportResult result;
+  for (const auto& file : d3il_demo_files(dir)) {
+    const D3ilDemo demo = read_d3il_demo(file);
+    episodes.push_back(to_episode(demo));
+    result.steps += demo.steps;
+  }
+  result.episodes = static_cast<int>(episodes.size());
+  DatasetMeta meta;
+  meta.env = "avoiding";
+  meta.env_args = nlohmann::json{
+      {"source", "d3il"},
+      {"source_dir", fs::absolute(dir).lexically_normal().string()},
+      {"obs", {{kD3ilObsKey, {"des_x", "des_y", "c_x", "c_y"}}}},
+      {"action", "des_c_pos[t+1, :2] - des_c_pos[t, :2]; 0 at the last step"},
+      {"episodes", result.episodes}}.dump();
+  write_dataset(out, episodes, meta);
+  return result;
+}
+
+}  // namespace hcp::data
