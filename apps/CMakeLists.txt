@@ -6,7 +6,8 @@ add_executable(hcp
   hcp/cmd_run.cpp
   hcp/cmd_version.cpp)
 if(HCP_WITH_HDF5)
-  target_sources(hcp PRIVATE hcp/cmd_import.cpp hcp/cmd_info.cpp)
+  target_sources(hcp PRIVATE hcp/cmd_import.cpp hcp/cmd_info.cpp hcp/cmd_train.cpp)
+  target_link_libraries(hcp PRIVATE hcp::train hcp::policy)
 endif()
 target_link_libraries(hcp PRIVATE hcp::experiment hcp::data hcp::core CLI11::CLI11)
 target_compile_options(hcp PRIVATE ${HCP_WARNINGS})

@@ -52,6 +52,52 @@ if(HCP_WITH_HDF5)
   target_compile_definitions(hcp_data PUBLIC HCP_WITH_HDF5=1)
 endif()
 
+# ---- models: ConditionalUnet1D, observation encoders, EMA (DESIGN §4) ------------------------------
+hcp_add_module(models
+  SOURCES
+    models/ema_settings.cpp
+    models/obs_key_spec.cpp
+    models/parameter_table.cpp
+  TORCH_SOURCES
+    models/conditional_unet1d.cpp
+    models/crop_randomizer.cpp
+    models/ema.cpp
+    models/obs_encoder.cpp
+    models/parameter_count.cpp
+    models/resnet18_gn.cpp
+    models/spatial_softmax.cpp
+  DEPS hcp::core)
+
+# ---- diffusion: DDPM / DDIM schedulers, alpha/sigma alignment (DESIGN §5) --------------------------
+hcp_add_module(diffusion
+  SOURCES
+    diffusion/noise_schedule_settings.cpp
+  TORCH_SOURCES
+    diffusion/beta_schedule.cpp
+    diffusion/ddim_scheduler.cpp
+    diffusion/ddpm_scheduler.cpp
+    diffusion/schedule_csv.cpp
+    diffusion/sigma_schedule.cpp
+  DEPS hcp::core)
+
+# ---- policy and train need datasets (HDF5) -----------------------------------------------------------
+if(HCP_WITH_HDF5)
+  hcp_add_module(policy
+    TORCH_SOURCES
+      policy/diffusion_model.cpp
+      policy/diffusion_policy.cpp
+      policy/obs_preprocess.cpp
+    DEPS hcp::models hcp::diffusion hcp::data hcp::core
+    PRIVATE_DEPS nlohmann_json::nlohmann_json)
+  hcp_add_module(train
+    SOURCES
+      train/train_settings.cpp
+    TORCH_SOURCES
+      train/checkpoint.cpp
+      train/teacher_trainer.cpp
+    DEPS hcp::policy hcp::models hcp::diffusion hcp::data hcp::core)
+endif()
+
 # ---- experiment: top-level settings and the stage pipeline behind `hcp run` -----------------------
 hcp_add_module(experiment
   SOURCES
@@ -59,4 +105,5 @@ hcp_add_module(experiment
   TORCH_SOURCES
     experiment/pipeline.cpp
     experiment/system_check.cpp
-  DEPS hcp::data hcp::core)
+  DEPS hcp::data hcp::models hcp::diffusion hcp::core)
+

@@ -14,21 +14,38 @@ add_executable(hcp_tests
   core/test_settings_io.cpp
   data/test_normalizer.cpp
   data/test_pickle_reader.cpp
-  data/test_sequence_sampler.cpp)
+  data/test_sequence_sampler.cpp
+  diffusion/test_beta_schedule.cpp
+  diffusion/test_ddim_scheduler.cpp
+  diffusion/test_ddpm_scheduler.cpp
+  diffusion/test_schedule_csv.cpp
+  diffusion/test_sigma_schedule.cpp
+  models/test_conditional_unet1d.cpp
+  models/test_ema.cpp
+  models/test_model_settings.cpp
+  models/test_obs_encoder.cpp
+  models/test_parameter_table.cpp)
 if(HCP_WITH_HDF5)
-  target_sources(hcp_tests PRIVATE data/test_dataset_file.cpp data/test_d3il_import.cpp)
-  target_link_libraries(hcp_tests PRIVATE hdf5::hdf5)
+  target_sources(hcp_tests PRIVATE
+    data/test_dataset_file.cpp
+    data/test_d3il_import.cpp
+    policy/test_obs_preprocess.cpp
+    train/test_teacher_trainer.cpp)
+  target_link_libraries(hcp_tests PRIVATE hdf5::hdf5 hcp::train hcp::policy)
 endif()
-target_link_libraries(hcp_tests PRIVATE hcp::experiment hcp::data hcp::core Catch2::Catch2
-                                        nlohmann_json::nlohmann_json)
+target_link_libraries(hcp_tests PRIVATE hcp::experiment hcp::models hcp::diffusion hcp::data hcp::core
+                                        Catch2::Catch2 nlohmann_json::nlohmann_json)
 target_include_directories(hcp_tests PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_options(hcp_tests PRIVATE ${HCP_WARNINGS})
 target_compile_definitions(hcp_tests PRIVATE
   HCP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   HCP_CLI_PATH="$<TARGET_FILE:hcp>")
 add_dependencies(hcp_tests hcp)  # the CLI tests run the real binary
-# Test files that include torch share the library's precompiled header.
-hcp_use_torch_pch(hcp_tests core/test_seeding.cpp data/test_normalizer.cpp
-                  data/test_sequence_sampler.cpp data/test_dataset_file.cpp data/test_d3il_import.cpp)
+
+# Every test file gets the torch precompiled header, so torch (and the glog CHECK macro that
+# Debian's LibTorch drags in) always comes before catch.hpp, whose CHECK then wins.
+hcp_use_torch_pch(hcp_tests)
+set_source_files_properties(test_main.cpp TARGET_DIRECTORY hcp_tests PROPERTIES
+                            SKIP_PRECOMPILE_HEADERS ON)
 
 catch_discover_tests(hcp_tests WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})

@@ -22,6 +22,7 @@ void add_version_command(CLI::App& root, Commands& commands);
 #ifdef HCP_WITH_HDF5
 void add_import_command(CLI::App& root, Commands& commands);
 void add_info_command(CLI::App& root, Commands& commands);
+void add_train_command(CLI::App& root, Commands& commands);
 #endif
 
 /// Positional "FILE key=value ..." arguments of commands that read an experiment file.

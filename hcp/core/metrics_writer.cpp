@@ -5,7 +5,11 @@
 #include <cstdio>
 #include <ostream>
 
+#include <fstream>
+#include <sstream>
+
 #include "hcp/core/atomic_file.h"
+#include "hcp/core/error.h"
 
 namespace hcp {
 namespace {
@@ -21,6 +25,32 @@ std::string cell(double value) {
 }  // namespace
 
 MetricsWriter::MetricsWriter(std::filesystem::path path) : path_(std::move(path)) {}
+
+void MetricsWriter::restore(const std::string& column, double max_value) {
+  std::ifstream in(path_);
+  if (!in) return;
+  const auto split = [](const std::string& line) {
+    std::vector<std::string> cells;
+    std::stringstream stream(line);
+    for (std::string cell; std::getline(stream, cell, ',');) cells.push_back(cell);
+    if (!line.empty() && line.back() == ',') cells.emplace_back();
+    return cells;
+  };
+  std::string line;
+  if (!std::getline(in, line)) return;
+  columns_ = split(line);
+  const auto it = std::find(columns_.begin(), columns_.end(), column);
+  if (it == columns_.end()) throw Error(path_.string() + ": no column '" + column + "' to resume by");
+  const size_t key = static_cast<size_t>(it - columns_.begin());
+  rows_.clear();
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    std::vector<std::string> cells = split(line);
+    if (key < cells.size() && !cells[key].empty() && std::stod(cells[key]) <= max_value) {
+      rows_.push_back(std::move(cells));
+    }
+  }
+}
 
 void MetricsWriter::append(const std::vector<Metric>& row) {
   std::vector<std::string> cells(columns_.size());

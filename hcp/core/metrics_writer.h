@@ -19,6 +19,11 @@ class MetricsWriter {
   /// a NaN loss must stay visible.
   void append(const std::vector<Metric>& row);
 
+  /// Resuming a run: loads the existing file's rows whose `column` value is <= max_value
+  /// (later rows were written after the checkpoint being resumed and are dropped).
+  /// A missing file is fine (no rows).
+  void restore(const std::string& column, double max_value);
+
   const std::vector<std::string>& columns() const { return columns_; }
   std::size_t rows() const { return rows_.size(); }
 

@@ -19,6 +19,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <map>
 #include <optional>
 #include <string>
 #include <type_traits>
@@ -140,6 +141,30 @@ struct Codec<std::vector<T>> {
     YAML::Node node(YAML::NodeType::Sequence);
     for (const auto& v : values) node.push_back(Codec<T>::encode(v));
     node.SetStyle(YAML::EmitterStyle::Flow);
+    return node;
+  }
+};
+
+template <class T>
+struct Codec<std::map<std::string, T>> {
+  static bool decode(const YAML::Node& node, std::map<std::string, T>& out, std::string& expected) {
+    std::string element;
+    T probe{};
+    Codec<T>::decode(YAML::Node(), probe, element);
+    expected = "a mapping of names to " + detail::plural(element);
+    if (!node.IsMap()) return false;
+    std::map<std::string, T> values;
+    for (const auto& item : node) {
+      T value{};
+      if (!item.first.IsScalar() || !Codec<T>::decode(item.second, value, element)) return false;
+      values[item.first.Scalar()] = std::move(value);
+    }
+    out = std::move(values);
+    return true;
+  }
+  static YAML::Node encode(const std::map<std::string, T>& values) {
+    YAML::Node node(YAML::NodeType::Map);
+    for (const auto& [key, value] : values) node[key] = Codec<T>::encode(value);
     return node;
   }
 };

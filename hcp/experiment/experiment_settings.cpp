@@ -20,4 +20,13 @@ Experiment load_experiment(const std::string& file, const std::vector<std::strin
   return experiment;
 }
 
+Experiment load_experiment_text(const std::string& text, const std::string& source,
+                                const std::vector<std::string>& overrides) {
+  Experiment experiment;
+  experiment.config = load_config_text(text, source, overrides);
+  experiment.settings = parse_settings<ExperimentSettings>(experiment.config);
+  experiment.overrides = overrides;
+  return experiment;
+}
+
 }  // namespace hcp

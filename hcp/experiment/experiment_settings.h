@@ -9,6 +9,9 @@
 #include "hcp/core/run_dir.h"
 #include "hcp/core/runtime_settings.h"
 #include "hcp/core/settings_io.h"
+#include "hcp/data/dataset_settings.h"
+#include "hcp/policy/policy_settings.h"
+#include "hcp/train/train_settings.h"
 
 namespace hcp {
 
@@ -17,6 +20,10 @@ struct ExperimentSettings {
   std::string description;  ///< free text, copied into reports
   RuntimeSettings runtime;  ///< device, threads, seed
   RunDirSettings run;       ///< where run folders go
+  data::DatasetSettings dataset;            ///< demonstrations to train on
+  policy::DiffusionPolicySettings policy;   ///< horizon, shapes, UNet, encoder, noise schedule
+  policy::SamplerSettings sampler;          ///< how actions are sampled
+  train::TrainSettings train;               ///< optimizer, EMA, logging, checkpoints
 };
 
 template <class V>
@@ -25,6 +32,10 @@ void visit_fields(V& v, ExperimentSettings& s) {
   v.field("description", s.description);
   v.section("runtime", s.runtime);
   v.section("run", s.run);
+  v.section("dataset", s.dataset);
+  v.section("policy", s.policy);
+  v.section("sampler", s.sampler);
+  v.section("train", s.train);
 }
 
 /// A loaded experiment: the composed tree (for error origins) and its typed settings.
@@ -42,5 +53,9 @@ std::string default_experiment_file();
 
 /// Loads, composes, overrides and validates. Throws ConfigError with file:line: key on bad input.
 Experiment load_experiment(const std::string& file, const std::vector<std::string>& overrides);
+
+/// Same, from YAML text (e.g. the config stored in a checkpoint); `source` names it in errors.
+Experiment load_experiment_text(const std::string& text, const std::string& source,
+                                const std::vector<std::string>& overrides);
 
 }  // namespace hcp

@@ -152,9 +152,9 @@ TEST_CASE("the resolved YAML lists every setting and parses back to the same val
 }
 
 TEST_CASE("doubles are written as the shortest text that reads back exactly", "[settings]") {
-  CHECK(detail::format_double(1e-4) == "0.0001");
-  CHECK(detail::format_double(0.1) == "0.1");
-  CHECK(detail::format_double(2.0) == "2.0");
+  CHECK(hcp::detail::format_double(1e-4) == "0.0001");
+  CHECK(hcp::detail::format_double(0.1) == "0.1");
+  CHECK(hcp::detail::format_double(2.0) == "2.0");
   const double third = 1.0 / 3.0;
-  CHECK(std::strtod(detail::format_double(third).c_str(), nullptr) == third);
+  CHECK(std::strtod(hcp::detail::format_double(third).c_str(), nullptr) == third);
 }

@@ -1,0 +1,130 @@
+#include "hcp/diffusion/ddpm_scheduler.h"
+
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "hcp/core/error.h"
+
+namespace hcp::diffusion {
+namespace {
+
+at::Tensor to_tensor(const std::vector<double>& values) {
+  return torch::tensor(values, torch::TensorOptions().dtype(torch::kFloat64));
+}
+
+}  // namespace
+
+DdpmScheduler::DdpmScheduler(const NoiseScheduleSettings& settings)
+    : settings_(settings),
+      tables_(make_beta_schedule(settings)),
+      betas_(to_tensor(tables_.betas)),
+      alphas_cumprod_(to_tensor(tables_.alphas_cumprod)) {}
+
+void DdpmScheduler::check_timestep(int64_t t) const {
+  HCP_CHECK(t >= 0 && t < num_train_timesteps(),
+            "timestep " << t << " outside [0, " << num_train_timesteps() << ")");
+}
+
+double DdpmScheduler::alpha_cumprod(int64_t t) const {
+  if (t == -1) return 1.0;
+  check_timestep(t);
+  return tables_.alphas_cumprod[static_cast<size_t>(t)];
+}
+
+int64_t DdpmScheduler::step_ratio(int64_t num_inference_steps) const {
+  if (num_inference_steps < 1 || num_inference_steps > num_train_timesteps()) {
+    throw Error("number of inference steps " + std::to_string(num_inference_steps) +
+                " must be between 1 and the " + std::to_string(num_train_timesteps()) +
+                " training timesteps");
+  }
+  return num_train_timesteps() / num_inference_steps;
+}
+
+std::vector<int64_t> DdpmScheduler::inference_timesteps(int64_t num_inference_steps) const {
+  const int64_t ratio = step_ratio(num_inference_steps);
+  std::vector<int64_t> timesteps(static_cast<size_t>(num_inference_steps));
+  for (int64_t i = 0; i < num_inference_steps; ++i) {
+    timesteps[static_cast<size_t>(i)] = (num_inference_steps - 1 - i) * ratio;
+  }
+  return timesteps;
+}
+
+int64_t DdpmScheduler::prev_timestep(int64_t t, int64_t num_inference_steps) const {
+  return t - step_ratio(num_inference_steps);
+}
+
+at::Tensor DdpmScheduler::add_noise(const at::Tensor& x0, const at::Tensor& noise,
+                                    const at::Tensor& timesteps) const {
+  HCP_CHECK(x0.dim() >= 1 && x0.sizes() == noise.sizes(),
+            "add_noise: x0 " << x0.sizes() << " and noise " << noise.sizes()
+                             << " must have the same shape");
+  HCP_CHECK(
+      timesteps.dim() == 1 && timesteps.size(0) == x0.size(0),
+      "add_noise: timesteps must be [B] with B = " << x0.size(0) << ", got " << timesteps.sizes());
+  const at::Tensor t = timesteps.to(x0.device(), torch::kLong);
+  if (t.device().is_cpu() && t.numel() > 0) {  // on CUDA, index_select asserts on the device
+    const int64_t lo = t.min().item<int64_t>();
+    const int64_t hi = t.max().item<int64_t>();
+    HCP_CHECK(lo >= 0 && hi < num_train_timesteps(), "add_noise: timesteps in ["
+                                                         << lo << ", " << hi << "] outside [0, "
+                                                         << num_train_timesteps() << ")");
+  }
+  // Coefficients in float64 on the sample's device, then cast to the sample's dtype: [B, 1, ...].
+  const at::Tensor ac = alphas_cumprod_.to(x0.device()).index_select(0, t);
+  std::vector<int64_t> shape(static_cast<size_t>(x0.dim()), 1);
+  shape[0] = x0.size(0);
+  const at::Tensor sqrt_ac = ac.sqrt().to(x0.scalar_type()).view(shape);
+  const at::Tensor sqrt_one_minus_ac = (1.0 - ac).sqrt().to(x0.scalar_type()).view(shape);
+  return sqrt_ac * x0 + sqrt_one_minus_ac * noise;
+}
+
+at::Tensor DdpmScheduler::predict_x0(const at::Tensor& eps, int64_t t,
+                                     const at::Tensor& x_t) const {
+  check_timestep(t);
+  const double ac_t = alpha_cumprod(t);
+  return (x_t - std::sqrt(1.0 - ac_t) * eps) / std::sqrt(ac_t);
+}
+
+double DdpmScheduler::variance(int64_t t, int64_t num_inference_steps) const {
+  check_timestep(t);
+  const int64_t prev_t = std::max<int64_t>(prev_timestep(t, num_inference_steps), -1);
+  const double ac_t = alpha_cumprod(t);
+  const double ac_prev = alpha_cumprod(prev_t);
+  const double beta_t = 1.0 - ac_t / ac_prev;
+  return std::max((1.0 - ac_prev) / (1.0 - ac_t) * beta_t, 1e-20);
+}
+
+at::Tensor DdpmScheduler::step(const at::Tensor& eps, int64_t t, const at::Tensor& x_t,
+                               int64_t num_inference_steps, const at::Tensor& noise) const {
+  check_timestep(t);
+  HCP_CHECK(eps.sizes() == x_t.sizes(),
+            "DDPM step: eps " << eps.sizes() << " and x_t " << x_t.sizes() << " differ in shape");
+  // prev_t < 0 only after the last grid step (t < K / N): ac_prev = 1 there, as diffusers' `one`.
+  const int64_t prev_t = std::max<int64_t>(prev_timestep(t, num_inference_steps), -1);
+  const double ac_t = alpha_cumprod(t);
+  const double ac_prev = alpha_cumprod(prev_t);
+  const double beta_prod_t = 1.0 - ac_t;
+  const double beta_prod_prev = 1.0 - ac_prev;
+  const double alpha_t = ac_t / ac_prev;  // the effective per-step alpha over t -> prev_t
+  const double beta_t = 1.0 - alpha_t;
+
+  at::Tensor x0_hat = predict_x0(eps, t, x_t);
+  if (settings_.clip_sample) x0_hat = x0_hat.clamp(-1.0, 1.0);
+
+  // Posterior mean of q(x_prev | x_t, x0) (Ho et al. Eq. 7).
+  const double x0_coeff = std::sqrt(ac_prev) * beta_t / beta_prod_t;
+  const double xt_coeff = std::sqrt(alpha_t) * beta_prod_prev / beta_prod_t;
+  at::Tensor x_prev = x0_coeff * x0_hat + xt_coeff * x_t;
+
+  if (t > 0) {
+    HCP_CHECK(noise.defined() && noise.sizes() == x_t.sizes(),
+              "DDPM step at t = " << t << " needs noise shaped like x_t " << x_t.sizes());
+    x_prev = x_prev + std::sqrt(variance(t, num_inference_steps)) * noise;
+  }
+  return x_prev;
+}
+
+}  // namespace hcp::diffusion

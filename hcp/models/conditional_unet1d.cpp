@@ -1,0 +1,258 @@
+#include "hcp/models/conditional_unet1d.h"
+
+#include <cmath>
+#include <string>
+
+#include "hcp/core/error.h"
+
+namespace hcp::models {
+namespace nn = torch::nn;
+
+// ---- SinusoidalPosEmb (DP positional_embedding.py) ----------------------------------------------
+
+SinusoidalPosEmbImpl::SinusoidalPosEmbImpl(int64_t dim) : dim_(dim) {
+  HCP_CHECK(dim >= 4 && dim % 2 == 0, "step embedding dim must be even and >= 4, got " << dim);
+}
+
+torch::Tensor SinusoidalPosEmbImpl::forward(const torch::Tensor& t) {
+  HCP_CHECK(t.dim() == 1, "SinusoidalPosEmb expects timesteps [B], got " << t.sizes());
+  const auto dtype = t.is_floating_point() ? t.scalar_type() : torch::kFloat32;
+  if (!freqs_.defined() || freqs_.scalar_type() != dtype || freqs_.device() != t.device()) {
+    const int64_t half = dim_ / 2;
+    const double step = std::log(10000.0) / static_cast<double>(half - 1);
+    // freq_i = exp(-i ln(10000) / (half - 1)), i = 0 .. half-1, computed in double   [1, half]
+    freqs_ = torch::exp(torch::arange(half, torch::kFloat64) * -step)
+                 .to(torch::TensorOptions().dtype(dtype).device(t.device()))
+                 .unsqueeze(0);
+  }
+  const torch::Tensor args = t.to(dtype).unsqueeze(1) * freqs_;  // [B, half]
+  return torch::cat({args.sin(), args.cos()}, /*dim=*/-1);       // [B, dim]
+}
+
+// ---- Conv1dBlock, Downsample1d, Upsample1d (DP conv1d_components.py) ----------------------------
+
+Conv1dBlockImpl::Conv1dBlockImpl(int64_t in_channels, int64_t out_channels, int64_t kernel_size,
+                                 int64_t n_groups) {
+  HCP_CHECK(out_channels % n_groups == 0, "GroupNorm: " << out_channels
+                                                        << " channels are not divisible by "
+                                                        << n_groups << " groups");
+  block_ = register_module(
+      "block",
+      nn::Sequential(
+          nn::Conv1d(
+              nn::Conv1dOptions(in_channels, out_channels, kernel_size).padding(kernel_size / 2)),
+          nn::GroupNorm(nn::GroupNormOptions(n_groups, out_channels)), nn::Mish()));
+}
+
+torch::Tensor Conv1dBlockImpl::forward(const torch::Tensor& x) { return block_->forward(x); }
+
+Downsample1dImpl::Downsample1dImpl(int64_t dim) {
+  conv_ = register_module("conv", nn::Conv1d(nn::Conv1dOptions(dim, dim, 3).stride(2).padding(1)));
+}
+
+torch::Tensor Downsample1dImpl::forward(const torch::Tensor& x) { return conv_->forward(x); }
+
+Upsample1dImpl::Upsample1dImpl(int64_t dim) {
+  conv_ = register_module(
+      "conv", nn::ConvTranspose1d(nn::ConvTranspose1dOptions(dim, dim, 4).stride(2).padding(1)));
+}
+
+torch::Tensor Upsample1dImpl::forward(const torch::Tensor& x) { return conv_->forward(x); }
+
+// ---- ConditionalResidualBlock1D -----------------------------------------------------------------
+
+ConditionalResidualBlock1DImpl::ConditionalResidualBlock1DImpl(
+    int64_t in_channels, int64_t out_channels, int64_t cond_dim, int64_t kernel_size,
+    int64_t n_groups, bool cond_predict_scale)
+    : out_channels_(out_channels), cond_predict_scale_(cond_predict_scale) {
+  block0_ = Conv1dBlock(in_channels, out_channels, kernel_size, n_groups);
+  block1_ = Conv1dBlock(out_channels, out_channels, kernel_size, n_groups);
+  nn::ModuleList blocks;
+  blocks->push_back(block0_);
+  blocks->push_back(block1_);
+  register_module("blocks", blocks);
+  // FiLM (https://arxiv.org/abs/1709.07871): per-channel scale and bias, or bias only.
+  const int64_t cond_channels = cond_predict_scale ? 2 * out_channels : out_channels;
+  cond_encoder_ = register_module("cond_encoder",
+                                  nn::Sequential(nn::Mish(), nn::Linear(cond_dim, cond_channels)));
+  if (in_channels != out_channels) {
+    residual_conv_ = register_module("residual_conv",
+                                     nn::Conv1d(nn::Conv1dOptions(in_channels, out_channels, 1)));
+  }
+}
+
+torch::Tensor ConditionalResidualBlock1DImpl::forward(const torch::Tensor& x,
+                                                      const torch::Tensor& cond) {
+  torch::Tensor out = block0_->forward(x);                                 // [B, C, T]
+  const torch::Tensor embed = cond_encoder_->forward(cond).unsqueeze(-1);  // [B, 2C or C, 1]
+  if (cond_predict_scale_) {
+    // DP reshapes to [B, 2, C, 1]: channel block 0 is the scale, block 1 the bias.
+    const torch::Tensor scale = embed.narrow(1, 0, out_channels_);
+    const torch::Tensor bias = embed.narrow(1, out_channels_, out_channels_);
+    out = torch::addcmul(bias, scale, out);  // scale * out + bias
+  } else {
+    out = out + embed;
+  }
+  out = block1_->forward(out);
+  return out + (residual_conv_ ? residual_conv_->forward(x) : x);
+}
+
+// ---- ConditionalUnet1D --------------------------------------------------------------------------
+
+ConditionalUnet1DImpl::ConditionalUnet1DImpl(int64_t input_dim, int64_t global_cond_dim,
+                                             const UnetSettings& settings)
+    : input_dim_(input_dim), global_cond_dim_(global_cond_dim), settings_(settings) {
+  if (input_dim < 1) throw ConfigError("ConditionalUnet1D: input_dim must be >= 1");
+  if (global_cond_dim < 0) throw ConfigError("ConditionalUnet1D: global_cond_dim must be >= 0");
+  if (settings.down_dims.empty()) throw ConfigError("ConditionalUnet1D: down_dims is empty");
+  if (settings.n_groups < 1) throw ConfigError("ConditionalUnet1D: n_groups must be >= 1");
+  // padding k / 2 keeps the horizon only for odd kernels (DP's 5; an even one breaks the skips).
+  if (settings.kernel_size < 1 || settings.kernel_size % 2 == 0) {
+    throw ConfigError("ConditionalUnet1D: kernel_size must be odd, got " +
+                      std::to_string(settings.kernel_size));
+  }
+  for (const int64_t d : settings.down_dims) {
+    if (d < 1 || d % settings.n_groups != 0) {
+      throw ConfigError(
+          "ConditionalUnet1D: every down_dims entry must be a positive multiple of "
+          "n_groups = " +
+          std::to_string(settings.n_groups) + ", got " + std::to_string(d));
+    }
+  }
+  const int64_t k = settings.kernel_size;
+  const int64_t g = settings.n_groups;
+  const bool film = settings.cond_predict_scale;
+  const int64_t dsed = settings.diffusion_step_embed_dim;
+  if (dsed < 4 || dsed % 2 != 0) {
+    throw ConfigError("ConditionalUnet1D: step_embed_dim must be even and >= 4, got " +
+                      std::to_string(dsed));
+  }
+
+  // Step encoder: SinusoidalPosEmb(d) -> Linear(d, 4d) -> Mish -> Linear(4d, d).
+  diffusion_step_encoder_ = register_module(
+      "diffusion_step_encoder", nn::Sequential(SinusoidalPosEmb(dsed), nn::Linear(dsed, 4 * dsed),
+                                               nn::Mish(), nn::Linear(4 * dsed, dsed)));
+  const int64_t cond_dim = dsed + global_cond_dim;
+
+  // all_dims = [input_dim] + down_dims; levels are the consecutive (in, out) pairs.
+  std::vector<int64_t> all_dims{input_dim};
+  all_dims.insert(all_dims.end(), settings.down_dims.begin(), settings.down_dims.end());
+  const size_t levels = settings.down_dims.size();
+  auto res = [&](int64_t in, int64_t out) {
+    return ConditionalResidualBlock1D(in, out, cond_dim, k, g, film);
+  };
+
+  nn::ModuleList down_modules;
+  for (size_t i = 0; i < levels; ++i) {
+    const int64_t din = all_dims[i], dout = all_dims[i + 1];
+    DownLevel level;
+    level.res0 = res(din, dout);
+    level.res1 = res(dout, dout);
+    nn::ModuleList entry;
+    entry->push_back(level.res0);
+    entry->push_back(level.res1);
+    if (i + 1 < levels) {
+      level.downsample = Downsample1d(dout);
+      entry->push_back(level.downsample);
+    }
+    down_modules->push_back(entry);
+    down_.push_back(level);
+  }
+  register_module("down_modules", down_modules);
+
+  const int64_t mid_dim = all_dims.back();
+  nn::ModuleList mid_modules;
+  for (int i = 0; i < 2; ++i) {
+    mid_.push_back(res(mid_dim, mid_dim));
+    mid_modules->push_back(mid_.back());
+  }
+  register_module("mid_modules", mid_modules);
+
+  // Over reversed(in_out[1:]); DP's `is_last` test never fires here, so every up level upsamples.
+  nn::ModuleList up_modules;
+  for (size_t i = levels - 1; i >= 1; --i) {
+    const int64_t din = all_dims[i], dout = all_dims[i + 1];
+    UpLevel level;
+    level.res0 = res(2 * dout, din);
+    level.res1 = res(din, din);
+    level.upsample = Upsample1d(din);
+    nn::ModuleList entry;
+    entry->push_back(level.res0);
+    entry->push_back(level.res1);
+    entry->push_back(level.upsample);
+    up_modules->push_back(entry);
+    up_.push_back(level);
+  }
+  register_module("up_modules", up_modules);
+
+  // DP builds this block with Conv1dBlock's default n_groups = 8, not the configured value.
+  const int64_t start_dim = settings.down_dims.front();
+  constexpr int64_t kFinalGroups = 8;
+  if (start_dim % kFinalGroups != 0) {
+    throw ConfigError(
+        "ConditionalUnet1D: down_dims[0] must be a multiple of 8 (the final "
+        "block's GroupNorm), got " +
+        std::to_string(start_dim));
+  }
+  final_block_ = Conv1dBlock(start_dim, start_dim, k, kFinalGroups);
+  final_proj_ = nn::Conv1d(nn::Conv1dOptions(start_dim, input_dim, 1));
+  register_module("final_conv", nn::Sequential(final_block_, final_proj_));
+}
+
+torch::Tensor ConditionalUnet1DImpl::forward(const torch::Tensor& sample,
+                                             const torch::Tensor& timestep,
+                                             const torch::Tensor& global_cond) {
+  HCP_CHECK(
+      sample.dim() == 3 && sample.size(2) == input_dim_,
+      "ConditionalUnet1D: sample must be [B, T, " << input_dim_ << "], got " << sample.sizes());
+  const int64_t batch = sample.size(0);
+  const int64_t horizon = sample.size(1);
+  const int64_t factor = int64_t{1} << (settings_.down_dims.size() - 1);
+  HCP_CHECK(horizon % factor == 0, "ConditionalUnet1D: horizon "
+                                       << horizon << " must be divisible by " << factor << " ("
+                                       << settings_.down_dims.size() << " levels)");
+
+  // 1. time: [B] or 0-d (or [1]) broadcast to [B], on the sample's device.
+  torch::Tensor t = timestep.to(sample.device());
+  if (t.dim() == 0) t = t.unsqueeze(0);
+  HCP_CHECK(t.dim() == 1 && (t.size(0) == batch || t.size(0) == 1),
+            "ConditionalUnet1D: timestep must be 0-d, [1] or [" << batch << "], got "
+                                                                << timestep.sizes());
+  t = t.to(sample.scalar_type()).expand({batch});
+  torch::Tensor cond = diffusion_step_encoder_->forward(t);  // [B, dsed]
+  if (global_cond_dim_ > 0) {
+    HCP_CHECK(global_cond.defined() && global_cond.dim() == 2 && global_cond.size(0) == batch &&
+                  global_cond.size(1) == global_cond_dim_,
+              "ConditionalUnet1D: global_cond must be ["
+                  << batch << ", " << global_cond_dim_ << "], got "
+                  << (global_cond.defined() ? global_cond.sizes() : torch::IntArrayRef{}));
+    cond = torch::cat({cond, global_cond}, /*dim=*/-1);  // [B, dsed + global_cond_dim]
+  } else {
+    HCP_CHECK(!global_cond.defined() || global_cond.numel() == 0,
+              "ConditionalUnet1D: built without global conditioning, got global_cond "
+                  << global_cond.sizes());
+  }
+
+  // 2. U-Net over the horizon, channels first: [B, Da, T].
+  torch::Tensor x = sample.transpose(1, 2);
+  std::vector<torch::Tensor> skips;
+  skips.reserve(down_.size());
+  for (DownLevel& level : down_) {
+    x = level.res0->forward(x, cond);
+    x = level.res1->forward(x, cond);
+    skips.push_back(x);
+    if (level.downsample) x = level.downsample->forward(x);
+  }
+  for (ConditionalResidualBlock1D& block : mid_) x = block->forward(x, cond);
+  for (UpLevel& level : up_) {
+    x = torch::cat({x, skips.back()}, /*dim=*/1);
+    skips.pop_back();
+    x = level.res0->forward(x, cond);
+    x = level.res1->forward(x, cond);
+    x = level.upsample->forward(x);
+  }
+  x = final_proj_->forward(final_block_->forward(x));  // [B, Da, T]
+  return x.transpose(1, 2);                            // [B, T, Da]
+}
+
+}  // namespace hcp::models

@@ -1,0 +1,28 @@
+// Exponential moving average of a model's weights, as DP's EMAModel.step
+// (`diffusion_policy/model/diffusion/ema_model.py`; DESIGN §4). The decay schedule is
+// ema_decay() in ema_settings.h. Torch-free header.
+#pragma once
+
+#include "hcp/models/ema_settings.h"
+
+namespace torch::nn {
+class Module;
+}  // namespace torch::nn
+
+namespace hcp::models {
+
+/// One EMA step, under NoGradGuard. Parameters are matched by name (`named_parameters()`):
+///   requires_grad on the model's parameter: ema_p = decay * ema_p + (1 - decay) * p
+///   otherwise (frozen):                    ema_p = p
+/// Buffers are copied (DP copies BatchNorm statistics; our models have none, but any buffer of the
+/// model is the model's current state, not something to average). Values are converted to the
+/// EMA tensor's dtype and device. Throws hcp::Error naming the parameter or buffer when the two
+/// modules do not have the same names and shapes.
+void ema_update(torch::nn::Module& ema, const torch::nn::Module& model, double decay);
+
+/// Copies every parameter and buffer of `source` into `target` by name (the C++ stand-in for DP's
+/// `copy.deepcopy(model)`: build a second model with the same settings, then copy). Same checks
+/// and errors as ema_update().
+void copy_module_state(torch::nn::Module& target, const torch::nn::Module& source);
+
+}  // namespace hcp::models

@@ -1,0 +1,53 @@
+// One observation key as the encoder sees it (DP's `shape_meta.obs`): its name, whether it is a
+// low-dimensional vector or an RGB image, and its per-step shape. Torch-free.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "hcp/core/settings_io.h"
+
+namespace hcp::models {
+
+enum class ObsKeyType { LowDim, Rgb };
+
+/// "low_dim" / "rgb".
+const char* to_string(ObsKeyType type);
+/// Inverse of to_string(); std::nullopt for any other text.
+std::optional<ObsKeyType> parse_obs_key_type(const std::string& text);
+
+struct ObsKeySpec {
+  std::string name;                      ///< key in the observation map (and in the dataset)
+  ObsKeyType type = ObsKeyType::LowDim;  ///< low-dim vector or RGB image
+  std::vector<int64_t> shape;            ///< per step: [D] for low-dim, [C, H, W] for rgb
+};
+
+template <class V>
+void visit_fields(V& v, ObsKeySpec& s) {
+  v.field("name", s.name, Rule().required());
+  v.field("type", s.type);
+  v.field("shape", s.shape, Rule().required());
+}
+
+}  // namespace hcp::models
+
+namespace hcp {
+
+template <>
+struct Codec<models::ObsKeyType> {
+  static bool decode(const YAML::Node& node, models::ObsKeyType& out, std::string& expected) {
+    expected = "low_dim or rgb";
+    if (!node || !node.IsScalar()) return false;
+    const auto parsed = models::parse_obs_key_type(node.Scalar());
+    if (!parsed) return false;
+    out = *parsed;
+    return true;
+  }
+  static YAML::Node encode(models::ObsKeyType value) {
+    return YAML::Node(std::string(models::to_string(value)));
+  }
+};
+
+}  // namespace hcp

@@ -1,0 +1,30 @@
+// Settings of the ConditionalUnet1D noise-prediction network (DESIGN §4, DP's
+// `diffusion_policy/model/diffusion/conditional_unet1d.py`). Torch-free: parsed with the rest of
+// the config. The defaults are DP's low-dim Push-T configuration.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "hcp/core/settings_io.h"
+
+namespace hcp::models {
+
+struct UnetSettings {
+  std::vector<int64_t> down_dims{256, 512, 1024};  ///< channels per U-Net level, coarsest last
+  int64_t kernel_size = 5;                         ///< temporal kernel of every Conv1dBlock
+  int64_t n_groups = 8;                            ///< GroupNorm groups (divides every down_dim)
+  int64_t diffusion_step_embed_dim = 256;          ///< width of the sinusoidal step embedding
+  bool cond_predict_scale = true;                  ///< FiLM: predict scale and bias, not bias only
+};
+
+template <class V>
+void visit_fields(V& v, UnetSettings& s) {
+  v.field("down_dims", s.down_dims);
+  v.field("kernel_size", s.kernel_size, Rule().min(1));
+  v.field("n_groups", s.n_groups, Rule().min(1));
+  v.field("step_embed_dim", s.diffusion_step_embed_dim, Rule().min(4));
+  v.field("cond_predict_scale", s.cond_predict_scale);
+}
+
+}  // namespace hcp::models

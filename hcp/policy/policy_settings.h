@@ -1,0 +1,63 @@
+// The `policy:` and `sampler:` sections of an experiment.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "hcp/core/settings_io.h"
+#include "hcp/diffusion/noise_schedule_settings.h"
+#include "hcp/models/obs_encoder_settings.h"
+#include "hcp/models/unet_settings.h"
+
+namespace hcp::policy {
+
+/// DP's shape_meta: what the policy sees and emits. Empty / 0 = taken from the dataset.
+struct ShapeMetaSettings {
+  std::int64_t action_dim = 0;                          ///< Da; 0 = from the dataset
+  std::map<std::string, std::vector<std::int64_t>> obs;  ///< per-step shape: [D] low-dim, [C,H,W] rgb
+};
+
+template <class V>
+void visit_fields(V& v, ShapeMetaSettings& s) {
+  v.field("action_dim", s.action_dim, Rule().min(0));
+  v.field("obs", s.obs);
+}
+
+struct DiffusionPolicySettings {
+  std::int64_t horizon = 16;        ///< T: predicted action steps
+  std::int64_t n_obs_steps = 2;     ///< To: observation steps in
+  std::int64_t n_action_steps = 8;  ///< Ta: executed action steps out
+  ShapeMetaSettings shape_meta;     ///< observation / action shapes (default: from the dataset)
+  models::UnetSettings unet;        ///< the denoiser (DESIGN §4)
+  models::ObsEncoderSettings encoder;               ///< image encoders (unused for low-dim)
+  diffusion::NoiseScheduleSettings noise_scheduler; ///< the teacher's DDPM (DESIGN §5)
+};
+
+template <class V>
+void visit_fields(V& v, DiffusionPolicySettings& s) {
+  v.field("horizon", s.horizon, Rule().min(1));
+  v.field("n_obs_steps", s.n_obs_steps, Rule().min(1));
+  v.field("n_action_steps", s.n_action_steps, Rule().min(1));
+  v.section("shape_meta", s.shape_meta);
+  v.section("unet", s.unet);
+  v.section("encoder", s.encoder);
+  v.section("noise_scheduler", s.noise_scheduler);
+}
+
+/// How actions are sampled from the teacher. (The HCP samplers join with the distillation issue.)
+struct SamplerSettings {
+  std::string type = "ddpm";             ///< ddpm | ddim
+  std::int64_t num_inference_steps = 0;  ///< N <= K denoising steps; 0 = K (all training steps)
+  double eta = 0.0;                      ///< DDIM only: 0 = deterministic, 1 = DDPM-like noise
+};
+
+template <class V>
+void visit_fields(V& v, SamplerSettings& s) {
+  v.field("type", s.type, Rule().one_of({"ddpm", "ddim"}));
+  v.field("num_inference_steps", s.num_inference_steps, Rule().min(0));
+  v.field("eta", s.eta, Rule().min(0).max(1));
+}
+
+}  // namespace hcp::policy

@@ -1,0 +1,62 @@
+// Checkpoints (DESIGN §10): model, EMA model, optimizer, normalizer, resolved config, policy shape,
+// step — one LibTorch archive, written atomically. Loading is strict: every parameter and buffer
+// must be present with the model's shape, or the checkpoint is refused with what differs.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+#include "hcp/data/normalizer.h"
+
+namespace hcp::train {
+
+struct CheckpointInfo {
+  std::string kind = "teacher";  ///< what wrote it: teacher | student
+  std::int64_t step = 0;         ///< optimizer steps done
+  std::string config_yaml;       ///< the resolved config of the run
+  std::string shape_json;        ///< the policy shape (hcp::policy::policy_shape_json)
+};
+
+struct CheckpointContents {
+  const torch::nn::Module* model = nullptr;             ///< required
+  const torch::nn::Module* ema = nullptr;               ///< optional
+  const torch::optim::Optimizer* optimizer = nullptr;   ///< optional
+  const data::Normalizer* normalizer = nullptr;         ///< required
+};
+
+void save_checkpoint(const std::filesystem::path& path, const CheckpointContents& contents,
+                     const CheckpointInfo& info);
+
+/// An opened checkpoint; read the parts you need.
+class Checkpoint {
+ public:
+  /// Throws hcp::Error naming the file when it is missing, not an archive, or not ours.
+  static Checkpoint open(const std::filesystem::path& path);
+
+  const CheckpointInfo& info() const { return info_; }
+  const data::Normalizer& normalizer() const { return normalizer_; }
+  bool has_ema() const { return has_ema_; }
+  bool has_optimizer() const { return has_optimizer_; }
+
+  /// Loads "model" (or "ema") into `module`; refuses mismatched names or shapes, listing them.
+  void load_model(torch::nn::Module& module);
+  void load_ema(torch::nn::Module& module);
+  void load_optimizer(torch::optim::Optimizer& optimizer);
+
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  void load_state(const std::string& prefix, torch::nn::Module& module);
+
+  std::filesystem::path path_;
+  torch::serialize::InputArchive archive_;
+  CheckpointInfo info_;
+  data::Normalizer normalizer_;
+  bool has_ema_ = false;
+  bool has_optimizer_ = false;
+};
+
+}  // namespace hcp::train

@@ -1,0 +1,289 @@
+#include "hcp/train/teacher_trainer.h"
+
+#include <spdlog/spdlog.h>
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <regex>
+
+#include "hcp/core/error.h"
+#include "hcp/core/metrics_writer.h"
+#include "hcp/core/progress.h"
+#include "hcp/core/seeding.h"
+#include "hcp/data/dataset_file.h"
+#include "hcp/data/normalizer.h"
+#include "hcp/data/sequence_sampler.h"
+#include "hcp/diffusion/ddpm_scheduler.h"
+#include "hcp/models/ema.h"
+#include "hcp/policy/diffusion_model.h"
+#include "hcp/policy/diffusion_policy.h"
+#include "hcp/policy/obs_preprocess.h"
+#include "hcp/train/checkpoint.h"
+
+namespace fs = std::filesystem;
+
+namespace hcp::train {
+namespace {
+
+std::int64_t checkpoint_step(const fs::path& file) {
+  static const std::regex pattern(R"(step_(\d+)\.ckpt)");
+  std::smatch match;
+  const std::string name = file.filename().string();
+  return std::regex_match(name, match, pattern) ? std::stoll(match[1]) : -1;
+}
+
+std::vector<fs::path> run_checkpoints(const fs::path& folder) {
+  std::vector<fs::path> files;
+  std::error_code ec;
+  if (!fs::is_directory(folder, ec)) return files;
+  for (const auto& entry : fs::directory_iterator(folder, ec)) {
+    if (checkpoint_step(entry.path()) >= 0) files.push_back(entry.path());
+  }
+  std::sort(files.begin(), files.end(), [](const fs::path& a, const fs::path& b) {
+    return checkpoint_step(a) < checkpoint_step(b);
+  });
+  return files;
+}
+
+void copy_parameters(torch::nn::Module& to, const torch::nn::Module& from) {
+  torch::NoGradGuard no_grad;
+  auto target = to.named_parameters(true);
+  for (const auto& p : from.named_parameters(true)) target[p.key()].copy_(p.value());
+  auto target_buffers = to.named_buffers(true);
+  for (const auto& b : from.named_buffers(true)) target_buffers[b.key()].copy_(b.value());
+}
+
+// Batch k's randomness: one CPU generator and the global torch seed (for augmentations inside
+// modules, e.g. random crops), both derived from (seed, tag, k).
+at::Generator step_generator(std::uint64_t seed, const char* tag, std::int64_t k) {
+  const std::uint64_t s = derive_seed(seed, std::string(tag) + "." + std::to_string(k));
+  seed_torch(s);
+  return policy::make_generator(s);
+}
+
+std::vector<std::int64_t> draw_indices(std::size_t windows, std::int64_t batch, at::Generator& g) {
+  const torch::Tensor idx =
+      torch::randint(static_cast<std::int64_t>(windows), {batch}, g, torch::kInt64);
+  return std::vector<std::int64_t>(idx.data_ptr<std::int64_t>(), idx.data_ptr<std::int64_t>() + batch);
+}
+
+}  // namespace
+
+fs::path checkpoint_path(const RunDir& run, std::int64_t step) {
+  char name[32];
+  std::snprintf(name, sizeof name, "step_%08lld.ckpt", static_cast<long long>(step));
+  return run.path / "checkpoints" / name;
+}
+
+fs::path find_checkpoint(const fs::path& run_or_checkpoint) {
+  std::error_code ec;
+  if (fs::is_regular_file(run_or_checkpoint, ec)) return run_or_checkpoint;
+  if (fs::is_directory(run_or_checkpoint, ec)) {
+    const auto files = run_checkpoints(run_or_checkpoint / "checkpoints");
+    if (files.empty()) {
+      throw Error("'" + run_or_checkpoint.string() + "' has no checkpoints/step_*.ckpt to resume from");
+    }
+    return files.back();
+  }
+  throw Error("cannot resume from '" + run_or_checkpoint.string() + "': no such run folder or checkpoint");
+}
+
+TrainResult train_teacher(const TeacherTrainInputs& in) {
+  const TrainSettings& ts = in.train;
+  if (in.dataset.path.empty()) throw ConfigError("dataset.path: required for training");
+  if (ts.betas.size() != 2) throw ConfigError("train.betas: expected two values [beta1, beta2]");
+
+  // ---- data ------------------------------------------------------------------------------------
+  const data::DatasetFile file = data::DatasetFile::open(in.dataset.path);
+  const policy::PolicyShape shape =
+      policy::resolve_policy_shape(in.policy.shape_meta, &file, in.dataset.obs_keys);
+  std::vector<data::Episode> episodes = file.read_all();
+  for (auto& e : episodes) {  // keep only the keys the policy sees
+    std::map<std::string, at::Tensor> kept;
+    for (const auto& spec : shape.obs) kept[spec.name] = e.obs.at(spec.name);
+    e.obs = std::move(kept);
+  }
+  const data::EpisodeSplit split =
+      data::split_episodes(static_cast<int>(episodes.size()), in.dataset.val_ratio,
+                           in.dataset.max_train_episodes, in.seed);
+  data::SequenceSettings seq;
+  seq.horizon = static_cast<int>(in.policy.horizon);
+  seq.n_obs_steps = static_cast<int>(in.policy.n_obs_steps);
+  seq.n_action_steps = static_cast<int>(in.policy.n_action_steps);
+  const data::SequenceSampler train_windows(episodes, split.train, seq);
+  std::unique_ptr<data::SequenceSampler> val_windows;
+  if (!split.val.empty()) val_windows = std::make_unique<data::SequenceSampler>(episodes, split.val, seq);
+  spdlog::info("dataset {}: {} episodes ({} train, {} validation), {} training windows",
+               in.dataset.path, episodes.size(), split.train.size(), split.val.size(),
+               train_windows.size());
+
+  // ---- model, EMA, optimizer ---------------------------------------------------------------------
+  seed_torch(derive_seed(in.seed, "train.init"));
+  policy::DiffusionModel model(shape, in.policy);
+  policy::DiffusionModel ema(shape, in.policy);
+  copy_parameters(*ema, *model);
+  model->to(in.device);
+  ema->to(in.device);
+  ema->eval();
+  for (auto& p : ema->parameters()) p.set_requires_grad(false);
+  torch::optim::AdamW optimizer(
+      model->parameters(), torch::optim::AdamWOptions(ts.lr)
+                               .betas({ts.betas[0], ts.betas[1]})
+                               .eps(ts.adam_eps)
+                               .weight_decay(ts.weight_decay));
+  const diffusion::DdpmScheduler scheduler(in.policy.noise_scheduler);
+  const std::string shape_json = policy::policy_shape_json(shape);
+
+  data::Normalizer normalizer;
+  std::int64_t start = 0;
+  if (!in.resume_from.empty()) {
+    Checkpoint checkpoint = Checkpoint::open(in.resume_from);
+    if (checkpoint.info().kind != "teacher") {
+      throw Error(in.resume_from.string() + ": a " + checkpoint.info().kind +
+                  " checkpoint cannot resume teacher training");
+    }
+    if (checkpoint.info().shape_json != shape_json) {
+      throw Error(in.resume_from.string() + ": the checkpoint was trained on observations/actions " +
+                  checkpoint.info().shape_json + " but this config and dataset give " + shape_json);
+    }
+    checkpoint.load_model(*model);
+    if (ts.use_ema) checkpoint.load_ema(*ema);
+    checkpoint.load_optimizer(optimizer);
+    normalizer = checkpoint.normalizer();
+    start = checkpoint.info().step;
+    spdlog::info("resuming from {} at step {}", in.resume_from.string(), start);
+    if (start >= ts.steps) {
+      spdlog::warn("the checkpoint is at step {} >= train.steps {}: nothing to do", start, ts.steps);
+    }
+  } else {
+    normalizer = data::Normalizer::fit(episodes);
+  }
+  spdlog::info("teacher: {} parameters, K = {} ({}), device {}",
+               [&] {
+                 std::int64_t n = 0;
+                 for (const auto& p : model->parameters()) n += p.numel();
+                 return n;
+               }(),
+               in.policy.noise_scheduler.num_train_timesteps,
+               in.policy.noise_scheduler.beta_schedule, in.device.str());
+
+  MetricsWriter metrics(in.run.metrics());
+  if (start > 0) metrics.restore("step", static_cast<double>(start));
+
+  const auto save = [&](std::int64_t step) {
+    const fs::path path = checkpoint_path(in.run, step);
+    CheckpointContents contents;
+    contents.model = model.ptr().get();
+    contents.ema = ts.use_ema ? ema.ptr().get() : nullptr;
+    contents.optimizer = &optimizer;
+    contents.normalizer = &normalizer;
+    save_checkpoint(path, contents, CheckpointInfo{"teacher", step, in.config_yaml, shape_json});
+    auto files = run_checkpoints(path.parent_path());
+    while (static_cast<std::int64_t>(files.size()) > ts.keep_last) {
+      std::error_code ec;
+      fs::remove(files.front(), ec);
+      files.erase(files.begin());
+    }
+    return path;
+  };
+
+  const auto validate = [&]() {
+    torch::NoGradGuard no_grad;
+    model->eval();
+    double total = 0.0;
+    for (std::int64_t b = 0; b < ts.val_batches; ++b) {
+      at::Generator g = step_generator(in.seed, "train.val", b);  // the same batches every time
+      const auto batch = val_windows->batch(draw_indices(val_windows->size(), ts.batch_size, g));
+      total += policy::diffusion_loss(model, scheduler, normalizer,
+                                      policy::to_policy_obs(batch.obs, shape), batch.action, g,
+                                      in.device)
+                   .item<double>();
+    }
+    model->train();
+    return total / static_cast<double>(ts.val_batches);
+  };
+
+  // ---- the loop --------------------------------------------------------------------------------
+  TrainResult result;
+  result.start_step = start;
+  result.last_val_loss = std::numeric_limits<double>::quiet_NaN();
+  fs::path last_good = start > 0 ? in.resume_from : fs::path();
+  model->train();
+  ProgressReporter progress("train", ts.steps - start);
+  double interval_loss = 0.0;
+  std::int64_t interval_steps = 0;
+  const auto interval_start = std::chrono::steady_clock::now();
+  auto last_row_time = interval_start;
+  for (std::int64_t step = start; step < ts.steps; ++step) {
+    const double lr = ts.lr * lr_factor(ts, step);
+    for (auto& group : optimizer.param_groups()) {
+      static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
+    }
+    at::Generator g = step_generator(in.seed, "train.step", step);
+    const auto batch = train_windows.batch(draw_indices(train_windows.size(), ts.batch_size, g));
+    torch::Tensor loss = policy::diffusion_loss(
+        model, scheduler, normalizer, policy::to_policy_obs(batch.obs, shape), batch.action, g,
+        in.device);
+    const double loss_value = loss.item<double>();
+    if (!std::isfinite(loss_value)) {
+      progress.finish();
+      throw Error("training stopped at step " + std::to_string(step + 1) + ": the loss is " +
+                  std::to_string(loss_value) + " (diverged; try a lower train.lr). " +
+                  (last_good.empty() ? std::string("No checkpoint was written yet.")
+                                     : "The last good checkpoint is " + last_good.string()));
+    }
+    optimizer.zero_grad();
+    loss.backward();
+    if (ts.grad_clip > 0) torch::nn::utils::clip_grad_norm_(model->parameters(), ts.grad_clip);
+    optimizer.step();
+    if (ts.use_ema) models::ema_update(*ema, *model, models::ema_decay(ts.ema, step));
+
+    interval_loss += loss_value;
+    ++interval_steps;
+    const std::int64_t done = step + 1;
+    const bool last = done == ts.steps;
+    std::vector<Metric> row;
+    if (done % ts.log_every == 0 || last) {
+      const auto now = std::chrono::steady_clock::now();
+      const double seconds = std::chrono::duration<double>(now - last_row_time).count();
+      last_row_time = now;
+      result.last_loss = interval_loss / static_cast<double>(interval_steps);
+      row = {{"step", static_cast<double>(done)},
+             {"loss", result.last_loss},
+             {"lr", lr},
+             {"steps_per_s", seconds > 0 ? static_cast<double>(interval_steps) / seconds : 0.0}};
+      interval_loss = 0.0;
+      interval_steps = 0;
+    }
+    if (val_windows && (done % ts.val_every == 0 || last)) {
+      result.last_val_loss = validate();
+      if (row.empty()) row = {{"step", static_cast<double>(done)}};
+      row.push_back({"val_loss", result.last_val_loss});
+      spdlog::info("step {}: validation loss {:.5f}", done, result.last_val_loss);
+    }
+    if (!row.empty()) metrics.append(row);
+    progress.update(done - start, {{"loss", loss_value}, {"lr", lr}});
+    if (done % ts.checkpoint_every == 0 || last) {
+      last_good = save(done);
+      result.checkpoint = last_good;
+    }
+  }
+  progress.finish();
+  result.steps = std::max(start, ts.steps);
+  if (!result.checkpoint.empty()) {
+    // teacher.ckpt: the final checkpoint under a stable name (a hard link, renamed atomically).
+    const fs::path stable = in.run.path / "teacher.ckpt";
+    const fs::path temporary = in.run.path / ".teacher.ckpt.tmp";
+    std::error_code ec;
+    fs::remove(temporary, ec);
+    fs::create_hard_link(result.checkpoint, temporary, ec);
+    if (ec) fs::copy_file(result.checkpoint, temporary, fs::copy_options::overwrite_existing);
+    fs::rename(temporary, stable);
+  }
+  return result;
+}
+
+}  // namespace hcp::train
