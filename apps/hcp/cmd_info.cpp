@@ -49,6 +49,8 @@ void add_info_command(CLI::App& root, Commands& commands) {
     const policy::DiffusionModel net(shape, e.settings.policy);
     std::cout << "model of '" << e.settings.name << "': " << policy::policy_shape_json(shape)
               << "\n"
+              << models::format_parameter_table(models::count_parameters_by_child(*net, 1))
+              << "\nin detail:\n"
               << models::format_parameter_table(models::count_parameters_by_child(*net, 2));
     return 0;
   }});

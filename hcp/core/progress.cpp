@@ -90,9 +90,9 @@ void ProgressReporter::update(std::int64_t done, const std::vector<Metric>& late
     const bool first = last_print_s_ < 0;
     if (!first && t - last_print_s_ < settings_.plain_interval_s) return;
     *out_ << format(done, t - start_s_, latest_) << "\n" << std::flush;
+    printed_done_ = done;
   }
   last_print_s_ = t;
-  printed_ = true;
 }
 
 void ProgressReporter::finish() {
@@ -101,7 +101,7 @@ void ProgressReporter::finish() {
   const std::string line = format(done_, now() - start_s_, latest_);
   if (terminal_) {
     *out_ << "\r\033[2K" << line << "\n" << std::flush;
-  } else {
+  } else if (printed_done_ != done_) {  // the last plain line may already show the final state
     *out_ << line << "\n" << std::flush;
   }
 }

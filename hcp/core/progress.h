@@ -51,7 +51,7 @@ class ProgressReporter {
   std::int64_t done_ = 0;
   std::vector<Metric> latest_;
   bool finished_ = false;
-  bool printed_ = false;
+  std::int64_t printed_done_ = -1;  ///< `done` of the last complete line printed (plain mode)
 };
 
 /// "1h02m", "4m05s", "12s".

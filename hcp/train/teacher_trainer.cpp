@@ -170,6 +170,7 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
                in.policy.noise_scheduler.num_train_timesteps,
                in.policy.noise_scheduler.beta_schedule, in.device.str());
 
+  if (in.on_start) in.on_start();
   MetricsWriter metrics(in.run.metrics());
   if (start > 0) metrics.restore("step", static_cast<double>(start));
 

@@ -11,6 +11,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
 
 #include "hcp/core/run_dir.h"
@@ -29,6 +30,9 @@ struct TeacherTrainInputs {
   RunDir run;               ///< where metrics.csv and checkpoints/ go
   std::string config_yaml;  ///< resolved config, stored in every checkpoint
   std::filesystem::path resume_from;  ///< checkpoint to continue from; empty = fresh
+  /// Called once the data, model and any checkpoint have loaded, before the first step (the CLI
+  /// writes the run's config.yaml there, so a refused resume leaves the run folder untouched).
+  std::function<void()> on_start;
 };
 
 struct TrainResult {

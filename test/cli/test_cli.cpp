@@ -5,6 +5,7 @@
 
 #include "test/support/run_process.h"
 #include "test/support/temp_dir.h"
+#include "test/support/toy_dataset.h"
 
 namespace fs = std::filesystem;
 using hcp::test::read_text;
@@ -15,12 +16,21 @@ namespace {
 
 const fs::path kRepo = HCP_SOURCE_DIR;
 
-// stderr must be exactly one line "hcp: error: ..." (no stack trace, no abort message).
+// The error is one line "hcp: error: ..." and the last thing on stderr (log lines of the work
+// done before the failure may precede it); no stack trace, no abort message.
 void check_one_line_error(const hcp::test::ProcessResult& r, const std::string& fragment) {
   INFO("stderr: " << r.err);
-  CHECK_THAT(r.err, Catch::StartsWith("hcp: error: "));
-  CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
-  CHECK_THAT(r.err, Catch::Contains(fragment));
+  REQUIRE(!r.err.empty());
+  CHECK(r.err.back() == '\n');
+  const std::string body = r.err.substr(0, r.err.size() - 1);
+  const std::string last = body.substr(body.rfind('\n') == std::string::npos ? 0 : body.rfind('\n') + 1);
+  CHECK_THAT(last, Catch::StartsWith("hcp: error: "));
+  CHECK_THAT(last, Catch::Contains(fragment));
+  size_t errors = 0;
+  for (size_t at = r.err.find("hcp: error:"); at != std::string::npos; at = r.err.find("hcp: error:", at + 1)) ++errors;
+  CHECK(errors == 1);
+  CHECK(r.err.find("frame #") == std::string::npos);
+  CHECK(r.err.find("terminate called") == std::string::npos);
 }
 
 }  // namespace
@@ -154,4 +164,54 @@ TEST_CASE("bad dataset input exits 1 with one line and writes nothing", "[cli][d
   CHECK_FALSE(fs::exists(dir.path() / "out.h5"));
   const auto usage = run_hcp("import d3il demos", dir.path());  // --out is required
   CHECK(usage.exit_code == 2);
+}
+
+TEST_CASE("hcp info model reports Diffusion Policy's exact parameter counts", "[cli][models]") {
+  const auto low = run_hcp("info model experiments/reference/dp_pusht_lowdim.yaml", kRepo);
+  INFO(low.err);
+  REQUIRE(low.exit_code == 0);
+  CHECK_THAT(low.out, Catch::Contains("unet ") && Catch::Contains("65,783,298"));
+  const auto image = run_hcp("info model experiments/reference/dp_pusht_image.yaml", kRepo);
+  REQUIRE(image.exit_code == 0);
+  CHECK_THAT(image.out, Catch::Contains("251,511,938"));        // the UNet
+  CHECK_THAT(image.out, Catch::Contains("11,197,088"));         // the camera encoder
+}
+
+TEST_CASE("hcp info schedule prints the noise schedule as CSV", "[cli][diffusion]") {
+  const auto r = run_hcp("info schedule experiments/teacher_d3il_avoiding.yaml", kRepo);
+  REQUIRE(r.exit_code == 0);
+  CHECK_THAT(r.out, Catch::StartsWith("t,beta,alphas_cumprod,alpha,sigma\n0,"));
+  CHECK(std::count(r.out.begin(), r.out.end(), '\n') == 81);  // header + K = 80 rows
+}
+
+TEST_CASE("hcp train, resume, and a refused resume that changes nothing", "[cli][train]") {
+  TempDir dir;
+  hcp::test::write_two_mode_dataset(dir.path() / "toy.h5");
+  dir.write("toy.yaml", hcp::test::tiny_teacher_yaml(dir.path() / "toy.h5") + "run: {root: runs}\n");
+  const auto trained = run_hcp("train toy.yaml train.steps=10", dir.path());
+  INFO(trained.err);
+  REQUIRE(trained.exit_code == 0);
+  const fs::path run = dir.path() / fs::path(trained.out.substr(0, trained.out.find('\n')));
+  CHECK(fs::exists(run / "teacher.ckpt"));
+  CHECK(fs::exists(run / "checkpoints" / "step_00000010.ckpt"));
+  CHECK_THAT(read_text(run / "metrics.csv"), Catch::StartsWith("step,loss,lr,steps_per_s\n1,"));
+  const std::string config = read_text(run / "config.yaml");
+  CHECK_THAT(config, Catch::Contains("steps: 10"));
+
+  const auto resumed = run_hcp("train --resume '" + run.string() + "' train.steps=15", dir.path());
+  INFO(resumed.err);
+  REQUIRE(resumed.exit_code == 0);
+  CHECK(fs::exists(run / "checkpoints" / "step_00000015.ckpt"));
+  const std::string metrics = read_text(run / "metrics.csv");
+  CHECK(std::count(metrics.begin(), metrics.end(), '\n') == 16);  // header + steps 1..15
+  const std::string config_after = read_text(run / "config.yaml");
+  CHECK_THAT(config_after, Catch::Contains("steps: 15"));
+
+  const auto refused = run_hcp(
+      "train --resume '" + run.string() + "' 'policy.unet.down_dims=[8, 16]' train.steps=20",
+      dir.path());
+  CHECK(refused.exit_code == 1);
+  check_one_line_error(refused, "does not match the model built from the config");
+  CHECK(read_text(run / "config.yaml") == config_after);  // the refused resume wrote nothing
+  CHECK(read_text(run / "metrics.csv") == metrics);
 }
