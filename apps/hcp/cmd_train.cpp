@@ -57,10 +57,8 @@ void add_train_command(CLI::App& root, Commands& commands) {
     }
     const ExperimentSettings& s = experiment.settings;
     const Runtime runtime = apply_runtime(s.runtime);
-    const RunDir run = resume.empty() ? create_run_dir(s.run, s.name) : run_of_checkpoint(resume);
-    log_to_file(run.log());
-    spdlog::info("training '{}' into {} (device {}, {} threads, seed {})", s.name,
-                 run.path.string(), runtime.device.str(), runtime.threads, runtime.seed);
+    spdlog::info("training '{}' (device {}, {} threads, seed {})", s.name, runtime.device.str(),
+                 runtime.threads, runtime.seed);
 
     train::TeacherTrainInputs inputs;
     inputs.dataset = s.dataset;
@@ -68,10 +66,16 @@ void add_train_command(CLI::App& root, Commands& commands) {
     inputs.train = s.train;
     inputs.device = runtime.device;
     inputs.seed = runtime.seed;
-    inputs.run = run;
     inputs.config_yaml = experiment.resolved_yaml();
     inputs.resume_from = resume;
-    inputs.on_start = [&] { write_file_atomic(run.config(), experiment.resolved_yaml()); };
+    RunDir run;
+    inputs.open_run = [&] {
+      run = resume.empty() ? create_run_dir(s.run, s.name) : run_of_checkpoint(resume);
+      write_file_atomic(run.config(), experiment.resolved_yaml());
+      log_to_file(run.log());
+      spdlog::info("run folder {}", run.path.string());
+      return run;
+    };
     const train::TrainResult result = train::train_teacher(inputs);
     spdlog::info("done: {} steps, loss {:.5f}, checkpoint {}", result.steps, result.last_loss,
                  result.checkpoint.string());

@@ -170,12 +170,12 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
                in.policy.noise_scheduler.num_train_timesteps,
                in.policy.noise_scheduler.beta_schedule, in.device.str());
 
-  if (in.on_start) in.on_start();
-  MetricsWriter metrics(in.run.metrics());
+  const RunDir run = in.open_run ? in.open_run() : in.run;
+  MetricsWriter metrics(run.metrics());
   if (start > 0) metrics.restore("step", static_cast<double>(start));
 
   const auto save = [&](std::int64_t step) {
-    const fs::path path = checkpoint_path(in.run, step);
+    const fs::path path = checkpoint_path(run, step);
     CheckpointContents contents;
     contents.model = model.ptr().get();
     contents.ema = ts.use_ema ? ema.ptr().get() : nullptr;
@@ -276,8 +276,8 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
   result.steps = std::max(start, ts.steps);
   if (!result.checkpoint.empty()) {
     // teacher.ckpt: the final checkpoint under a stable name (a hard link, renamed atomically).
-    const fs::path stable = in.run.path / "teacher.ckpt";
-    const fs::path temporary = in.run.path / ".teacher.ckpt.tmp";
+    const fs::path stable = run.path / "teacher.ckpt";
+    const fs::path temporary = run.path / ".teacher.ckpt.tmp";
     std::error_code ec;
     fs::remove(temporary, ec);
     fs::create_hard_link(result.checkpoint, temporary, ec);

@@ -27,12 +27,13 @@ struct TeacherTrainInputs {
   TrainSettings train;
   c10::Device device{c10::kCPU};
   std::uint64_t seed = 0;
-  RunDir run;               ///< where metrics.csv and checkpoints/ go
+  RunDir run;               ///< where metrics.csv and checkpoints/ go (unless open_run is set)
   std::string config_yaml;  ///< resolved config, stored in every checkpoint
   std::filesystem::path resume_from;  ///< checkpoint to continue from; empty = fresh
-  /// Called once the data, model and any checkpoint have loaded, before the first step (the CLI
-  /// writes the run's config.yaml there, so a refused resume leaves the run folder untouched).
-  std::function<void()> on_start;
+  /// Called once the data, model and any checkpoint have loaded, before the first step; returns
+  /// the run folder to write into. The CLI creates (or reopens) the folder and writes config.yaml
+  /// there, so bad input (a missing dataset, a refused resume) leaves no folder and changes none.
+  std::function<RunDir()> open_run;
 };
 
 struct TrainResult {

@@ -214,4 +214,10 @@ TEST_CASE("hcp train, resume, and a refused resume that changes nothing", "[cli]
   check_one_line_error(refused, "does not match the model built from the config");
   CHECK(read_text(run / "config.yaml") == config_after);  // the refused resume wrote nothing
   CHECK(read_text(run / "metrics.csv") == metrics);
+
+  // A missing dataset is one error, and no run folder is created for it.
+  const auto missing = run_hcp("train toy.yaml dataset.path=nope.h5 run.root=other", dir.path());
+  CHECK(missing.exit_code == 1);
+  check_one_line_error(missing, "nope.h5");
+  CHECK_FALSE(fs::exists(dir.path() / "other"));
 }
