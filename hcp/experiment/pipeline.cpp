@@ -39,8 +39,9 @@ PipelineResult run_pipeline(const Experiment& experiment) {
   spdlog::info("system check: 256x256 float32 matmul {:.3f} ms median ({:.1f} GFLOP/s)",
                result.system_check.median_ms, result.system_check.gflops);
   spdlog::info(
-      "the dataset, teacher, switch-time, student and evaluation stages are not implemented yet "
-      "(issues 3-9); this run checked the runtime and wrote {}",
+      "`hcp run` does not chain stages yet (the experiment pipeline is issue 7): use `hcp import` "
+      "and `hcp train` directly; the switch-time, student and evaluation stages come with issues "
+      "5-9. This run checked the runtime and wrote {}",
       result.run.path.string());
   close_log_files();
   return result;

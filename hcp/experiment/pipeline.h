@@ -1,6 +1,7 @@
 // The stage pipeline behind `hcp run`. Today it prepares the run (runtime, run folder, resolved
 // config, log) and runs the system check; the dataset, teacher, switch-time, student and
-// evaluation stages plug in here as their issues land.
+// evaluation stages plug in here with the experiment issue (the teacher already trains through
+// `hcp train`).
 #pragma once
 
 #include "hcp/core/run_dir.h"
