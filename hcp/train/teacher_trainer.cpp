@@ -48,14 +48,6 @@ std::vector<fs::path> run_checkpoints(const fs::path& folder) {
   return files;
 }
 
-void copy_parameters(torch::nn::Module& to, const torch::nn::Module& from) {
-  torch::NoGradGuard no_grad;
-  auto target = to.named_parameters(true);
-  for (const auto& p : from.named_parameters(true)) target[p.key()].copy_(p.value());
-  auto target_buffers = to.named_buffers(true);
-  for (const auto& b : from.named_buffers(true)) target_buffers[b.key()].copy_(b.value());
-}
-
 // Batch k's randomness: one CPU generator and the global torch seed (for augmentations inside
 // modules, e.g. random crops), both derived from (seed, tag, k).
 at::Generator step_generator(std::uint64_t seed, const char* tag, std::int64_t k) {
@@ -124,7 +116,7 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
   seed_torch(derive_seed(in.seed, "train.init"));
   policy::DiffusionModel model(shape, in.policy);
   policy::DiffusionModel ema(shape, in.policy);
-  copy_parameters(*ema, *model);
+  models::copy_module_state(*ema, *model);  // the EMA starts as a copy (DP: deepcopy)
   model->to(in.device);
   ema->to(in.device);
   ema->eval();
