@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "hcp/core/error.h"
+#include "test/support/tensor_checks.h"
 #include "hcp/diffusion/ddim_scheduler.h"
 #include "hcp/diffusion/ddpm_scheduler.h"
 
@@ -17,6 +18,9 @@
 using hcp::diffusion::DdimScheduler;
 using hcp::diffusion::DdpmScheduler;
 using hcp::diffusion::NoiseScheduleSettings;
+
+using hcp::test::max_abs_diff;
+using hcp::test::noised;
 
 namespace {
 
@@ -30,14 +34,6 @@ NoiseScheduleSettings settings(int64_t k = 100, bool clip = true, bool alpha_to_
   return s;
 }
 
-double max_abs_diff(const torch::Tensor& a, const torch::Tensor& b) {
-  return (a.to(torch::kFloat64) - b.to(torch::kFloat64)).abs().max().item<double>();
-}
-
-torch::Tensor forward(double ac, const torch::Tensor& x0, const torch::Tensor& eps) {
-  return std::sqrt(ac) * x0 + std::sqrt(1.0 - ac) * eps;
-}
-
 }  // namespace
 
 TEST_CASE("a DDIM step with eta = 0 and eta = 1 equals the hand computation", "[diffusion][ddim]") {
@@ -48,7 +44,7 @@ TEST_CASE("a DDIM step with eta = 0 and eta = 1 equals the hand computation", "[
   const DdimScheduler ddim(settings(100));
   const int64_t t = 50, n = 10, prev = 40;
   const double ac = ddim.alpha_cumprod(t), ac_prev = ddim.alpha_cumprod(prev);
-  const auto x_t = forward(ac, x0, eps_true);
+  const auto x_t = noised(ac, x0, eps_true);
   // A model output that is not the true noise, so that x0_hat differs from x0 (still unclipped).
   const auto eps = eps_true + 0.01 * noise.flip(1);
   const auto x0_hat = (x_t - std::sqrt(1 - ac) * eps) / std::sqrt(ac);
@@ -93,7 +89,7 @@ TEST_CASE("set_alpha_to_one decides the last DDIM step", "[diffusion][ddim]") {
   const double ac0 = one.alpha_cumprod(0);
   CHECK(one.final_alpha_cumprod() == 1.0);
   CHECK(first.final_alpha_cumprod() == ac0);
-  const auto x_0 = forward(ac0, x0, eps);
+  const auto x_0 = noised(ac0, x0, eps);
   const auto x0_hat = (x_0 - std::sqrt(1 - ac0) * eps) / std::sqrt(ac0);
   // t = 0, prev_t = -10 < 0: ac_prev = 1 gives x0_hat itself; ac_prev = ac_0 re-noises to x_0.
   const auto to_one = one.step(eps, 0, x_0, 10, 0.0);
@@ -104,8 +100,8 @@ TEST_CASE("set_alpha_to_one decides the last DDIM step", "[diffusion][ddim]") {
   CHECK(max_abs_diff(to_one, to_first) > 1e-3);
   // Without it the last step goes from ac_0 to ac_0: the identity, up to clipping of x0_hat.
   CHECK(max_abs_diff(to_first, x_0) < 1e-12);
-  const auto x_far = forward(ac0, torch::full_like(x0, 2.0), eps);  // x0_hat = 2, clipped to 1
-  CHECK(max_abs_diff(first.step(eps, 0, x_far, 10, 0.0), forward(ac0, torch::ones_like(x0), eps)) <
+  const auto x_far = noised(ac0, torch::full_like(x0, 2.0), eps);  // x0_hat = 2, clipped to 1
+  CHECK(max_abs_diff(first.step(eps, 0, x_far, 10, 0.0), noised(ac0, torch::ones_like(x0), eps)) <
         1e-12);
   // Either way the last step has zero DDIM variance, so eta changes nothing there.
   CHECK(one.variance(0, 10) == 0.0);
@@ -121,11 +117,11 @@ TEST_CASE("DDIM clip_sample clips x0_hat but keeps the model's eps", "[diffusion
   const DdimScheduler clipped(settings(100, true));
   const DdimScheduler unclipped(settings(100, false));
   const double ac = clipped.alpha_cumprod(t), ac_prev = clipped.alpha_cumprod(20);
-  const auto x_t = forward(ac, x0, eps);
+  const auto x_t = noised(ac, x0, eps);
   const auto a = clipped.step(eps, t, x_t, n, 0.0);
   const auto b = unclipped.step(eps, t, x_t, n, 0.0);
   CHECK(max_abs_diff(a, -std::sqrt(ac_prev) + std::sqrt(1 - ac_prev) * eps) < 1e-12);
-  CHECK(max_abs_diff(b, forward(ac_prev, x0, eps)) < 1e-12);
+  CHECK(max_abs_diff(b, noised(ac_prev, x0, eps)) < 1e-12);
   // ddim_step_between never clips (it must stay on the ODE trajectory).
   CHECK(max_abs_diff(clipped.ddim_step_between(eps, t, 20, x_t), b) < 1e-12);
 }
@@ -141,12 +137,12 @@ TEST_CASE("ddim_step_between is exact for a constant-eps trajectory", "[diffusio
       for (const auto& [t, s] :
            {std::pair<int64_t, int64_t>{k - 1, 0}, {70, 20}, {31, 30}, {k - 1, k / 2}}) {
         INFO("t = " << t << ", s = " << s);
-        const auto x_t = forward(ddim.alpha_cumprod(t), x0, eps);
+        const auto x_t = noised(ddim.alpha_cumprod(t), x0, eps);
         const auto x_s = ddim.ddim_step_between(eps, t, s, x_t);
-        CHECK(max_abs_diff(x_s, forward(ddim.alpha_cumprod(s), x0, eps)) < 1e-9);
+        CHECK(max_abs_diff(x_s, noised(ddim.alpha_cumprod(s), x0, eps)) < 1e-9);
       }
       // Composition: t -> u -> s equals t -> s (the ODE flow property).
-      const auto x_t = forward(ddim.alpha_cumprod(60), x0, eps);
+      const auto x_t = noised(ddim.alpha_cumprod(60), x0, eps);
       const auto via =
           ddim.ddim_step_between(eps, 35, 10, ddim.ddim_step_between(eps, 60, 35, x_t));
       CHECK(max_abs_diff(via, ddim.ddim_step_between(eps, 60, 10, x_t)) < 1e-12);
@@ -154,10 +150,10 @@ TEST_CASE("ddim_step_between is exact for a constant-eps trajectory", "[diffusio
   }
   // float32 (away from the top cosine step, where 1/sqrt(ac) ~ 2000 amplifies float32 rounding).
   const DdimScheduler ddim(settings(100));
-  const auto x_t = forward(ddim.alpha_cumprod(70), x0, eps).to(torch::kFloat32);
+  const auto x_t = noised(ddim.alpha_cumprod(70), x0, eps).to(torch::kFloat32);
   const auto x_s = ddim.ddim_step_between(eps.to(torch::kFloat32), 70, 20, x_t);
   CHECK(x_s.scalar_type() == torch::kFloat32);
-  CHECK(max_abs_diff(x_s, forward(ddim.alpha_cumprod(20), x0, eps)) < 1e-5);
+  CHECK(max_abs_diff(x_s, noised(ddim.alpha_cumprod(20), x0, eps)) < 1e-5);
   // s == t is the identity; s > t and out-of-range timesteps are errors.
   CHECK(torch::equal(ddim.ddim_step_between(eps.to(torch::kFloat32), 70, 70, x_t), x_t));
   CHECK_THROWS_AS(ddim.ddim_step_between(eps, 20, 70, x_t), hcp::Error);
@@ -172,7 +168,7 @@ TEST_CASE("a full DDIM chain with the true eps recovers x0", "[diffusion][ddim]"
   const DdimScheduler ddim(settings(100));
   for (int64_t n : {10, 50, 100}) {
     const auto steps = ddim.inference_timesteps(n);
-    auto x = forward(ddim.alpha_cumprod(steps.front()), x0, eps);
+    auto x = noised(ddim.alpha_cumprod(steps.front()), x0, eps);
     for (int64_t t : steps) x = ddim.step(eps, t, x, n, 0.0);
     CHECK(max_abs_diff(x, x0) < 1e-9);
   }

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "hcp/core/error.h"
+#include "test/support/tensor_checks.h"
 #include "hcp/diffusion/ddpm_scheduler.h"
 
 // Catch comes last: Debian's LibTorch includes glog, whose CHECK macro would otherwise replace
@@ -16,6 +17,9 @@
 using hcp::diffusion::DdpmScheduler;
 using hcp::diffusion::NoiseScheduleSettings;
 
+using hcp::test::max_abs_diff;
+using hcp::test::noised;
+
 namespace {
 
 NoiseScheduleSettings cosine(int64_t k = 100, bool clip = true) {
@@ -23,15 +27,6 @@ NoiseScheduleSettings cosine(int64_t k = 100, bool clip = true) {
   s.num_train_timesteps = k;
   s.clip_sample = clip;
   return s;
-}
-
-double max_abs_diff(const torch::Tensor& a, const torch::Tensor& b) {
-  return (a.to(torch::kFloat64) - b.to(torch::kFloat64)).abs().max().item<double>();
-}
-
-// x_t = sqrt(ac) x0 + sqrt(1 - ac) eps, in float64.
-torch::Tensor forward(double ac, const torch::Tensor& x0, const torch::Tensor& eps) {
-  return std::sqrt(ac) * x0 + std::sqrt(1.0 - ac) * eps;
 }
 
 }  // namespace
@@ -86,7 +81,7 @@ TEST_CASE("add_noise applies sqrt(ac_t) and sqrt(1 - ac_t) per sample", "[diffus
   CHECK(x_t.scalar_type() == torch::kFloat32);
   for (int64_t b = 0; b < 3; ++b) {
     const double ac = ddpm.alpha_cumprod(t[b].item<int64_t>());
-    const auto expected = forward(ac, x0[b].to(torch::kFloat64), noise[b].to(torch::kFloat64));
+    const auto expected = noised(ac, x0[b].to(torch::kFloat64), noise[b].to(torch::kFloat64));
     CHECK(max_abs_diff(x_t[b], expected) < 1e-6);
   }
   CHECK_THROWS_AS(ddpm.add_noise(x0, noise, torch::tensor({0, 1, 100})), hcp::Error);
@@ -121,7 +116,7 @@ TEST_CASE("one DDPM step equals the hand computation (N = 100 and N = 10)", "[di
       REQUIRE(ddpm.prev_timestep(t, n) == prev);
       const double ac = ddpm.alpha_cumprod(t), ac_prev = ddpm.alpha_cumprod(prev);
       const double alpha = ac / ac_prev, beta = 1 - alpha;
-      const auto x_t = forward(ac, x0, eps);
+      const auto x_t = noised(ac, x0, eps);
       // x0_hat is inside [-1, 1], so clipping is inactive and the posterior mean equals Ho et
       // al.'s Eq. 11 form (1 / sqrt(alpha_t)) (x_t - beta_t / sqrt(1 - ac_t) eps) of the strided
       // chain; the variance is beta tilde.
@@ -152,7 +147,7 @@ TEST_CASE("clip_sample clips x0_hat to [-1, 1] before the posterior mean", "[dif
   const double ac = clipped.alpha_cumprod(t), ac_prev = clipped.alpha_cumprod(prev);
   const double beta = 1 - ac / ac_prev;
   const double std_dev = std::sqrt((1 - ac_prev) / (1 - ac) * beta);
-  const auto x_t = forward(ac, x0, eps);
+  const auto x_t = noised(ac, x0, eps);
   const auto posterior = [&](const torch::Tensor& x0_hat) {
     return std::sqrt(ac_prev) * beta / (1 - ac) * x0_hat +
            std::sqrt(ac / ac_prev) * (1 - ac_prev) / (1 - ac) * x_t + std_dev * noise;

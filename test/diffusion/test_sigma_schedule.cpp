@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "hcp/core/error.h"
+#include "test/support/tensor_checks.h"
 #include "hcp/diffusion/ddpm_scheduler.h"
 #include "hcp/diffusion/sigma_schedule.h"
 #include "test/diffusion/reference_schedules.h"
@@ -19,6 +20,9 @@ using hcp::diffusion::DdpmScheduler;
 using hcp::diffusion::NoiseScheduleSettings;
 using hcp::diffusion::SigmaSchedule;
 
+using hcp::test::max_abs_diff;
+using hcp::test::noised;
+
 namespace {
 
 DdpmScheduler scheduler(const std::string& schedule, int64_t k) {
@@ -26,10 +30,6 @@ DdpmScheduler scheduler(const std::string& schedule, int64_t k) {
   s.beta_schedule = schedule;
   s.num_train_timesteps = k;
   return DdpmScheduler(s);
-}
-
-double max_abs_diff(const torch::Tensor& a, const torch::Tensor& b) {
-  return (a.to(torch::kFloat64) - b.to(torch::kFloat64)).abs().max().item<double>();
 }
 
 }  // namespace
