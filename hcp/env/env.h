@@ -1,0 +1,120 @@
+// The task side's interfaces (STYLE.md §2): an Env simulates one episode at a time, an Expert
+// drives it to produce demonstrations, a ModeLabeller names the solution family of an episode.
+// Methods (policies, samplers, trainers) never see these; the rollout runner (hcp/eval) and the
+// data collection commands connect the two sides.
+//
+// No torch and no OpenCV here: observations are flat float arrays with a shape, images are
+// plain RGB buffers. Every concrete env lives in envs/<name>/ and is registered in
+// envs/env_registry.cpp.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace hcp::env {
+
+/// One observation key: row-major values of `shape`. Low-dim keys have shape [D]; images have
+/// shape [C, H, W] with values in [0, 1] (the Policy contract, DESIGN §3).
+struct ObsArray {
+  std::vector<std::int64_t> shape;
+  std::vector<float> data;
+};
+
+/// One observation of every key the env provides.
+using Observation = std::map<std::string, ObsArray>;
+
+/// Shape and bounds of an observation key or of the action.
+struct ArraySpec {
+  std::string name;
+  std::vector<std::int64_t> shape;
+  std::vector<double> low;   ///< per element; empty when unbounded
+  std::vector<double> high;  ///< per element; empty when unbounded
+};
+
+struct StepResult {
+  Observation obs;
+  double reward = 0.0;
+  bool done = false;     ///< the episode is over (success, failure or the step limit)
+  bool success = false;  ///< the task was solved on this step
+  std::map<std::string, double> info;  ///< env-specific facts, e.g. "collision" = 1
+};
+
+/// A top-down RGB image, row-major [height, width, 3].
+struct Image {
+  int width = 0;
+  int height = 0;
+  std::vector<std::uint8_t> rgb;
+};
+
+/// A point in the env's world coordinates (metres for Avoiding, pixels for Push-T).
+struct Point2 {
+  double x = 0.0;
+  double y = 0.0;
+};
+using Path2 = std::vector<Point2>;
+
+class Env {
+ public:
+  virtual ~Env() = default;
+
+  virtual std::string name() const = 0;
+  virtual std::vector<ArraySpec> observation_spec() const = 0;
+  virtual ArraySpec action_spec() const = 0;
+  /// Step limit of one episode.
+  virtual int max_steps() const = 0;
+
+  /// Starts a new episode. The same seed and the same actions give the identical trajectory.
+  virtual Observation reset(std::uint64_t seed) = 0;
+  /// Starts a new episode in the state that `initial` describes (e.g. the first observation of a
+  /// recorded episode, to replay its actions). Envs that cannot be put into such a state return
+  /// nullopt (the default).
+  virtual std::optional<Observation> reset_to(std::uint64_t seed, const Observation& initial) {
+    (void)seed;
+    (void)initial;
+    return std::nullopt;
+  }
+  /// Applies one action (action_spec().shape elements). Calling step() after done is an error.
+  virtual StepResult step(const std::vector<float>& action) = 0;
+
+  /// The current state seen from above, with the path travelled so far.
+  virtual Image render() const = 0;
+  /// The path of the episode so far (the point figures draw, e.g. the end effector).
+  virtual Path2 trace() const = 0;
+  /// The empty scene with `paths` drawn over it, path i in the colour of `groups[i]` (e.g. its
+  /// mode; -1 = grey). Used for the figure of all rollouts of an evaluation.
+  virtual Image render_paths(const std::vector<Path2>& paths, const std::vector<int>& groups,
+                             int size_px) const = 0;
+};
+
+/// A scripted demonstrator. It acts on the observations the env returns, like a policy.
+class Expert {
+ public:
+  virtual ~Expert() = default;
+  /// Prepares a new episode; `mode` asks for a solution family (nullopt = drawn from the seed).
+  virtual void reset(std::uint64_t seed, std::optional<int> mode) = 0;
+  /// The action for the current observation.
+  virtual std::vector<float> act(const Observation& obs) = 0;
+  /// The mode chosen by the last reset().
+  virtual int mode() const = 0;
+};
+
+/// The solution family of an episode, from its observations.
+struct ModeLabel {
+  int mode = -1;                 ///< 0..num_modes()-1, or -1 when the episode has none
+  std::vector<int> choices;      ///< the per-decision choices the mode is made of
+  std::string name;              ///< human-readable, e.g. "R1-L R2-mid R3-2"
+};
+
+class ModeLabeller {
+ public:
+  virtual ~ModeLabeller() = default;
+  virtual int num_modes() const = 0;
+  /// `observations[k]` is the observation before step k (and the final one last).
+  virtual ModeLabel label(const std::vector<Observation>& observations) const = 0;
+};
+
+}  // namespace hcp::env
