@@ -1,0 +1,43 @@
+#include "hcp/eval/rollout_figures.h"
+
+#include <string>
+
+#include "hcp/env/image_io.h"
+
+namespace hcp::eval {
+
+env::Image rollout_figure(const env::Env& env, const RolloutResult& result, int size_px) {
+  std::vector<env::Path2> paths;
+  std::vector<int> groups;
+  // Failures first, so that the coloured successes are drawn on top of them.
+  for (const bool success : {false, true}) {
+    for (const EpisodeRecord& e : result.episodes) {
+      if (e.success != success) continue;
+      paths.push_back(e.trace);
+      groups.push_back(success ? e.mode.mode : -1);
+    }
+  }
+  return env.render_paths(paths, groups, size_px);
+}
+
+void write_rollout_figure(const std::filesystem::path& path, const env::Env& env,
+                          const RolloutResult& result, int size_px) {
+  env::write_png(path, rollout_figure(env, result, size_px));
+}
+
+std::vector<std::filesystem::path> write_rollout_videos(const std::filesystem::path& folder,
+                                                        const RolloutResult& result, double fps) {
+  std::vector<std::filesystem::path> written;
+  for (const EpisodeRecord& e : result.episodes) {
+    if (e.frames.empty()) continue;
+    std::filesystem::create_directories(folder);
+    const auto path = folder / ("episode_" + std::to_string(e.index) + ".mp4");
+    env::Mp4Writer video(path, fps);
+    for (const env::Image& frame : e.frames) video.write(frame);
+    video.close();
+    written.push_back(path);
+  }
+  return written;
+}
+
+}  // namespace hcp::eval

@@ -1,0 +1,198 @@
+#include "hcp/eval/rollout_runner.h"
+
+#include <ATen/CPUGeneratorImpl.h>
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <chrono>
+#include <string>
+
+#include "hcp/core/error.h"
+#include "hcp/core/runtime.h"
+#include "hcp/core/seeding.h"
+#include "hcp/eval/obs_history.h"
+#include "hcp/eval/worker_pool.h"
+#include "hcp/policy/policy.h"
+
+namespace hcp::eval {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// One env and the episode it is running.
+struct Slot {
+  std::unique_ptr<env::Env> env;
+  ObsHistory history;
+  EpisodeRecord record;
+  bool active = false;  ///< running an episode
+  bool ended = false;   ///< its episode ended during the last chunk
+  bool video = false;   ///< keep frames of this episode
+  Clock::time_point started;
+};
+
+// The low-dim keys of an observation (what records keep).
+env::Observation low_dim(const env::Observation& obs) {
+  env::Observation kept;
+  for (const auto& [key, array] : obs) {
+    if (array.shape.size() == 1) kept.emplace(key, array);
+  }
+  return kept;
+}
+
+std::int64_t element_count(const std::vector<std::int64_t>& shape) {
+  std::int64_t n = 1;
+  for (const std::int64_t d : shape) n *= d;
+  return n;
+}
+
+// obs[key] [B, To, shape...] float from the histories of the active slots (in slot order).
+policy::ObsBatch stack_history(const std::vector<Slot*>& slots, int n_obs_steps) {
+  policy::ObsBatch batch;
+  const env::Observation& reference = slots.front()->history.at(0);
+  const auto B = static_cast<std::int64_t>(slots.size());
+  for (const auto& [key, array] : reference) {
+    std::vector<std::int64_t> sizes{B, n_obs_steps};
+    sizes.insert(sizes.end(), array.shape.begin(), array.shape.end());
+    torch::Tensor tensor = torch::empty(sizes, torch::kFloat32);
+    const std::int64_t per_step = element_count(array.shape);
+    float* out = tensor.data_ptr<float>();
+    for (std::int64_t b = 0; b < B; ++b) {
+      for (int k = 0; k < n_obs_steps; ++k) {
+        const env::ObsArray& step = slots[b]->history.at(k).at(key);
+        HCP_CHECK(static_cast<std::int64_t>(step.data.size()) == per_step,
+                  "observation '" << key << "' changed size within a rollout");
+        std::copy(step.data.begin(), step.data.end(), out + (b * n_obs_steps + k) * per_step);
+      }
+    }
+    batch.emplace(key, tensor);
+  }
+  return batch;
+}
+
+}  // namespace
+
+RolloutResult run_rollouts(const RolloutTask& task, policy::Policy& policy,
+                           const PolicyChunking& chunking, const RolloutSettings& settings) {
+  if (!task.make_env) throw Error("rollouts: no env factory given");
+  if (chunking.n_obs_steps < 1 || chunking.n_action_steps < 1) {
+    throw Error("rollouts: n_obs_steps and n_action_steps must be >= 1");
+  }
+  torch::NoGradGuard no_grad;
+  const Clock::time_point run_start = Clock::now();
+  const int num_slots = std::min(settings.num_envs, settings.episodes);
+  const int threads = settings.threads > 0 ? settings.threads
+                                           : std::min(num_slots, available_cores());
+  WorkerPool pool(threads);
+  at::Generator generator =
+      at::detail::createCPUGenerator(derive_seed(settings.seed, "policy.noise"));
+
+  std::vector<Slot> slots(static_cast<std::size_t>(num_slots));
+  for (Slot& slot : slots) {
+    slot.env = task.make_env();
+    if (!slot.env) throw Error("rollouts: the env factory returned nothing");
+    slot.history = ObsHistory(chunking.n_obs_steps);
+  }
+  const int env_limit = slots.front().env->max_steps();
+  const int step_limit = settings.max_steps > 0 ? std::min(settings.max_steps, env_limit) : env_limit;
+
+  RolloutResult result;
+  result.episodes.resize(static_cast<std::size_t>(settings.episodes));
+  int next_episode = 0;
+  int finished = 0;
+
+  auto start_episode = [&](Slot& slot) {
+    slot.record = EpisodeRecord{};
+    slot.record.index = next_episode++;
+    slot.record.seed = derive_seed(settings.seed, "episode." + std::to_string(slot.record.index));
+    slot.video = std::find(settings.video_episodes.begin(), settings.video_episodes.end(),
+                           slot.record.index) != settings.video_episodes.end();
+    slot.started = Clock::now();
+    const env::Observation first = slot.env->reset(slot.record.seed);
+    slot.history.reset(first);
+    slot.record.observations.push_back(low_dim(first));
+    if (slot.video) slot.record.frames.push_back(slot.env->render());
+    slot.active = true;
+    slot.ended = false;
+  };
+  for (Slot& slot : slots) start_episode(slot);
+
+  // Executes up to Ta actions of `chunk` ([Ta', Da] floats) in one slot's env.
+  auto execute = [&](Slot& slot, const float* chunk, std::int64_t chunk_steps, std::int64_t dim) {
+    EpisodeRecord& rec = slot.record;
+    const std::int64_t steps = std::min<std::int64_t>(chunk_steps, chunking.n_action_steps);
+    for (std::int64_t k = 0; k < steps; ++k) {
+      std::vector<float> action(chunk + k * dim, chunk + (k + 1) * dim);
+      env::StepResult step = slot.env->step(action);
+      rec.actions.push_back(std::move(action));
+      rec.steps += 1;
+      rec.reward += step.reward;
+      rec.observations.push_back(low_dim(step.obs));
+      slot.history.push(step.obs);
+      if (slot.video) rec.frames.push_back(slot.env->render());
+      if (step.done || rec.steps >= step_limit) {
+        rec.success = step.success;
+        rec.timed_out = !step.done;
+        rec.last_info = std::move(step.info);
+        slot.ended = true;
+        break;
+      }
+    }
+    if (slot.ended) {
+      rec.trace = slot.env->trace();
+      if (task.labeller != nullptr) rec.mode = task.labeller->label(rec.observations);
+      rec.wall_s = seconds_since(slot.started);
+    }
+  };
+
+  for (;;) {
+    std::vector<Slot*> active;
+    for (Slot& slot : slots) {
+      if (slot.active) active.push_back(&slot);
+    }
+    if (active.empty()) break;
+
+    const policy::ObsBatch batch = stack_history(active, chunking.n_obs_steps);
+    const Clock::time_point call_start = Clock::now();
+    const policy::PolicyOutput out = policy.predict_action(batch, generator);
+    const torch::Tensor actions = out.action.to(torch::kCPU, torch::kFloat32).contiguous();
+    const double latency_ms = 1000.0 * seconds_since(call_start);
+    const auto B = static_cast<std::int64_t>(active.size());
+    if (actions.dim() != 3 || actions.size(0) != B) {
+      throw Error("rollouts: the policy returned actions of shape " +
+                  std::to_string(actions.dim()) + "-d for a batch of " + std::to_string(B) +
+                  " (expected [B, Ta, Da])");
+    }
+    result.call_latency_ms.push_back(latency_ms);
+    result.call_batch.push_back(static_cast<int>(B));
+    const std::int64_t chunk_steps = actions.size(1);
+    const std::int64_t dim = actions.size(2);
+    const float* data = actions.data_ptr<float>();
+    for (Slot* slot : active) {
+      slot->record.call_latency_ms.push_back(latency_ms);
+      slot->record.policy_calls += 1;
+      slot->record.nfe += out.nfe;
+    }
+    pool.parallel_for(active.size(), [&](std::size_t b) {
+      execute(*active[b], data + static_cast<std::int64_t>(b) * chunk_steps * dim, chunk_steps,
+              dim);
+    });
+
+    for (Slot* slot : active) {
+      if (!slot->ended) continue;
+      const int index = slot->record.index;
+      result.episodes[static_cast<std::size_t>(index)] = std::move(slot->record);
+      slot->active = false;
+      ++finished;
+      if (task.on_episode) task.on_episode(finished, settings.episodes);
+      if (next_episode < settings.episodes) start_episode(*slot);
+    }
+  }
+  result.wall_s = seconds_since(run_start);
+  return result;
+}
+
+}  // namespace hcp::eval

@@ -1,0 +1,94 @@
+#include "hcp/eval/worker_pool.h"
+
+namespace hcp::eval {
+
+WorkerPool::WorkerPool(int threads) {
+  for (int i = 1; i < threads; ++i) workers_.emplace_back([this] { work(); });
+}
+
+WorkerPool::~WorkerPool() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  start_.notify_all();
+  for (auto& w : workers_) w.join();
+}
+
+// Takes items until none are left; records the first exception.
+void WorkerPool::run_items() {
+  for (;;) {
+    std::size_t i = 0;
+    const std::function<void(std::size_t)>* fn = nullptr;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (next_ >= n_) return;
+      i = next_++;
+      fn = fn_;
+    }
+    try {
+      (*fn)(i);
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!error_) error_ = std::current_exception();
+    }
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (++finished_ == n_) done_.notify_all();
+  }
+}
+
+void WorkerPool::work() {
+  std::size_t seen = 0;
+  for (;;) {
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      start_.wait(lock, [&] { return stop_ || generation_ != seen; });
+      if (stop_) return;
+      seen = generation_;
+      ++busy_;
+    }
+    run_items();
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (--busy_ == 0) done_.notify_all();
+  }
+}
+
+void WorkerPool::parallel_for(std::size_t n, const std::function<void(std::size_t)>& fn) {
+  if (n == 0) return;
+  if (workers_.empty() || n == 1) {
+    std::exception_ptr first;
+    for (std::size_t i = 0; i < n; ++i) {
+      try {
+        fn(i);
+      } catch (...) {
+        if (!first) first = std::current_exception();
+      }
+    }
+    if (first) std::rethrow_exception(first);
+    return;
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    fn_ = &fn;
+    n_ = n;
+    next_ = 0;
+    finished_ = 0;
+    error_ = nullptr;
+    ++generation_;
+  }
+  start_.notify_all();
+  run_items();  // the calling thread works too
+  std::unique_lock<std::mutex> lock(mutex_);
+  // Wait for every item and for every worker to have left run_items(), so that fn_ can be
+  // replaced safely by the next call.
+  done_.wait(lock, [&] { return finished_ == n_ && busy_ == 0; });
+  fn_ = nullptr;
+  n_ = 0;
+  if (error_) {
+    std::exception_ptr e = error_;
+    error_ = nullptr;
+    std::rethrow_exception(e);
+  }
+}
+
+}  // namespace hcp::eval

@@ -1,0 +1,48 @@
+// A fixed set of worker threads that run one parallel-for at a time (the envs of a rollout are
+// stepped side by side). Threads are started once, not per call: a decision of the policy is
+// followed by Ta env steps per env, often only microseconds of work each.
+#pragma once
+
+#include <condition_variable>
+#include <cstddef>
+#include <exception>
+#include <functional>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+namespace hcp::eval {
+
+class WorkerPool {
+ public:
+  /// `threads` <= 1 runs everything on the calling thread.
+  explicit WorkerPool(int threads);
+  ~WorkerPool();
+  WorkerPool(const WorkerPool&) = delete;
+  WorkerPool& operator=(const WorkerPool&) = delete;
+
+  /// Calls fn(i) for i in [0, n) across the workers and waits for all of them. The first
+  /// exception thrown by any fn is rethrown here (the other items still run to completion).
+  void parallel_for(std::size_t n, const std::function<void(std::size_t)>& fn);
+
+  int threads() const { return static_cast<int>(workers_.size()) + 1; }
+
+ private:
+  void work();
+  void run_items();
+
+  std::vector<std::thread> workers_;
+  std::mutex mutex_;
+  std::condition_variable start_;
+  std::condition_variable done_;
+  const std::function<void(std::size_t)>* fn_ = nullptr;
+  std::size_t n_ = 0;
+  std::size_t next_ = 0;
+  std::size_t finished_ = 0;
+  std::size_t generation_ = 0;
+  std::size_t busy_ = 0;
+  bool stop_ = false;
+  std::exception_ptr error_;
+};
+
+}  // namespace hcp::eval
