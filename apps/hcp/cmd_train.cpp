@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "command.h"
+#include "training_run.h"
 #include "hcp/core/atomic_file.h"
 #include "hcp/core/error.h"
 #include "hcp/core/logging.h"
@@ -16,15 +17,6 @@
 namespace fs = std::filesystem;
 
 namespace hcp::cli {
-namespace {
-
-// The run folder a checkpoint belongs to: RUN/checkpoints/step_N.ckpt or RUN/teacher.ckpt.
-RunDir run_of_checkpoint(const fs::path& checkpoint) {
-  const fs::path parent = fs::absolute(checkpoint).parent_path();
-  return RunDir{parent.filename() == "checkpoints" ? parent.parent_path() : parent};
-}
-
-}  // namespace
 
 void add_train_command(CLI::App& root, Commands& commands) {
   struct Args {
@@ -41,20 +33,7 @@ void add_train_command(CLI::App& root, Commands& commands) {
   commands.push_back({app, [args] {
     fs::path resume;
     if (!args->resume.empty()) resume = train::find_checkpoint(args->resume);
-    const bool file_given =
-        std::any_of(args->experiment.positional.begin(), args->experiment.positional.end(),
-                    [](const std::string& a) { return !is_override(a); });
-    Experiment experiment;
-    if (!file_given && !resume.empty()) {
-      for (const auto& a : args->experiment.positional) args->experiment.overrides.push_back(a);
-      const train::Checkpoint checkpoint = train::Checkpoint::open(resume);
-      experiment = load_experiment_text(checkpoint.info().config_yaml,
-                                        resume.string() + " (stored config)",
-                                        args->experiment.overrides);
-    } else {
-      resolve_experiment_args(args->experiment, /*file_optional=*/false);
-      experiment = load_experiment(args->experiment.file, args->experiment.overrides);
-    }
+    const Experiment experiment = load_training_experiment(args->experiment, resume);
     const ExperimentSettings& s = experiment.settings;
     const Runtime runtime = apply_runtime(s.runtime);
     spdlog::info("training '{}' (device {}, {} threads, seed {})", s.name, runtime.device.str(),
@@ -69,13 +48,7 @@ void add_train_command(CLI::App& root, Commands& commands) {
     inputs.config_yaml = experiment.resolved_yaml();
     inputs.resume_from = resume;
     RunDir run;
-    inputs.open_run = [&] {
-      run = resume.empty() ? create_run_dir(s.run, s.name) : run_of_checkpoint(resume);
-      write_file_atomic(run.config(), experiment.resolved_yaml());
-      log_to_file(run.log());
-      spdlog::info("run folder {}", run.path.string());
-      return run;
-    };
+    inputs.open_run = [&] { return run = open_training_run(experiment, resume); };
     const train::TrainResult result = train::train_teacher(inputs);
     spdlog::info("done: {} steps, loss {:.5f}, checkpoint {}", result.steps, result.last_loss,
                  result.checkpoint.string());

@@ -5,13 +5,10 @@
 
 #include "hcp/core/error.h"
 #include "hcp/policy/obs_preprocess.h"
+#include "hcp/policy/sampler.h"
 
 namespace hcp::policy {
 namespace {
-
-torch::Tensor cpu_randn(at::IntArrayRef shape, at::Generator& generator, c10::Device device) {
-  return torch::randn(shape, generator, torch::kFloat32).to(device);
-}
 
 ObsBatch to_device(const ObsBatch& obs, c10::Device device) {
   ObsBatch out;
@@ -19,13 +16,26 @@ ObsBatch to_device(const ObsBatch& obs, c10::Device device) {
   return out;
 }
 
-std::int64_t inference_steps(const SamplerSettings& sampler, const diffusion::NoiseScheduleSettings& s) {
-  return sampler.num_inference_steps > 0 ? sampler.num_inference_steps : s.num_train_timesteps;
-}
-
 }  // namespace
 
 at::Generator make_generator(std::uint64_t seed) { return at::detail::createCPUGenerator(seed); }
+
+ObsBatch prepare_obs(const ObsBatch& obs, const PolicyShape& shape,
+                     const DiffusionPolicySettings& settings, const data::Normalizer& normalizer,
+                     c10::Device device) {
+  check_obs(obs, shape, settings.n_obs_steps);
+  return normalize_obs(to_device(to_policy_obs(obs, shape), device), normalizer);
+}
+
+PolicyOutput make_policy_output(const torch::Tensor& x0, const data::Normalizer& normalizer,
+                                const DiffusionPolicySettings& settings, int nfe) {
+  PolicyOutput out;
+  out.action_pred = normalizer.unnormalize(data::Normalizer::kActionKey, x0);
+  const std::int64_t start = settings.n_obs_steps - 1;
+  out.action = out.action_pred.slice(1, start, start + settings.n_action_steps);
+  out.nfe = nfe;
+  return out;
+}
 
 DiffusionPolicy::DiffusionPolicy(DiffusionModel model, data::Normalizer normalizer,
                                  DiffusionPolicySettings settings, SamplerSettings sampler,
@@ -38,7 +48,11 @@ DiffusionPolicy::DiffusionPolicy(DiffusionModel model, data::Normalizer normaliz
       ddpm_(settings_.noise_scheduler),
       ddim_(settings_.noise_scheduler) {
   const std::int64_t K = settings_.noise_scheduler.num_train_timesteps;
-  if (inference_steps(sampler_, settings_.noise_scheduler) > K) {
+  if (sampler_.type != "ddpm" && sampler_.type != "ddim") {
+    throw ConfigError("sampler.type: the diffusion teacher samples with ddpm or ddim, not '" +
+                      sampler_.type + "' (HybridPolicy runs the HCP samplers)");
+  }
+  if (resolved_inference_steps(sampler_, settings_.noise_scheduler) > K) {
     throw ConfigError("sampler.num_inference_steps: " +
                       std::to_string(sampler_.num_inference_steps) + " exceeds the " +
                       std::to_string(K) + " training steps of the noise scheduler");
@@ -48,32 +62,20 @@ DiffusionPolicy::DiffusionPolicy(DiffusionModel model, data::Normalizer normaliz
 }
 
 int DiffusionPolicy::nfe() const {
-  return static_cast<int>(inference_steps(sampler_, settings_.noise_scheduler));
+  return static_cast<int>(resolved_inference_steps(sampler_, settings_.noise_scheduler));
 }
 
 PolicyOutput DiffusionPolicy::predict_action(const ObsBatch& obs, at::Generator& generator) {
   torch::NoGradGuard no_grad;
   const PolicyShape& shape = model_->shape();
-  check_obs(obs, shape, settings_.n_obs_steps);
-  const ObsBatch normalized = normalize_obs(to_device(to_policy_obs(obs, shape), device_), normalizer_);
+  const ObsBatch normalized = prepare_obs(obs, shape, settings_, normalizer_, device_);
   const std::int64_t B = obs.begin()->second.size(0);
   const torch::Tensor cond = model_->encode(normalized);  // once per action sequence
 
-  const std::int64_t N = inference_steps(sampler_, settings_.noise_scheduler);
+  TeacherChain chain{model_, &ddpm_, &ddim_, nfe(), sampler_.type == "ddim", sampler_.eta};
   torch::Tensor x = cpu_randn({B, settings_.horizon, shape.action_dim}, generator, device_);
-  for (const std::int64_t t : ddpm_.inference_timesteps(N)) {
-    const torch::Tensor timestep = torch::full({B}, t, torch::TensorOptions().dtype(torch::kInt64).device(device_));
-    const torch::Tensor eps = model_->predict_eps(x, timestep, cond);
-    const torch::Tensor noise = cpu_randn(x.sizes(), generator, device_);
-    x = sampler_.type == "ddim" ? ddim_.step(eps, t, x, N, sampler_.eta, noise)
-                                : ddpm_.step(eps, t, x, N, noise);
-  }
-  PolicyOutput out;
-  out.action_pred = normalizer_.unnormalize(data::Normalizer::kActionKey, x);
-  const std::int64_t start = settings_.n_obs_steps - 1;
-  out.action = out.action_pred.slice(1, start, start + settings_.n_action_steps);
-  out.nfe = static_cast<int>(N);
-  return out;
+  x = chain.run(x, cond, 0, chain.num_inference_steps, generator);
+  return make_policy_output(x, normalizer_, settings_, nfe());
 }
 
 torch::Tensor diffusion_loss(DiffusionModel& model, const diffusion::DdpmScheduler& scheduler,

@@ -51,4 +51,15 @@ torch::Tensor diffusion_loss(DiffusionModel& model, const diffusion::DdpmSchedul
 /// A CPU generator seeded with `seed` (for noise that is identical on every device).
 at::Generator make_generator(std::uint64_t seed);
 
+/// A Policy-contract batch checked against `shape`, moved to `device` and normalized (what the
+/// encoders consume). Throws hcp::Error naming a missing or misshapen key.
+ObsBatch prepare_obs(const ObsBatch& obs, const PolicyShape& shape,
+                     const DiffusionPolicySettings& settings, const data::Normalizer& normalizer,
+                     c10::Device device);
+
+/// A clean normalized trajectory x0 [B, T, Da] as the Policy's output: unnormalized, with the
+/// executed chunk action_pred[:, To-1 : To-1+Ta].
+PolicyOutput make_policy_output(const torch::Tensor& x0, const data::Normalizer& normalizer,
+                                const DiffusionPolicySettings& settings, int nfe);
+
 }  // namespace hcp::policy

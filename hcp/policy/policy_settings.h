@@ -46,18 +46,25 @@ void visit_fields(V& v, DiffusionPolicySettings& s) {
   v.section("noise_scheduler", s.noise_scheduler);
 }
 
-/// How actions are sampled from the teacher. (The HCP samplers join with the distillation issue.)
+/// How actions are sampled: the teacher's chains and the HCP family (DESIGN §5-6). The type is
+/// looked up in the sampler registry (hcp/policy/sampler.h), which rejects unknown names.
 struct SamplerSettings {
-  std::string type = "ddpm";             ///< ddpm | ddim
-  std::int64_t num_inference_steps = 0;  ///< N <= K denoising steps; 0 = K (all training steps)
-  double eta = 0.0;                      ///< DDIM only: 0 = deterministic, 1 = DDPM-like noise
+  std::string type = "ddpm";  ///< ddpm | ddim | hcp | consistency | hcp_chain
+  std::int64_t num_inference_steps = 0;  ///< N <= K steps of the teacher's chain; 0 = K
+  double eta = 0.0;                      ///< ddim only: 0 = deterministic, 1 = DDPM-like noise
+  std::int64_t prefix_steps = 25;  ///< hcp, hcp_chain: N_s ancestral teacher steps before the jump
+  std::vector<std::int64_t> chain_times;  ///< hcp_chain: grid timesteps below t_s, descending, re-noised to and jumped from after the first jump
+  double gamma = 1.0;  ///< hcp_chain: CTM's gamma, the share of fresh noise in each re-noising (1 = CM multistep, 0 = deterministic)
 };
 
 template <class V>
 void visit_fields(V& v, SamplerSettings& s) {
-  v.field("type", s.type, Rule().one_of({"ddpm", "ddim"}));
+  v.field("type", s.type);
   v.field("num_inference_steps", s.num_inference_steps, Rule().min(0));
   v.field("eta", s.eta, Rule().min(0).max(1));
+  v.field("prefix_steps", s.prefix_steps, Rule().min(0));
+  v.field("chain_times", s.chain_times);
+  v.field("gamma", s.gamma, Rule().min(0).max(1));
 }
 
 }  // namespace hcp::policy

@@ -63,6 +63,13 @@ void save_checkpoint(const fs::path& path, const CheckpointContents& contents,
     archive.write("hcp.has_optimizer", c10::IValue(contents.optimizer != nullptr));
     write_state(archive, "model", *contents.model);
     if (contents.ema) write_state(archive, "ema", *contents.ema);
+    for (const auto& [name, module] : contents.modules) {
+      HCP_CHECK(module && name != "model" && name != "ema" && name != "optimizer" &&
+                    name != "normalizer" && name != "hcp",
+                "checkpoint module name '" << name << "' is reserved or has no module");
+      archive.write("hcp.has_" + name, c10::IValue(true));
+      write_state(archive, name, *module);
+    }
     if (contents.optimizer) {
       torch::serialize::OutputArchive nested;
       contents.optimizer->save(nested);
@@ -161,6 +168,18 @@ void Checkpoint::load_optimizer(torch::optim::Optimizer& optimizer) {
     throw Error(path_.string() + ": optimizer state does not match the model (" +
                 one_line(e.what_without_backtrace()).substr(0, 200) + ")");
   }
+}
+
+bool Checkpoint::has_module(const std::string& name) {
+  c10::IValue flag;
+  return archive_.try_read("hcp.has_" + name, flag) && flag.isBool() && flag.toBool();
+}
+
+void Checkpoint::load_module(const std::string& name, torch::nn::Module& module) {
+  if (!has_module(name)) {
+    throw Error(path_.string() + ": the " + info_.kind + " checkpoint holds no '" + name + "' model");
+  }
+  load_state(name, module);
 }
 
 }  // namespace hcp::train

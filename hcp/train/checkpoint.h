@@ -8,6 +8,8 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "hcp/data/normalizer.h"
 
@@ -25,6 +27,9 @@ struct CheckpointContents {
   const torch::nn::Module* ema = nullptr;               ///< optional
   const torch::optim::Optimizer* optimizer = nullptr;   ///< optional
   const data::Normalizer* normalizer = nullptr;         ///< required
+  /// Further named modules, e.g. a student's frozen "teacher" and its "target" network; each
+  /// is stored under its name (not model, ema, optimizer, normalizer or hcp).
+  std::vector<std::pair<std::string, const torch::nn::Module*>> modules;
 };
 
 void save_checkpoint(const std::filesystem::path& path, const CheckpointContents& contents,
@@ -45,6 +50,9 @@ class Checkpoint {
   void load_model(torch::nn::Module& module);
   void load_ema(torch::nn::Module& module);
   void load_optimizer(torch::optim::Optimizer& optimizer);
+  /// A module saved in CheckpointContents::modules.
+  bool has_module(const std::string& name);
+  void load_module(const std::string& name, torch::nn::Module& module);
 
   const std::filesystem::path& path() const { return path_; }
 

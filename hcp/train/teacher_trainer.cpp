@@ -7,7 +7,6 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <regex>
 
 #include "hcp/core/error.h"
 #include "hcp/core/metrics_writer.h"
@@ -22,47 +21,11 @@
 #include "hcp/policy/diffusion_policy.h"
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/train/checkpoint.h"
+#include "hcp/train/training_data.h"
 
 namespace fs = std::filesystem;
 
 namespace hcp::train {
-namespace {
-
-std::int64_t checkpoint_step(const fs::path& file) {
-  static const std::regex pattern(R"(step_(\d+)\.ckpt)");
-  std::smatch match;
-  const std::string name = file.filename().string();
-  return std::regex_match(name, match, pattern) ? std::stoll(match[1]) : -1;
-}
-
-std::vector<fs::path> run_checkpoints(const fs::path& folder) {
-  std::vector<fs::path> files;
-  std::error_code ec;
-  if (!fs::is_directory(folder, ec)) return files;
-  for (const auto& entry : fs::directory_iterator(folder, ec)) {
-    if (checkpoint_step(entry.path()) >= 0) files.push_back(entry.path());
-  }
-  std::sort(files.begin(), files.end(), [](const fs::path& a, const fs::path& b) {
-    return checkpoint_step(a) < checkpoint_step(b);
-  });
-  return files;
-}
-
-// Batch k's randomness: one CPU generator and the global torch seed (for augmentations inside
-// modules, e.g. random crops), both derived from (seed, tag, k).
-at::Generator step_generator(std::uint64_t seed, const char* tag, std::int64_t k) {
-  const std::uint64_t s = derive_seed(seed, std::string(tag) + "." + std::to_string(k));
-  seed_torch(s);
-  return policy::make_generator(s);
-}
-
-std::vector<std::int64_t> draw_indices(std::size_t windows, std::int64_t batch, at::Generator& g) {
-  const torch::Tensor idx =
-      torch::randint(static_cast<std::int64_t>(windows), {batch}, g, torch::kInt64);
-  return std::vector<std::int64_t>(idx.data_ptr<std::int64_t>(), idx.data_ptr<std::int64_t>() + batch);
-}
-
-}  // namespace
 
 fs::path checkpoint_path(const RunDir& run, std::int64_t step) {
   char name[32];
@@ -89,28 +52,10 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
   if (ts.betas.size() != 2) throw ConfigError("train.betas: expected two values [beta1, beta2]");
 
   // ---- data ------------------------------------------------------------------------------------
-  const data::DatasetFile file = data::DatasetFile::open(in.dataset.path);
-  const policy::PolicyShape shape =
-      policy::resolve_policy_shape(in.policy.shape_meta, &file, in.dataset.obs_keys);
-  std::vector<data::Episode> episodes = file.read_all();
-  for (auto& e : episodes) {  // keep only the keys the policy sees
-    std::map<std::string, at::Tensor> kept;
-    for (const auto& spec : shape.obs) kept[spec.name] = e.obs.at(spec.name);
-    e.obs = std::move(kept);
-  }
-  const data::EpisodeSplit split =
-      data::split_episodes(static_cast<int>(episodes.size()), in.dataset.val_ratio,
-                           in.dataset.max_train_episodes, in.seed);
-  data::SequenceSettings seq;
-  seq.horizon = static_cast<int>(in.policy.horizon);
-  seq.n_obs_steps = static_cast<int>(in.policy.n_obs_steps);
-  seq.n_action_steps = static_cast<int>(in.policy.n_action_steps);
-  const data::SequenceSampler train_windows(episodes, split.train, seq);
-  std::unique_ptr<data::SequenceSampler> val_windows;
-  if (!split.val.empty()) val_windows = std::make_unique<data::SequenceSampler>(episodes, split.val, seq);
-  spdlog::info("dataset {}: {} episodes ({} train, {} validation), {} training windows",
-               in.dataset.path, episodes.size(), split.train.size(), split.val.size(),
-               train_windows.size());
+  const TrainingData training = load_training_data(in.dataset, in.policy, in.seed);
+  const policy::PolicyShape& shape = training.shape;
+  const data::SequenceSampler& train_windows = *training.train;
+  const data::SequenceSampler* val_windows = training.val.get();
 
   // ---- model, EMA, optimizer ---------------------------------------------------------------------
   seed_torch(derive_seed(in.seed, "train.init"));
@@ -151,7 +96,7 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
       spdlog::warn("the checkpoint is at step {} >= train.steps {}: nothing to do", start, ts.steps);
     }
   } else {
-    normalizer = data::Normalizer::fit(episodes);
+    normalizer = data::Normalizer::fit(training.episodes);
   }
   spdlog::info("teacher: {} parameters, K = {} ({}), device {}",
                [&] {
@@ -174,12 +119,7 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
     contents.optimizer = &optimizer;
     contents.normalizer = &normalizer;
     save_checkpoint(path, contents, CheckpointInfo{"teacher", step, in.config_yaml, shape_json});
-    auto files = run_checkpoints(path.parent_path());
-    while (static_cast<std::int64_t>(files.size()) > ts.keep_last) {
-      std::error_code ec;
-      fs::remove(files.front(), ec);
-      files.erase(files.begin());
-    }
+    prune_checkpoints(path.parent_path(), ts.keep_last);
     return path;
   };
 
@@ -189,7 +129,7 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
     double total = 0.0;
     for (std::int64_t b = 0; b < ts.val_batches; ++b) {
       at::Generator g = step_generator(in.seed, "train.val", b);  // the same batches every time
-      const auto batch = val_windows->batch(draw_indices(val_windows->size(), ts.batch_size, g));
+      const auto batch = draw_batch(*val_windows, ts.batch_size, g);
       total += policy::diffusion_loss(model, scheduler, normalizer,
                                       policy::to_policy_obs(batch.obs, shape), batch.action, g,
                                       in.device)
@@ -216,22 +156,16 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
       static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
     }
     at::Generator g = step_generator(in.seed, "train.step", step);
-    const auto batch = train_windows.batch(draw_indices(train_windows.size(), ts.batch_size, g));
+    const auto batch = draw_batch(train_windows, ts.batch_size, g);
     torch::Tensor loss = policy::diffusion_loss(
         model, scheduler, normalizer, policy::to_policy_obs(batch.obs, shape), batch.action, g,
         in.device);
     const double loss_value = loss.item<double>();
     if (!std::isfinite(loss_value)) {
       progress.finish();
-      throw Error("training stopped at step " + std::to_string(step + 1) + ": the loss is " +
-                  std::to_string(loss_value) + " (diverged; try a lower train.lr). " +
-                  (last_good.empty() ? std::string("No checkpoint was written yet.")
-                                     : "The last good checkpoint is " + last_good.string()));
+      throw_diverged("training", step + 1, loss_value, "train.lr", last_good);
     }
-    optimizer.zero_grad();
-    loss.backward();
-    if (ts.grad_clip > 0) torch::nn::utils::clip_grad_norm_(model->parameters(), ts.grad_clip);
-    optimizer.step();
+    optimizer_update(optimizer, loss, model->parameters(), ts.grad_clip);
     if (ts.use_ema) models::ema_update(*ema, *model, models::ema_decay(ts.ema, step));
 
     interval_loss += loss_value;
@@ -267,14 +201,7 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
   progress.finish();
   result.steps = std::max(start, ts.steps);
   if (!result.checkpoint.empty()) {
-    // teacher.ckpt: the final checkpoint under a stable name (a hard link, renamed atomically).
-    const fs::path stable = run.path / "teacher.ckpt";
-    const fs::path temporary = run.path / ".teacher.ckpt.tmp";
-    std::error_code ec;
-    fs::remove(temporary, ec);
-    fs::create_hard_link(result.checkpoint, temporary, ec);
-    if (ec) fs::copy_file(result.checkpoint, temporary, fs::copy_options::overwrite_existing);
-    fs::rename(temporary, stable);
+    publish_checkpoint(result.checkpoint, run.path / "teacher.ckpt");  // the final one, stably named
   }
   return result;
 }

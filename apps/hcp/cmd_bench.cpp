@@ -1,0 +1,112 @@
+// hcp bench FILE.yaml [--teacher CKPT] [--student CKPT] [key=value ...]: NFE and latency of every
+// sampler in bench.samplers (docs/benchmarks.md). Without checkpoints the networks are untrained
+// (built from the policy section, which then needs shape_meta or a dataset): timing only.
+#include <spdlog/spdlog.h>
+
+#include <fstream>
+#include <iostream>
+
+#include "command.h"
+#include "hcp/core/atomic_file.h"
+#include "hcp/core/error.h"
+#include "hcp/core/logging.h"
+#include "hcp/core/runtime.h"
+#include "hcp/core/seeding.h"
+#include "hcp/core/system_info.h"
+#include "hcp/data/dataset_file.h"
+#include "hcp/experiment/experiment_settings.h"
+#include "hcp/policy/obs_preprocess.h"
+#include "hcp/policy/sampler_bench.h"
+#include "hcp/train/policy_loader.h"
+
+namespace fs = std::filesystem;
+
+namespace hcp::cli {
+namespace {
+
+std::string cpu_model() {
+  std::ifstream in("/proc/cpuinfo");
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("model name", 0) == 0 && line.find(':') != std::string::npos) {
+      return line.substr(line.find(':') + 2);
+    }
+  }
+  return "unknown";
+}
+
+// Untrained networks from the policy section (timing only): the student is initialised from
+// the teacher, as distillation starts.
+train::LoadedModels untrained_models(const ExperimentSettings& s, const Runtime& runtime) {
+  std::unique_ptr<data::DatasetFile> file;
+  if (!s.dataset.path.empty()) file = std::make_unique<data::DatasetFile>(data::DatasetFile::open(s.dataset.path));
+  const policy::PolicyShape shape =
+      policy::resolve_policy_shape(s.policy.shape_meta, file.get(), s.dataset.obs_keys);
+  seed_torch(derive_seed(runtime.seed, "bench.init"));
+  train::LoadedModels out;
+  out.models.policy = s.policy;
+  out.models.device = runtime.device;
+  out.models.teacher = policy::DiffusionModel(shape, s.policy);
+  out.normalizer = policy::identity_normalizer(shape);
+  return out;
+}
+
+}  // namespace
+
+void add_bench_command(CLI::App& root, Commands& commands) {
+  struct Args {
+    ExperimentArgs experiment;
+    std::string teacher;
+    std::string student;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* app = root.add_subcommand(
+      "bench", "Time every sampler of bench.samplers: NFE, median and p90 latency, ratio to DDPM");
+  add_experiment_args(*app, args->experiment);
+  app->add_option("--teacher", args->teacher, "a teacher checkpoint (default: untrained weights)");
+  app->add_option("--student", args->student, "a student checkpoint (holds its teacher)");
+  commands.push_back({app, [args] {
+    resolve_experiment_args(args->experiment, /*file_optional=*/false);
+    const Experiment experiment = load_experiment(args->experiment.file, args->experiment.overrides);
+    const ExperimentSettings& s = experiment.settings;
+    const std::vector<policy::BenchEntry> entries =
+        policy::resolve_bench_entries(s.bench, experiment.config.source());
+    const Runtime runtime = apply_runtime(s.runtime);
+
+    train::LoadedModels loaded =
+        args->teacher.empty() && args->student.empty()
+            ? untrained_models(s, runtime)
+            : train::load_models({args->teacher, args->student}, runtime.device, &s.policy);
+    if (!loaded.models.student) {  // an untrained student from the teacher: timing only
+      loaded.models.student = policy::ConsistencyModel(loaded.models.teacher->shape(), loaded.models.policy);
+      loaded.models.student->init_from_teacher(loaded.models.teacher);
+      loaded.models.student->to(runtime.device);
+    }
+    const std::string weights = args->student.empty()
+                                    ? (args->teacher.empty() ? "untrained" : "teacher " + args->teacher +
+                                                                                 ", untrained student")
+                                    : "student " + args->student;
+    spdlog::info("bench '{}': {} samplers, batch sizes {}, {} calls after {} warm-up, device {}, "
+                 "{} threads, weights: {}",
+                 s.name, entries.size(), s.bench.batch_sizes.size(), s.bench.calls, s.bench.warmup,
+                 runtime.device.str(), runtime.threads, weights);
+    const auto rows = policy::run_bench(loaded.models, loaded.normalizer, entries, s.bench, runtime.seed);
+
+    const RunDir run = create_run_dir(s.run, s.name);
+    write_file_atomic(run.config(), experiment.resolved_yaml());
+    const SystemInfo info = system_info();
+    write_file_atomic(run.path / "bench.json",
+                      policy::bench_json(rows, {{"experiment", s.name},
+                                                {"device", runtime.device.str()},
+                                                {"cpu", cpu_model()},
+                                                {"threads", std::to_string(runtime.threads)},
+                                                {"blas", info.blas},
+                                                {"torch", info.torch_version},
+                                                {"weights", weights},
+                                                {"calls", std::to_string(s.bench.calls)},
+                                                {"warmup", std::to_string(s.bench.warmup)}}));
+    std::cout << policy::bench_table(rows) << run.path.string() << "\n";
+    return 0;
+  }});
+}
+
+}  // namespace hcp::cli

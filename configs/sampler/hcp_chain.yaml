@@ -1,0 +1,8 @@
+# HCP with CTM's gamma-sampling after the first jump: re-noise to each chain time and jump again
+# (NFE = prefix_steps + 1 + len(chain_times)).
+sampler:
+  type: hcp_chain
+  num_inference_steps: 0
+  prefix_steps: 25
+  chain_times: [30, 15]
+  gamma: 1.0

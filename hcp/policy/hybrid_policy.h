@@ -1,0 +1,37 @@
+// The HCP policy (DESIGN §6): any sampler of the family (sampler.h) behind the Policy interface,
+// so that rollouts, evaluation and benchmarks run every method the same way. Observations are
+// checked and normalized once, each network's encoder runs once per action sequence (the teacher's
+// only when the sampler takes teacher steps, the student's only when it jumps), the loop runs
+// under no-grad on the models' device, and all noise comes from the caller's CPU generator.
+#pragma once
+
+#include <memory>
+
+#include "hcp/data/normalizer.h"
+#include "hcp/policy/policy.h"
+#include "hcp/policy/sampler.h"
+
+namespace hcp::policy {
+
+class HybridPolicy : public Policy {
+ public:
+  /// The models are moved to models.device and put in eval mode. Throws ConfigError for an
+  /// unknown sampler type or settings the sampler cannot honour (e.g. hcp without a student).
+  HybridPolicy(SamplerModels models, data::Normalizer normalizer, SamplerSettings sampler);
+
+  PolicyOutput predict_action(const ObsBatch& obs, at::Generator& generator) override;
+
+  /// NFE of one predict_action call, split by network.
+  SamplerNfe nfe() const { return sampler_->nfe(); }
+  const SamplerSettings& sampler_settings() const { return settings_; }
+  const SamplerModels& models() const { return models_; }
+  const data::Normalizer& normalizer() const { return normalizer_; }
+
+ private:
+  SamplerModels models_;
+  data::Normalizer normalizer_;
+  SamplerSettings settings_;
+  std::unique_ptr<Sampler> sampler_;
+};
+
+}  // namespace hcp::policy

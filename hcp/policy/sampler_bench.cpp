@@ -1,0 +1,200 @@
+#include "hcp/policy/sampler_bench.h"
+
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "hcp/core/config.h"
+#include "hcp/core/error.h"
+#include "hcp/core/settings_io.h"
+#include "hcp/core/text.h"
+#include "hcp/core/seeding.h"
+#include "hcp/policy/diffusion_policy.h"
+#include "hcp/policy/hybrid_policy.h"
+
+namespace hcp::policy {
+namespace {
+
+// Observations of the right shapes (zeros; mid-grey images): [B, To, ...] per key.
+ObsBatch bench_obs(const PolicyShape& shape, std::int64_t n_obs_steps, std::int64_t batch) {
+  ObsBatch obs;
+  for (const auto& spec : shape.obs) {
+    std::vector<std::int64_t> sizes{batch, n_obs_steps};
+    sizes.insert(sizes.end(), spec.shape.begin(), spec.shape.end());
+    obs[spec.name] = spec.type == models::ObsKeyType::Rgb ? torch::full(sizes, 0.5f) : torch::zeros(sizes);
+  }
+  return obs;
+}
+
+// The q-quantile of sorted values (linear interpolation, numpy's default).
+double quantile(const std::vector<double>& sorted, double q) {
+  const double at = q * static_cast<double>(sorted.size() - 1);
+  const size_t lo = static_cast<size_t>(std::floor(at));
+  const size_t hi = std::min(lo + 1, sorted.size() - 1);
+  return sorted[lo] + (at - static_cast<double>(lo)) * (sorted[hi] - sorted[lo]);
+}
+
+void synchronize(c10::Device device) {
+  if (device.is_cuda()) torch::cuda::synchronize();
+}
+
+struct SamplerSection {
+  SamplerSettings sampler;
+};
+
+template <class V>
+void visit_fields(V& v, SamplerSection& s) {
+  v.section("sampler", s.sampler);
+}
+
+}  // namespace
+
+std::vector<BenchEntry> resolve_bench_entries(const BenchSettings& settings,
+                                              const std::string& base_file) {
+  std::vector<BenchEntry> out;
+  for (const std::string& entry : settings.samplers) {
+    std::istringstream words(entry);
+    std::string fragment;
+    words >> fragment;
+    if (fragment.empty() || is_override(fragment)) {
+      throw ConfigError("bench.samplers: '" + entry +
+                        "' should start with a sampler fragment, e.g. sampler/hcp");
+    }
+    std::vector<std::string> overrides;
+    for (std::string word; words >> word;) {
+      if (!is_override(word)) {
+        throw ConfigError("bench.samplers: '" + entry + "': '" + word + "' is not a key=value override");
+      }
+      overrides.push_back("sampler." + word);
+    }
+    try {
+      const Config config =
+          load_config_text("defaults: [" + fragment + "]\n", base_file, overrides);
+      if (!config.root()["sampler"]) throw ConfigError("no sampler: section");
+      out.push_back({entry, parse_settings<SamplerSection>(config).sampler});
+    } catch (const ConfigError& e) {
+      throw ConfigError("bench.samplers: '" + entry + "': " + e.what());
+    }
+  }
+  return out;
+}
+
+data::Normalizer identity_normalizer(const PolicyShape& shape) {
+  data::Normalizer normalizer;
+  for (const auto& spec : shape.obs) {
+    if (spec.type == models::ObsKeyType::Rgb) {
+      normalizer.set(spec.name, data::FieldNormalizer::image_range());
+    } else {
+      normalizer.set(spec.name, data::FieldNormalizer{torch::ones(spec.shape), torch::zeros(spec.shape)});
+    }
+  }
+  normalizer.set(data::Normalizer::kActionKey,
+                 data::FieldNormalizer{torch::ones({shape.action_dim}), torch::zeros({shape.action_dim})});
+  return normalizer;
+}
+
+std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normalizer& normalizer,
+                                const std::vector<BenchEntry>& entries, const BenchSettings& settings,
+                                std::uint64_t seed) {
+  if (entries.empty()) throw ConfigError("bench.samplers: no samplers to time");
+  if (settings.batch_sizes.empty()) throw ConfigError("bench.batch_sizes: no batch sizes");
+  for (const std::int64_t b : settings.batch_sizes) {
+    if (b < 1) throw ConfigError("bench.batch_sizes: " + std::to_string(b) + " is not a batch size");
+  }
+  std::string baseline = settings.baseline;
+  if (baseline.empty()) {
+    for (const auto& e : entries) {
+      if (e.sampler.type == "ddpm") {
+        baseline = e.label;
+        break;
+      }
+    }
+  } else if (std::none_of(entries.begin(), entries.end(),
+                          [&](const BenchEntry& e) { return e.label == baseline; })) {
+    throw ConfigError("bench.baseline: '" + baseline + "' is not one of bench.samplers");
+  }
+  std::vector<std::unique_ptr<HybridPolicy>> policies;  // built (and validated) before any timing
+  for (const auto& e : entries) policies.push_back(std::make_unique<HybridPolicy>(models, normalizer, e.sampler));
+
+  std::vector<BenchRow> rows;
+  at::Generator generator = make_generator(derive_seed(seed, "bench"));
+  for (const std::int64_t batch : settings.batch_sizes) {
+    const ObsBatch obs = bench_obs(models.teacher->shape(), models.policy.n_obs_steps, batch);
+    const size_t first = rows.size();
+    for (size_t i = 0; i < entries.size(); ++i) {
+      for (std::int64_t w = 0; w < settings.warmup; ++w) policies[i]->predict_action(obs, generator);
+      synchronize(models.device);
+      std::vector<double> ms;
+      for (std::int64_t c = 0; c < settings.calls; ++c) {
+        const auto t0 = std::chrono::steady_clock::now();
+        policies[i]->predict_action(obs, generator);
+        synchronize(models.device);
+        ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      }
+      std::sort(ms.begin(), ms.end());
+      BenchRow row;
+      row.label = entries[i].label;
+      row.type = entries[i].sampler.type;
+      row.batch = batch;
+      row.nfe = policies[i]->nfe();
+      row.median_ms = quantile(ms, 0.5);
+      row.p90_ms = quantile(ms, 0.9);
+      row.ms_per_nfe = row.nfe.total() > 0 ? row.median_ms / row.nfe.total() : 0.0;
+      rows.push_back(row);
+    }
+    const auto base = std::find_if(rows.begin() + static_cast<std::ptrdiff_t>(first), rows.end(),
+                                   [&](const BenchRow& r) { return r.label == baseline; });
+    for (size_t i = first; base != rows.end() && i < rows.size(); ++i) {
+      rows[i].time_ratio = rows[i].median_ms / base->median_ms;
+      rows[i].speedup = base->median_ms / rows[i].median_ms;
+    }
+  }
+  return rows;
+}
+
+std::string bench_table(const std::vector<BenchRow>& rows) {
+  size_t width = 7;
+  for (const auto& r : rows) width = std::max(width, r.label.size());
+  std::string out;
+  char line[512];
+  std::snprintf(line, sizeof line, "%-*s  %-11s  %5s  %4s  %10s  %10s  %9s  %8s  %8s\n",
+                static_cast<int>(width), "sampler", "type", "batch", "NFE", "median ms", "p90 ms",
+                "ms/NFE", "time/base", "speed-up");
+  out += line;
+  for (const auto& r : rows) {
+    std::snprintf(line, sizeof line, "%-*s  %-11s  %5lld  %4d  %10.3f  %10.3f  %9.3f  %8.3f  %7.1fx\n",
+                  static_cast<int>(width), r.label.c_str(), r.type.c_str(),
+                  static_cast<long long>(r.batch), r.nfe.total(), r.median_ms, r.p90_ms,
+                  r.ms_per_nfe, r.time_ratio, r.speedup);
+    out += line;
+  }
+  return out;
+}
+
+std::string bench_json(const std::vector<BenchRow>& rows,
+                       const std::vector<std::pair<std::string, std::string>>& meta) {
+  nlohmann::ordered_json j;
+  for (const auto& [key, value] : meta) j["meta"][key] = value;
+  j["rows"] = nlohmann::ordered_json::array();
+  for (const auto& r : rows) {
+    j["rows"].push_back({{"label", r.label},
+                         {"type", r.type},
+                         {"batch", r.batch},
+                         {"nfe", r.nfe.total()},
+                         {"nfe_teacher", r.nfe.teacher},
+                         {"nfe_student", r.nfe.student},
+                         {"median_ms", r.median_ms},
+                         {"p90_ms", r.p90_ms},
+                         {"ms_per_nfe", r.ms_per_nfe},
+                         {"time_ratio", r.time_ratio},
+                         {"speedup", r.speedup}});
+  }
+  return j.dump(2) + "\n";
+}
+
+}  // namespace hcp::policy

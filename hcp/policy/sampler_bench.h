@@ -1,0 +1,61 @@
+// `hcp bench`: the latency of every sampler of the family on the same networks (DESIGN §9): NFE,
+// the wall-clock time of one predict_action call (observation normalization, encoders, sampler
+// loop, unnormalization) as median and p90 over `calls` calls after `warmup`, at each batch size,
+// CUDA synchronised after every call; the time per NFE; and the ratio to a baseline (the DDPM
+// teacher). Timing only: untrained weights give the same figures.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "hcp/data/normalizer.h"
+#include "hcp/policy/bench_settings.h"
+#include "hcp/policy/sampler.h"
+
+namespace hcp::policy {
+
+/// One sampler to time.
+struct BenchEntry {
+  std::string label;         ///< as given in bench.samplers
+  SamplerSettings sampler;
+};
+
+/// One sampler at one batch size.
+struct BenchRow {
+  std::string label;
+  std::string type;
+  std::int64_t batch = 1;
+  SamplerNfe nfe;
+  double median_ms = 0.0;      ///< per call (one action sequence per batch element)
+  double p90_ms = 0.0;
+  double ms_per_nfe = 0.0;     ///< median_ms / NFE
+  double time_ratio = 0.0;     ///< median_ms / the baseline's median_ms at the same batch size
+  double speedup = 0.0;        ///< 1 / time_ratio
+};
+
+/// bench.samplers resolved: each "FRAGMENT [key=value ...]" becomes the `sampler:` section of
+/// that configs/ fragment (searched from `base_file`'s folder up, then $HCP_CONFIG_PATH, then the
+/// embedded copies) with the overrides applied to that section. Throws ConfigError naming the
+/// entry, the file and the key.
+std::vector<BenchEntry> resolve_bench_entries(const BenchSettings& settings, const std::string& base_file);
+
+/// Times every entry at every batch size with the same models (see the header comment). The
+/// baseline is `settings.baseline` (a label) or the first ddpm entry; without one the ratios are
+/// 0. Throws ConfigError for a sampler the models cannot run (e.g. hcp without a student).
+std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normalizer& normalizer,
+                                const std::vector<BenchEntry>& entries, const BenchSettings& settings,
+                                std::uint64_t seed);
+
+/// The rows as a fixed-width table (label, type, batch, NFE, median, p90, ms/NFE, vs baseline).
+std::string bench_table(const std::vector<BenchRow>& rows);
+
+/// The rows and `meta` (name -> value strings: machine, device, threads, ...) as JSON.
+std::string bench_json(const std::vector<BenchRow>& rows,
+                       const std::vector<std::pair<std::string, std::string>>& meta);
+
+/// An identity normalizer for every key of `shape` (images [0,1] -> [-1,1]): timing with
+/// untrained weights.
+data::Normalizer identity_normalizer(const PolicyShape& shape);
+
+}  // namespace hcp::policy

@@ -1,0 +1,61 @@
+// What the teacher and distillation trainers share: the dataset windows they train on, the
+// step-keyed randomness that makes resume exact, and the checkpoint files of a run folder.
+#pragma once
+
+#include <ATen/core/Generator.h>
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "hcp/data/dataset_settings.h"
+#include "hcp/data/episode.h"
+#include "hcp/data/sequence_sampler.h"
+#include "hcp/policy/diffusion_model.h"
+#include "hcp/policy/policy_settings.h"
+
+namespace hcp::train {
+
+/// The episodes (only the keys the policy sees) and their training / validation windows.
+struct TrainingData {
+  policy::PolicyShape shape;
+  std::vector<data::Episode> episodes;
+  std::unique_ptr<data::SequenceSampler> train;  ///< always set
+  std::unique_ptr<data::SequenceSampler> val;    ///< null without a validation split
+};
+
+/// Opens dataset.path, resolves the policy shape, splits episodes (DP's rule, seeded) and builds
+/// the windows. Throws ConfigError when dataset.path is empty, hcp::Error for a bad file.
+TrainingData load_training_data(const data::DatasetSettings& dataset,
+                                const policy::DiffusionPolicySettings& policy, std::uint64_t seed);
+
+/// Step k's randomness: a CPU generator and the global torch seed (for augmentations inside
+/// modules, e.g. random crops), both derived from (seed, tag, k) and nothing carried across steps.
+at::Generator step_generator(std::uint64_t seed, const std::string& tag, std::int64_t k);
+
+/// `batch` windows drawn uniformly (with replacement) from `windows` with `generator`.
+data::SequenceBatch draw_batch(const data::SequenceSampler& windows, std::int64_t batch,
+                               at::Generator& generator);
+
+/// The error of a training step whose loss is not finite: "<what> stopped at step N: the loss is
+/// nan (diverged; try a lower <lr_key>). The last good checkpoint is ...".
+[[noreturn]] void throw_diverged(const std::string& what, std::int64_t step, double loss,
+                                 const std::string& lr_key, const std::filesystem::path& last_good);
+
+/// One optimizer update: zero_grad, backward, gradient-norm clipping when grad_clip > 0, step.
+void optimizer_update(torch::optim::Optimizer& optimizer, const torch::Tensor& loss,
+                      const std::vector<torch::Tensor>& parameters, double grad_clip);
+
+/// folder/step_*.ckpt, oldest first.
+std::vector<std::filesystem::path> run_checkpoints(const std::filesystem::path& folder);
+
+/// Removes the oldest step_*.ckpt of `folder` until `keep_last` remain.
+void prune_checkpoints(const std::filesystem::path& folder, std::int64_t keep_last);
+
+/// Publishes `checkpoint` under a stable name (e.g. RUN/teacher.ckpt): a hard link (or a copy)
+/// renamed into place atomically.
+void publish_checkpoint(const std::filesystem::path& checkpoint, const std::filesystem::path& stable);
+
+}  // namespace hcp::train

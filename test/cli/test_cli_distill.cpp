@@ -1,0 +1,96 @@
+// `hcp distill` and `hcp bench` as a user runs them: run folder, student.ckpt, metrics, the
+// bench table and JSON, exit codes and one-line errors.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+
+#include "hcp/core/runtime.h"
+#include "hcp/experiment/experiment_settings.h"
+#include "test/support/cli_checks.h"
+#include "test/support/run_process.h"
+#include "test/support/temp_dir.h"
+#include "test/support/toy_dataset.h"
+#include "test/support/toy_training.h"
+
+namespace fs = std::filesystem;
+using hcp::test::check_one_line_error;
+using hcp::test::read_text;
+using hcp::test::run_hcp;
+using hcp::test::TempDir;
+
+namespace {
+
+const fs::path kRepo = HCP_SOURCE_DIR;
+
+// A toy experiment file and a 5-step teacher trained through the library.
+struct Toy {
+  TempDir dir;
+  fs::path yaml, teacher;
+  Toy() {
+    test_dataset();
+    yaml = dir.write("toy.yaml", hcp::test::tiny_teacher_yaml(dir.path() / "toy.h5") +
+                                     "run: {root: '" + (dir.path() / "runs").string() + "'}\n"
+                                     "distill: {steps: 4, batch_size: 16, log_every: 2, val_every: 2, val_batches: 1}\n");
+    const hcp::Experiment e = hcp::load_experiment(yaml.string(), {"train.steps=5"});
+    hcp::apply_runtime(e.settings.runtime);
+    teacher = hcp::test::train_toy_teacher(e, dir.path() / "teacher");
+  }
+  void test_dataset() { hcp::test::write_two_mode_dataset(dir.path() / "toy.h5"); }
+};
+
+}  // namespace
+
+TEST_CASE("hcp distill writes a student run and refuses bad input in one line", "[cli][distill]") {
+  Toy toy;
+  const std::string yaml = "'" + toy.yaml.string() + "'";
+  const std::string teacher = "'" + toy.teacher.string() + "'";
+
+  const auto r = run_hcp("distill " + yaml + " --teacher " + teacher, kRepo);
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const fs::path run = r.out.substr(0, r.out.find('\n'));
+  CHECK(fs::exists(run / "student.ckpt"));
+  CHECK(fs::exists(run / "config.yaml"));
+  CHECK_THAT(read_text(run / "config.yaml"), Catch::Contains("teacher: " + toy.teacher.string()));
+  CHECK_THAT(read_text(run / "metrics.csv"), Catch::Contains("val_x0_mse_t19"));
+
+  // Resume from the run folder with the stored config, extending the run.
+  const auto resumed = run_hcp("distill --resume '" + run.string() + "' distill.steps=6", kRepo);
+  INFO(resumed.err);
+  CHECK(resumed.exit_code == 0);
+  CHECK_THAT(read_text(run / "metrics.csv"), Catch::Contains("\n6,"));
+
+  check_one_line_error(run_hcp("distill " + yaml, kRepo), "needs --teacher");
+  const auto typo = run_hcp("distill " + yaml + " --teacher " + teacher + " distill.alhpa=2", kRepo);
+  CHECK(typo.exit_code == 2);
+  check_one_line_error(typo, "distill.alhpa");
+  const auto wrong = run_hcp("distill " + yaml + " --teacher '" + (run / "student.ckpt").string() + "'", kRepo);
+  CHECK(wrong.exit_code == 1);
+  check_one_line_error(wrong, "not a teacher");
+}
+
+TEST_CASE("hcp bench times every sampler and writes bench.json", "[cli][bench]") {
+  TempDir dir;
+  const std::string small =
+      " policy.unet.down_dims=[16,32] policy.unet.kernel_size=3 policy.unet.n_groups=4"
+      " policy.unet.step_embed_dim=16 bench.calls=3 bench.warmup=1 runtime.threads=1"
+      " run.root='" + (dir.path() / "runs").string() + "'";
+  const auto r = run_hcp("bench experiments/bench.yaml" + small, kRepo);
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK_THAT(r.out, Catch::Contains("sampler/ddpm") && Catch::Contains("sampler/consistency"));
+  CHECK_THAT(r.out, Catch::Contains("speed-up"));
+  const std::string last = r.out.substr(r.out.rfind('\n', r.out.size() - 2) + 1);
+  const fs::path run = last.substr(0, last.size() - 1);
+  const std::string json = read_text(run / "bench.json");
+  CHECK_THAT(json, Catch::Contains("\"nfe\": 80") && Catch::Contains("\"nfe\": 26") &&
+                       Catch::Contains("\"nfe\": 6") && Catch::Contains("\"nfe\": 1,"));
+  CHECK_THAT(json, Catch::Contains("\"batch\": 8"));
+
+  const auto unknown = run_hcp("bench experiments/bench.yaml" + small + " bench.samplers=[sampler/nope]", kRepo);
+  CHECK(unknown.exit_code == 2);
+  check_one_line_error(unknown, "sampler/nope");
+  const auto bad_type = run_hcp("bench experiments/bench.yaml" + small + " \"bench.samplers=['sampler/hcp type=fast']\"", kRepo);
+  CHECK(bad_type.exit_code == 2);
+  check_one_line_error(bad_type, "unknown sampler 'fast'");
+}

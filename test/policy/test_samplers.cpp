@@ -1,0 +1,197 @@
+// The sampler family on tiny untrained networks: NFE of every sampler, the identities that tie
+// the family together (HCP with the whole prefix is the DDPM teacher, an empty chain is one jump,
+// the consistency sampler is one jump from T), determinism, devices, and bad settings.
+#include <catch2/catch.hpp>
+
+#include <torch/torch.h>
+
+#include "hcp/core/error.h"
+#include "hcp/experiment/experiment_settings.h"
+#include "hcp/policy/diffusion_policy.h"
+#include "hcp/policy/hybrid_policy.h"
+#include "hcp/policy/sampler_bench.h"
+#include "test/support/tensor_checks.h"
+#include "test/support/toy_dataset.h"
+
+using namespace hcp;
+
+namespace {
+
+struct Fixture {
+  policy::SamplerModels models;
+  data::Normalizer normalizer;
+  policy::ObsBatch obs;
+
+  Fixture() {
+    const Experiment e = load_experiment_text(test::tiny_teacher_yaml("unused.h5"), "toy.yaml", {});
+    const policy::PolicyShape shape{{{"state", models::ObsKeyType::LowDim, {1}}}, 1};
+    torch::manual_seed(3);
+    models.policy = e.settings.policy;  // horizon 8, To 2, Ta 4, K = 20
+    models.teacher = policy::DiffusionModel(shape, models.policy);
+    models.student = policy::ConsistencyModel(shape, models.policy);
+    models.student->init_from_teacher(models.teacher);
+    torch::NoGradGuard no_grad;
+    for (auto& p : models.student->parameters()) p.add_(0.01 * torch::randn_like(p));  // != teacher
+    normalizer = policy::identity_normalizer(shape);
+    normalizer.set(data::Normalizer::kActionKey, data::FieldNormalizer{torch::full({1}, 2.0f), torch::full({1}, 0.5f)});
+    obs = {{"state", torch::randn({5, 2, 1})}};
+  }
+
+  policy::SamplerSettings sampler(const std::string& type, std::int64_t steps = 0,
+                                  std::int64_t prefix = 0) const {
+    policy::SamplerSettings s;
+    s.type = type;
+    s.num_inference_steps = steps;
+    s.prefix_steps = prefix;
+    return s;
+  }
+  policy::PolicyOutput run(const policy::SamplerSettings& s, std::uint64_t seed) const {
+    policy::HybridPolicy p(models, normalizer, s);
+    at::Generator g = policy::make_generator(seed);
+    return p.predict_action(obs, g);
+  }
+};
+
+}  // namespace
+
+TEST_CASE("every sampler reports its NFE and the family's identities hold", "[policy][sampler]") {
+  const Fixture f;
+  SECTION("NFE per action sequence") {
+    struct Case {
+      policy::SamplerSettings s;
+      int teacher, student;
+    };
+    auto chain = f.sampler("hcp_chain", 10, 4);
+    chain.chain_times = {8, 3};
+    const std::vector<Case> cases{{f.sampler("ddpm"), 20, 0},          {f.sampler("ddpm", 10), 10, 0},
+                                  {f.sampler("ddim", 5), 5, 0},        {f.sampler("hcp", 0, 7), 7, 1},
+                                  {f.sampler("hcp", 10, 3), 3, 1},     {f.sampler("consistency"), 0, 1},
+                                  {chain, 4, 3},                       {f.sampler("hcp", 10, 10), 10, 0}};
+    for (const auto& c : cases) {
+      INFO(c.s.type << " N = " << c.s.num_inference_steps << " N_s = " << c.s.prefix_steps);
+      policy::HybridPolicy p(f.models, f.normalizer, c.s);
+      CHECK(p.nfe().teacher == c.teacher);
+      CHECK(p.nfe().student == c.student);
+      at::Generator g = policy::make_generator(1);
+      const auto out = p.predict_action(f.obs, g);
+      CHECK(out.nfe == c.teacher + c.student);
+      CHECK(out.action.sizes() == std::vector<int64_t>{5, 4, 1});
+      CHECK(out.action_pred.sizes() == std::vector<int64_t>{5, 8, 1});
+      CHECK(torch::isfinite(out.action_pred).all().item<bool>());
+    }
+  }
+  SECTION("ddpm / ddim through HybridPolicy are DiffusionPolicy's chains") {
+    for (const auto& s : {f.sampler("ddpm"), f.sampler("ddim", 5)}) {
+      policy::DiffusionPolicy teacher(f.models.teacher, f.normalizer, f.models.policy, s, torch::kCPU);
+      at::Generator g = policy::make_generator(9);
+      CHECK(torch::equal(teacher.predict_action(f.obs, g).action_pred, f.run(s, 9).action_pred));
+    }
+  }
+  SECTION("hcp with the whole chain as prefix is the DDPM teacher; with N_s < N it is not") {
+    CHECK(torch::equal(f.run(f.sampler("hcp", 10, 10), 4).action_pred, f.run(f.sampler("ddpm", 10), 4).action_pred));
+    CHECK(test::max_abs_diff(f.run(f.sampler("hcp", 10, 5), 4).action_pred,
+                             f.run(f.sampler("ddpm", 10), 4).action_pred) > 1e-4);
+  }
+  SECTION("hcp_chain without re-noising steps is the single jump; with them it is not") {
+    auto chain = f.sampler("hcp_chain", 0, 6);
+    CHECK(torch::equal(f.run(chain, 5).action_pred, f.run(f.sampler("hcp", 0, 6), 5).action_pred));
+    chain.chain_times = {9};
+    CHECK(test::max_abs_diff(f.run(chain, 5).action_pred, f.run(f.sampler("hcp", 0, 6), 5).action_pred) > 1e-5);
+  }
+  SECTION("hcp_chain with gamma = 0 adds no noise after the prefix") {
+    // With gamma = 0 the re-noising is the deterministic DDIM-like move, so the result cannot
+    // depend on the noise drawn after the prefix: compare against gamma = 1, which does.
+    auto chain = f.sampler("hcp_chain", 0, 6);
+    chain.chain_times = {9, 4};
+    chain.gamma = 0.0;
+    const auto a = f.run(chain, 5).action_pred;
+    chain.gamma = 1.0;
+    CHECK(test::max_abs_diff(a, f.run(chain, 5).action_pred) > 1e-5);
+    // By hand for gamma = 0: prefix, jump, move to tau = 9 along eps_det, jump, move to 4, jump.
+    torch::NoGradGuard no_grad;
+    policy::ConsistencyModel student = f.models.student;
+    const auto& sig = student->sigmas();
+    at::Generator g = policy::make_generator(5);
+    const policy::ObsBatch normalized = policy::prepare_obs(f.obs, f.models.teacher->shape(), f.models.policy,
+                                                            f.normalizer, torch::kCPU);
+    const diffusion::DdpmScheduler ddpm(f.models.policy.noise_scheduler);
+    policy::TeacherChain teacher{f.models.teacher, &ddpm, nullptr, 20, false, 0.0};
+    torch::Tensor x = policy::cpu_randn({5, 8, 1}, g, torch::kCPU);
+    policy::DiffusionModel teacher_model = f.models.teacher;
+    x = teacher.run(x, teacher_model->encode(normalized), 0, 6, g);
+    const torch::Tensor c = student->encode(normalized);
+    const std::int64_t t_s = teacher.timestep_after(6);
+    CHECK(t_s == 13);
+    torch::Tensor x_ve = sig.to_ve(x, t_s);
+    torch::Tensor x0 = student->jump_from_vp(x, t_s, c).clamp(-1, 1);
+    std::int64_t prev = t_s;
+    for (const std::int64_t tau : {9, 4}) {
+      x_ve = x0 + sig.sigma(tau) * (x_ve - x0) / sig.sigma(prev);
+      x0 = student->forward(x_ve, torch::full({5}, tau, torch::kInt64), c).clamp(-1, 1);
+      prev = tau;
+    }
+    CHECK(test::max_abs_diff(a, f.normalizer.unnormalize("action", x0)) < 1e-5);
+  }
+  SECTION("consistency is one student jump from t = T") {
+    torch::NoGradGuard no_grad;
+    at::Generator g = policy::make_generator(11);
+    const torch::Tensor x_T = policy::cpu_randn({5, 8, 1}, g, torch::kCPU);
+    const policy::ObsBatch normalized = policy::prepare_obs(f.obs, f.models.teacher->shape(), f.models.policy,
+                                                            f.normalizer, torch::kCPU);
+    policy::ConsistencyModel student = f.models.student;
+    const torch::Tensor x0 = student->jump_from_vp(x_T, 19, student->encode(normalized)).clamp(-1, 1);
+    CHECK(torch::equal(f.run(f.sampler("consistency"), 11).action_pred, f.normalizer.unnormalize("action", x0)));
+  }
+  SECTION("the same seed gives the same actions, another seed others") {
+    for (const std::string type : {"ddpm", "ddim", "hcp", "consistency", "hcp_chain"}) {
+      auto s = f.sampler(type, 0, 5);
+      s.eta = 1.0;
+      if (type == "hcp_chain") s.chain_times = {6, 2};
+      INFO(type);
+      CHECK(torch::equal(f.run(s, 21).action, f.run(s, 21).action));
+      CHECK(test::max_abs_diff(f.run(s, 21).action, f.run(s, 22).action) > 1e-6);
+    }
+  }
+  if (torch::cuda::is_available()) {
+    SECTION("CUDA gives the CPU's actions (noise is drawn on the CPU)") {
+      Fixture cuda;
+      cuda.models.device = torch::kCUDA;
+      for (const std::string type : {"ddpm", "hcp", "consistency"}) {
+        const auto s = f.sampler(type, 0, 5);
+        CHECK(test::max_abs_diff(f.run(s, 2).action_pred, cuda.run(s, 2).action_pred.cpu()) < 1e-3);
+      }
+    }
+  }
+}
+
+TEST_CASE("sampler settings the samplers cannot honour are refused", "[policy][sampler]") {
+  const Fixture f;
+  const auto refused = [&](const policy::SamplerSettings& s, const std::string& fragment,
+                           bool with_student = true) {
+    policy::SamplerModels models = f.models;
+    if (!with_student) models.student = nullptr;
+    INFO(s.type);
+    CHECK_THROWS_AS(policy::HybridPolicy(models, f.normalizer, s), ConfigError);
+    CHECK_THROWS_WITH(policy::HybridPolicy(models, f.normalizer, s), Catch::Contains(fragment));
+  };
+  refused(f.sampler("dpm"), "sampler.type: unknown sampler 'dpm' (known: consistency, ddim, ddpm, hcp, hcp_chain)");
+  refused(f.sampler("hcp", 0, 5), "needs a consistency student", false);
+  refused(f.sampler("consistency"), "needs a consistency student", false);
+  refused(f.sampler("ddpm", 21), "sampler.num_inference_steps: 21 exceeds the 20 training steps");
+  refused(f.sampler("hcp", 10, 11), "sampler.prefix_steps: 11 exceeds the 10 steps");
+  auto chain = f.sampler("hcp_chain", 0, 5);
+  chain.chain_times = {4, 6};
+  refused(chain, "sampler.chain_times");
+  chain.chain_times = {14};  // t_s = 14 after 5 of 20 steps: not below it
+  refused(chain, "sampler.chain_times: expected grid timesteps in [0, 14)");
+  auto hcp = f.sampler("hcp", 0, 5);
+  hcp.chain_times = {3};
+  refused(hcp, "sampler.chain_times: only used by type hcp_chain");
+  CHECK_THROWS_WITH(policy::DiffusionPolicy(f.models.teacher, f.normalizer, f.models.policy,
+                                            f.sampler("hcp"), torch::kCPU),
+                    Catch::Contains("HybridPolicy runs the HCP samplers"));
+  // A well-formed observation is required, as for the teacher.
+  policy::HybridPolicy p(f.models, f.normalizer, f.sampler("hcp", 0, 5));
+  at::Generator g = policy::make_generator(0);
+  CHECK_THROWS_AS(p.predict_action({{"state", torch::zeros({5, 3, 1})}}, g), Error);
+}
