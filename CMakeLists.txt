@@ -23,6 +23,7 @@ include(cmake/HcpDependencies.cmake)
 # ---- Targets --------------------------------------------------------------------------------------
 include(cmake/HcpTarget.cmake)
 add_subdirectory(hcp hcp-lib)  # build/hcp is the program
+add_subdirectory(envs)
 add_subdirectory(apps)
 
 if(HCP_BUILD_TESTS)

@@ -6,10 +6,13 @@ add_executable(hcp
   hcp/cmd_run.cpp
   hcp/cmd_version.cpp)
 if(HCP_WITH_HDF5)
-  target_sources(hcp PRIVATE hcp/cmd_import.cpp hcp/cmd_info.cpp hcp/cmd_train.cpp)
+  target_sources(hcp PRIVATE hcp/cmd_bench.cpp hcp/cmd_collect.cpp hcp/cmd_distill.cpp
+                             hcp/cmd_import.cpp hcp/cmd_info.cpp hcp/cmd_replay.cpp
+                             hcp/cmd_train.cpp hcp/training_run.cpp)
   target_link_libraries(hcp PRIVATE hcp::train hcp::policy)
 endif()
-target_link_libraries(hcp PRIVATE hcp::experiment hcp::data hcp::core CLI11::CLI11)
+target_link_libraries(hcp PRIVATE hcp::experiment hcp::eval hcp::envs hcp::data hcp::core CLI11::CLI11
+                                  nlohmann_json::nlohmann_json)
 target_compile_options(hcp PRIVATE ${HCP_WARNINGS})
 # build/hcp, as README and the scripts call it.
 set_target_properties(hcp PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

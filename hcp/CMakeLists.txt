@@ -84,19 +84,46 @@ hcp_add_module(diffusion
 if(HCP_WITH_HDF5)
   hcp_add_module(policy
     TORCH_SOURCES
+      policy/consistency_model.cpp
       policy/diffusion_model.cpp
       policy/diffusion_policy.cpp
       policy/obs_preprocess.cpp
+      policy/sampler_bench.cpp
+      policy/samplers.cpp
     DEPS hcp::models hcp::diffusion hcp::data hcp::core
     PRIVATE_DEPS nlohmann_json::nlohmann_json)
   hcp_add_module(train
     SOURCES
+      train/distill_settings.cpp
       train/train_settings.cpp
     TORCH_SOURCES
       train/checkpoint.cpp
+      train/distill_trainer.cpp
+      train/policy_loader.cpp
       train/teacher_trainer.cpp
+      train/training_data.cpp
     DEPS hcp::policy hcp::models hcp::diffusion hcp::data hcp::core)
 endif()
+
+# ---- env: images and videos of envs (the Env interface itself, env/env.h, is header-only) ---------
+if(HCP_WITH_OPENCV)
+  hcp_add_module(env
+    SOURCES env/image_io.cpp
+    DEPS hcp::core
+    PRIVATE_DEPS opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+  target_compile_definitions(hcp_env PUBLIC HCP_WITH_OPENCV=1)
+endif()
+
+# ---- eval: the vectorized rollout runner, metrics and figures (DESIGN §9) ----------------------------
+set(HCP_EVAL_SOURCES eval/diversity.cpp eval/rollout_metrics.cpp eval/worker_pool.cpp)
+if(HCP_WITH_OPENCV)
+  list(APPEND HCP_EVAL_SOURCES eval/rollout_figures.cpp)
+endif()
+hcp_add_module(eval
+  SOURCES ${HCP_EVAL_SOURCES}
+  TORCH_SOURCES
+    eval/rollout_runner.cpp
+  DEPS hcp::core $<$<BOOL:${HCP_WITH_OPENCV}>:hcp::env>)
 
 # ---- experiment: top-level settings and the stage pipeline behind `hcp run` -----------------------
 hcp_add_module(experiment
@@ -105,5 +132,5 @@ hcp_add_module(experiment
   TORCH_SOURCES
     experiment/pipeline.cpp
     experiment/system_check.cpp
-  DEPS hcp::data hcp::models hcp::diffusion hcp::core)
+  DEPS hcp::envs hcp::data hcp::models hcp::diffusion hcp::core)
 

@@ -20,6 +20,10 @@ add_executable(hcp_tests
   diffusion/test_ddpm_scheduler.cpp
   diffusion/test_schedule_csv.cpp
   diffusion/test_sigma_schedule.cpp
+  envs/test_env_registry.cpp
+  eval/test_diversity.cpp
+  eval/test_rollout_metrics.cpp
+  eval/test_rollout_runner.cpp
   models/test_conditional_unet1d.cpp
   models/test_ema.cpp
   models/test_model_settings.cpp
@@ -29,11 +33,26 @@ if(HCP_WITH_HDF5)
   target_sources(hcp_tests PRIVATE
     data/test_dataset_file.cpp
     data/test_d3il_import.cpp
+    envs/avoiding/test_avoiding_modes.cpp
+    cli/test_cli_distill.cpp
+    policy/test_consistency_model.cpp
     policy/test_obs_preprocess.cpp
+    policy/test_samplers.cpp
+    train/test_distill_trainer.cpp
     train/test_teacher_trainer.cpp)
   target_link_libraries(hcp_tests PRIVATE hdf5::hdf5 hcp::train hcp::policy)
 endif()
-target_link_libraries(hcp_tests PRIVATE hcp::experiment hcp::models hcp::diffusion hcp::data hcp::core
+if(HCP_WITH_MUJOCO)
+  target_sources(hcp_tests PRIVATE
+    envs/avoiding/test_avoiding_env.cpp
+    envs/avoiding/test_avoiding_expert.cpp
+    eval/test_rollout_avoiding.cpp)
+endif()
+if(HCP_WITH_OPENCV)
+  target_sources(hcp_tests PRIVATE env/test_image_io.cpp)
+  target_link_libraries(hcp_tests PRIVATE hcp::env opencv_core opencv_imgcodecs opencv_videoio)
+endif()
+target_link_libraries(hcp_tests PRIVATE hcp::envs hcp::experiment hcp::eval hcp::models hcp::diffusion hcp::data hcp::core
                                         Catch2::Catch2 nlohmann_json::nlohmann_json)
 target_include_directories(hcp_tests PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_options(hcp_tests PRIVATE ${HCP_WARNINGS})

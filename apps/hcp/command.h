@@ -23,6 +23,10 @@ void add_version_command(CLI::App& root, Commands& commands);
 void add_import_command(CLI::App& root, Commands& commands);
 void add_info_command(CLI::App& root, Commands& commands);
 void add_train_command(CLI::App& root, Commands& commands);
+void add_bench_command(CLI::App& root, Commands& commands);
+void add_collect_command(CLI::App& root, Commands& commands);
+void add_distill_command(CLI::App& root, Commands& commands);
+void add_replay_command(CLI::App& root, Commands& commands);
 #endif
 
 /// Positional "FILE key=value ..." arguments of commands that read an experiment file.

@@ -35,9 +35,13 @@ int main(int argc, char** argv) {
   hcp::cli::add_config_command(app, commands);
   hcp::cli::add_version_command(app, commands);
 #ifdef HCP_WITH_HDF5
+  hcp::cli::add_collect_command(app, commands);
   hcp::cli::add_train_command(app, commands);
+  hcp::cli::add_distill_command(app, commands);
+  hcp::cli::add_bench_command(app, commands);
   hcp::cli::add_import_command(app, commands);
   hcp::cli::add_info_command(app, commands);
+  hcp::cli::add_replay_command(app, commands);
 #endif
 
   try {

@@ -10,8 +10,11 @@
 #include "hcp/core/runtime_settings.h"
 #include "hcp/core/settings_io.h"
 #include "hcp/data/dataset_settings.h"
+#include "hcp/policy/bench_settings.h"
 #include "hcp/policy/policy_settings.h"
+#include "hcp/train/distill_settings.h"
 #include "hcp/train/train_settings.h"
+#include "envs/env_settings.h"
 
 namespace hcp {
 
@@ -24,6 +27,9 @@ struct ExperimentSettings {
   policy::DiffusionPolicySettings policy;   ///< horizon, shapes, UNet, encoder, noise schedule
   policy::SamplerSettings sampler;          ///< how actions are sampled
   train::TrainSettings train;               ///< optimizer, EMA, logging, checkpoints
+  envs::EnvSettings env;                    ///< the simulated task (envs/env_registry.h)
+  train::DistillSettings distill;           ///< CTM + DSM distillation of the student
+  policy::BenchSettings bench;              ///< what `hcp bench` times
 };
 
 template <class V>
@@ -36,6 +42,9 @@ void visit_fields(V& v, ExperimentSettings& s) {
   v.section("policy", s.policy);
   v.section("sampler", s.sampler);
   v.section("train", s.train);
+  v.section("env", s.env);
+  v.section("distill", s.distill);
+  v.section("bench", s.bench);
 }
 
 /// A loaded experiment: the composed tree (for error origins) and its typed settings.
