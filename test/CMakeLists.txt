@@ -47,6 +47,9 @@ if(HCP_WITH_MUJOCO)
     envs/avoiding/test_avoiding_env.cpp
     envs/avoiding/test_avoiding_expert.cpp
     eval/test_rollout_avoiding.cpp)
+  if(HCP_WITH_HDF5)
+    target_sources(hcp_tests PRIVATE cli/test_cli_eval.cpp)
+  endif()
 endif()
 if(HCP_WITH_OPENCV)
   target_sources(hcp_tests PRIVATE env/test_image_io.cpp)
@@ -61,9 +64,17 @@ target_compile_definitions(hcp_tests PRIVATE
   HCP_CLI_PATH="$<TARGET_FILE:hcp>")
 add_dependencies(hcp_tests hcp)  # the CLI tests run the real binary
 
-# Every test file gets the torch precompiled header, so torch (and the glog CHECK macro that
-# Debian's LibTorch drags in) always comes before catch.hpp, whose CHECK then wins.
-hcp_use_torch_pch(hcp_tests)
+# Every test file gets a torch precompiled header, so torch (and the glog CHECK macro that
+# Debian's LibTorch drags in) always comes before catch.hpp, whose CHECK then wins. The tests are
+# compiled without optimization (the code under test is in the optimized libraries): ~30% less
+# compile time per file. A PCH is only valid for the same optimization level, so the tests have
+# their own.
+add_library(hcp_test_pch OBJECT ${PROJECT_SOURCE_DIR}/cmake/pch.cpp)
+target_link_libraries(hcp_test_pch PUBLIC torch)
+target_compile_options(hcp_test_pch PRIVATE ${HCP_WARNINGS} -O0)
+target_precompile_headers(hcp_test_pch PRIVATE <torch/torch.h>)
+target_compile_options(hcp_tests PRIVATE -O0)
+target_precompile_headers(hcp_tests REUSE_FROM hcp_test_pch)
 set_source_files_properties(test_main.cpp TARGET_DIRECTORY hcp_tests PROPERTIES
                             SKIP_PRECOMPILE_HEADERS ON)
 

@@ -26,6 +26,7 @@ void add_train_command(CLI::App& root, Commands& commands);
 void add_bench_command(CLI::App& root, Commands& commands);
 void add_collect_command(CLI::App& root, Commands& commands);
 void add_distill_command(CLI::App& root, Commands& commands);
+void add_eval_command(CLI::App& root, Commands& commands);
 void add_replay_command(CLI::App& root, Commands& commands);
 #endif
 

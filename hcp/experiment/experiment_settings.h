@@ -15,6 +15,7 @@
 #include "hcp/train/distill_settings.h"
 #include "hcp/train/train_settings.h"
 #include "envs/env_settings.h"
+#include "hcp/eval/rollout_settings.h"
 
 namespace hcp {
 
@@ -30,6 +31,7 @@ struct ExperimentSettings {
   envs::EnvSettings env;                    ///< the simulated task (envs/env_registry.h)
   train::DistillSettings distill;           ///< CTM + DSM distillation of the student
   policy::BenchSettings bench;              ///< what `hcp bench` times
+  eval::RolloutSettings eval;               ///< how `hcp eval` rolls a policy out
 };
 
 template <class V>
@@ -45,6 +47,7 @@ void visit_fields(V& v, ExperimentSettings& s) {
   v.section("env", s.env);
   v.section("distill", s.distill);
   v.section("bench", s.bench);
+  v.section("eval", s.eval);
 }
 
 /// A loaded experiment: the composed tree (for error origins) and its typed settings.
