@@ -3,6 +3,7 @@
 // wall time of the policy calls and of whole episodes.
 #pragma once
 
+#include "hcp/core/quantile.h"
 #include "hcp/eval/diversity.h"
 #include "hcp/eval/episode_record.h"
 
@@ -27,7 +28,6 @@ struct RolloutMetrics {
 /// start-up); when there are no more calls than that, all are used.
 RolloutMetrics summarize_rollouts(const RolloutResult& result, int num_modes, int warmup_calls = 2);
 
-/// The q-quantile (0..1, linear interpolation) of `values`; 0 for none.
-double quantile(std::vector<double> values, double q);
+using hcp::quantile;  // (hcp/core/quantile.h) the latency figures' order statistics
 
 }  // namespace hcp::eval

@@ -11,6 +11,7 @@
 
 #include "hcp/core/config.h"
 #include "hcp/core/error.h"
+#include "hcp/core/quantile.h"
 #include "hcp/core/settings_io.h"
 #include "hcp/core/text.h"
 #include "hcp/core/seeding.h"
@@ -29,14 +30,6 @@ ObsBatch bench_obs(const PolicyShape& shape, std::int64_t n_obs_steps, std::int6
     obs[spec.name] = spec.type == models::ObsKeyType::Rgb ? torch::full(sizes, 0.5f) : torch::zeros(sizes);
   }
   return obs;
-}
-
-// The q-quantile of sorted values (linear interpolation, numpy's default).
-double quantile(const std::vector<double>& sorted, double q) {
-  const double at = q * static_cast<double>(sorted.size() - 1);
-  const size_t lo = static_cast<size_t>(std::floor(at));
-  const size_t hi = std::min(lo + 1, sorted.size() - 1);
-  return sorted[lo] + (at - static_cast<double>(lo)) * (sorted[hi] - sorted[lo]);
 }
 
 void synchronize(c10::Device device) {
@@ -136,7 +129,6 @@ std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normali
         synchronize(models.device);
         ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
       }
-      std::sort(ms.begin(), ms.end());
       BenchRow row;
       row.label = entries[i].label;
       row.type = entries[i].sampler.type;
