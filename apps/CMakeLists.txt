@@ -3,12 +3,12 @@ add_executable(hcp
   hcp/main.cpp
   hcp/command.cpp
   hcp/cmd_config.cpp
-  hcp/cmd_run.cpp
   hcp/cmd_version.cpp)
 if(HCP_WITH_HDF5)
   target_sources(hcp PRIVATE hcp/cmd_bench.cpp hcp/cmd_collect.cpp hcp/cmd_distill.cpp
                              hcp/cmd_eval.cpp hcp/cmd_import.cpp hcp/cmd_info.cpp
-                             hcp/cmd_replay.cpp hcp/cmd_train.cpp hcp/training_run.cpp)
+                             hcp/cmd_replay.cpp hcp/cmd_run.cpp hcp/cmd_train.cpp
+                             hcp/training_run.cpp)
   target_link_libraries(hcp PRIVATE hcp::train hcp::policy)
 endif()
 target_link_libraries(hcp PRIVATE hcp::experiment hcp::eval hcp::envs hcp::data hcp::core CLI11::CLI11

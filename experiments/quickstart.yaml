@@ -1,8 +1,48 @@
-# Quickstart: `scripts/run.sh` runs this file. It grows into the small end-to-end experiment
-# (collect -> teacher -> student -> evaluation) as the pipeline stages land; today it prepares a
-# run folder and runs the system check.
+# Quickstart (`scripts/run.sh`, or `build/hcp run`): HCP on Avoiding-Sim end to end on a CPU.
+#   dataset   96 scripted expert demonstrations, 4 per mode (collected in about a second)
+#   teacher   DDPM, K = 80, a small 1-D UNet, short training
+#   student   CTM + DSM distillation from the teacher
+#   eval      100 episodes (fixed seeds) per method; the table is printed at the end
+# Budget: at most 15 minutes after the build on a 2-core CPU (docs/experiments.md has the
+# measured times). The teacher is far shorter than the paper's: read the numbers as what this
+# budget buys, not as the paper's table (that is experiments/table1_sim.yaml).
 name: quickstart
-description: Smallest end-to-end HCP experiment on this machine.
-defaults: [runtime/default]
-runtime:
+description: HCP on Avoiding-Sim with scripted demos, a small UNet and short training (CPU budget)
+defaults: [runtime/default, policy/unet_small, diffusion/paper_k80, train/teacher, distill/ctm_dsm,
+           env/avoiding, sampler/hcp]
+collect:
+  episodes: 480        # 20 per mode; collection takes seconds
   seed: 0
+dataset:
+  obs_keys: [state]
+  val_ratio: 0.05
+policy:
+  unet:
+    down_dims: [32, 64, 128]   # 1.34 M parameters: ~3x the steps/s of unet_small's [64, 128, 256]
+train:                 # measured settings (docs/experiments.md): batch 128 buys the most per second
+  steps: 4000
+  batch_size: 128
+  lr: 2.0e-3
+  warmup_steps: 150
+  val_every: 1000
+  checkpoint_every: 1000
+distill:
+  steps: 800
+  batch_size: 64
+  lr: 3.0e-4
+  warmup_steps: 50
+  val_every: 200
+  checkpoint_every: 200
+eval:
+  episodes: 100        # the paper's trials per task
+  num_envs: 10         # envs per batched policy call
+  seed: 0
+  video_episodes: [0]
+tasks:
+  - {name: Avoiding-Sim}
+methods:
+  - {name: DP-ddpm, set: {sampler: {type: ddpm, num_inference_steps: 0}}}          # NFE 80
+  - {name: DP-ddim, set: {sampler: {type: ddim, num_inference_steps: 50, eta: 0.0}}}  # NFE 50
+  - {name: HCP w/o t_s*, set: {sampler: {type: hcp, num_inference_steps: 0, prefix_steps: 5}}}
+  - {name: HCP, set: {sampler: {type: hcp, num_inference_steps: 0, prefix_steps: 25}}}
+  - {name: Consistency, set: {sampler: {type: consistency}}}                        # NFE 1

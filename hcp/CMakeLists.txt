@@ -17,6 +17,7 @@ add_custom_command(
 hcp_add_module(core
   SOURCES
     core/atomic_file.cpp
+    core/digest.cpp
     core/config.cpp
     core/error.cpp
     core/logging.cpp
@@ -115,22 +116,31 @@ if(HCP_WITH_OPENCV)
 endif()
 
 # ---- eval: the vectorized rollout runner, metrics and figures (DESIGN §9) ----------------------------
-set(HCP_EVAL_SOURCES eval/diversity.cpp eval/rollout_metrics.cpp eval/worker_pool.cpp)
+set(HCP_EVAL_SOURCES eval/diversity.cpp eval/eval_json.cpp eval/metrics_csv.cpp eval/results_table.cpp
+                     eval/rollout_metrics.cpp eval/worker_pool.cpp)
 if(HCP_WITH_OPENCV)
-  list(APPEND HCP_EVAL_SOURCES eval/rollout_figures.cpp)
+  list(APPEND HCP_EVAL_SOURCES eval/line_plot.cpp eval/rollout_figures.cpp)
 endif()
 hcp_add_module(eval
   SOURCES ${HCP_EVAL_SOURCES}
   TORCH_SOURCES
     eval/rollout_runner.cpp
-  DEPS hcp::core $<$<BOOL:${HCP_WITH_OPENCV}>:hcp::env>)
+  DEPS hcp::core nlohmann_json::nlohmann_json $<$<BOOL:${HCP_WITH_OPENCV}>:hcp::env>
+  PRIVATE_DEPS $<$<BOOL:${HCP_WITH_OPENCV}>:opencv_core> $<$<BOOL:${HCP_WITH_OPENCV}>:opencv_imgproc>)
 
 # ---- experiment: top-level settings and the stage pipeline behind `hcp run` -----------------------
+# The pipeline trains, so it needs HDF5 (the train module); a core-only build has the settings.
+set(HCP_EXPERIMENT_SOURCES experiment/experiment_settings.cpp experiment/pipeline_settings.cpp)
+set(HCP_EXPERIMENT_TORCH_SOURCES)
+set(HCP_EXPERIMENT_DEPS hcp::envs hcp::data hcp::models hcp::diffusion hcp::core)
+if(HCP_WITH_HDF5)
+  list(APPEND HCP_EXPERIMENT_SOURCES experiment/report.cpp experiment/stage_cache.cpp)
+  list(APPEND HCP_EXPERIMENT_TORCH_SOURCES experiment/collect_demos.cpp
+       experiment/evaluate_policy.cpp experiment/pipeline.cpp)
+  list(APPEND HCP_EXPERIMENT_DEPS hcp::train hcp::policy hcp::eval nlohmann_json::nlohmann_json)
+endif()
 hcp_add_module(experiment
-  SOURCES
-    experiment/experiment_settings.cpp
-  TORCH_SOURCES
-    experiment/pipeline.cpp
-    experiment/system_check.cpp
-  DEPS hcp::envs hcp::data hcp::models hcp::diffusion hcp::core)
+  SOURCES ${HCP_EXPERIMENT_SOURCES}
+  TORCH_SOURCES ${HCP_EXPERIMENT_TORCH_SOURCES}
+  DEPS ${HCP_EXPERIMENT_DEPS})
 

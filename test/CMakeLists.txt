@@ -22,6 +22,8 @@ add_executable(hcp_tests
   diffusion/test_sigma_schedule.cpp
   envs/test_env_registry.cpp
   eval/test_diversity.cpp
+  eval/test_metrics_csv.cpp
+  eval/test_results_table.cpp
   eval/test_rollout_metrics.cpp
   eval/test_rollout_runner.cpp
   models/test_conditional_unet1d.cpp
@@ -35,6 +37,7 @@ if(HCP_WITH_HDF5)
     data/test_d3il_import.cpp
     envs/avoiding/test_avoiding_modes.cpp
     cli/test_cli_distill.cpp
+    experiment/test_pipeline_settings.cpp
     policy/test_consistency_model.cpp
     policy/test_obs_preprocess.cpp
     policy/test_samplers.cpp
@@ -48,11 +51,11 @@ if(HCP_WITH_MUJOCO)
     envs/avoiding/test_avoiding_expert.cpp
     eval/test_rollout_avoiding.cpp)
   if(HCP_WITH_HDF5)
-    target_sources(hcp_tests PRIVATE cli/test_cli_eval.cpp)
+    target_sources(hcp_tests PRIVATE cli/test_cli_eval.cpp cli/test_cli_run.cpp)
   endif()
 endif()
 if(HCP_WITH_OPENCV)
-  target_sources(hcp_tests PRIVATE env/test_image_io.cpp)
+  target_sources(hcp_tests PRIVATE env/test_image_io.cpp eval/test_line_plot.cpp)
   target_link_libraries(hcp_tests PRIVATE hcp::env opencv_core opencv_imgcodecs opencv_videoio)
 endif()
 target_link_libraries(hcp_tests PRIVATE hcp::envs hcp::experiment hcp::eval hcp::models hcp::diffusion hcp::data hcp::core

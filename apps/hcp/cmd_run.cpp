@@ -1,23 +1,81 @@
-// hcp run [FILE] [key=value ...]: runs an experiment's stages into a new run folder.
+// hcp run [FILE] [key=value ...] [--dry-run] [--force STAGE]: runs an experiment's pipeline
+// (hcp/experiment/pipeline.h) into its experiment folder, reusing every cached stage, and prints
+// the results table.
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
 #include <iostream>
+#include <sstream>
 
 #include "command.h"
+#include "hcp/core/error.h"
 #include "hcp/experiment/pipeline.h"
 
 namespace hcp::cli {
+namespace {
+
+// DESIGN §1's `hcp run experiments/ablation_prefix.yaml sampler.prefix_steps=[0,5,10]`: a list
+// given for the key the experiment sweeps replaces the sweep's values.
+std::vector<std::string> sweep_overrides(const std::string& file,
+                                         const std::vector<std::string>& overrides) {
+  std::vector<std::string> out = overrides;
+  for (size_t i = 0; i < out.size(); ++i) {
+    const size_t eq = out[i].find('=');
+    const std::string key = out[i].substr(0, eq);
+    if (eq == std::string::npos || key.rfind("sweep.", 0) == 0 || out[i][eq + 1] != '[') continue;
+    std::vector<std::string> others = out;
+    others.erase(others.begin() + static_cast<std::ptrdiff_t>(i));
+    if (load_experiment(file, others).settings.sweep.key == key) out[i] = "sweep." + out[i];
+  }
+  return out;
+}
+
+std::string read_text(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+}  // namespace
 
 void add_run_command(CLI::App& root, Commands& commands) {
-  auto args = std::make_shared<ExperimentArgs>();
+  struct Args {
+    ExperimentArgs experiment;
+    PipelineOptions options;
+  };
+  auto args = std::make_shared<Args>();
   CLI::App* app = root.add_subcommand(
-      "run", "Run an experiment file (default: experiments/quickstart.yaml) into a run folder");
-  add_experiment_args(*app, *args);
+      "run", "Run an experiment's pipeline (default: experiments/quickstart.yaml): dataset, "
+             "teacher, student, evaluation of every method, report; finished stages are reused");
+  add_experiment_args(*app, args->experiment);
+  app->add_flag("--dry-run", args->options.dry_run,
+                "list the stages, what is cached and what would run; run nothing");
+  app->add_option("--force", args->options.force,
+                  "redo a stage although it is cached: dataset, teacher, student, eval or all "
+                  "(repeatable)");
   commands.push_back({app, [args] {
-                        resolve_experiment_args(*args, /*file_optional=*/true);
-                        const Experiment experiment = load_experiment(args->file, args->overrides);
-                        const PipelineResult result = run_pipeline(experiment);
-                        std::cout << result.run.path.string() << "\n";  // for scripts
-                        return 0;
-                      }});
+    resolve_experiment_args(args->experiment, /*file_optional=*/true);
+    const PipelineInput input{args->experiment.file,
+                              sweep_overrides(args->experiment.file, args->experiment.overrides)};
+    const PipelineResult result = run_pipeline(input, args->options);
+    if (args->options.dry_run) {
+      size_t width = 4;
+      for (const StageStatus& s : result.stages) width = std::max(width, s.label.size());
+      const int w = static_cast<int>(width);
+      std::printf("%-16s %-*s  %s\n", "task", w, "stage", "state");
+      for (const StageStatus& s : result.stages) {
+        std::printf("%-16s %-*s  %s\n", s.task.c_str(), w, s.label.c_str(), s.state.c_str());
+      }
+      return 0;
+    }
+    std::printf("\n%s", read_text(result.folder / "results.md").c_str());
+    if (!result.sweep_key.empty()) std::printf("\n%s", read_text(result.folder / "sweep.md").c_str());
+    std::printf("\n%d stage(s) ran, %d cached. Report: %s\n", result.stages_run,
+                result.stages_cached, (result.folder / "report.md").string().c_str());
+    std::cout << result.folder.string() << "\n";  // for scripts
+    return 0;
+  }});
 }
 
 }  // namespace hcp::cli

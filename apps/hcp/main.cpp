@@ -31,7 +31,9 @@ int main(int argc, char** argv) {
   app.require_subcommand(0, 1);
 
   hcp::cli::Commands commands;
-  hcp::cli::add_run_command(app, commands);
+#ifdef HCP_WITH_HDF5
+  hcp::cli::add_run_command(app, commands);  // the pipeline trains: it needs datasets (HDF5)
+#endif
   hcp::cli::add_config_command(app, commands);
   hcp::cli::add_version_command(app, commands);
 #ifdef HCP_WITH_HDF5

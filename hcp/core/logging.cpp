@@ -43,6 +43,24 @@ void log_to_file(const std::filesystem::path& path) {
   }
 }
 
+ScopedLogFile::ScopedLogFile(const std::filesystem::path& path) {
+  try {
+    auto file = std::make_shared<spdlog::sinks::basic_file_sink_mt>(path.string(), false);
+    file->set_pattern("[%Y-%m-%d %H:%M:%S.%e] [%l] %v");
+    sinks()->add_sink(file);
+    sink_ = file;
+  } catch (const spdlog::spdlog_ex& e) {
+    throw Error("cannot open log file '" + path.string() + "': " + e.what());
+  }
+}
+
+ScopedLogFile::~ScopedLogFile() {
+  auto sink = std::static_pointer_cast<spdlog::sinks::basic_file_sink_mt>(sink_);
+  if (!sink) return;
+  sink->flush();
+  sinks()->remove_sink(sink);
+}
+
 void close_log_files() {
   auto& dist = sinks();
   dist->flush();

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <memory>
 #include <string>
 
 namespace hcp {
@@ -16,5 +17,18 @@ void log_to_file(const std::filesystem::path& path);
 
 /// Flushes and removes file sinks (at the end of a run).
 void close_log_files();
+
+/// A file sink for the lifetime of the object (a pipeline stage's own log.txt): messages go to
+/// `path` as well as to every other sink; the destructor removes only this sink.
+class ScopedLogFile {
+ public:
+  explicit ScopedLogFile(const std::filesystem::path& path);
+  ~ScopedLogFile();
+  ScopedLogFile(const ScopedLogFile&) = delete;
+  ScopedLogFile& operator=(const ScopedLogFile&) = delete;
+
+ private:
+  std::shared_ptr<void> sink_;  ///< the spdlog sink (type-erased: spdlog stays out of this header)
+};
 
 }  // namespace hcp

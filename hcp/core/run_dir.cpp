@@ -30,6 +30,10 @@ std::string format_time(std::time_t t, const char* format) {
 
 }  // namespace
 
+fs::path experiment_dir(const RunDirSettings& settings, const std::string& name) {
+  return fs::path(settings.root) / safe_name(name);
+}
+
 RunDir create_run_dir(const RunDirSettings& settings, const std::string& name,
                       std::chrono::system_clock::time_point when) {
   const std::time_t t = std::chrono::system_clock::to_time_t(when);

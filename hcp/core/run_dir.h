@@ -12,11 +12,15 @@ namespace hcp {
 
 struct RunDirSettings {
   std::string root = "runs";  ///< parent folder of all run folders (relative to the current folder)
+  /// `hcp run`: the experiment whose stage folders this one uses (root/<stages_of>/); empty = its
+  /// own. An ablation that sets it to "quickstart" reuses the quickstart's teacher and student.
+  std::string stages_of;
 };
 
 template <class V>
 void visit_fields(V& v, RunDirSettings& s) {
   v.field("root", s.root);
+  v.field("stages_of", s.stages_of);
 }
 
 /// The folder of one run and its standard files.
@@ -26,6 +30,10 @@ struct RunDir {
   std::filesystem::path log() const { return path / "log.txt"; }
   std::filesystem::path metrics() const { return path / "metrics.csv"; }
 };
+
+/// root/<name> (name reduced to [A-Za-z0-9._-]): the folder of an experiment run by `hcp run`,
+/// which is the same on every run so that its stages can be reused.
+std::filesystem::path experiment_dir(const RunDirSettings& settings, const std::string& name);
 
 /// Creates root/<date>/<time>_<name> (local time of `when`); a second run in the same second gets
 /// a "_2", "_3", ... suffix. `name` is reduced to [A-Za-z0-9._-].

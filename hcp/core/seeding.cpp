@@ -2,6 +2,8 @@
 
 #include <torch/torch.h>
 
+#include "hcp/core/digest.h"
+
 namespace hcp {
 namespace {
 
@@ -12,19 +14,10 @@ std::uint64_t splitmix64(std::uint64_t x) {
   return x ^ (x >> 31);
 }
 
-std::uint64_t fnv1a(std::string_view text) {
-  std::uint64_t h = 0xCBF29CE484222325ULL;
-  for (unsigned char c : text) {
-    h ^= c;
-    h *= 0x100000001B3ULL;
-  }
-  return h;
-}
-
 }  // namespace
 
 std::uint64_t derive_seed(std::uint64_t root, std::string_view component) {
-  return splitmix64(splitmix64(root) ^ fnv1a(component));
+  return splitmix64(splitmix64(root) ^ Digest().add(component).value());
 }
 
 std::mt19937_64 make_rng(std::uint64_t root, std::string_view component) {

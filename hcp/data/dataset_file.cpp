@@ -488,7 +488,11 @@ void write_integer_attribute(hid_t object, const std::string& name, std::int64_t
 
 H5Id create_group(hid_t parent, const std::string& name, const std::string& source,
                   const std::string& where) {
-  H5Id group(H5Gcreate2(parent, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+  // No modification times in object headers: the same demonstrations give the same bytes, so
+  // the pipeline's cache (which digests files) sees an unchanged dataset as unchanged.
+  H5Id properties(H5Pcreate(H5P_GROUP_CREATE), H5Pclose);
+  if (properties.valid()) H5Pset_obj_track_times(properties.get(), false);
+  H5Id group(H5Gcreate2(parent, name.c_str(), H5P_DEFAULT, properties.get(), H5P_DEFAULT), H5Gclose);
   if (!group.valid()) fail(source, where, "cannot create: " + hdf5_reason());
   return group;
 }
@@ -511,6 +515,7 @@ void write_array(hid_t parent, const std::string& name, const at::Tensor& tensor
   H5Id space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), H5Sclose);
   H5Id properties(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
   bool ok = space.valid() && properties.valid() &&
+            H5Pset_obj_track_times(properties.get(), false) >= 0 &&
             H5Pset_chunk(properties.get(), static_cast<int>(chunk.size()), chunk.data()) >= 0;
   if (ok && options.shuffle) ok = H5Pset_shuffle(properties.get()) >= 0;
   if (ok && options.compression_level > 0) {
@@ -532,7 +537,9 @@ void write_array(hid_t parent, const std::string& name, const at::Tensor& tensor
 void write_file(const fs::path& temporary, const std::string& source,
                 const std::vector<Episode>& episodes, const DatasetMeta& meta,
                 const WriteOptions& options) {
-  H5Id file(H5Fcreate(temporary.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
+  H5Id creation(H5Pcreate(H5P_FILE_CREATE), H5Pclose);
+  if (creation.valid()) H5Pset_obj_track_times(creation.get(), false);  // the root group
+  H5Id file(H5Fcreate(temporary.c_str(), H5F_ACC_TRUNC, creation.get(), H5P_DEFAULT), H5Fclose);
   if (!file.valid()) {
     throw Error(source + ": cannot create '" + temporary.string() + "': " + hdf5_reason());
   }

@@ -16,6 +16,9 @@ struct RolloutSettings {
   int max_steps = 0;       ///< per-episode step limit; 0 = the env's own (Avoiding: 250)
   std::uint64_t seed = 0;  ///< episode i resets its env with derive_seed(seed, "episode.i")
   std::vector<int> video_episodes;  ///< episode indices whose frames are kept for an mp4
+  /// Time per action sequence at batch 1 (the paper's latency): after the batched episodes, one
+  /// more episode in a single env, cut after this many policy calls; 0 = skip it.
+  int latency_calls = 20;
 };
 
 template <class V>
@@ -26,6 +29,7 @@ void visit_fields(V& v, RolloutSettings& s) {
   v.field("max_steps", s.max_steps, Rule().min(0));
   v.field("seed", s.seed);
   v.field("video_episodes", s.video_episodes);
+  v.field("latency_calls", s.latency_calls, Rule().min(0));
 }
 
 }  // namespace hcp::eval

@@ -16,6 +16,7 @@
 #include "hcp/train/train_settings.h"
 #include "envs/env_settings.h"
 #include "hcp/eval/rollout_settings.h"
+#include "hcp/experiment/pipeline_settings.h"
 
 namespace hcp {
 
@@ -32,6 +33,10 @@ struct ExperimentSettings {
   train::DistillSettings distill;           ///< CTM + DSM distillation of the student
   policy::BenchSettings bench;              ///< what `hcp bench` times
   eval::RolloutSettings eval;               ///< how `hcp eval` rolls a policy out
+  CollectSettings collect;                  ///< `hcp run`'s expert demos when dataset.path is empty
+  std::vector<TaskSpec> tasks;              ///< `hcp run`: table columns (default: the experiment)
+  std::vector<MethodSpec> methods;          ///< `hcp run`: table rows (pipeline_settings.h)
+  SweepSpec sweep;                          ///< `hcp run`: one key, several values
 };
 
 template <class V>
@@ -48,6 +53,10 @@ void visit_fields(V& v, ExperimentSettings& s) {
   v.section("distill", s.distill);
   v.section("bench", s.bench);
   v.section("eval", s.eval);
+  v.section("collect", s.collect);
+  v.field("tasks", s.tasks);
+  v.field("methods", s.methods);
+  v.field("sweep", s.sweep);
 }
 
 /// A loaded experiment: the composed tree (for error origins) and its typed settings.

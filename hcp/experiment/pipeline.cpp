@@ -1,50 +1,566 @@
 #include "hcp/experiment/pipeline.h"
 
-#include <spdlog/spdlog.h>
 #include <torch/torch.h>
 
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+
 #include "hcp/core/atomic_file.h"
+#include "hcp/core/digest.h"
+#include "hcp/core/error.h"
 #include "hcp/core/logging.h"
-#include "hcp/core/metrics_writer.h"
+#include "hcp/core/progress.h"
 #include "hcp/core/runtime.h"
 #include "hcp/core/system_info.h"
 #include "hcp/core/text.h"
+#include "hcp/experiment/collect_demos.h"
+#include "hcp/experiment/report.h"
+#include "hcp/experiment/stage_cache.h"
+#include "hcp/policy/sampler.h"
+#include "hcp/train/distill_trainer.h"
+#include "hcp/train/teacher_trainer.h"
+#include "hcp/train/training_data.h"
+
+namespace fs = std::filesystem;
 
 namespace hcp {
+namespace {
 
-PipelineResult run_pipeline(const Experiment& experiment) {
-  const ExperimentSettings& settings = experiment.settings;
-  const Runtime runtime = apply_runtime(settings.runtime);
+enum class Kind { dataset, teacher, student, eval };
 
-  PipelineResult result;
-  result.run = create_run_dir(settings.run, settings.name);
-  std::string header = "# Resolved configuration of experiment '" + settings.name + "'\n# from " +
-                       experiment.config.source();
-  if (!experiment.overrides.empty()) header += " with " + join(experiment.overrides, " ");
-  write_file_atomic(result.run.config(), header + "\n" + experiment.resolved_yaml());
-  log_to_file(result.run.log());
+const char* kind_name(Kind k) {
+  switch (k) {
+    case Kind::dataset: return "dataset";
+    case Kind::teacher: return "teacher";
+    case Kind::student: return "student";
+    case Kind::eval: return "eval";
+  }
+  return "?";
+}
 
+template <class S>
+std::string section_text(const char* name, const S& settings) {
+  return std::string(name) + ":\n" + yaml_text(settings_to_yaml(settings)) + "\n";
+}
+
+// The dataset settings a trained model depends on: all but where the file is (its content is an
+// input of its own).
+std::string dataset_text(const data::DatasetSettings& dataset) {
+  data::DatasetSettings copy = dataset;
+  copy.path.clear();
+  return section_text("dataset", copy);
+}
+
+// The digest a stage's output is known by, which the stages downstream are keyed on. A file of
+// data (demonstrations, eval.json) by its bytes; a trained checkpoint by what it was trained from
+// (its key and its inputs' digests): two trainings of the same config give equal weights but not
+// equal files (the archive's record folder is named after its temporary file, and some records
+// differ between saves), so bytes would make every retraining look like a new model.
+std::string output_digest(const fs::path& output, const std::string& key,
+                          const std::map<std::string, std::string>& inputs) {
+  if (output.extension() != ".ckpt") return digest_file(output);
+  Digest digest;
+  digest.add(key);
+  for (const auto& [name, value] : inputs) digest.add("\n" + name + "=" + value);
+  return digest.hex();
+}
+
+// One stage instance; methods that need the same one share it.
+struct Node {
+  Kind kind = Kind::dataset;
+  std::string key;             ///< digest of the config it depends on
+  fs::path folder;             ///< empty for a dataset given as a file
+  std::string task;
+  std::string label;
+  Experiment experiment;       ///< the first method's experiment that needed it
+  int dataset = -1, teacher = -1, student = -1;  ///< upstream nodes
+  fs::path file;               ///< a dataset given as a file (dataset.path)
+
+  // Filled while running (or from the cache).
+  bool done = false;
+  bool pending = false;        ///< dry run: would run, so downstream digests are unknown
+  fs::path output;             ///< the main output file
+  std::string output_digest;
+  nlohmann::json summary = nlohmann::json::object();
+};
+
+struct Row {
+  std::string task, method, sweep_value;
+  int eval_node = -1;
+};
+
+class Pipeline {
+ public:
+  Pipeline(const PipelineInput& input, const PipelineOptions& options)
+      : input_(input), options_(options) {}
+
+  PipelineResult run();
+
+ private:
+  Experiment load(const std::vector<std::string>& extra) const {
+    std::vector<std::string> overrides = input_.overrides;
+    overrides.insert(overrides.end(), extra.begin(), extra.end());
+    return load_experiment(input_.file, overrides);
+  }
+  void plan();
+  int add(Node node);
+  int plan_method(const std::string& task, const fs::path& task_folder, const Experiment& e,
+                  const std::string& method);
+  void run_node(Node& node, int index, int total);
+  std::map<std::string, std::string> inputs_of(const Node& node) const;
+  bool forced(Kind kind) const;
+  std::string resume_state(const Node& node, const std::map<std::string, std::string>& inputs) const;
+  void run_dataset(Node& node);
+  void run_teacher(Node& node, bool resume);
+  void run_student(Node& node, bool resume);
+  void run_eval(Node& node);
+  EvaluatedMethod evaluated(const Row& row) const;
+
+  const PipelineInput& input_;
+  const PipelineOptions& options_;
+  Experiment base_;
+  Runtime runtime_;
+  fs::path folder_;         ///< the experiment's folder: config, log, results, report
+  fs::path stages_folder_;  ///< where its stage folders are (run.stages_of)
+  std::vector<Node> nodes_;
+  std::map<std::string, int> index_;  ///< kind + key -> node
+  std::vector<Row> rows_, sweep_rows_;
+  std::vector<std::string> tasks_, methods_;
+  PipelineResult result_;
+};
+
+bool Pipeline::forced(Kind kind) const {
+  for (const std::string& f : options_.force) {
+    if (f == "all" || f == kind_name(kind)) return true;
+  }
+  return false;
+}
+
+int Pipeline::add(Node node) {
+  const std::string id = std::string(kind_name(node.kind)) + "/" + node.key;
+  const auto it = index_.find(id);
+  if (it != index_.end()) return it->second;
+  nodes_.push_back(std::move(node));
+  index_[id] = static_cast<int>(nodes_.size()) - 1;
+  return index_[id];
+}
+
+int Pipeline::plan_method(const std::string& task, const fs::path& task_folder,
+                          const Experiment& e, const std::string& method) {
+  const ExperimentSettings& s = e.settings;
+  const std::string seed_device =
+      "seed: " + std::to_string(s.runtime.seed) + "\ndevice: " + runtime_.device.str() + "\n";
+
+  Node dataset;
+  dataset.kind = Kind::dataset;
+  dataset.task = task;
+  dataset.experiment = e;
+  if (!s.dataset.path.empty()) {
+    dataset.file = s.dataset.path;
+    std::error_code ec;
+    if (!fs::is_regular_file(dataset.file, ec)) {
+      throw ConfigError(e.config.origin_of("dataset.path").str() + ": dataset.path: no such file '" +
+                        s.dataset.path +
+                        "' (make it with `hcp import d3il ...` or `hcp collect ...`, or leave "
+                        "dataset.path empty to collect expert demos in the pipeline)");
+    }
+    dataset.key = digest_text("file\n" + fs::absolute(dataset.file).lexically_normal().string());
+    dataset.label = "dataset " + s.dataset.path;
+  } else {
+    dataset.key = digest_text(section_text("env", s.env) + section_text("collect", s.collect));
+    dataset.folder = task_folder / ("dataset-" + dataset.key.substr(0, 12));
+    dataset.label = "dataset (" + std::to_string(s.collect.episodes) + " " + s.env.type +
+                    " expert demos)";
+  }
+  const int d = add(dataset);
+
+  Node teacher;
+  teacher.kind = Kind::teacher;
+  teacher.task = task;
+  teacher.experiment = e;
+  teacher.dataset = d;
+  teacher.key = digest_text("teacher\n" + nodes_[d].key + "\n" + dataset_text(s.dataset) +
+                            section_text("policy", s.policy) + section_text("train", s.train) +
+                            seed_device);
+  teacher.folder = task_folder / ("teacher-" + teacher.key.substr(0, 12));
+  teacher.label = "teacher";
+  const int t = add(teacher);
+
+  int model = t;
+  if (policy::sampler_registry().needs_student(s.sampler.type)) {
+    Node student;
+    student.kind = Kind::student;
+    student.task = task;
+    student.experiment = e;
+    student.dataset = d;
+    student.teacher = t;
+    // The sampler matters to distillation only through the window around t_s.
+    const std::string window =
+        s.distill.t_sampling == "window" ? section_text("sampler", s.sampler) : "";
+    student.key = digest_text("student\n" + nodes_[t].key + "\n" + dataset_text(s.dataset) +
+                              section_text("distill", s.distill) + window + seed_device);
+    student.folder = task_folder / ("student-" + student.key.substr(0, 12));
+    student.label = "student";
+    model = add(student);
+  }
+
+  Node evaluation;
+  evaluation.kind = Kind::eval;
+  evaluation.task = task;
+  evaluation.experiment = e;
+  (nodes_[model].kind == Kind::student ? evaluation.student : evaluation.teacher) = model;
+  evaluation.key = digest_text("eval\n" + nodes_[model].key + "\n" +
+                               section_text("sampler", s.sampler) + section_text("eval", s.eval) +
+                               section_text("env", s.env) + seed_device);
+  evaluation.folder = task_folder / ("eval-" + slug(method) + "-" + evaluation.key.substr(0, 8));
+  evaluation.label = "eval " + method;
+  return add(evaluation);
+}
+
+void Pipeline::plan() {
+  const ExperimentSettings& s = base_.settings;
+  std::vector<TaskSpec> tasks = s.tasks;
+  if (tasks.empty()) tasks.push_back({s.env.type, {}});
+  std::vector<MethodSpec> methods = s.methods;
+  if (methods.empty()) methods.push_back({s.sampler.type, {}});
+  const MethodSpec* sweep_base = nullptr;
+  if (!s.sweep.empty() && !s.sweep.method.empty()) {
+    for (const MethodSpec& m : methods) {
+      if (m.name == s.sweep.method) sweep_base = &m;
+    }
+    if (!sweep_base) {
+      throw ConfigError(base_.config.origin_of("sweep.method").str() + ": sweep.method: no method '" +
+                        s.sweep.method + "' in methods");
+    }
+  }
+  for (const MethodSpec& m : methods) methods_.push_back(m.name);
+  result_.sweep_key = s.sweep.key;
+  result_.sweep_method = sweep_base ? sweep_base->name : s.sampler.type;
+
+  for (const TaskSpec& task : tasks) {
+    tasks_.push_back(task.name);
+    const fs::path task_folder = stages_folder_ / slug(task.name);
+    for (const MethodSpec& m : methods) {
+      std::vector<std::string> extra = task.set.as_overrides();
+      const auto more = m.set.as_overrides();
+      extra.insert(extra.end(), more.begin(), more.end());
+      const Experiment e = load(extra);
+      rows_.push_back({task.name, m.name, "", plan_method(task.name, task_folder, e, m.name)});
+    }
+    for (const std::string& value : s.sweep.values) {
+      std::vector<std::string> extra = task.set.as_overrides();
+      if (sweep_base) {
+        const auto more = sweep_base->set.as_overrides();
+        extra.insert(extra.end(), more.begin(), more.end());
+      }
+      extra.push_back(s.sweep.key + "=" + value);
+      const Experiment e = load(extra);
+      const std::string name = result_.sweep_method + " " + s.sweep.key + "=" + value;
+      sweep_rows_.push_back({task.name, name, value, plan_method(task.name, task_folder, e, name)});
+    }
+  }
+}
+
+std::map<std::string, std::string> Pipeline::inputs_of(const Node& node) const {
+  std::map<std::string, std::string> inputs;
+  const auto put = [&](const char* name, int upstream) {
+    if (upstream >= 0) inputs[name] = nodes_[static_cast<size_t>(upstream)].output_digest;
+  };
+  put("dataset", node.dataset);
+  put("teacher", node.teacher);
+  put("student", node.student);
+  return inputs;
+}
+
+std::string Pipeline::resume_state(const Node& node,
+                                   const std::map<std::string, std::string>& inputs) const {
+  const auto started = read_stage_record(node.folder, "started.json");
+  if (forced(node.kind) || !started || started->key != node.key || started->inputs != inputs) {
+    return "";
+  }
+  if (node.kind == Kind::teacher || node.kind == Kind::student) {
+    const auto checkpoints = train::run_checkpoints(node.folder / "checkpoints");
+    if (!checkpoints.empty()) return checkpoints.back().filename().string();
+  }
+  return "";
+}
+
+void Pipeline::run_node(Node& node, int index, int total) {
+  StageStatus status{kind_name(node.kind), node.task, node.label, "", node.folder, 0.0};
+  const std::string prefix = "[" + std::to_string(index) + "/" + std::to_string(total) + "] " +
+                             node.task + ": " + node.label;
+
+  if (!node.file.empty()) {  // a dataset given as a file: its digest is its identity
+    node.output = node.file;
+    node.output_digest = digest_file(node.file);
+    node.done = true;
+    status.state = "file";
+    status.folder = node.file;
+    spdlog::info("{}: {} (digest {})", prefix, node.file.string(), node.output_digest);
+    result_.stages.push_back(status);
+    return;
+  }
+
+  bool upstream_pending = false;
+  for (int u : {node.dataset, node.teacher, node.student}) {
+    if (u >= 0 && nodes_[static_cast<size_t>(u)].pending) upstream_pending = true;
+  }
+  const std::map<std::string, std::string> inputs = inputs_of(node);
+  const auto record = read_stage_record(node.folder);
+  const bool cached = !forced(node.kind) && !upstream_pending && record &&
+                      record->key == node.key && record->inputs == inputs &&
+                      fs::is_regular_file(node.folder / record->output);
+  if (cached) {
+    node.output = node.folder / record->output;
+    node.output_digest = record->output_digest;
+    node.summary = record->summary;
+    node.done = true;
+    status.state = "cached";
+    status.seconds = record->seconds;
+    ++result_.stages_cached;
+    spdlog::info("{}: cached ({})", prefix, node.folder.string());
+    result_.stages.push_back(status);
+    return;
+  }
+
+  const std::string resume = upstream_pending ? "" : resume_state(node, inputs);
+  if (options_.dry_run) {
+    node.pending = true;
+    if (upstream_pending && record) {
+      status.state = "would rerun if its inputs change";
+    } else if (!resume.empty()) {
+      status.state = "would resume from " + resume;
+    } else if (forced(node.kind)) {
+      status.state = "would run (forced)";
+    } else {
+      status.state = record ? "would run (inputs changed)" : "would run";
+    }
+    spdlog::info("{}: {} ({})", prefix, status.state, node.folder.string());
+    result_.stages.push_back(status);
+    return;
+  }
+
+  std::error_code ec;
+  if (resume.empty() && fs::exists(node.folder, ec)) fs::remove_all(node.folder);
+  fs::create_directories(node.folder);
+  StageRecord started{kind_name(node.kind), node.key, inputs, "", "", 0.0, {}};
+  write_stage_record(node.folder, started, "started.json");
+  spdlog::info("{}: {} ({})", prefix, resume.empty() ? "running" : "resuming from " + resume,
+               node.folder.string());
+
+  const auto start = std::chrono::steady_clock::now();
+  {
+    ScopedLogFile log(node.folder / "log.txt");
+    switch (node.kind) {
+      case Kind::dataset: run_dataset(node); break;
+      case Kind::teacher: run_teacher(node, !resume.empty()); break;
+      case Kind::student: run_student(node, !resume.empty()); break;
+      case Kind::eval: run_eval(node); break;
+    }
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  node.output_digest = output_digest(node.output, node.key, inputs);
+  node.done = true;
+  StageRecord finished{kind_name(node.kind), node.key, inputs,
+                       fs::relative(node.output, node.folder).string(), node.output_digest,
+                       seconds, node.summary};
+  write_stage_record(node.folder, finished);
+  status.state = resume.empty() ? "ran" : "resumed";
+  status.seconds = seconds;
+  ++result_.stages_run;
+  spdlog::info("{}: done in {}", prefix, format_duration(seconds));
+  result_.stages.push_back(status);
+}
+
+void Pipeline::run_dataset(Node& node) {
+  const ExperimentSettings& s = node.experiment.settings;
+  CollectRequest request;
+  request.env = s.env;
+  request.collect = s.collect;
+  request.out = node.folder / "demos.h5";
+#ifdef HCP_WITH_OPENCV
+  request.figure = node.folder / "demos.png";
+#endif
+  const CollectSummary c = collect_demonstrations(request);
+  spdlog::info("collected {} demonstrations\n{}", c.kept, format_collect_summary(c));
+  node.output = request.out;
+  node.summary = {{"demos", c.kept},
+                  {"attempts", c.attempts},
+                  {"expert_success_rate", static_cast<double>(c.successes) / std::max(1, c.attempts)},
+                  {"modes", c.diversity.distinct_modes},
+                  {"entropy_bits", c.diversity.entropy_bits},
+                  {"mean_steps", c.mean_steps},
+                  {"seconds", c.seconds}};
+}
+
+void Pipeline::run_teacher(Node& node, bool resume) {
+  Experiment e = node.experiment;
+  e.settings.dataset.path = nodes_[static_cast<size_t>(node.dataset)].output.string();
+  const ExperimentSettings& s = e.settings;
+  train::TeacherTrainInputs in;
+  in.dataset = s.dataset;
+  in.policy = s.policy;
+  in.train = s.train;
+  in.device = runtime_.device;
+  in.seed = s.runtime.seed;
+  in.config_yaml = e.resolved_yaml();
+  in.run = RunDir{node.folder};
+  if (resume) in.resume_from = train::run_checkpoints(node.folder / "checkpoints").back();
+  in.open_run = [&] {
+    write_file_atomic(in.run.config(), in.config_yaml);
+    return in.run;
+  };
+  const train::TrainResult r = train::train_teacher(in);
+  node.output = node.folder / "teacher.ckpt";
+  node.summary = {{"steps", r.steps},
+                  {"resumed_from_step", r.start_step},
+                  {"last_loss", r.last_loss},
+                  {"last_val_loss", std::isfinite(r.last_val_loss) ? nlohmann::json(r.last_val_loss)
+                                                                   : nlohmann::json()}};
+}
+
+void Pipeline::run_student(Node& node, bool resume) {
+  Experiment e = node.experiment;
+  e.settings.dataset.path = nodes_[static_cast<size_t>(node.dataset)].output.string();
+  const ExperimentSettings& s = e.settings;
+  train::DistillInputs in;
+  in.dataset = s.dataset;
+  in.policy = s.policy;
+  in.sampler = s.sampler;
+  in.distill = s.distill;
+  in.device = runtime_.device;
+  in.seed = s.runtime.seed;
+  in.config_yaml = e.resolved_yaml();
+  in.run = RunDir{node.folder};
+  in.teacher = nodes_[static_cast<size_t>(node.teacher)].output;
+  if (resume) in.resume_from = train::run_checkpoints(node.folder / "checkpoints").back();
+  in.open_run = [&] {
+    write_file_atomic(in.run.config(), in.config_yaml);
+    return in.run;
+  };
+  const train::DistillResult r = train::distill_student(in);
+  node.output = node.folder / "student.ckpt";
+  node.summary = {{"steps", r.steps},
+                  {"resumed_from_step", r.start_step},
+                  {"last_loss", r.last_loss},
+                  {"val_times", r.val_times},
+                  {"initial_val_x0_mse", r.initial_val_x0_mse},
+                  {"final_val_x0_mse", r.final_val_x0_mse}};
+}
+
+void Pipeline::run_eval(Node& node) {
+  const ExperimentSettings& s = node.experiment.settings;
+  write_file_atomic(node.folder / "config.yaml", node.experiment.resolved_yaml());
+  EvaluationCheckpoints checkpoints;
+  if (node.student >= 0) checkpoints.student = nodes_[static_cast<size_t>(node.student)].output;
+  if (node.teacher >= 0) checkpoints.teacher = nodes_[static_cast<size_t>(node.teacher)].output;
+  PolicyEvaluation evaluation(s, checkpoints, runtime_.device);
+  const std::string method = node.label.substr(5);  // "eval NAME"
+  spdlog::info("{} on {}: sampler '{}', NFE {}, {} episodes, {} envs per call", method, node.task,
+               s.sampler.type, evaluation.nfe(), s.eval.episodes, s.eval.num_envs);
+  const EvaluationOutcome out =
+      evaluation.run(node.folder, method, {{"method", method}, {"task", node.task}});
+  node.output = node.folder / "eval.json";
+  node.summary = {{"sampler", s.sampler.type},
+                  {"nfe", evaluation.nfe()},
+                  {"metrics", eval::metrics_to_json(out.metrics)},
+                  {"latency_batch1", eval::latency_to_json(out.latency)},
+                  {"wall_s", out.wall_s}};
+  const eval::RolloutMetrics& m = out.metrics;
+  spdlog::info("{} on {}: success {:.0f}%, entropy {:.2f} bits, {} modes, NFE {}, {:.2f} ms per "
+               "action sequence at batch 1", method, node.task, 100.0 * m.success_rate,
+               m.diversity.entropy_bits, m.diversity.distinct_modes, evaluation.nfe(),
+               out.latency.median_ms);
+}
+
+EvaluatedMethod Pipeline::evaluated(const Row& row) const {
+  const Node& node = nodes_[static_cast<size_t>(row.eval_node)];
+  EvaluatedMethod out;
+  out.task = row.task;
+  out.method = row.method;
+  out.sweep_value = row.sweep_value;
+  out.folder = node.folder;
+  out.sampler_type = node.summary.at("sampler").get<std::string>();
+  out.nfe = node.summary.at("nfe").get<int>();
+  out.outcome.metrics = eval::metrics_from_json(node.summary.at("metrics"));
+  out.outcome.latency = eval::latency_from_json(node.summary.at("latency_batch1"));
+  out.outcome.wall_s = node.summary.at("wall_s").get<double>();
+  return out;
+}
+
+PipelineResult Pipeline::run() {
+  base_ = load({});
+  const ExperimentSettings& s = base_.settings;
+  runtime_ = apply_runtime(s.runtime);
+  folder_ = experiment_dir(s.run, s.name);
+  stages_folder_ = s.run.stages_of.empty() ? folder_ : experiment_dir(s.run, s.run.stages_of);
+  result_.folder = folder_;
+  plan();  // every method's experiment loads (and validates) before anything runs
+
+  std::vector<size_t> order(nodes_.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return static_cast<int>(nodes_[a].kind) < static_cast<int>(nodes_[b].kind);
+  });
+
+  std::unique_ptr<ScopedLogFile> log;
+  if (!options_.dry_run) {
+    fs::create_directories(folder_);
+    std::string header = "# Resolved configuration of experiment '" + s.name + "'\n# from " +
+                         base_.config.source();
+    if (!input_.overrides.empty()) header += " with " + join(input_.overrides, " ");
+    write_file_atomic(folder_ / "config.yaml", header + "\n" + base_.resolved_yaml());
+    log = std::make_unique<ScopedLogFile>(folder_ / "log.txt");
+  }
   const SystemInfo info = system_info();
-  spdlog::info("experiment '{}' -> {}", settings.name, result.run.path.string());
+  spdlog::info("experiment '{}' -> {}: {} task(s) x {} method(s){}, {} stages{}", s.name,
+               folder_.string(), tasks_.size(), methods_.size(),
+               s.sweep.empty() ? "" : " + a sweep of " + std::to_string(s.sweep.values.size()),
+               nodes_.size(), options_.dry_run ? " (dry run: nothing runs)" : "");
   spdlog::info("hcp {} | LibTorch {} | device {} | threads {} | seed {} | BLAS {}",
-               info.hcp_version, info.torch_version, runtime.device.str(), runtime.threads,
-               runtime.seed, info.blas);
+               info.hcp_version, info.torch_version, runtime_.device.str(), runtime_.threads,
+               runtime_.seed, info.blas);
   if (info.reference_blas) {
     spdlog::warn("the reference BLAS is in use (about 7x slower): install libopenblas0-openmp");
   }
 
-  MetricsWriter metrics(result.run.metrics());
-  spdlog::info("stage 1/1: system check");
-  result.system_check = run_system_check(SystemCheckSettings{}, runtime.device, metrics);
-  spdlog::info("system check: 256x256 float32 matmul {:.3f} ms median ({:.1f} GFLOP/s)",
-               result.system_check.median_ms, result.system_check.gflops);
-  spdlog::info(
-      "`hcp run` does not chain stages yet (the experiment pipeline is issue 7): use `hcp import` "
-      "and `hcp train` directly; the switch-time, student and evaluation stages come with issues "
-      "5-9. This run checked the runtime and wrote {}",
-      result.run.path.string());
-  close_log_files();
-  return result;
+  int k = 0;
+  for (size_t i : order) run_node(nodes_[i], ++k, static_cast<int>(nodes_.size()));
+  if (options_.dry_run) return result_;
+
+  result_.tasks = tasks_;
+  result_.methods = methods_;
+  for (const Row& row : rows_) result_.results.push_back(evaluated(row));
+  for (const Row& row : sweep_rows_) result_.sweep.push_back(evaluated(row));
+  for (const std::string& task : tasks_) {
+    TaskArtifacts a;
+    a.task = task;
+    for (const Node& n : nodes_) {
+      if (n.task != task) continue;
+      if (n.kind == Kind::dataset) a.dataset = n.output;
+      if (n.kind == Kind::teacher) a.teachers.push_back(n.folder);
+      if (n.kind == Kind::student) a.students.push_back(n.folder);
+    }
+    result_.artifacts.push_back(a);
+  }
+  write_report(result_, base_);
+  return result_;
+}
+
+}  // namespace
+
+PipelineResult run_pipeline(const PipelineInput& input, const PipelineOptions& options) {
+  for (const std::string& f : options.force) {
+    if (f != "all" && f != "dataset" && f != "teacher" && f != "student" && f != "eval") {
+      throw UsageError("--force: expected dataset, teacher, student, eval or all, got '" + f + "'");
+    }
+  }
+  return Pipeline(input, options).run();
 }
 
 }  // namespace hcp

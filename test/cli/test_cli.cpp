@@ -80,27 +80,6 @@ TEST_CASE("usage errors exit 2 with one line", "[cli]") {
   CHECK(no_sub.exit_code == 2);
 }
 
-TEST_CASE("hcp run writes a run folder with config.yaml, log.txt and metrics.csv", "[cli][run]") {
-  TempDir dir;
-  // From an empty folder: the embedded quickstart and fragments are used.
-  const auto r = run_hcp("run run.root=out runtime.seed=5 runtime.threads=1", dir.path());
-  INFO("stderr: " << r.err);
-  REQUIRE(r.exit_code == 0);
-  const fs::path run = dir.path() / fs::path(r.out.substr(0, r.out.find('\n')));
-  REQUIRE(fs::is_directory(run));
-  CHECK(run.parent_path().parent_path() == dir.path() / "out");
-  CHECK_THAT(run.filename().string(), Catch::EndsWith("_quickstart"));
-  const std::string config = read_text(run / "config.yaml");
-  CHECK_THAT(config, Catch::Contains("seed: 5"));
-  CHECK_THAT(config, Catch::Contains("runtime.seed=5"));  // the header records the overrides
-  CHECK_THAT(read_text(run / "log.txt"), Catch::Contains("system check"));
-  const std::string metrics = read_text(run / "metrics.csv");
-  CHECK_THAT(metrics, Catch::StartsWith("step,matmul_ms\n0,"));
-  CHECK(std::count(metrics.begin(), metrics.end(), '\n') == 21);
-  // Plain progress lines (stderr is not a terminal here), never carriage returns.
-  CHECK(r.err.find('\r') == std::string::npos);
-}
-
 TEST_CASE("hcp run with CUDA requested on a CPU-only machine exits 2", "[cli][run]") {
   TempDir dir;
   const auto r = run_hcp("run runtime.device=cuda run.root=out", dir.path());

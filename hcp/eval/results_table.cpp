@@ -1,0 +1,389 @@
+#include "hcp/eval/results_table.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <sstream>
+
+namespace hcp::eval {
+namespace {
+
+// ---- number formatting --------------------------------------------------------------------------
+
+std::string printf_string(const char* format, double value) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, format, value);
+  return buffer;
+}
+
+/// "nan", "inf", "-inf" for non-finite values (a NaN must stay visible, as in metrics.csv).
+std::string non_finite(double value) {
+  if (std::isnan(value)) return "nan";
+  return value > 0 ? "inf" : "-inf";
+}
+
+/// Full precision for CSV: up to 10 significant digits (as hcp/core/metrics_writer.cpp writes).
+std::string csv_number(double value) {
+  if (!std::isfinite(value)) return non_finite(value);
+  return printf_string("%.10g", value);
+}
+
+/// `value` rounded to `decimals` places, halves away from zero. The nudge makes a mean such as
+/// (0.99 + 2.52) / 2, stored as 1.75499999..., round as the 1.755 it stands for.
+double round_to(double value, int decimals) {
+  const double scale = std::pow(10.0, decimals);
+  const double scaled = value * scale;
+  return std::round(scaled + std::copysign(1e-9 * std::max(1.0, std::abs(scaled)), scaled)) / scale;
+}
+
+/// Acc. in percent with at most one decimal: 0.89 -> "89%", 0.875 -> "87.5%".
+std::string format_percent(double rate) {
+  if (!std::isfinite(rate)) return non_finite(rate);
+  const double percent = round_to(rate * 100.0, 1);
+  if (percent == std::round(percent)) return printf_string("%.0f", percent) + "%";
+  return printf_string("%.1f", percent) + "%";
+}
+
+/// Entropy in bits with two decimals.
+std::string format_entropy(double bits) {
+  if (!std::isfinite(bits)) return non_finite(bits);
+  return printf_string("%.2f", round_to(bits, 2));
+}
+
+/// NFE as an integer when integral, else with up to two decimals ("12.5").
+std::string format_nfe(double nfe) {
+  if (!std::isfinite(nfe)) return non_finite(nfe);
+  if (std::abs(nfe - std::round(nfe)) < 1e-9) return printf_string("%.0f", nfe);
+  std::string text = printf_string("%.2f", nfe);
+  while (text.back() == '0') text.pop_back();
+  if (text.back() == '.') text.pop_back();
+  return text;
+}
+
+/// Milliseconds with two decimals below 10, one below 100, none above: "3.43", "24.4", "244".
+std::string format_ms(double ms) {
+  if (!std::isfinite(ms)) return non_finite(ms);
+  const double magnitude = std::abs(ms);
+  if (magnitude >= 99.95) return printf_string("%.0f", round_to(ms, 0));
+  if (magnitude >= 9.995) return printf_string("%.1f", round_to(ms, 1));
+  return printf_string("%.2f", round_to(ms, 2));
+}
+
+// ---- text escaping ------------------------------------------------------------------------------
+
+/// RFC 4180: a field with a comma, a quote or a line break is quoted, quotes doubled.
+std::string csv_text(const std::string& text) {
+  if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
+  std::string quoted = "\"";
+  for (const char c : text) {
+    if (c == '"') quoted += '"';
+    quoted += c;
+  }
+  return quoted + "\"";
+}
+
+/// A pipe would end the markdown cell.
+std::string markdown_text(const std::string& text) {
+  std::string escaped;
+  for (const char c : text) {
+    if (c == '|') escaped += '\\';
+    escaped += c;
+  }
+  return escaped;
+}
+
+/// Escapes the LaTeX specials _ % & # $ { } ~ ^ \ for text mode.
+std::string latex_escape(const std::string& text) {
+  std::string escaped;
+  for (const char c : text) {
+    switch (c) {
+      case '\\':
+        escaped += "\\textbackslash{}";
+        break;
+      case '~':
+        escaped += "\\textasciitilde{}";
+        break;
+      case '^':
+        escaped += "\\textasciicircum{}";
+        break;
+      case '_':
+      case '%':
+      case '&':
+      case '#':
+      case '$':
+      case '{':
+      case '}':
+        escaped += '\\';
+        escaped += c;
+        break;
+      default:
+        escaped += c;
+    }
+  }
+  return escaped;
+}
+
+/// A method or task name for LaTeX: escaped, with the paper's switch time "t_s*" as $t_s^\ast$.
+std::string latex_name(const std::string& name) {
+  static const std::string switch_time = "t_s*";
+  std::string out;
+  size_t start = 0;
+  for (size_t hit; (hit = name.find(switch_time, start)) != std::string::npos;
+       start = hit + switch_time.size()) {
+    out += latex_escape(name.substr(start, hit - start)) + "$t_s^\\ast$";
+  }
+  return out + latex_escape(name.substr(start));
+}
+
+std::string join(const std::vector<std::string>& items, const std::string& separator) {
+  std::string out;
+  for (size_t i = 0; i < items.size(); ++i) out += (i ? separator : "") + items[i];
+  return out;
+}
+
+// ---- table layout -------------------------------------------------------------------------------
+
+/// `listed` when given, else the values of `field` over the cells in first-seen order.
+std::vector<std::string> order_of(const std::vector<std::string>& listed,
+                                  const std::vector<MethodResult>& cells,
+                                  std::string MethodResult::*field) {
+  if (!listed.empty()) return listed;
+  std::vector<std::string> seen;
+  for (const MethodResult& cell : cells) {
+    if (std::find(seen.begin(), seen.end(), cell.*field) == seen.end()) seen.push_back(cell.*field);
+  }
+  return seen;
+}
+
+/// The rows and column groups a table prints, and the method's cells in task order.
+struct Layout {
+  std::vector<std::string> methods;
+  std::vector<std::string> tasks;
+
+  explicit Layout(const ResultsTable& table)
+      : methods(order_of(table.methods, table.cells, &MethodResult::method)),
+        tasks(order_of(table.tasks, table.cells, &MethodResult::task)) {}
+
+  std::vector<const MethodResult*> cells_of(const ResultsTable& table,
+                                            const std::string& method) const {
+    std::vector<const MethodResult*> found;
+    for (const std::string& task : tasks) {
+      if (const MethodResult* cell = table.find(method, task)) found.push_back(cell);
+    }
+    return found;
+  }
+};
+
+/// One value for the whole row when all tasks agree, else every task's value joined by "/"
+/// (in task order; "-" when the method has no cell at all).
+std::string row_value(const std::vector<const MethodResult*>& cells,
+                      const std::function<std::string(const MethodResult&)>& format) {
+  if (cells.empty()) return "-";
+  std::vector<std::string> values;
+  for (const MethodResult* cell : cells) values.push_back(format(*cell));
+  const bool all_same = std::all_of(values.begin(), values.end(),
+                                    [&](const std::string& v) { return v == values[0]; });
+  return all_same ? values[0] : join(values, "/");
+}
+
+/// The paper's Overall columns: mean Acc. and mean entropy over the tasks the method has.
+struct Overall {
+  bool any = false;
+  double success_rate = 0;
+  double entropy_bits = 0;
+};
+
+Overall overall_of(const std::vector<const MethodResult*>& cells) {
+  Overall overall;
+  if (cells.empty()) return overall;
+  overall.any = true;
+  for (const MethodResult* cell : cells) {
+    overall.success_rate += cell->success_rate;
+    overall.entropy_bits += cell->entropy_bits;
+  }
+  overall.success_rate /= static_cast<double>(cells.size());
+  overall.entropy_bits /= static_cast<double>(cells.size());
+  return overall;
+}
+
+// ---- CSV rows -----------------------------------------------------------------------------------
+
+const char* const kResultFields =
+    "method,task,nfe,episodes,successes,success_rate,entropy_bits,entropy_d3il,modes,ms_median,"
+    "ms_p90,batch,episode_s";
+
+std::string csv_fields(const MethodResult& r) {
+  std::vector<std::string> cells = {csv_text(r.method),          csv_text(r.task),
+                                    csv_number(r.nfe),           std::to_string(r.episodes),
+                                    std::to_string(r.successes), csv_number(r.success_rate),
+                                    csv_number(r.entropy_bits),  csv_number(r.entropy_d3il),
+                                    std::to_string(r.modes),     csv_number(r.ms_median),
+                                    csv_number(r.ms_p90),        csv_number(r.batch),
+                                    csv_number(r.episode_s)};
+  return join(cells, ",");
+}
+
+}  // namespace
+
+const MethodResult* ResultsTable::find(const std::string& method, const std::string& task) const {
+  for (const MethodResult& cell : cells) {
+    if (cell.method == method && cell.task == task) return &cell;
+  }
+  return nullptr;
+}
+
+std::string results_csv(const ResultsTable& table) {
+  const Layout layout(table);
+  std::ostringstream out;
+  out << kResultFields << "\n";
+  // Cells in table order first, then any cell outside the listed methods and tasks, so that
+  // nothing evaluated is dropped from the machine-readable file.
+  std::vector<bool> written(table.cells.size(), false);
+  for (const std::string& method : layout.methods) {
+    for (const std::string& task : layout.tasks) {
+      for (size_t i = 0; i < table.cells.size(); ++i) {
+        if (!written[i] && table.cells[i].method == method && table.cells[i].task == task) {
+          out << csv_fields(table.cells[i]) << "\n";
+          written[i] = true;
+        }
+      }
+    }
+  }
+  for (size_t i = 0; i < table.cells.size(); ++i) {
+    if (!written[i]) out << csv_fields(table.cells[i]) << "\n";
+  }
+  return out.str();
+}
+
+std::string results_markdown(const ResultsTable& table) {
+  const Layout layout(table);
+  std::ostringstream out;
+  if (!table.caption.empty()) out << "*" << markdown_text(table.caption) << "*\n\n";
+
+  std::vector<std::string> header = {"Method", "NFE", "ms/seq (median)"};
+  for (const std::string& task : layout.tasks) {
+    const std::string name = markdown_text(task);
+    header.insert(header.end(), {name + " Acc.", name + " Entropy", name + " Mode"});
+  }
+  header.insert(header.end(), {"Overall Acc.", "Overall Entropy"});
+  out << "| " << join(header, " | ") << " |\n";
+  // The method column left-aligned, the numbers right-aligned.
+  out << "|:---";
+  for (size_t i = 1; i < header.size(); ++i) out << "|---:";
+  out << "|\n";
+
+  for (const std::string& method : layout.methods) {
+    const auto cells = layout.cells_of(table, method);
+    std::vector<std::string> row = {
+        markdown_text(method),
+        row_value(cells, [](const MethodResult& r) { return format_nfe(r.nfe); }),
+        row_value(cells, [](const MethodResult& r) { return format_ms(r.ms_median); })};
+    for (const std::string& task : layout.tasks) {
+      if (const MethodResult* cell = table.find(method, task)) {
+        row.insert(row.end(), {format_percent(cell->success_rate),
+                               format_entropy(cell->entropy_bits), std::to_string(cell->modes)});
+      } else {
+        row.insert(row.end(), {"-", "-", "-"});
+      }
+    }
+    const Overall overall = overall_of(cells);
+    row.push_back(overall.any ? format_percent(overall.success_rate) : "-");
+    row.push_back(overall.any ? format_entropy(overall.entropy_bits) : "-");
+    out << "| " << join(row, " | ") << " |\n";
+  }
+  return out.str();
+}
+
+std::string results_latex(const ResultsTable& table) {
+  const Layout layout(table);
+  std::ostringstream out;
+  out << "% needs \\usepackage{booktabs}\n";
+  out << "\\begin{table*}[t]\n";
+  out << "  \\centering\n";
+  if (!table.caption.empty())
+    out << "  \\caption{\\textbf{" << latex_escape(table.caption) << "}}\n";
+  out << "  \\small\n";
+  // Methods, NFE, Time; three columns per task; two for Overall.
+  out << "  \\begin{tabular}{lcc";
+  for (size_t t = 0; t < layout.tasks.size(); ++t) out << " ccc";
+  out << " cc}\n";
+  out << "    \\toprule\n";
+
+  // Group header: the task names over their three columns, Overall over its two.
+  out << "     & &";
+  for (const std::string& task : layout.tasks) {
+    out << " & \\multicolumn{3}{c}{" << latex_name(task) << "}";
+  }
+  out << " & \\multicolumn{2}{c}{Overall} \\\\\n";
+  out << "    ";
+  size_t first = 4;  // 1-based column of the first task's Acc.
+  for (size_t t = 0; t <= layout.tasks.size(); ++t) {
+    const size_t width = t < layout.tasks.size() ? 3 : 2;
+    out << (t ? " " : "") << "\\cmidrule(lr){" << first << "-" << first + width - 1 << "}";
+    first += width;
+  }
+  out << "\n";
+
+  std::vector<std::string> header = {"Methods", "NFE$\\downarrow$", "Time (ms)$\\downarrow$"};
+  for (size_t t = 0; t < layout.tasks.size(); ++t) {
+    header.insert(header.end(), {"Acc.$\\uparrow$", "Entropy$\\uparrow$", "Mode$\\uparrow$"});
+  }
+  header.insert(header.end(), {"Acc.$\\uparrow$", "Entropy$\\uparrow$"});
+  out << "    " << join(header, " & ") << " \\\\\n";
+  out << "    \\midrule\n";
+
+  const auto latex_percent = [](double rate) {
+    std::string text = format_percent(rate);
+    if (!text.empty() && text.back() == '%') text.insert(text.size() - 1, "\\");
+    return text;
+  };
+  for (const std::string& method : layout.methods) {
+    const auto cells = layout.cells_of(table, method);
+    std::vector<std::string> row = {
+        latex_name(method),
+        row_value(cells, [](const MethodResult& r) { return format_nfe(r.nfe); }),
+        row_value(cells, [](const MethodResult& r) { return format_ms(r.ms_median); })};
+    for (const std::string& task : layout.tasks) {
+      if (const MethodResult* cell = table.find(method, task)) {
+        row.insert(row.end(), {latex_percent(cell->success_rate),
+                               format_entropy(cell->entropy_bits), std::to_string(cell->modes)});
+      } else {
+        row.insert(row.end(), {"-", "-", "-"});
+      }
+    }
+    const Overall overall = overall_of(cells);
+    row.push_back(overall.any ? latex_percent(overall.success_rate) : "-");
+    row.push_back(overall.any ? format_entropy(overall.entropy_bits) : "-");
+    out << "    " << join(row, " & ") << " \\\\\n";
+  }
+  out << "    \\bottomrule\n";
+  out << "  \\end{tabular}\n";
+  out << "\\end{table*}\n";
+  return out.str();
+}
+
+std::string sweep_csv(const SweepTable& table) {
+  std::ostringstream out;
+  out << csv_text(table.key) << "," << kResultFields << "\n";
+  for (const SweepPoint& point : table.points) {
+    out << csv_text(point.value) << "," << csv_fields(point.result) << "\n";
+  }
+  return out.str();
+}
+
+std::string sweep_markdown(const SweepTable& table) {
+  std::ostringstream out;
+  if (!table.task.empty()) out << "*" << markdown_text(table.task) << "*\n\n";
+  out << "| " << markdown_text(table.key) << " | NFE | Acc. | Entropy | Mode | ms/seq |\n";
+  out << "|---:|---:|---:|---:|---:|---:|\n";
+  for (const SweepPoint& point : table.points) {
+    const MethodResult& r = point.result;
+    out << "| " << markdown_text(point.value) << " | " << format_nfe(r.nfe) << " | "
+        << format_percent(r.success_rate) << " | " << format_entropy(r.entropy_bits) << " | "
+        << r.modes << " | " << format_ms(r.ms_median) << " |\n";
+  }
+  return out.str();
+}
+
+}  // namespace hcp::eval

@@ -1,0 +1,242 @@
+#include "hcp/experiment/collect_demos.h"
+
+#include <torch/torch.h>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <optional>
+#include <random>
+#include <sstream>
+
+#include "envs/env_registry.h"
+#include "hcp/core/error.h"
+#include "hcp/core/progress.h"
+#include "hcp/core/quantile.h"
+#include "hcp/core/seeding.h"
+#include "hcp/data/dataset_file.h"
+#ifdef HCP_WITH_OPENCV
+#include "hcp/env/image_io.h"
+#endif
+
+namespace hcp {
+namespace {
+
+constexpr int kMaxAttempts = 10;  // fresh seeds per demo before giving up on it
+
+// The mode asked of demo i: a fixed mode, none (the expert draws it), or balanced: every block of
+// num_modes consecutive demos is a seeded permutation of all modes (96 demos = 4 per mode, as in
+// D3IL's data set).
+std::optional<int> requested_mode(const std::string& policy, std::uint64_t seed, int index,
+                                  int num_modes) {
+  if (policy == "random") return std::nullopt;
+  if (policy != "balanced") return std::stoi(policy);
+  const int block = index / num_modes;
+  std::vector<int> order(static_cast<size_t>(num_modes));
+  std::iota(order.begin(), order.end(), 0);
+  std::mt19937_64 rng = make_rng(seed, "collect/modes/" + std::to_string(block));
+  for (int k = num_modes - 1; k > 0; --k) {  // Fisher-Yates with portable integer draws
+    std::swap(order[static_cast<size_t>(k)], order[static_cast<size_t>(rng() % (k + 1))]);
+  }
+  return order[static_cast<size_t>(index % num_modes)];
+}
+
+std::vector<float> clip_to(const std::vector<float>& action, const env::ArraySpec& spec) {
+  std::vector<float> out = action;
+  for (size_t i = 0; i < out.size() && i < spec.low.size() && i < spec.high.size(); ++i) {
+    out[i] = static_cast<float>(std::clamp<double>(out[i], spec.low[i], spec.high[i]));
+  }
+  return out;
+}
+
+struct Rollout {
+  std::vector<env::Observation> observations;  ///< before each step, and the final one
+  std::vector<std::vector<float>> actions;     ///< as applied (clipped to the action spec)
+  env::StepResult last;
+  std::vector<double> lags;                    ///< info "lag" per step, where the env gives it
+  env::Path2 trace;
+};
+
+Rollout roll_out(env::Env& e, env::Expert& expert, std::uint64_t seed, std::optional<int> mode) {
+  Rollout r;
+  const env::ArraySpec spec = e.action_spec();
+  r.observations.push_back(e.reset(seed));
+  expert.reset(seed, mode);
+  do {
+    r.actions.push_back(clip_to(expert.act(r.observations.back()), spec));
+    r.last = e.step(r.actions.back());
+    r.observations.push_back(r.last.obs);
+    if (const auto it = r.last.info.find("lag"); it != r.last.info.end()) r.lags.push_back(it->second);
+  } while (!r.last.done);
+  r.trace = e.trace();
+  return r;
+}
+
+// [n + 1] observation rows (the final one included) and [n + 1] action rows, the last 0: the
+// layout of the D3IL import.
+data::Episode to_episode(const Rollout& r) {
+  data::Episode episode;
+  const std::int64_t rows = static_cast<std::int64_t>(r.observations.size());
+  for (const auto& [key, first] : r.observations.front()) {
+    std::vector<std::int64_t> shape{rows};
+    shape.insert(shape.end(), first.shape.begin(), first.shape.end());
+    torch::Tensor t = torch::empty(shape, torch::kFloat32);
+    float* out = t.data_ptr<float>();
+    for (const auto& obs : r.observations) {
+      const auto& values = obs.at(key).data;
+      out = std::copy(values.begin(), values.end(), out);
+    }
+    episode.obs[key] = t;
+  }
+  const std::int64_t dim = static_cast<std::int64_t>(r.actions.front().size());
+  torch::Tensor actions = torch::zeros({rows, dim}, torch::kFloat32);
+  float* out = actions.data_ptr<float>();
+  for (const auto& a : r.actions) out = std::copy(a.begin(), a.end(), out);
+  episode.actions = actions;
+  return episode;
+}
+
+void check_mode_policy(const std::string& policy, int num_modes) {
+  if (policy == "balanced" || policy == "random") return;
+  int m = -1;
+  try {
+    size_t used = 0;
+    m = std::stoi(policy, &used);
+    if (used != policy.size()) m = -1;
+  } catch (const std::exception&) {
+  }
+  if (m < 0 || m >= num_modes) {
+    throw UsageError("collect mode: expected balanced, random or a mode 0.." +
+                     std::to_string(num_modes - 1) + ", got '" + policy + "'");
+  }
+}
+
+}  // namespace
+
+CollectSummary collect_demonstrations(const CollectRequest& request) {
+  const auto start = std::chrono::steady_clock::now();
+  const envs::EnvSettings& settings = request.env;
+  const CollectSettings& c = request.collect;
+  auto e = envs::make_env(settings);
+  auto expert = envs::make_expert(settings);
+  auto labeller = envs::make_labeller(settings);
+  const int num_modes = labeller->num_modes();
+  check_mode_policy(c.mode, num_modes);
+#ifndef HCP_WITH_OPENCV
+  if (!request.figure.empty()) throw UsageError("a collection figure needs a build with OpenCV");
+#endif
+
+  CollectSummary summary;
+  summary.num_modes = num_modes;
+  std::vector<data::Episode> episodes;
+  std::vector<env::Path2> traces;
+  std::vector<int> modes;
+  std::vector<double> lags;
+  std::vector<std::int64_t> lengths;
+  ProgressReporter progress("collect", c.episodes);
+  for (int i = 0; i < c.episodes; ++i) {
+    const std::optional<int> mode = requested_mode(c.mode, c.seed, i, num_modes);
+    bool kept = false;
+    for (int a = 0; a < kMaxAttempts && !kept; ++a) {
+      const std::uint64_t seed =
+          derive_seed(c.seed, "collect/" + std::to_string(i) + "/" + std::to_string(a));
+      Rollout r = roll_out(*e, *expert, seed, mode);
+      ++summary.attempts;
+      if (!r.last.success) {
+        const auto hit = r.last.info.find("collision");
+        if (hit != r.last.info.end() && hit->second > 0) {
+          ++summary.collisions;
+        } else {
+          ++summary.timeouts;
+        }
+        continue;
+      }
+      const env::ModeLabel label = labeller->label(r.observations);
+      if (mode && label.mode != *mode) {
+        ++summary.mismatches;
+        continue;
+      }
+      data::Episode episode = to_episode(r);
+      episode.attrs["mode"] = std::to_string(label.mode);
+      episode.attrs["mode_name"] = label.name;
+      episode.attrs["requested_mode"] = mode ? std::to_string(*mode) : "random";
+      episode.attrs["seed"] = std::to_string(seed);
+      lengths.push_back(static_cast<std::int64_t>(r.actions.size()));
+      lags.insert(lags.end(), r.lags.begin(), r.lags.end());
+      traces.push_back(r.trace);
+      modes.push_back(label.mode);
+      episodes.push_back(std::move(episode));
+      kept = true;
+    }
+    if (!kept) ++summary.given_up;
+    progress.update(i + 1);
+  }
+  progress.finish();
+  if (episodes.empty()) throw Error("collect: the expert succeeded in no episode; nothing written");
+
+  nlohmann::json env_args{
+      {"source", "hcp collect"},
+      {"expert", "scripted (" + settings.type + ")"},
+      {"seed", c.seed},
+      {"episodes", episodes.size()},
+      {"modes", c.mode},
+      {"settings", nlohmann::json::parse(envs::env_settings_json(settings))},
+      {"action", "the change of the commanded position applied at each step; 0 at the last row"},
+      {"rows", "observations before every step and the final one"}};
+  if (settings.type == "avoiding") env_args["obs"] = {{"state", {"des_x", "des_y", "c_x", "c_y"}}};
+  data::DatasetMeta meta;
+  meta.env = settings.type;
+  meta.env_args = env_args.dump();
+  data::write_dataset(request.out, episodes, meta);
+#ifdef HCP_WITH_OPENCV
+  if (!request.figure.empty()) env::write_png(request.figure, e->render_paths(traces, modes, 768));
+#endif
+
+  summary.kept = static_cast<int>(episodes.size());
+  summary.successes = summary.kept + summary.mismatches;
+  summary.min_steps = *std::min_element(lengths.begin(), lengths.end());
+  summary.max_steps = *std::max_element(lengths.begin(), lengths.end());
+  summary.mean_steps = std::accumulate(lengths.begin(), lengths.end(), 0.0) / lengths.size();
+  if (!lags.empty()) {
+    summary.lag_mean = std::accumulate(lags.begin(), lags.end(), 0.0) / lags.size();
+    summary.lag_p95 = quantile(lags, 0.95);
+  }
+  summary.diversity = eval::mode_diversity(modes, num_modes);
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return summary;
+}
+
+std::string format_collect_summary(const CollectSummary& s) {
+  char line[512];
+  std::ostringstream out;
+  std::snprintf(line, sizeof line,
+                "expert success: %d of %d episodes (%.2f%%); %d collisions, %d timeouts, %d with "
+                "another mode than asked",
+                s.successes, s.attempts, 100.0 * s.successes / std::max(1, s.attempts),
+                s.collisions, s.timeouts, s.mismatches);
+  out << line;
+  if (s.given_up) out << ", " << s.given_up << " demos given up";
+  out << "\n";
+  std::snprintf(line, sizeof line, "steps per demo: %lld..%lld, mean %.1f\n",
+                static_cast<long long>(s.min_steps), static_cast<long long>(s.max_steps),
+                s.mean_steps);
+  out << line;
+  if (s.lag_mean >= 0) {
+    std::snprintf(line, sizeof line, "lag |des - c|: mean %.4f m, p95 %.4f m\n", s.lag_mean,
+                  s.lag_p95);
+    out << line;
+  }
+  const eval::ModeDiversity& d = s.diversity;
+  std::snprintf(line, sizeof line, "modes: %d of %d, entropy %.3f bits (max %.3f), D3IL entropy %.3f\n",
+                d.distinct_modes, s.num_modes, d.entropy_bits, std::log2(s.num_modes),
+                d.entropy_d3il);
+  out << line << "mode histogram:";
+  for (int m = 0; m < s.num_modes; ++m) out << " " << m << ":" << d.histogram[static_cast<size_t>(m)];
+  out << "\n";
+  return out.str();
+}
+
+}  // namespace hcp

@@ -1,0 +1,258 @@
+#include "hcp/experiment/report.h"
+
+#include <spdlog/spdlog.h>
+
+#include <cmath>
+#include <ctime>
+#include <fstream>
+#include <sstream>
+
+#include "hcp/core/atomic_file.h"
+#include "hcp/core/progress.h"
+#include "hcp/core/system_info.h"
+#include "hcp/experiment/stage_cache.h"
+#ifdef HCP_WITH_OPENCV
+#include "hcp/env/image_io.h"
+#include "hcp/eval/line_plot.h"
+#include "hcp/eval/metrics_csv.h"
+#endif
+
+namespace fs = std::filesystem;
+
+namespace hcp {
+namespace {
+
+eval::MethodResult cell_of(const EvaluatedMethod& m) {
+  eval::MethodResult c;
+  const eval::RolloutMetrics& r = m.outcome.metrics;
+  c.method = m.method;
+  c.task = m.task;
+  c.nfe = m.nfe;
+  c.episodes = r.episodes;
+  c.successes = r.successes;
+  c.success_rate = r.success_rate;
+  c.entropy_bits = r.diversity.entropy_bits;
+  c.entropy_d3il = r.diversity.entropy_d3il;
+  c.modes = r.diversity.distinct_modes;
+  // The time to generate one action sequence (DESIGN §9): batch 1 where it was measured, else
+  // the batched call.
+  if (m.outcome.latency.calls > 0) {
+    c.ms_median = m.outcome.latency.median_ms;
+    c.ms_p90 = m.outcome.latency.p90_ms;
+    c.batch = 1;
+  } else {
+    c.ms_median = r.call_ms_median;
+    c.ms_p90 = r.call_ms_p90;
+    c.batch = r.mean_batch;
+  }
+  c.episode_s = r.episode_s_mean;
+  return c;
+}
+
+std::string read_text(const fs::path& path) {
+  std::ifstream in(path);
+  std::ostringstream out;
+  out << in.rdbuf();
+  return out.str();
+}
+
+#ifdef HCP_WITH_OPENCV
+// Training losses against step from a stage's metrics.csv; empty when the file is missing.
+std::vector<eval::PlotSeries> loss_series(const fs::path& folder, const std::string& who,
+                                          const std::vector<std::string>& columns) {
+  std::vector<eval::PlotSeries> out;
+  std::error_code ec;
+  if (!fs::is_regular_file(folder / "metrics.csv", ec)) return out;
+  const eval::MetricsTable table = eval::read_metrics_csv(folder / "metrics.csv");
+  if (!table.has("step")) return out;
+  const std::vector<double> steps = table.column("step");
+  for (const std::string& c : columns) {
+    if (!table.has(c)) continue;
+    eval::PlotSeries s;
+    s.label = who + " " + c;
+    s.x = steps;
+    s.y = table.column(c);
+    s.markers = false;
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+void write_training_figure(const TaskArtifacts& a, const fs::path& path) {
+  std::vector<env::Image> panels;
+  for (const fs::path& t : a.teachers) {
+    eval::LinePlot plot;
+    plot.title = a.task + ": teacher (epsilon MSE)";
+    plot.x_label = "step";
+    plot.y_label = "loss";
+    plot.log_y = true;
+    plot.series = loss_series(t, "teacher", {"loss", "val_loss"});
+    if (!plot.series.empty()) panels.push_back(eval::render_line_plot(plot));
+  }
+  for (const fs::path& s : a.students) {
+    eval::LinePlot plot;
+    plot.title = a.task + ": student (CTM + DSM)";
+    plot.x_label = "step";
+    plot.y_label = "loss";
+    plot.log_y = true;
+    plot.series = loss_series(s, "student", {"loss", "loss_ctm", "loss_dsm"});
+    if (!plot.series.empty()) panels.push_back(eval::render_line_plot(plot));
+  }
+  if (!panels.empty()) env::write_png(path, eval::hstack(panels));
+}
+
+void write_sweep_figure(const PipelineResult& r, const std::string& task, const fs::path& path) {
+  eval::LinePlot plot;
+  plot.title = task + ": " + r.sweep_method + ", sweep of " + r.sweep_key;
+  plot.x_label = "NFE per action sequence";
+  plot.y_label = "success (%)";
+  plot.y2_label = "entropy (bits)";
+  eval::PlotSeries success{"success (%)", {}, {}, 0, true};
+  eval::PlotSeries entropy{"entropy (bits)", {}, {}, 1, true};
+  for (const EvaluatedMethod& m : r.sweep) {
+    if (m.task != task) continue;
+    success.x.push_back(m.nfe);
+    success.y.push_back(100.0 * m.outcome.metrics.success_rate);
+    entropy.x.push_back(m.nfe);
+    entropy.y.push_back(m.outcome.metrics.diversity.entropy_bits);
+  }
+  plot.series = {success, entropy};
+  env::write_png(path, eval::render_line_plot(plot));
+}
+#endif
+
+std::string now_text() {
+  const std::time_t t = std::time(nullptr);
+  char text[64];
+  std::strftime(text, sizeof text, "%Y-%m-%d %H:%M:%S", std::localtime(&t));
+  return text;
+}
+
+std::string rel(const fs::path& path, const fs::path& base) {
+  return fs::relative(path, base).generic_string();
+}
+
+}  // namespace
+
+eval::ResultsTable results_table(const PipelineResult& result, const std::string& caption) {
+  eval::ResultsTable table;
+  table.caption = caption;
+  table.methods = result.methods;
+  table.tasks = result.tasks;
+  for (const EvaluatedMethod& m : result.results) table.cells.push_back(cell_of(m));
+  return table;
+}
+
+void write_report(const PipelineResult& r, const Experiment& experiment) {
+  const ExperimentSettings& s = experiment.settings;
+  const fs::path& dir = r.folder;
+  const eval::ResultsTable table = results_table(r, s.name + (s.description.empty() ? "" : ": " + s.description));
+  write_file_atomic(dir / "results.csv", eval::results_csv(table));
+  write_file_atomic(dir / "results.md", eval::results_markdown(table));
+  write_file_atomic(dir / "results.tex", eval::results_latex(table));
+
+  std::vector<eval::SweepTable> sweeps;
+  if (!r.sweep_key.empty()) {
+    for (const std::string& task : r.tasks) {
+      eval::SweepTable sweep{r.sweep_key, task, {}};
+      for (const EvaluatedMethod& m : r.sweep) {
+        if (m.task == task) sweep.points.push_back({m.sweep_value, cell_of(m)});
+      }
+      sweeps.push_back(sweep);
+    }
+    std::string csv, md;
+    for (size_t i = 0; i < sweeps.size(); ++i) {
+      const std::string c = eval::sweep_csv(sweeps[i]);
+      csv += i == 0 ? c : c.substr(c.find('\n') + 1);  // one header
+      md += eval::sweep_markdown(sweeps[i]) + "\n";
+    }
+    write_file_atomic(dir / "sweep.csv", csv);
+    write_file_atomic(dir / "sweep.md", md);
+  }
+
+  // ---- figures ----------------------------------------------------------------------------------
+  const fs::path figures = dir / "figures";
+  fs::create_directories(figures);
+  std::vector<std::string> figure_lines;
+#ifdef HCP_WITH_OPENCV
+  for (const TaskArtifacts& a : r.artifacts) {
+    const fs::path training = figures / ("training_" + slug(a.task) + ".png");
+    write_training_figure(a, training);
+    if (fs::exists(training)) {
+      figure_lines.push_back("![training curves, " + a.task + "](" + rel(training, dir) + ")");
+    }
+    if (!r.sweep_key.empty()) {
+      const fs::path sweep = figures / ("sweep_" + slug(a.task) + ".png");
+      write_sweep_figure(r, a.task, sweep);
+      figure_lines.push_back("![sweep, " + a.task + "](" + rel(sweep, dir) + ")");
+    }
+  }
+#endif
+  std::vector<std::string> rollout_lines;
+  for (const auto* list : {&r.results, &r.sweep}) {
+    for (const EvaluatedMethod& m : *list) {
+      const fs::path from = m.folder / "rollouts.png";
+      std::error_code ec;
+      if (!fs::is_regular_file(from, ec)) continue;
+      const fs::path to = figures / ("rollouts_" + slug(m.task) + "_" + slug(m.method) + ".png");
+      write_path_atomic(to, [&](const fs::path& tmp) { fs::copy_file(from, tmp); });
+      rollout_lines.push_back("| " + m.task + " | " + m.method + " | ![" + m.method + "](" +
+                              rel(to, dir) + ") |");
+    }
+  }
+
+  // ---- report.md --------------------------------------------------------------------------------
+  const SystemInfo info = system_info();
+  std::ostringstream md;
+  md << "# Experiment `" << s.name << "`\n\n";
+  if (!s.description.empty()) md << s.description << "\n\n";
+  md << "Written " << now_text() << " by `hcp run " << experiment.config.source() << "`"
+     << (experiment.overrides.empty() ? "" : " with overrides") << ". hcp " << info.hcp_version
+     << ", LibTorch " << info.torch_version << ", " << info.threads << " threads on " << info.cores
+     << " cores, BLAS " << info.blas << ".\n\n";
+  md << "## Results\n\n" << eval::results_markdown(table) << "\n";
+  md << "Acc. = successful episodes of " << s.eval.episodes << " (fixed seeds); Entropy = Shannon "
+     << "entropy in bits over the modes of the successful rollouts; Mode = distinct modes among "
+     << "them; NFE = network evaluations per action sequence; ms/seq = median time of one policy "
+     << "call at batch 1 (observation normalization, encoders, sampler loop), after warm-up.\n\n";
+  md << "| task | method | NFE | success | entropy (bits) | D3IL entropy | modes | ms/seq median "
+        "| p90 | batched call ms (batch) | episode s |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto* list : {&r.results, &r.sweep}) {
+    for (const EvaluatedMethod& m : *list) {
+      const eval::RolloutMetrics& x = m.outcome.metrics;
+      char line[512];
+      std::snprintf(line, sizeof line,
+                    "| %s | %s | %d | %d/%d | %.3f | %.3f | %d | %.2f | %.2f | %.1f (%.1f) | %.2f |\n",
+                    m.task.c_str(), m.method.c_str(), m.nfe, x.successes, x.episodes,
+                    x.diversity.entropy_bits, x.diversity.entropy_d3il, x.diversity.distinct_modes,
+                    m.outcome.latency.median_ms, m.outcome.latency.p90_ms, x.call_ms_median,
+                    x.mean_batch, x.episode_s_mean);
+      md << line;
+    }
+  }
+  md << "\n";
+  if (!r.sweep_key.empty()) {
+    md << "## Sweep of `" << r.sweep_key << "`\n\n" << read_text(dir / "sweep.md") << "\n";
+  }
+  if (!figure_lines.empty()) {
+    md << "## Figures\n\n";
+    for (const auto& f : figure_lines) md << f << "\n\n";
+  }
+  if (!rollout_lines.empty()) {
+    md << "## Rollouts (coloured by mode)\n\n| task | method | rollouts |\n|---|---|---|\n";
+    for (const auto& l : rollout_lines) md << l << "\n";
+    md << "\n";
+  }
+  md << "## Stages\n\n| stage | task | state | time | folder |\n|---|---|---|---|---|\n";
+  for (const StageStatus& st : r.stages) {
+    md << "| " << st.label << " | " << st.task << " | " << st.state << " | "
+       << (st.seconds > 0 ? format_duration(st.seconds) : "") << " | "
+       << (st.folder.empty() ? "" : rel(st.folder, dir)) << " |\n";
+  }
+  md << "\nA stage's folder holds its config.yaml, log.txt and stage.json (the digests it was "
+        "keyed on, its time and its summary); training stages also metrics.csv and checkpoints/.\n\n";
+  md << "## Resolved configuration\n\n```yaml\n" << experiment.resolved_yaml() << "```\n";
+  write_file_atomic(dir / "report.md", md.str());
+}
+
+}  // namespace hcp

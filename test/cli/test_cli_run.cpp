@@ -1,0 +1,247 @@
+// `hcp run` as a user runs it: a tiny Avoiding experiment through every stage (expert demos,
+// teacher, student, evaluations, report), then the cache: a rerun reuses everything and prints
+// the same table, a changed distill section retrains only the student, an interrupted stage
+// resumes, --force redoes a stage, and bad input fails before anything is written.
+#include <catch2/catch.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <string>
+
+#include "test/support/cli_checks.h"
+#include "test/support/run_process.h"
+#include "test/support/temp_dir.h"
+
+namespace fs = std::filesystem;
+using hcp::test::read_text;
+using hcp::test::run_hcp;
+using hcp::test::TempDir;
+
+namespace {
+
+const char* kTinyExperiment =
+    "name: tiny_pipeline\n"
+    "description: every stage on tiny sizes\n"
+    "runtime: {device: cpu, threads: 1, seed: 1}\n"
+    "run: {root: runs}\n"
+    "env: {type: avoiding}\n"
+    "collect: {episodes: 4, seed: 3}\n"
+    "dataset: {obs_keys: [state]}\n"
+    "policy:\n"
+    "  horizon: 8\n"
+    "  n_obs_steps: 2\n"
+    "  n_action_steps: 4\n"
+    "  unet: {down_dims: [16, 32], kernel_size: 3, n_groups: 4, step_embed_dim: 16}\n"
+    "  noise_scheduler: {num_train_timesteps: 20}\n"
+    "train: {steps: 6, batch_size: 16, lr: 3.0e-3, warmup_steps: 2, log_every: 1, "
+    "checkpoint_every: 3}\n"
+    "distill: {steps: 4, batch_size: 16, warmup_steps: 1, log_every: 1, val_every: 2, "
+    "checkpoint_every: 2}\n"
+    "eval: {episodes: 3, num_envs: 2, max_steps: 12, seed: 5, latency_calls: 2}\n"
+    "tasks: [{name: Avoiding-Sim}]\n"
+    "methods:\n"
+    "  - {name: DP-ddpm, set: {sampler: {type: ddpm, num_inference_steps: 0}}}\n"
+    "  - {name: DP-ddim, set: {sampler: {type: ddim, num_inference_steps: 4}}}\n"
+    "  - {name: HCP, set: {sampler: {type: hcp, prefix_steps: 5}}}\n"
+    "sweep: {method: HCP, sampler.prefix_steps: [0, 10]}\n";
+
+// The results without the timing columns (ms_median, ms_p90, episode_s differ run to run).
+std::string quality_columns(const fs::path& csv) {
+  const std::string text = read_text(csv);
+  std::istringstream lines(text);
+  std::string line, header, out;
+  std::getline(lines, header);
+  std::vector<std::string> names;
+  {
+    std::istringstream h(header);
+    std::string cell;
+    while (std::getline(h, cell, ',')) names.push_back(cell);
+  }
+  while (std::getline(lines, line)) {
+    std::istringstream l(line);
+    std::string cell;
+    for (size_t i = 0; std::getline(l, cell, ','); ++i) {
+      const std::string& n = i < names.size() ? names[i] : "";
+      if (n.find("ms") != std::string::npos || n.find("episode_s") != std::string::npos) continue;
+      out += cell + ",";
+    }
+    out += "\n";
+  }
+  return out;
+}
+
+std::string stage_state(const std::string& err, const std::string& stage) {
+  const size_t at = err.rfind(stage + ": ");
+  if (at == std::string::npos) return "";
+  const size_t start = at + stage.size() + 2;
+  return err.substr(start, err.find_first_of(" \n", start) - start);
+}
+
+}  // namespace
+
+TEST_CASE("hcp run: every stage of a tiny experiment, then a rerun reuses all of them",
+          "[cli][run]") {
+  TempDir dir;
+  dir.write("e.yaml", kTinyExperiment);
+  const auto first = run_hcp("run e.yaml", dir.path());
+  INFO(first.err);
+  REQUIRE(first.exit_code == 0);
+  const fs::path folder = dir.path() / "runs" / "tiny_pipeline";
+  CHECK_THAT(first.err, Catch::Contains("[1/8] Avoiding-Sim: dataset"));
+  CHECK_THAT(first.err, Catch::Contains("[8/8] Avoiding-Sim: eval HCP sampler.prefix_steps=10"));
+  CHECK_THAT(first.out, Catch::Contains("8 stage(s) ran, 0 cached"));
+  // The table names every method and the task; the sweep its values.
+  for (const char* m : {"| DP-ddpm | 20 |", "| DP-ddim | 4 |", "| HCP | 6 |"}) {
+    CHECK_THAT(first.out, Catch::Contains(m));
+  }
+  CHECK_THAT(first.out, Catch::Contains("Avoiding-Sim Acc."));
+  CHECK_THAT(first.out, Catch::Contains("| sampler.prefix_steps |"));
+  for (const char* f : {"results.csv", "results.md", "results.tex", "sweep.csv", "sweep.md",
+                        "report.md", "config.yaml", "log.txt", "figures/sweep_avoiding-sim.png",
+                        "figures/training_avoiding-sim.png",
+                        "figures/rollouts_avoiding-sim_hcp.png"}) {
+    CHECK(fs::is_regular_file(folder / f));
+  }
+  CHECK_THAT(read_text(folder / "results.tex"), Catch::Contains("\\toprule"));
+  const std::string report = read_text(folder / "report.md");
+  CHECK_THAT(report, Catch::Contains("## Resolved configuration"));
+  CHECK_THAT(report, Catch::Contains("figures/rollouts_avoiding-sim_dp-ddpm.png"));
+  // One shared teacher and one shared student serve the five evaluations.
+  int teachers = 0, students = 0, evals = 0;
+  for (const auto& entry : fs::directory_iterator(folder / "avoiding-sim")) {
+    const std::string name = entry.path().filename().string();
+    teachers += name.rfind("teacher-", 0) == 0;
+    students += name.rfind("student-", 0) == 0;
+    evals += name.rfind("eval-", 0) == 0;
+    CHECK(fs::is_regular_file(entry.path() / "stage.json"));
+  }
+  CHECK(teachers == 1);
+  CHECK(students == 1);
+  CHECK(evals == 5);
+
+  const auto second = run_hcp("run e.yaml", dir.path());
+  REQUIRE(second.exit_code == 0);
+  CHECK_THAT(second.out, Catch::Contains("0 stage(s) ran, 8 cached"));
+  // The same numbers: the table is rebuilt from the cached stage records.
+  const auto table = [](const std::string& out) { return out.substr(0, out.find("\n\n8 stage")); };
+  CHECK(second.out.substr(0, second.out.find("\n\n0 stage")) == table(first.out));
+
+  SECTION("the same seeds in a fresh folder give identical metrics") {
+    const auto fresh = run_hcp("run e.yaml run.root=again", dir.path());
+    REQUIRE(fresh.exit_code == 0);
+    CHECK_THAT(fresh.out, Catch::Contains("8 stage(s) ran"));
+    CHECK(quality_columns(dir.path() / "again/tiny_pipeline/results.csv") ==
+          quality_columns(folder / "results.csv"));
+    CHECK(quality_columns(dir.path() / "again/tiny_pipeline/sweep.csv") ==
+          quality_columns(folder / "sweep.csv"));
+    // Episode by episode (the actions decide each episode's steps, its final lag and contacts):
+    // the same stage keys, the same folders, the same records.
+    int compared = 0;
+    for (const auto& entry : fs::directory_iterator(folder / "avoiding-sim")) {
+      const std::string name = entry.path().filename().string();
+      if (name.rfind("eval-", 0) != 0) continue;
+      const fs::path other = dir.path() / "again/tiny_pipeline/avoiding-sim" / name;
+      REQUIRE(fs::is_regular_file(other / "eval.json"));
+      auto a = nlohmann::json::parse(read_text(entry.path() / "eval.json"))["episodes"];
+      auto b = nlohmann::json::parse(read_text(other / "eval.json"))["episodes"];
+      for (auto* list : {&a, &b}) {
+        for (auto& e : *list) e.erase("wall_s");
+      }
+      CHECK(a == b);
+      ++compared;
+    }
+    CHECK(compared == 5);
+  }
+  SECTION("a changed distill section retrains only the student and re-evaluates its methods") {
+    const auto dry = run_hcp("run e.yaml distill.steps=6 --dry-run", dir.path());
+    REQUIRE(dry.exit_code == 0);
+    CHECK_THAT(dry.out, Catch::Contains("teacher") && Catch::Contains("would run"));
+    const auto r = run_hcp("run e.yaml distill.steps=6", dir.path());
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    CHECK(stage_state(r.err, "Avoiding-Sim: dataset (4 avoiding expert demos)") == "cached");
+    CHECK(stage_state(r.err, "Avoiding-Sim: teacher") == "cached");
+    CHECK(stage_state(r.err, "Avoiding-Sim: eval DP-ddpm") == "cached");
+    CHECK(stage_state(r.err, "Avoiding-Sim: eval DP-ddim") == "cached");
+    CHECK_THAT(r.out, Catch::Contains("4 stage(s) ran, 4 cached"));  // student + 3 of its evals
+  }
+  SECTION("an interrupted student resumes from its newest checkpoint") {
+    // What a kill during distillation leaves: checkpoints and started.json, no stage.json, no
+    // final student.ckpt (every file is written atomically, so nothing is half-written).
+    fs::path student;
+    for (const auto& entry : fs::directory_iterator(folder / "avoiding-sim")) {
+      if (entry.path().filename().string().rfind("student-", 0) == 0) student = entry.path();
+    }
+    fs::remove(student / "stage.json");
+    fs::remove(student / "student.ckpt");
+    fs::remove(student / "checkpoints" / "step_00000004.ckpt");
+    REQUIRE(fs::is_regular_file(student / "checkpoints" / "step_00000002.ckpt"));
+    const auto dry = run_hcp("run e.yaml --dry-run", dir.path());
+    CHECK_THAT(dry.out, Catch::Contains("would resume from step_00000002.ckpt"));
+    const auto r = run_hcp("run e.yaml", dir.path());
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    CHECK_THAT(r.err, Catch::Contains("student: resuming from step_00000002.ckpt"));
+    CHECK(fs::is_regular_file(student / "student.ckpt"));
+    // The student is known by what it was trained from, so its evaluations stay cached.
+    CHECK_THAT(r.out, Catch::Contains("1 stage(s) ran, 7 cached"));
+  }
+  SECTION("--force teacher retrains only the teacher") {
+    const auto r = run_hcp("run e.yaml --force teacher", dir.path());
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    CHECK_THAT(r.err, Catch::Contains("Avoiding-Sim: teacher: running"));
+    CHECK_THAT(r.out, Catch::Contains("1 stage(s) ran, 7 cached"));
+  }
+  SECTION("a list for the swept key replaces the sweep (DESIGN §1's form)") {
+    const auto r = run_hcp("run e.yaml sampler.prefix_steps=[3] --dry-run", dir.path());
+    REQUIRE(r.exit_code == 0);
+    CHECK_THAT(r.out, Catch::Contains("eval HCP sampler.prefix_steps=3"));
+    CHECK(r.out.find("sampler.prefix_steps=10") == std::string::npos);
+  }
+}
+
+TEST_CASE("hcp run: bad input fails with one line before anything is written", "[cli][run]") {
+  TempDir dir;
+  SECTION("a wrong key inside a method") {
+    std::string text = kTinyExperiment;
+    text.replace(text.find("sweep:"), std::string::npos,
+                 "  - {name: Bad, set: {sampler: {prefx_steps: 3}}}\n");
+    dir.write("e.yaml", text);
+    const auto r = run_hcp("run e.yaml", dir.path());
+    CHECK(r.exit_code == 2);
+    hcp::test::check_one_line_error(r, "sampler.prefx_steps");
+  }
+  SECTION("a dataset file that does not exist") {
+    dir.write("e.yaml", kTinyExperiment);
+    const auto r = run_hcp("run e.yaml dataset.path=nowhere.h5", dir.path());
+    CHECK(r.exit_code == 2);
+    hcp::test::check_one_line_error(r, "dataset.path: no such file 'nowhere.h5'");
+  }
+  SECTION("an unknown stage to force") {
+    dir.write("e.yaml", kTinyExperiment);
+    const auto r = run_hcp("run e.yaml --force teachr", dir.path());
+    CHECK(r.exit_code == 2);
+    hcp::test::check_one_line_error(r, "--force: expected dataset, teacher, student, eval or all");
+  }
+  SECTION("a sweep of an unknown method") {
+    std::string text = kTinyExperiment;
+    text.replace(text.find("method: HCP"), 11, "method: HPC");
+    dir.write("e.yaml", text);
+    const auto r = run_hcp("run e.yaml", dir.path());
+    CHECK(r.exit_code == 2);
+    hcp::test::check_one_line_error(r, "sweep.method: no method 'HPC'");
+  }
+  CHECK_FALSE(fs::exists(dir.path() / "runs"));
+}
+
+TEST_CASE("hcp run --dry-run lists the quickstart's stages from any folder", "[cli][run]") {
+  TempDir dir;  // empty: the embedded quickstart and fragments are used
+  const auto r = run_hcp("run --dry-run run.root=out", dir.path());
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK_THAT(r.out, Catch::Contains("teacher") && Catch::Contains("student") &&
+                        Catch::Contains("eval DP-ddpm") && Catch::Contains("would run"));
+  CHECK_FALSE(fs::exists(dir.path() / "out"));  // a dry run writes nothing
+}
