@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
-#include <iostream>
 #include <sstream>
 
 #include "command.h"
@@ -69,11 +68,11 @@ void add_run_command(CLI::App& root, Commands& commands) {
       }
       return 0;
     }
-    std::printf("\n%s", read_text(result.folder / "results.md").c_str());
+    // The table comes last, so that `scripts/run.sh` ends with it.
+    std::printf("%d stage(s) ran, %d cached. Experiment folder %s (report.md)\n\n",
+                result.stages_run, result.stages_cached, result.folder.string().c_str());
+    std::printf("%s", read_text(result.folder / "results.md").c_str());
     if (!result.sweep_key.empty()) std::printf("\n%s", read_text(result.folder / "sweep.md").c_str());
-    std::printf("\n%d stage(s) ran, %d cached. Report: %s\n", result.stages_run,
-                result.stages_cached, (result.folder / "report.md").string().c_str());
-    std::cout << result.folder.string() << "\n";  // for scripts
     return 0;
   }});
 }

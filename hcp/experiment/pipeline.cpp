@@ -216,7 +216,10 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder,
   evaluation.key = digest_text("eval\n" + nodes_[model].key + "\n" +
                                section_text("sampler", s.sampler) + section_text("eval", s.eval) +
                                section_text("env", s.env) + seed_device);
-  evaluation.folder = task_folder / ("eval-" + slug(method) + "-" + evaluation.key.substr(0, 8));
+  // Named by what determines it (the sampler type is in the key), not by the method's display
+  // name: another experiment evaluating the same config (an ablation's point) finds it.
+  evaluation.folder =
+      task_folder / ("eval-" + slug(s.sampler.type) + "-" + evaluation.key.substr(0, 12));
   evaluation.label = "eval " + method;
   return add(evaluation);
 }

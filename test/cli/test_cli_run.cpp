@@ -124,8 +124,8 @@ TEST_CASE("hcp run: every stage of a tiny experiment, then a rerun reuses all of
   REQUIRE(second.exit_code == 0);
   CHECK_THAT(second.out, Catch::Contains("0 stage(s) ran, 8 cached"));
   // The same numbers: the table is rebuilt from the cached stage records.
-  const auto table = [](const std::string& out) { return out.substr(0, out.find("\n\n8 stage")); };
-  CHECK(second.out.substr(0, second.out.find("\n\n0 stage")) == table(first.out));
+  const auto table = [](const std::string& out) { return out.substr(out.find('\n')); };
+  CHECK(table(second.out) == table(first.out));
 
   SECTION("the same seeds in a fresh folder give identical metrics") {
     const auto fresh = run_hcp("run e.yaml run.root=again", dir.path());
