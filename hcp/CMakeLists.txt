@@ -134,7 +134,8 @@ set(HCP_EXPERIMENT_SOURCES experiment/experiment_settings.cpp experiment/pipelin
 set(HCP_EXPERIMENT_TORCH_SOURCES)
 set(HCP_EXPERIMENT_DEPS hcp::envs hcp::data hcp::models hcp::diffusion hcp::core)
 if(HCP_WITH_HDF5)
-  list(APPEND HCP_EXPERIMENT_SOURCES experiment/report.cpp experiment/stage_cache.cpp)
+  list(APPEND HCP_EXPERIMENT_SOURCES experiment/report.cpp experiment/stage_cache.cpp
+       experiment/training_inputs.cpp)
   list(APPEND HCP_EXPERIMENT_TORCH_SOURCES experiment/collect_demos.cpp
        experiment/evaluate_policy.cpp experiment/pipeline.cpp)
   list(APPEND HCP_EXPERIMENT_DEPS hcp::train hcp::policy hcp::eval nlohmann_json::nlohmann_json)

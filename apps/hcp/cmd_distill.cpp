@@ -10,7 +10,7 @@
 #include "hcp/core/error.h"
 #include "hcp/core/logging.h"
 #include "hcp/core/runtime.h"
-#include "hcp/experiment/experiment_settings.h"
+#include "hcp/experiment/training_inputs.h"
 #include "hcp/train/checkpoint.h"
 #include "hcp/train/distill_trainer.h"
 #include "hcp/train/teacher_trainer.h"
@@ -49,14 +49,7 @@ void add_distill_command(CLI::App& root, Commands& commands) {
     spdlog::info("distilling '{}' (device {}, {} threads, seed {})", s.name, runtime.device.str(),
                  runtime.threads, runtime.seed);
 
-    train::DistillInputs inputs;
-    inputs.dataset = s.dataset;
-    inputs.policy = s.policy;
-    inputs.sampler = s.sampler;
-    inputs.distill = s.distill;
-    inputs.device = runtime.device;
-    inputs.seed = runtime.seed;
-    inputs.config_yaml = experiment.resolved_yaml();
+    train::DistillInputs inputs = distill_inputs(experiment, runtime.device);
     inputs.teacher = args->teacher;
     inputs.resume_from = resume;
     if (!resume.empty() && !args->teacher.empty()) {

@@ -3,8 +3,6 @@
 // the results table.
 #include <algorithm>
 #include <cstdio>
-#include <fstream>
-#include <sstream>
 
 #include "command.h"
 #include "hcp/core/error.h"
@@ -27,13 +25,6 @@ std::vector<std::string> sweep_overrides(const std::string& file,
     if (load_experiment(file, others).settings.sweep.key == key) out[i] = "sweep." + out[i];
   }
   return out;
-}
-
-std::string read_text(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
 }
 
 }  // namespace
@@ -71,8 +62,8 @@ void add_run_command(CLI::App& root, Commands& commands) {
     // The table comes last, so that `scripts/run.sh` ends with it.
     std::printf("%d stage(s) ran, %d cached. Experiment folder %s (report.md)\n\n",
                 result.stages_run, result.stages_cached, result.folder.string().c_str());
-    std::printf("%s", read_text(result.folder / "results.md").c_str());
-    if (!result.sweep_key.empty()) std::printf("\n%s", read_text(result.folder / "sweep.md").c_str());
+    std::printf("%s", result.results_markdown.c_str());
+    if (!result.sweep_markdown.empty()) std::printf("\n%s", result.sweep_markdown.c_str());
     return 0;
   }});
 }

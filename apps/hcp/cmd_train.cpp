@@ -10,7 +10,7 @@
 #include "hcp/core/logging.h"
 #include "hcp/core/runtime.h"
 #include "hcp/core/text.h"
-#include "hcp/experiment/experiment_settings.h"
+#include "hcp/experiment/training_inputs.h"
 #include "hcp/train/checkpoint.h"
 #include "hcp/train/teacher_trainer.h"
 
@@ -39,13 +39,7 @@ void add_train_command(CLI::App& root, Commands& commands) {
     spdlog::info("training '{}' (device {}, {} threads, seed {})", s.name, runtime.device.str(),
                  runtime.threads, runtime.seed);
 
-    train::TeacherTrainInputs inputs;
-    inputs.dataset = s.dataset;
-    inputs.policy = s.policy;
-    inputs.train = s.train;
-    inputs.device = runtime.device;
-    inputs.seed = runtime.seed;
-    inputs.config_yaml = experiment.resolved_yaml();
+    train::TeacherTrainInputs inputs = teacher_train_inputs(experiment, runtime.device);
     inputs.resume_from = resume;
     RunDir run;
     inputs.open_run = [&] { return run = open_training_run(experiment, resume); };

@@ -20,9 +20,8 @@
 #include "hcp/experiment/collect_demos.h"
 #include "hcp/experiment/report.h"
 #include "hcp/experiment/stage_cache.h"
+#include "hcp/experiment/training_inputs.h"
 #include "hcp/policy/sampler.h"
-#include "hcp/train/distill_trainer.h"
-#include "hcp/train/teacher_trainer.h"
 #include "hcp/train/training_data.h"
 
 namespace fs = std::filesystem;
@@ -115,6 +114,8 @@ class Pipeline {
   bool forced(Kind kind) const;
   std::string resume_state(const Node& node, const std::map<std::string, std::string>& inputs) const;
   void run_dataset(Node& node);
+  /// The node's experiment with dataset.path at the dataset stage's output (stored in checkpoints).
+  Experiment on_dataset(const Node& node) const;
   void run_teacher(Node& node, bool resume);
   void run_student(Node& node, bool resume);
   void run_eval(Node& node);
@@ -401,17 +402,14 @@ void Pipeline::run_dataset(Node& node) {
                   {"seconds", c.seconds}};
 }
 
-void Pipeline::run_teacher(Node& node, bool resume) {
+Experiment Pipeline::on_dataset(const Node& node) const {
   Experiment e = node.experiment;
   e.settings.dataset.path = nodes_[static_cast<size_t>(node.dataset)].output.string();
-  const ExperimentSettings& s = e.settings;
-  train::TeacherTrainInputs in;
-  in.dataset = s.dataset;
-  in.policy = s.policy;
-  in.train = s.train;
-  in.device = runtime_.device;
-  in.seed = s.runtime.seed;
-  in.config_yaml = e.resolved_yaml();
+  return e;
+}
+
+void Pipeline::run_teacher(Node& node, bool resume) {
+  train::TeacherTrainInputs in = teacher_train_inputs(on_dataset(node), runtime_.device);
   in.run = RunDir{node.folder};
   if (resume) in.resume_from = train::run_checkpoints(node.folder / "checkpoints").back();
   in.open_run = [&] {
@@ -428,17 +426,7 @@ void Pipeline::run_teacher(Node& node, bool resume) {
 }
 
 void Pipeline::run_student(Node& node, bool resume) {
-  Experiment e = node.experiment;
-  e.settings.dataset.path = nodes_[static_cast<size_t>(node.dataset)].output.string();
-  const ExperimentSettings& s = e.settings;
-  train::DistillInputs in;
-  in.dataset = s.dataset;
-  in.policy = s.policy;
-  in.sampler = s.sampler;
-  in.distill = s.distill;
-  in.device = runtime_.device;
-  in.seed = s.runtime.seed;
-  in.config_yaml = e.resolved_yaml();
+  train::DistillInputs in = distill_inputs(on_dataset(node), runtime_.device);
   in.run = RunDir{node.folder};
   in.teacher = nodes_[static_cast<size_t>(node.teacher)].output;
   if (resume) in.resume_from = train::run_checkpoints(node.folder / "checkpoints").back();
@@ -551,7 +539,9 @@ PipelineResult Pipeline::run() {
     }
     result_.artifacts.push_back(a);
   }
-  write_report(result_, base_);
+  const ReportText text = write_report(result_, base_);
+  result_.results_markdown = text.results_markdown;
+  result_.sweep_markdown = text.sweep_markdown;
   return result_;
 }
 

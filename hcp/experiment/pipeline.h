@@ -70,6 +70,8 @@ struct PipelineResult {
   std::string sweep_method;
   std::vector<EvaluatedMethod> sweep;    ///< one per task and sweep value
   std::vector<TaskArtifacts> artifacts;
+  std::string results_markdown;          ///< results.md (the table `hcp run` prints)
+  std::string sweep_markdown;            ///< sweep.md, empty without a sweep
   int stages_run = 0;                    ///< stages that ran (or resumed) in this call
   int stages_cached = 0;
 };

@@ -4,7 +4,6 @@
 
 #include <cmath>
 #include <ctime>
-#include <fstream>
 #include <sstream>
 
 #include "hcp/core/atomic_file.h"
@@ -47,13 +46,6 @@ eval::MethodResult cell_of(const EvaluatedMethod& m) {
   }
   c.episode_s = r.episode_s_mean;
   return c;
-}
-
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path);
-  std::ostringstream out;
-  out << in.rdbuf();
-  return out.str();
 }
 
 #ifdef HCP_WITH_OPENCV
@@ -143,12 +135,14 @@ eval::ResultsTable results_table(const PipelineResult& result, const std::string
   return table;
 }
 
-void write_report(const PipelineResult& r, const Experiment& experiment) {
+ReportText write_report(const PipelineResult& r, const Experiment& experiment) {
   const ExperimentSettings& s = experiment.settings;
   const fs::path& dir = r.folder;
   const eval::ResultsTable table = results_table(r, s.name + (s.description.empty() ? "" : ": " + s.description));
   write_file_atomic(dir / "results.csv", eval::results_csv(table));
-  write_file_atomic(dir / "results.md", eval::results_markdown(table));
+  ReportText text;
+  text.results_markdown = eval::results_markdown(table);
+  write_file_atomic(dir / "results.md", text.results_markdown);
   write_file_atomic(dir / "results.tex", eval::results_latex(table));
 
   std::vector<eval::SweepTable> sweeps;
@@ -168,6 +162,7 @@ void write_report(const PipelineResult& r, const Experiment& experiment) {
     }
     write_file_atomic(dir / "sweep.csv", csv);
     write_file_atomic(dir / "sweep.md", md);
+    text.sweep_markdown = md;
   }
 
   // ---- figures ----------------------------------------------------------------------------------
@@ -210,7 +205,7 @@ void write_report(const PipelineResult& r, const Experiment& experiment) {
      << (experiment.overrides.empty() ? "" : " with overrides") << ". hcp " << info.hcp_version
      << ", LibTorch " << info.torch_version << ", " << info.threads << " threads on " << info.cores
      << " cores, BLAS " << info.blas << ".\n\n";
-  md << "## Results\n\n" << eval::results_markdown(table) << "\n";
+  md << "## Results\n\n" << text.results_markdown << "\n";
   md << "Acc. = successful episodes of " << s.eval.episodes << " (fixed seeds); Entropy = Shannon "
      << "entropy in bits over the modes of the successful rollouts; Mode = distinct modes among "
      << "them; NFE = network evaluations per action sequence; ms/seq = median time of one policy "
@@ -232,7 +227,7 @@ void write_report(const PipelineResult& r, const Experiment& experiment) {
   }
   md << "\n";
   if (!r.sweep_key.empty()) {
-    md << "## Sweep of `" << r.sweep_key << "`\n\n" << read_text(dir / "sweep.md") << "\n";
+    md << "## Sweep of `" << r.sweep_key << "`\n\n" << text.sweep_markdown << "\n";
   }
   if (!figure_lines.empty()) {
     md << "## Figures\n\n";
@@ -253,6 +248,7 @@ void write_report(const PipelineResult& r, const Experiment& experiment) {
         "keyed on, its time and its summary); training stages also metrics.csv and checkpoints/.\n\n";
   md << "## Resolved configuration\n\n```yaml\n" << experiment.resolved_yaml() << "```\n";
   write_file_atomic(dir / "report.md", md.str());
+  return text;
 }
 
 }  // namespace hcp

@@ -19,7 +19,13 @@ namespace hcp {
 /// The results as a table (ResultsTable's method and task order, one cell per result).
 eval::ResultsTable results_table(const PipelineResult& result, const std::string& caption);
 
+/// What the report printed to the console is made of.
+struct ReportText {
+  std::string results_markdown;  ///< results.md
+  std::string sweep_markdown;    ///< sweep.md (empty without a sweep)
+};
+
 /// Writes the files above into result.folder.
-void write_report(const PipelineResult& result, const Experiment& experiment);
+ReportText write_report(const PipelineResult& result, const Experiment& experiment);
 
 }  // namespace hcp
