@@ -12,6 +12,18 @@ if(HCP_WITH_MUJOCO)
   endif()
 endif()
 
+if(HCP_WITH_BOX2D)
+  list(APPEND HCP_ENVS_SOURCES
+    pusht/pusht_geometry.cpp
+    pusht/pusht_sim.cpp
+    pusht/pusht_env.cpp
+    pusht/pusht_modes.cpp
+    pusht/pusht_expert.cpp)
+  if(HCP_WITH_OPENCV)
+    list(APPEND HCP_ENVS_SOURCES pusht/pusht_render.cpp)
+  endif()
+endif()
+
 hcp_add_module(envs
   SOURCES ${HCP_ENVS_SOURCES}
   DEPS hcp::core
@@ -19,6 +31,10 @@ hcp_add_module(envs
 if(HCP_WITH_MUJOCO)
   target_link_libraries(hcp_envs PUBLIC mujoco::mujoco)
   target_compile_definitions(hcp_envs PUBLIC HCP_WITH_MUJOCO=1)
+endif()
+if(HCP_WITH_BOX2D)
+  target_link_libraries(hcp_envs PRIVATE box2d::box2d)
+  target_compile_definitions(hcp_envs PUBLIC HCP_WITH_BOX2D=1)
 endif()
 if(HCP_WITH_OPENCV)
   target_link_libraries(hcp_envs PRIVATE opencv_core opencv_imgproc)

@@ -11,6 +11,11 @@
 #include "envs/avoiding/avoiding_expert.h"
 #include "envs/avoiding/avoiding_modes.h"
 #endif
+#ifdef HCP_WITH_BOX2D
+#include "envs/pusht/pusht_env.h"
+#include "envs/pusht/pusht_expert.h"
+#include "envs/pusht/pusht_modes.h"
+#endif
 
 namespace hcp::envs {
 namespace {
@@ -38,6 +43,9 @@ EnvFactory find(const std::string& type) {
 #ifndef HCP_WITH_MUJOCO
   if (type == "avoiding") message += "; avoiding needs MuJoCo (HCP_WITH_MUJOCO=ON)";
 #endif
+#ifndef HCP_WITH_BOX2D
+  if (type == "pusht") message += "; pusht needs Box2D (HCP_WITH_BOX2D=ON)";
+#endif
   throw ConfigError(message);
 }
 
@@ -62,6 +70,18 @@ void register_builtin_envs() {
                   },
                   [](const EnvSettings&) -> std::unique_ptr<env::ModeLabeller> {
                     return std::make_unique<avoiding::AvoidingModeLabeller>();
+                  }});
+#endif
+#ifdef HCP_WITH_BOX2D
+    register_env("pusht",
+                 {[](const EnvSettings& s) -> std::unique_ptr<env::Env> {
+                    return std::make_unique<pusht::PushTEnv>(s.pusht);
+                  },
+                  [](const EnvSettings& s) -> std::unique_ptr<env::Expert> {
+                    return std::make_unique<pusht::PushTExpert>(s.pusht);
+                  },
+                  [](const EnvSettings&) -> std::unique_ptr<env::ModeLabeller> {
+                    return std::make_unique<pusht::PushTModeLabeller>();
                   }});
 #endif
   });

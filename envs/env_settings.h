@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "envs/avoiding/avoiding_settings.h"
+#include "envs/pusht/pusht_settings.h"
 #include "hcp/core/settings_io.h"
 
 namespace hcp::envs {
@@ -12,12 +13,14 @@ namespace hcp::envs {
 struct EnvSettings {
   std::string type = "avoiding";        ///< registered env type (envs/env_registry.h)
   avoiding::AvoidingSettings avoiding;  ///< used when type is "avoiding"
+  pusht::PushTSettings pusht;           ///< used when type is "pusht"
 };
 
 template <class V>
 void visit_fields(V& v, EnvSettings& s) {
   v.field("type", s.type);  // checked against the registry, which knows what this build has
   v.section("avoiding", s.avoiding);
+  v.section("pusht", s.pusht);
 }
 
 /// Parses the `env:` section of `yaml_text` (a mapping; other top-level keys are ignored) with

@@ -77,6 +77,15 @@ class Env {
     (void)initial;
     return std::nullopt;
   }
+  /// The action that holds the state `obs` shows (a zero change of the command, or the agent's
+  /// own position as its target): what a dataset stores as the action of the final observation
+  /// row. The default is all zeros.
+  virtual std::vector<float> idle_action(const Observation& obs) const {
+    (void)obs;
+    std::int64_t n = 1;
+    for (std::int64_t d : action_spec().shape) n *= d;
+    return std::vector<float>(static_cast<std::size_t>(n), 0.0f);
+  }
   /// Applies one action (action_spec().shape elements). Calling step() after done is an error.
   virtual StepResult step(const std::vector<float>& action) = 0;
 

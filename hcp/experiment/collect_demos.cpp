@@ -58,6 +58,7 @@ struct Rollout {
   env::StepResult last;
   std::vector<double> lags;                    ///< info "lag" per step, where the env gives it
   env::Path2 trace;
+  std::vector<float> idle;                     ///< the env's idle action in the final state
 };
 
 Rollout roll_out(env::Env& e, env::Expert& expert, std::uint64_t seed, std::optional<int> mode) {
@@ -72,15 +73,42 @@ Rollout roll_out(env::Env& e, env::Expert& expert, std::uint64_t seed, std::opti
     if (const auto it = r.last.info.find("lag"); it != r.last.info.end()) r.lags.push_back(it->second);
   } while (!r.last.done);
   r.trace = e.trace();
+  r.idle = e.idle_action(r.observations.back());
   return r;
 }
 
-// [n + 1] observation rows (the final one included) and [n + 1] action rows, the last 0: the
-// layout of the D3IL import.
+// The images of `key` as the dataset stores them: [n, H, W, C] uint8, from the env's [C, H, W]
+// floats in [0, 1] (rendered as bytes / 255, so the round trip is exact).
+torch::Tensor image_rows(const std::vector<env::Observation>& observations, const std::string& key,
+                         const std::vector<std::int64_t>& chw) {
+  const std::int64_t c = chw[0], h = chw[1], w = chw[2];
+  const std::int64_t rows = static_cast<std::int64_t>(observations.size());
+  torch::Tensor t = torch::empty({rows, h, w, c}, torch::kUInt8);
+  std::uint8_t* out = t.data_ptr<std::uint8_t>();
+  for (const auto& obs : observations) {
+    const std::vector<float>& v = obs.at(key).data;
+    for (std::int64_t y = 0; y < h; ++y) {
+      for (std::int64_t x = 0; x < w; ++x) {
+        for (std::int64_t ch = 0; ch < c; ++ch) {
+          const float value = v[static_cast<size_t>((ch * h + y) * w + x)];
+          *out++ = static_cast<std::uint8_t>(std::lround(std::clamp(value, 0.0f, 1.0f) * 255.0f));
+        }
+      }
+    }
+  }
+  return t;
+}
+
+// [n + 1] observation rows (the final one included) and [n + 1] action rows, the last the env's
+// idle action (0 for Avoiding: the layout of the D3IL import).
 data::Episode to_episode(const Rollout& r) {
   data::Episode episode;
   const std::int64_t rows = static_cast<std::int64_t>(r.observations.size());
   for (const auto& [key, first] : r.observations.front()) {
+    if (first.shape.size() == 3) {  // an image [C, H, W] in [0, 1] -> stored [n, H, W, C] uint8
+      episode.obs[key] = image_rows(r.observations, key, first.shape);
+      continue;
+    }
     std::vector<std::int64_t> shape{rows};
     shape.insert(shape.end(), first.shape.begin(), first.shape.end());
     torch::Tensor t = torch::empty(shape, torch::kFloat32);
@@ -95,6 +123,7 @@ data::Episode to_episode(const Rollout& r) {
   torch::Tensor actions = torch::zeros({rows, dim}, torch::kFloat32);
   float* out = actions.data_ptr<float>();
   for (const auto& a : r.actions) out = std::copy(a.begin(), a.end(), out);
+  std::copy(r.idle.begin(), r.idle.end(), out);
   episode.actions = actions;
   return episode;
 }
@@ -187,6 +216,14 @@ CollectSummary collect_demonstrations(const CollectRequest& request) {
       {"action", "the change of the commanded position applied at each step; 0 at the last row"},
       {"rows", "observations before every step and the final one"}};
   if (settings.type == "avoiding") env_args["obs"] = {{"state", {"des_x", "des_y", "c_x", "c_y"}}};
+  if (settings.type == "pusht") {
+    env_args["obs"] = {{"state", {"agent_x", "agent_y", "block_x", "block_y", "block_angle"}},
+                       {"keypoints", "9 block keypoints (x, y), then agent x, y (px)"},
+                       {"image", "RGB, uint8 [H, W, 3]"},
+                       {"agent_pos", {"agent_x", "agent_y"}}};
+    env_args["action"] = "the target of the agent's PD controller (px); the last row's is the "
+                         "agent's own position";
+  }
   data::DatasetMeta meta;
   meta.env = settings.type;
   meta.env_args = env_args.dump();

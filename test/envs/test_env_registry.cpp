@@ -15,6 +15,17 @@ TEST_CASE("the registry builds avoiding and names the valid types", "[envs]") {
   expert->reset(0, 3);
   CHECK(expert->mode() == 3);
 #endif
+#ifdef HCP_WITH_BOX2D
+  CHECK(std::find(types.begin(), types.end(), "pusht") != types.end());
+  hcp::envs::EnvSettings pusht;
+  pusht.type = "pusht";
+  pusht.pusht.obs = "state";
+  CHECK(hcp::envs::make_env(pusht)->name() == "pusht");
+  CHECK(hcp::envs::make_labeller(pusht)->num_modes() == 2);
+  auto pusher = hcp::envs::make_expert(pusht);
+  pusher->reset(0, 1);
+  CHECK(pusher->mode() == 1);
+#endif
   settings.type = "cartpole";
   try {
     hcp::envs::make_env(settings);
@@ -42,4 +53,12 @@ TEST_CASE("env settings parse with overrides and round-trip through JSON", "[env
                   hcp::ConfigError);
   CHECK_THROWS_AS(hcp::envs::parse_env_settings("", "t", {"env.avoiding.substeps=0"}),
                   hcp::ConfigError);
+  const hcp::envs::EnvSettings p = hcp::envs::parse_env_settings(
+      "env:\n  type: pusht\n  pusht:\n    obs: keypoints\n", "t.yaml", {"env.pusht.max_steps=200"});
+  CHECK(p.pusht.obs == "keypoints");
+  CHECK(p.pusht.max_steps == 200);
+  CHECK(p.pusht.k_p == 100.0);
+  CHECK(hcp::envs::parse_env_settings("{\"env\": " + hcp::envs::env_settings_json(p) + "}", "json")
+            .pusht.obs == "keypoints");
+  CHECK_THROWS_AS(hcp::envs::parse_env_settings("", "t", {"env.pusht.obs=depth"}), hcp::ConfigError);
 }
