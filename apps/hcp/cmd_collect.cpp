@@ -37,9 +37,10 @@ void add_collect_command(CLI::App& root, Commands& commands) {
   auto args = std::make_shared<Args>();
   CLI::App* app = root.add_subcommand(
       "collect", "Collect scripted-expert demonstrations of an env (successful episodes only)");
-  app->add_option("ENV", args->env, "env type, e.g. avoiding")->required();
+  app->add_option("ENV", args->env, "env type: avoiding or pusht")->required();
   app->add_option("overrides", args->overrides,
-                  "env settings as key.path=value, e.g. avoiding.expert.margin=0.015");
+                  "env settings as key.path=value, e.g. avoiding.expert.margin=0.015 or "
+                  "pusht.obs=state");
   app->add_option("--episodes", args->collect.episodes, "demonstrations to write")
       ->capture_default_str()->check(CLI::Range(1, 1000000));
   app->add_option("--seed", args->collect.seed, "root seed: same seed, same dataset")

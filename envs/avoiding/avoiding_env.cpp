@@ -19,7 +19,7 @@ constexpr const char* kStateKey = "state";
 // Uniform in [-1, 1) from the top 53 bits: the same on every standard library (the
 // distributions of <random> are implementation-defined).
 double symmetric_unit(std::mt19937_64& rng) {
-  return static_cast<double>(rng() >> 11) * 0x1.0p-53 * 2.0 - 1.0;
+  return unit_uniform(rng) * 2.0 - 1.0;
 }
 
 int geom_id(const mjModel& model, const char* name) {

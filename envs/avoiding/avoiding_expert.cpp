@@ -23,11 +23,11 @@ constexpr double kCurvatureWindow = 0.01;  // m on each side for the turning ang
 constexpr double kCrossTrackGain = 1.0;   // command shift (m) per m of c's sideways error
 constexpr size_t kBackSearch = 60;         // path points (0.12 m) behind the command searched for c
 
-// Uniform in [0, 1) from the top 53 bits: identical on every standard library.
-double unit(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
-double uniform(std::mt19937_64& rng, double lo, double hi) { return lo + (hi - lo) * unit(rng); }
+double uniform(std::mt19937_64& rng, double lo, double hi) {
+  return lo + (hi - lo) * unit_uniform(rng);
+}
 // Triangular on [0, 1], peaked in the middle: passages near a gap's centre are more common.
-double triangular(std::mt19937_64& rng) { return 0.5 * (unit(rng) + unit(rng)); }
+double triangular(std::mt19937_64& rng) { return 0.5 * (unit_uniform(rng) + unit_uniform(rng)); }
 
 double row_cylinder_radius(int row) {
   for (const Cylinder& c : kCylinders) {
@@ -134,7 +134,7 @@ ExpertPlan plan_episode(const AvoidingSettings& settings, std::uint64_t seed, in
 
   ExpertPlan plan;
   plan.mode = mode;
-  plan.pause_steps = static_cast<int>(unit(rng) * (e.max_pause + 1));
+  plan.pause_steps = static_cast<int>(unit_uniform(rng) * (e.max_pause + 1));
   plan.speed = uniform(rng, e.speed_min, e.speed_max);
   plan.wobble = uniform(rng, 0.0, e.speed_wobble);
   plan.wobble_period = uniform(rng, 25.0, 60.0);
@@ -185,7 +185,7 @@ void AvoidingExpert::reset(std::uint64_t seed, std::optional<int> mode) {
     mode_ = *mode;
   } else {
     std::mt19937_64 rng = make_rng(seed, "avoiding/expert/mode");
-    mode_ = std::min(kNumModes - 1, static_cast<int>(unit(rng) * kNumModes));
+    mode_ = std::min(kNumModes - 1, static_cast<int>(unit_uniform(rng) * kNumModes));
   }
   planned_ = false;
   steps_ = 0;

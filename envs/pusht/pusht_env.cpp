@@ -14,18 +14,15 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-// Uniform in [0, 1) from the top 53 bits (portable, unlike <random>'s distributions).
-double unit(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
-
 // Uniform integer in [lo, hi] (DP's RandomState.randint(lo, hi + 1)).
 int uniform_int(std::mt19937_64& rng, int lo, int hi) {
-  return lo + static_cast<int>(unit(rng) * (hi - lo + 1));
+  return lo + static_cast<int>(unit_uniform(rng) * (hi - lo + 1));
 }
 
 // Standard normal (Box-Muller on portable uniforms).
 double normal(std::mt19937_64& rng) {
-  const double u1 = 1.0 - unit(rng);  // (0, 1]
-  const double u2 = unit(rng);
+  const double u1 = 1.0 - unit_uniform(rng);  // (0, 1]
+  const double u2 = unit_uniform(rng);
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
 }
 

@@ -21,9 +21,6 @@ constexpr int kOrbitTries = 4;            // orbit targets tried, orbit_step * (
 constexpr double kReachStep = 0.05;       // rad, resolution of the orbit's reach
 constexpr double kLeastSweep = 0.2;       // rad, least sweep of the first approach
 
-// Uniform in [0, 1) from the top 53 bits: identical on every standard library.
-double unit(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
-
 double dist(Point2 a, Point2 b) { return std::hypot(a.x - b.x, a.y - b.y); }
 
 double bearing(Point2 centre, Point2 p) { return std::atan2(p.y - centre.y, p.x - centre.x); }
@@ -94,10 +91,10 @@ PushTExpert::PushTExpert(const PushTSettings& settings) : settings_(settings), m
 
 void PushTExpert::reset(std::uint64_t seed, std::optional<int> mode) {
   std::mt19937_64 rng = make_rng(seed, "pusht/expert");
-  const double mode_draw = unit(rng);
+  const double mode_draw = unit_uniform(rng);
   mode_ = mode ? *mode : static_cast<int>(mode_draw * 2.0);
-  sample_phase_ = unit(rng);
-  first_sweep_ = settings_.expert.min_first_sweep + kFirstSweepJitter * unit(rng);
+  sample_phase_ = unit_uniform(rng);
+  first_sweep_ = settings_.expert.min_first_sweep + kFirstSweepJitter * unit_uniform(rng);
   started_ = false;
   pushed_ = false;
   have_push_ = false;
