@@ -7,7 +7,7 @@ add_executable(hcp
 if(HCP_WITH_HDF5)
   target_sources(hcp PRIVATE hcp/cmd_bench.cpp hcp/cmd_collect.cpp hcp/cmd_distill.cpp
                              hcp/cmd_eval.cpp hcp/cmd_import.cpp hcp/cmd_info.cpp
-                             hcp/cmd_replay.cpp hcp/cmd_run.cpp hcp/cmd_train.cpp
+                             hcp/cmd_replay.cpp hcp/cmd_run.cpp hcp/cmd_switch_time.cpp hcp/cmd_train.cpp
                              hcp/training_run.cpp)
   target_link_libraries(hcp PRIVATE hcp::train hcp::policy)
 endif()

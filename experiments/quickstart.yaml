@@ -45,4 +45,5 @@ methods:
   - {name: DP-ddim, set: {sampler: {type: ddim, num_inference_steps: 50, eta: 0.0}}}  # NFE 50
   - {name: HCP w/o t_s*, set: {sampler: {type: hcp, num_inference_steps: 0, prefix_steps: 5}}}
   - {name: HCP, set: {sampler: {type: hcp, num_inference_steps: 0, prefix_steps: 25}}}
+  - {name: HCP t_s* auto, set: {sampler: {type: hcp, num_inference_steps: 0, prefix_steps: auto}}}  # N_s selected by the switch-time rule (docs/switch_time.md)
   - {name: Consistency, set: {sampler: {type: consistency}}}                        # NFE 1

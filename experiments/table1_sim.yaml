@@ -1,7 +1,8 @@
 # The paper's Table I (simulated multi-modal tasks) with the paper's settings: the DDPM teacher
 # with K = 80, Diffusion Policy's UNet ([256, 512, 1024]) and training recipe (20000 steps of
 # batch 256), CTM + DSM distillation (5000 steps), 100 trials per task with fixed seeds.
-# Push-T-Sim joins as a second task when its env lands (issue 8).
+# Two tasks (the table's columns): Avoiding-Sim (MuJoCo, 96 scripted demos, 4 per mode) and
+# Push-T-Sim (Box2D, 200 scripted demos of both modes, state observations as in the paper's table).
 #
 # Expected time: hours on a CPU (docs/experiments.md has the measured rates); a GPU is the
 # intended device (`runtime.device: auto` picks it). The CPU-sized version is quickstart.yaml.
@@ -22,8 +23,11 @@ eval:
   video_episodes: [0]
 tasks:
   - {name: Avoiding-Sim, set: {env.type: avoiding}}
+  - name: Push-T-Sim
+    set: {env.type: pusht, env.pusht.obs: state, collect.episodes: 200}
 methods:
   - {name: DP-ddpm, set: {sampler: {type: ddpm, num_inference_steps: 0}}}
   - {name: DP-ddim, set: {sampler: {type: ddim, num_inference_steps: 50, eta: 0.0}}}
   - {name: HCP w/o t_s*, set: {sampler: {type: hcp, num_inference_steps: 0, prefix_steps: 5}}}
   - {name: HCP, set: {sampler: {type: hcp, num_inference_steps: 0, prefix_steps: 25}}}
+  - {name: HCP t_s* auto, set: {sampler: {type: hcp, num_inference_steps: 0, prefix_steps: auto}}}

@@ -106,6 +106,20 @@ if(HCP_WITH_HDF5)
     DEPS hcp::policy hcp::models hcp::diffusion hcp::data hcp::core)
 endif()
 
+# ---- switch: the switch time t_s* (DESIGN §7): mixtures, densities, the rule; the teacher's chains --
+set(HCP_SWITCH_SOURCES switch/density_change.cpp switch/gaussian_mixture.cpp
+                       switch/principal_component.cpp switch/switch_rule.cpp)
+set(HCP_SWITCH_TORCH_SOURCES)
+set(HCP_SWITCH_DEPS hcp::core)
+if(HCP_WITH_HDF5)
+  list(APPEND HCP_SWITCH_TORCH_SOURCES switch/chain_features.cpp)
+  list(APPEND HCP_SWITCH_DEPS hcp::policy hcp::diffusion)
+endif()
+hcp_add_module(switch
+  SOURCES ${HCP_SWITCH_SOURCES}
+  TORCH_SOURCES ${HCP_SWITCH_TORCH_SOURCES}
+  DEPS ${HCP_SWITCH_DEPS})
+
 # ---- env: images and videos of envs (the Env interface itself, env/env.h, is header-only) ---------
 if(HCP_WITH_OPENCV)
   hcp_add_module(env
@@ -132,12 +146,12 @@ hcp_add_module(eval
 # The pipeline trains, so it needs HDF5 (the train module); a core-only build has the settings.
 set(HCP_EXPERIMENT_SOURCES experiment/experiment_settings.cpp experiment/pipeline_settings.cpp)
 set(HCP_EXPERIMENT_TORCH_SOURCES)
-set(HCP_EXPERIMENT_DEPS hcp::envs hcp::data hcp::models hcp::diffusion hcp::core)
+set(HCP_EXPERIMENT_DEPS hcp::envs hcp::switch hcp::data hcp::models hcp::diffusion hcp::core)
 if(HCP_WITH_HDF5)
   list(APPEND HCP_EXPERIMENT_SOURCES experiment/report.cpp experiment/stage_cache.cpp
        experiment/training_inputs.cpp)
   list(APPEND HCP_EXPERIMENT_TORCH_SOURCES experiment/collect_demos.cpp
-       experiment/evaluate_policy.cpp experiment/pipeline.cpp)
+       experiment/evaluate_policy.cpp experiment/pipeline.cpp experiment/switch_time.cpp)
   list(APPEND HCP_EXPERIMENT_DEPS hcp::train hcp::policy hcp::eval nlohmann_json::nlohmann_json)
 endif()
 hcp_add_module(experiment

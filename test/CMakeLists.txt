@@ -30,7 +30,8 @@ add_executable(hcp_tests
   models/test_ema.cpp
   models/test_model_settings.cpp
   models/test_obs_encoder.cpp
-  models/test_parameter_table.cpp)
+  models/test_parameter_table.cpp
+  switch/test_switch.cpp)
 if(HCP_WITH_HDF5)
   target_sources(hcp_tests PRIVATE
     data/test_dataset_file.cpp
@@ -51,7 +52,8 @@ if(HCP_WITH_MUJOCO)
     envs/avoiding/test_avoiding_expert.cpp
     eval/test_rollout_avoiding.cpp)
   if(HCP_WITH_HDF5)
-    target_sources(hcp_tests PRIVATE cli/test_cli_eval.cpp cli/test_cli_run.cpp)
+    target_sources(hcp_tests PRIVATE cli/test_cli_eval.cpp cli/test_cli_run.cpp
+                                     cli/test_cli_switch_time.cpp)
   endif()
 endif()
 if(HCP_WITH_BOX2D)
@@ -65,7 +67,7 @@ if(HCP_WITH_OPENCV)
   target_sources(hcp_tests PRIVATE env/test_image_io.cpp eval/test_line_plot.cpp)
   target_link_libraries(hcp_tests PRIVATE hcp::env opencv_core opencv_imgcodecs opencv_videoio)
 endif()
-target_link_libraries(hcp_tests PRIVATE hcp::envs hcp::experiment hcp::eval hcp::models hcp::diffusion hcp::data hcp::core
+target_link_libraries(hcp_tests PRIVATE hcp::envs hcp::switch hcp::experiment hcp::eval hcp::models hcp::diffusion hcp::data hcp::core
                                         Catch2::Catch2 nlohmann_json::nlohmann_json)
 target_include_directories(hcp_tests PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_options(hcp_tests PRIVATE ${HCP_WARNINGS})

@@ -42,7 +42,7 @@ void add_run_command(CLI::App& root, Commands& commands) {
   app->add_flag("--dry-run", args->options.dry_run,
                 "list the stages, what is cached and what would run; run nothing");
   app->add_option("--force", args->options.force,
-                  "redo a stage although it is cached: dataset, teacher, student, eval or all "
+                  "redo a stage although it is cached: dataset, teacher, switch_time, student, eval or all "
                   "(repeatable)");
   commands.push_back({app, [args] {
     resolve_experiment_args(args->experiment, /*file_optional=*/true);
@@ -50,12 +50,15 @@ void add_run_command(CLI::App& root, Commands& commands) {
                               sweep_overrides(args->experiment.file, args->experiment.overrides)};
     const PipelineResult result = run_pipeline(input, args->options);
     if (args->options.dry_run) {
-      size_t width = 4;
-      for (const StageStatus& s : result.stages) width = std::max(width, s.label.size());
-      const int w = static_cast<int>(width);
-      std::printf("%-16s %-*s  %s\n", "task", w, "stage", "state");
+      size_t width = 5, task_width = 16;
       for (const StageStatus& s : result.stages) {
-        std::printf("%-16s %-*s  %s\n", s.task.c_str(), w, s.label.c_str(), s.state.c_str());
+        width = std::max(width, s.label.size());
+        task_width = std::max(task_width, s.task.size());
+      }
+      const int w = static_cast<int>(width), tw = static_cast<int>(task_width);
+      std::printf("%-*s %-*s  %s\n", tw, "task", w, "stage", "state");
+      for (const StageStatus& s : result.stages) {
+        std::printf("%-*s %-*s  %s\n", tw, s.task.c_str(), w, s.label.c_str(), s.state.c_str());
       }
       return 0;
     }

@@ -20,6 +20,7 @@
 #include "hcp/experiment/collect_demos.h"
 #include "hcp/experiment/report.h"
 #include "hcp/experiment/stage_cache.h"
+#include "hcp/experiment/switch_time.h"
 #include "hcp/experiment/training_inputs.h"
 #include "hcp/policy/sampler.h"
 #include "hcp/train/training_data.h"
@@ -29,12 +30,13 @@ namespace fs = std::filesystem;
 namespace hcp {
 namespace {
 
-enum class Kind { dataset, teacher, student, eval };
+enum class Kind { dataset, teacher, switch_time, student, eval };
 
 const char* kind_name(Kind k) {
   switch (k) {
     case Kind::dataset: return "dataset";
     case Kind::teacher: return "teacher";
+    case Kind::switch_time: return "switch_time";
     case Kind::student: return "student";
     case Kind::eval: return "eval";
   }
@@ -77,6 +79,7 @@ struct Node {
   std::string label;
   Experiment experiment;       ///< the first method's experiment that needed it
   int dataset = -1, teacher = -1, student = -1;  ///< upstream nodes
+  int switch_time = -1;        ///< upstream switch_time stage: resolves sampler.prefix_steps: auto
   fs::path file;               ///< a dataset given as a file (dataset.path)
 
   // Filled while running (or from the cache).
@@ -117,8 +120,11 @@ class Pipeline {
   /// The node's experiment with dataset.path at the dataset stage's output (stored in checkpoints).
   Experiment on_dataset(const Node& node) const;
   void run_teacher(Node& node, bool resume);
+  void run_switch_time(Node& node);
   void run_student(Node& node, bool resume);
   void run_eval(Node& node);
+  /// The node's experiment with sampler.prefix_steps: auto replaced by its switch stage's N_s.
+  Experiment with_switch_time(const Node& node, Experiment e) const;
   EvaluatedMethod evaluated(const Row& row) const;
 
   const PipelineInput& input_;
@@ -191,6 +197,27 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder,
   teacher.label = "teacher";
   const int t = add(teacher);
 
+  // sampler.prefix_steps: auto -> the teacher's switch time (DESIGN §7), selected once per teacher
+  // and switch section; the methods and students that use it depend on it.
+  int switch_node = -1;
+  if (s.sampler.prefix_steps.automatic) {
+    Node sw;
+    sw.kind = Kind::switch_time;
+    sw.task = task;
+    sw.experiment = e;
+    sw.dataset = d;
+    sw.teacher = t;
+    const std::string chain = "chain: " + std::to_string(policy::resolved_inference_steps(
+                                              s.sampler, s.policy.noise_scheduler)) + "\n";
+    const std::string source =
+        s.switch_time.source == "env" ? section_text("env", s.env) : dataset_text(s.dataset);
+    sw.key = digest_text("switch_time\n" + nodes_[t].key + "\n" + source +
+                         section_text("switch", s.switch_time) + chain + seed_device);
+    sw.folder = task_folder / ("switch-" + sw.key.substr(0, 12));
+    sw.label = "switch time";
+    switch_node = add(sw);
+  }
+
   int model = t;
   if (policy::sampler_registry().needs_student(s.sampler.type)) {
     Node student;
@@ -199,11 +226,16 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder,
     student.experiment = e;
     student.dataset = d;
     student.teacher = t;
-    // The sampler matters to distillation only through the window around t_s.
-    const std::string window =
-        s.distill.t_sampling == "window" ? section_text("sampler", s.sampler) : "";
+    // The sampler matters to distillation only through the window around t_s (and then, with
+    // prefix_steps: auto, through the switch time).
+    const bool window = s.distill.t_sampling == "window";
+    if (window) student.switch_time = switch_node;
+    const std::string sampler_part =
+        window ? section_text("sampler", s.sampler) +
+                     (switch_node >= 0 ? "switch: " + nodes_[switch_node].key + "\n" : "")
+               : "";
     student.key = digest_text("student\n" + nodes_[t].key + "\n" + dataset_text(s.dataset) +
-                              section_text("distill", s.distill) + window + seed_device);
+                              section_text("distill", s.distill) + sampler_part + seed_device);
     student.folder = task_folder / ("student-" + student.key.substr(0, 12));
     student.label = "student";
     model = add(student);
@@ -214,9 +246,13 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder,
   evaluation.task = task;
   evaluation.experiment = e;
   (nodes_[model].kind == Kind::student ? evaluation.student : evaluation.teacher) = model;
+  evaluation.switch_time = switch_node;
+  const std::string switch_part =
+      switch_node >= 0 ? "switch: " + nodes_[switch_node].key + "\n" : "";
   evaluation.key = digest_text("eval\n" + nodes_[model].key + "\n" +
-                               section_text("sampler", s.sampler) + section_text("eval", s.eval) +
-                               section_text("env", s.env) + seed_device);
+                               section_text("sampler", s.sampler) + switch_part +
+                               section_text("eval", s.eval) + section_text("env", s.env) +
+                               seed_device);
   // Named by what determines it (the sampler type is in the key), not by the method's display
   // name: another experiment evaluating the same config (an ablation's point) finds it.
   evaluation.folder =
@@ -276,6 +312,7 @@ std::map<std::string, std::string> Pipeline::inputs_of(const Node& node) const {
   };
   put("dataset", node.dataset);
   put("teacher", node.teacher);
+  put("switch_time", node.switch_time);
   put("student", node.student);
   return inputs;
 }
@@ -310,7 +347,7 @@ void Pipeline::run_node(Node& node, int index, int total) {
   }
 
   bool upstream_pending = false;
-  for (int u : {node.dataset, node.teacher, node.student}) {
+  for (int u : {node.dataset, node.teacher, node.switch_time, node.student}) {
     if (u >= 0 && nodes_[static_cast<size_t>(u)].pending) upstream_pending = true;
   }
   const std::map<std::string, std::string> inputs = inputs_of(node);
@@ -362,6 +399,7 @@ void Pipeline::run_node(Node& node, int index, int total) {
     switch (node.kind) {
       case Kind::dataset: run_dataset(node); break;
       case Kind::teacher: run_teacher(node, !resume.empty()); break;
+      case Kind::switch_time: run_switch_time(node); break;
       case Kind::student: run_student(node, !resume.empty()); break;
       case Kind::eval: run_eval(node); break;
     }
@@ -425,8 +463,27 @@ void Pipeline::run_teacher(Node& node, bool resume) {
                                                                    : nlohmann::json()}};
 }
 
+void Pipeline::run_switch_time(Node& node) {
+  const Experiment e = on_dataset(node);
+  write_file_atomic(node.folder / "config.yaml", e.resolved_yaml());
+  SwitchTimeSelection selection(e.settings, nodes_[static_cast<size_t>(node.teacher)].output,
+                                runtime_.device);
+  const SwitchTimeOutcome o = selection.run(node.folder);
+  spdlog::info("{}: {}", node.task, format_switch_time(o));
+  node.output = node.folder / "switch_time.json";
+  node.summary = switch_time_to_json(o);
+}
+
+Experiment Pipeline::with_switch_time(const Node& node, Experiment e) const {
+  if (node.switch_time < 0) return e;
+  const Node& sw = nodes_[static_cast<size_t>(node.switch_time)];
+  e.settings.sampler.prefix_steps.steps = sw.summary.at("prefix_steps").get<std::int64_t>();
+  e.settings.sampler.prefix_steps.automatic = false;
+  return e;
+}
+
 void Pipeline::run_student(Node& node, bool resume) {
-  train::DistillInputs in = distill_inputs(on_dataset(node), runtime_.device);
+  train::DistillInputs in = distill_inputs(with_switch_time(node, on_dataset(node)), runtime_.device);
   in.run = RunDir{node.folder};
   in.teacher = nodes_[static_cast<size_t>(node.teacher)].output;
   if (resume) in.resume_from = train::run_checkpoints(node.folder / "checkpoints").back();
@@ -445,8 +502,9 @@ void Pipeline::run_student(Node& node, bool resume) {
 }
 
 void Pipeline::run_eval(Node& node) {
-  const ExperimentSettings& s = node.experiment.settings;
-  write_file_atomic(node.folder / "config.yaml", node.experiment.resolved_yaml());
+  const Experiment e = with_switch_time(node, node.experiment);
+  const ExperimentSettings& s = e.settings;
+  write_file_atomic(node.folder / "config.yaml", e.resolved_yaml());
   EvaluationCheckpoints checkpoints;
   if (node.student >= 0) checkpoints.student = nodes_[static_cast<size_t>(node.student)].output;
   if (node.teacher >= 0) checkpoints.teacher = nodes_[static_cast<size_t>(node.teacher)].output;
@@ -536,6 +594,10 @@ PipelineResult Pipeline::run() {
       if (n.kind == Kind::dataset) a.dataset = n.output;
       if (n.kind == Kind::teacher) a.teachers.push_back(n.folder);
       if (n.kind == Kind::student) a.students.push_back(n.folder);
+      if (n.kind == Kind::switch_time) {
+        a.switch_times.push_back(switch_time_from_json(n.summary));
+        a.switch_folders.push_back(n.folder);
+      }
     }
     result_.artifacts.push_back(a);
   }
@@ -549,8 +611,10 @@ PipelineResult Pipeline::run() {
 
 PipelineResult run_pipeline(const PipelineInput& input, const PipelineOptions& options) {
   for (const std::string& f : options.force) {
-    if (f != "all" && f != "dataset" && f != "teacher" && f != "student" && f != "eval") {
-      throw UsageError("--force: expected dataset, teacher, student, eval or all, got '" + f + "'");
+    if (f != "all" && f != "dataset" && f != "teacher" && f != "switch_time" && f != "student" &&
+        f != "eval") {
+      throw UsageError("--force: expected dataset, teacher, switch_time, student, eval or all, got '" +
+                       f + "'");
     }
   }
   return Pipeline(input, options).run();

@@ -1,7 +1,8 @@
 // The stage pipeline behind `hcp run` (DESIGN §1, §3): for every task of the experiment and every
 // method evaluated on it,
 //
-//   dataset (expert demos, or a file)  ->  teacher  ->  student (when a method needs one)
+//   dataset (expert demos, or a file)  ->  teacher  ->  switch time (for prefix_steps: auto)
+//     ->  student (when a method needs one)
 //     ->  evaluation of the method  ->  report (tables, figures, report.md)
 //
 // Each stage instance is cached in the experiment folder (<run.root>/<name>/), in a folder named
@@ -17,6 +18,7 @@
 
 #include "hcp/experiment/evaluate_policy.h"
 #include "hcp/experiment/experiment_settings.h"
+#include "hcp/experiment/switch_time.h"
 
 namespace hcp {
 
@@ -27,12 +29,12 @@ struct PipelineInput {
 
 struct PipelineOptions {
   bool dry_run = false;             ///< list what would run and what is cached; run nothing
-  std::vector<std::string> force;   ///< stages to redo: dataset | teacher | student | eval | all
+  std::vector<std::string> force;   ///< stages to redo: dataset | teacher | switch_time | student | eval | all
 };
 
 /// What happened to one stage instance in this run.
 struct StageStatus {
-  std::string kind;    ///< dataset | teacher | student | eval
+  std::string kind;    ///< dataset | teacher | switch_time | student | eval
   std::string task;    ///< display name
   std::string label;   ///< e.g. "teacher", "eval HCP"
   std::string state;   ///< ran | resumed | cached | file | would run | would resume | ...
@@ -57,7 +59,8 @@ struct TaskArtifacts {
   std::filesystem::path dataset;   ///< the HDF5 file trained on
   std::vector<std::filesystem::path> teachers;  ///< teacher stage folders (metrics.csv, teacher.ckpt)
   std::vector<std::filesystem::path> students;  ///< student stage folders
-  std::string t_switch_note;       ///< reserved for the switch-time stage
+  std::vector<SwitchTimeOutcome> switch_times;  ///< of the switch_time stages (prefix_steps: auto)
+  std::vector<std::filesystem::path> switch_folders;  ///< their folders (curves.csv, phases.png)
 };
 
 struct PipelineResult {

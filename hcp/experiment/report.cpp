@@ -196,6 +196,27 @@ ReportText write_report(const PipelineResult& r, const Experiment& experiment) {
     }
   }
 
+  // ---- the switch times of prefix_steps: auto (DESIGN §7) -----------------------------------------
+  std::string switch_lines;
+  for (const TaskArtifacts& a : r.artifacts) {
+    for (size_t i = 0; i < a.switch_times.size(); ++i) {
+      switch_lines += "- " + a.task + ": " + format_switch_time(a.switch_times[i]) + "\n";
+#ifdef HCP_WITH_OPENCV
+      const fs::path from = a.switch_folders[i] / "phases.png";
+      std::error_code ec;
+      if (fs::is_regular_file(from, ec)) {
+        const fs::path to = figures / ("switch_" + slug(a.task) + "_" + std::to_string(i) + ".png");
+        write_path_atomic(to, [&](const fs::path& tmp) { fs::copy_file(from, tmp); });
+        switch_lines += "\n  ![phases, " + a.task + "](" + rel(to, dir) + ")\n";
+      }
+#endif
+    }
+  }
+  if (!switch_lines.empty()) {
+    text.results_markdown += "\nSwitch time (sampler.prefix_steps: auto):\n" + switch_lines;
+    write_file_atomic(dir / "results.md", text.results_markdown);
+  }
+
   // ---- report.md --------------------------------------------------------------------------------
   const SystemInfo info = system_info();
   std::ostringstream md;

@@ -126,7 +126,7 @@ class JumpSampler final : public SamplerBase {
       prefix_ = 0;
       t_s_ = K - 1;  // t = T: the top of the training grid
     } else {
-      prefix_ = s.prefix_steps;
+      prefix_ = s.prefix_steps.resolved("sampler");
       if (prefix_ > N) {
         throw sampler_error("prefix_steps", std::to_string(prefix_) + " exceeds the " +
                                                 std::to_string(N) + " steps of the teacher's chain");

@@ -113,7 +113,8 @@ DistillResult distill_student(const DistillInputs& in) {
     }
     const std::int64_t N = policy::resolved_inference_steps(in.sampler, in.policy.noise_scheduler);
     const policy::TeacherChain chain{nullptr, &ddpm, &ddim, N, false, 0.0};
-    centre = chain.timestep_after(std::min(in.sampler.prefix_steps, N));
+    const std::int64_t prefix = in.sampler.prefix_steps.resolved("distill.switch_t -1 reads sampler");
+    centre = chain.timestep_after(std::min(prefix, N));
     if (centre < 0) throw ConfigError("sampler.prefix_steps: the prefix covers the whole chain; no t_s");
   }
 

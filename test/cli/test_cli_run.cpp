@@ -223,7 +223,7 @@ TEST_CASE("hcp run: bad input fails with one line before anything is written", "
     dir.write("e.yaml", kTinyExperiment);
     const auto r = run_hcp("run e.yaml --force teachr", dir.path());
     CHECK(r.exit_code == 2);
-    hcp::test::check_one_line_error(r, "--force: expected dataset, teacher, student, eval or all");
+    hcp::test::check_one_line_error(r, "--force: expected dataset, teacher, switch_time, student, eval or all");
   }
   SECTION("a sweep of an unknown method") {
     std::string text = kTinyExperiment;

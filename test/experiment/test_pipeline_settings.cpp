@@ -36,7 +36,8 @@ TEST_CASE("pipeline settings: a method's set flattens nested mappings into key p
   // The overrides load as command-line ones would.
   const auto e = parse("name: e\n", s.methods[1].set.as_overrides());
   CHECK(e.sampler.type == "hcp");
-  CHECK(e.sampler.prefix_steps == 25);
+  CHECK(e.sampler.prefix_steps.steps == 25);
+  CHECK_FALSE(e.sampler.prefix_steps.automatic);
   CHECK(e.eval.video_episodes == std::vector<int>{0, 1});
 }
 

@@ -42,7 +42,7 @@ struct Fixture {
     policy::SamplerSettings s;
     s.type = type;
     s.num_inference_steps = steps;
-    s.prefix_steps = prefix;
+    s.prefix_steps.steps = prefix;
     return s;
   }
   policy::PolicyOutput run(const policy::SamplerSettings& s, std::uint64_t seed) const {
@@ -68,7 +68,7 @@ TEST_CASE("every sampler reports its NFE and the family's identities hold", "[po
                                   {f.sampler("hcp", 10, 3), 3, 1},     {f.sampler("consistency"), 0, 1},
                                   {chain, 4, 3},                       {f.sampler("hcp", 10, 10), 10, 0}};
     for (const auto& c : cases) {
-      INFO(c.s.type << " N = " << c.s.num_inference_steps << " N_s = " << c.s.prefix_steps);
+      INFO(c.s.type << " N = " << c.s.num_inference_steps << " N_s = " << c.s.prefix_steps.steps);
       policy::HybridPolicy p(f.models, f.normalizer, c.s);
       CHECK(p.nfe().teacher == c.teacher);
       CHECK(p.nfe().student == c.student);

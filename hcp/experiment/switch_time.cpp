@@ -1,0 +1,299 @@
+#include "hcp/experiment/switch_time.h"
+
+#include <torch/torch.h>
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <sstream>
+
+#include "envs/env_registry.h"
+#include "hcp/core/atomic_file.h"
+#include "hcp/core/error.h"
+#include "hcp/core/progress.h"
+#include "hcp/core/seeding.h"
+#include "hcp/policy/obs_preprocess.h"
+#include "hcp/switch/chain_features.h"
+#include "hcp/train/policy_loader.h"
+#ifdef HCP_WITH_HDF5
+#include "hcp/data/dataset_file.h"
+#endif
+#ifdef HCP_WITH_OPENCV
+#include "hcp/env/image_io.h"
+#include "hcp/eval/line_plot.h"
+#endif
+
+namespace hcp {
+namespace {
+
+namespace fs = std::filesystem;
+
+// The first To observation rows of evenly spaced episodes of the dataset, [M, To, ...] in the
+// Policy contract. An episode shorter than To repeats its last row.
+policy::ObsBatch dataset_observations(const ExperimentSettings& s, const policy::PolicyShape& shape,
+                                      std::int64_t to) {
+#ifdef HCP_WITH_HDF5
+  if (s.dataset.path.empty()) {
+    throw ConfigError("switch.source: dataset needs dataset.path (or use switch.source: env)");
+  }
+  const data::DatasetFile file = data::DatasetFile::open(s.dataset.path);
+  const std::int64_t episodes = static_cast<std::int64_t>(file.num_episodes());
+  const std::int64_t m = std::min<std::int64_t>(s.switch_time.observations, episodes);
+  std::map<std::string, std::vector<torch::Tensor>> rows;
+  for (std::int64_t i = 0; i < m; ++i) {
+    const std::int64_t index = m == 1 ? 0 : i * (episodes - 1) / (m - 1);
+    const data::Episode e = file.read_episode(static_cast<size_t>(index));
+    for (const models::ObsKeySpec& key : shape.obs) {
+      const auto it = e.obs.find(key.name);
+      if (it == e.obs.end()) {
+        throw Error(s.dataset.path + ": has no observation '" + key.name + "' (the teacher's key)");
+      }
+      const std::int64_t n = it->second.size(0);
+      const torch::Tensor idx = torch::clamp(torch::arange(to), 0, n - 1);
+      rows[key.name].push_back(it->second.index_select(0, idx));
+    }
+  }
+  policy::ObsBatch stored;
+  for (auto& [key, list] : rows) stored[key] = torch::stack(list);
+  return policy::to_policy_obs(stored, shape);
+#else
+  (void)s;
+  (void)shape;
+  (void)to;
+  throw ConfigError("switch.source: dataset needs a build with HDF5 (HCP_WITH_HDF5=ON)");
+#endif
+}
+
+// The first observation of M env resets, repeated over To steps (as a rollout's history starts).
+policy::ObsBatch env_observations(const ExperimentSettings& s, const policy::PolicyShape& shape,
+                                  std::int64_t to) {
+  auto e = envs::make_env(s.env);
+  std::map<std::string, std::vector<torch::Tensor>> rows;
+  for (int i = 0; i < s.switch_time.observations; ++i) {
+    const env::Observation obs =
+        e->reset(derive_seed(s.switch_time.seed, "switch.obs." + std::to_string(i)));
+    for (const models::ObsKeySpec& key : shape.obs) {
+      const auto it = obs.find(key.name);
+      if (it == obs.end()) {
+        throw Error("env '" + s.env.type + "' gives no observation '" + key.name +
+                    "' (the teacher's key)");
+      }
+      const env::ObsArray& a = it->second;
+      const torch::Tensor one =
+          torch::from_blob(const_cast<float*>(a.data.data()), a.shape, torch::kFloat32).clone();
+      std::vector<torch::Tensor> steps(static_cast<size_t>(to), one);
+      rows[key.name].push_back(torch::stack(steps));
+    }
+  }
+  policy::ObsBatch out;
+  for (auto& [key, list] : rows) out[key] = torch::stack(list);
+  return out;
+}
+
+// The curves of every observation averaged entry by entry; K(t) is the most common value (the
+// smaller one on a tie).
+switching::SwitchCurves average_curves(const std::vector<switching::SwitchCurves>& all) {
+  switching::SwitchCurves out = all.front();
+  const size_t n = out.t.size();
+  const double m = static_cast<double>(all.size());
+  for (size_t i = 0; i < n; ++i) {
+    double gap = 0, smoothed = 0, change = 0;
+    std::map<int, int> votes;
+    for (const auto& c : all) {
+      gap += c.gap[i];
+      smoothed += c.gap_smoothed[i];
+      change += c.change[i];
+      ++votes[c.k[i]];
+    }
+    out.gap[i] = gap / m;
+    out.gap_smoothed[i] = smoothed / m;
+    out.change[i] = change / m;
+    int best = out.k[i], count = -1;
+    for (const auto& [k, v] : votes) {
+      if (v > count) {
+        best = k;
+        count = v;
+      }
+    }
+    out.k[i] = best;
+  }
+  return out;
+}
+
+std::string curves_csv(const switching::SwitchCurves& c) {
+  std::ostringstream out;
+  out.precision(10);
+  out << "step,t,noise_share,k,gap,gap_smoothed,change\n";
+  for (size_t i = 0; i < c.t.size(); ++i) {
+    out << i << "," << c.t[i] << "," << c.noise_share[i] << "," << c.k[i] << "," << c.gap[i] << ","
+        << c.gap_smoothed[i] << "," << c.change[i] << "\n";
+  }
+  return out.str();
+}
+
+#ifdef HCP_WITH_OPENCV
+// The paper's Fig. "areas": (a) modality formation (K and the smoothed gap), (b) contraction
+// speed c(t) and the noise share, over the SDE steps in sampling order, t_s* marked.
+env::Image phases_figure(const SwitchTimeOutcome& o, double tau) {
+  const switching::SwitchCurves& c = o.curves;
+  std::vector<double> steps(c.t.size());
+  for (size_t i = 0; i < steps.size(); ++i) steps[i] = static_cast<double>(i);
+  std::vector<double> k(c.k.begin(), c.k.end());
+  const auto marker = [&](const std::vector<double>& values, int axis) {
+    const auto [lo, hi] = std::minmax_element(values.begin(), values.end());
+    const double x = static_cast<double>(o.prefix_steps);
+    return eval::PlotSeries{o.found ? "t_s* (N_s = " + std::to_string(o.prefix_steps) + ")"
+                                    : "fallback N_s = " + std::to_string(o.prefix_steps),
+                            {x, x}, {*lo, *hi}, axis, false};
+  };
+  eval::LinePlot a;
+  a.title = "(a) modality formation";
+  a.x_label = "SDE step (sampling order)";
+  a.y_label = "inter-mode gap (smoothed)";
+  a.y2_label = "K(t) by BIC";
+  a.series.push_back({"gap_s(t)", steps, c.gap_smoothed, 0, false});
+  a.series.push_back({"tau", {0.0, steps.back()}, {tau, tau}, 0, false});
+  a.series.push_back({"K(t)", steps, k, 1, false});
+  a.series.push_back(marker(c.gap_smoothed, 0));
+  eval::LinePlot b;
+  b.title = "(b) contraction speed and noise share";
+  b.x_label = "SDE step (sampling order)";
+  b.y_label = "c(t)";
+  b.y2_label = "1 - alphas_cumprod(t)";
+  b.series.push_back({"c(t)", steps, c.change, 0, false});
+  b.series.push_back({"noise share", steps, c.noise_share, 1, false});
+  b.series.push_back(marker(c.change, 0));
+  return eval::hstack({eval::render_line_plot(a), eval::render_line_plot(b)});
+}
+#endif
+
+}  // namespace
+
+struct SwitchTimeSelection::Impl {
+  ExperimentSettings settings;
+  train::LoadedModels loaded;
+  policy::ObsBatch observations;
+  std::int64_t chain_steps = 0;
+};
+
+SwitchTimeSelection::SwitchTimeSelection(const ExperimentSettings& settings,
+                                         const fs::path& teacher, c10::Device device)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->settings = settings;
+  impl_->loaded = train::load_models({teacher, {}}, device);
+  const policy::SamplerModels& m = impl_->loaded.models;
+  impl_->chain_steps = policy::resolved_inference_steps(settings.sampler, m.policy.noise_scheduler);
+  const std::int64_t to = m.policy.n_obs_steps;
+  const policy::PolicyShape& shape = m.teacher->shape();
+  impl_->observations = settings.switch_time.source == "env"
+                            ? env_observations(settings, shape, to)
+                            : dataset_observations(settings, shape, to);
+  const std::int64_t flat = m.policy.horizon * shape.action_dim;
+  if (settings.switch_time.feature == "element" && settings.switch_time.element >= flat) {
+    throw ConfigError("switch.element: " + std::to_string(settings.switch_time.element) +
+                      " is outside the flattened action chunk (" + std::to_string(flat) +
+                      " elements)");
+  }
+}
+
+SwitchTimeSelection::~SwitchTimeSelection() = default;
+
+SwitchTimeOutcome SwitchTimeSelection::run(const fs::path& out_dir) {
+  const auto start = std::chrono::steady_clock::now();
+  const switching::SwitchTimeSettings& st = impl_->settings.switch_time;
+  const std::int64_t observations = impl_->observations.begin()->second.size(0);
+
+  SwitchTimeOutcome o;
+  o.chain_steps = impl_->chain_steps;
+  o.observations = static_cast<int>(observations);
+  o.samples = st.samples;
+  std::vector<switching::SwitchCurves> per_observation;
+  ProgressReporter progress("switch-time", observations);
+  for (std::int64_t b = 0; b < observations; ++b) {
+    policy::ObsBatch one;
+    for (const auto& [key, value] : impl_->observations) one[key] = value.narrow(0, b, 1);
+    switching::SwitchTimeSettings per = st;
+    per.seed = derive_seed(st.seed, "switch.chains." + std::to_string(b));
+    const switching::ChainFeatures f = switching::teacher_chain_features(
+        impl_->loaded.models, impl_->loaded.normalizer, one, impl_->chain_steps, per);
+    const std::vector<int> t(f.timesteps.begin(), f.timesteps.end());
+    per_observation.push_back(switching::switch_curves(f.features.front(), t, f.alphas_cumprod,
+                                                       st.k_max, st.window, st.grid_points));
+    progress.update(b + 1);
+  }
+  progress.finish();
+  o.curves = average_curves(per_observation);
+
+  const switching::SwitchDecision d =
+      switching::apply_switch_rule(o.curves, {st.tau, st.eta, st.gamma, st.window});
+  o.found = d.found;
+  o.reason = d.reason;
+  if (d.found) {
+    o.prefix_steps = static_cast<std::int64_t>(d.index);
+    o.t_switch = d.t;
+  } else {
+    o.prefix_steps = std::min<std::int64_t>(st.fallback_prefix, impl_->chain_steps);
+    o.t_switch = o.prefix_steps < static_cast<std::int64_t>(o.curves.t.size())
+                     ? o.curves.t[static_cast<size_t>(o.prefix_steps)]
+                     : -1;
+  }
+  o.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+  fs::create_directories(out_dir);
+  nlohmann::json json = switch_time_to_json(o);
+  json["settings"] = {{"samples", st.samples},         {"observations", st.observations},
+                      {"source", st.source},           {"feature", st.feature},
+                      {"element", st.element},         {"k_max", st.k_max},
+                      {"window", st.window},           {"tau", st.tau},
+                      {"eta", st.eta},                 {"gamma", st.gamma},
+                      {"grid_points", st.grid_points}, {"fallback_prefix", st.fallback_prefix},
+                      {"seed", st.seed}};
+  write_file_atomic(out_dir / "curves.csv", curves_csv(o.curves));
+#ifdef HCP_WITH_OPENCV
+  env::write_png(out_dir / "phases.png", phases_figure(o, st.tau));
+#endif
+  write_file_atomic(out_dir / "switch_time.json", json.dump(2) + "\n");
+  return o;
+}
+
+nlohmann::json switch_time_to_json(const SwitchTimeOutcome& o) {
+  return {{"found", o.found},
+          {"t_switch", o.t_switch},
+          {"prefix_steps", o.prefix_steps},
+          {"reason", o.reason},
+          {"chain_steps", o.chain_steps},
+          {"observations", o.observations},
+          {"samples", o.samples},
+          {"seconds", o.seconds}};
+}
+
+SwitchTimeOutcome switch_time_from_json(const nlohmann::json& j) {
+  SwitchTimeOutcome o;
+  o.found = j.at("found").get<bool>();
+  o.t_switch = j.at("t_switch").get<std::int64_t>();
+  o.prefix_steps = j.at("prefix_steps").get<std::int64_t>();
+  o.reason = j.at("reason").get<std::string>();
+  o.chain_steps = j.at("chain_steps").get<std::int64_t>();
+  o.observations = j.at("observations").get<int>();
+  o.samples = j.at("samples").get<int>();
+  o.seconds = j.at("seconds").get<double>();
+  return o;
+}
+
+std::string format_switch_time(const SwitchTimeOutcome& o) {
+  std::ostringstream out;
+  if (o.found) {
+    out << "t_s* = " << o.t_switch << ": prefix N_s = " << o.prefix_steps << " of "
+        << o.chain_steps << " steps (" << o.reason << ")";
+  } else {
+    out << "no step meets the rule (" << o.reason << "); fallback prefix N_s = " << o.prefix_steps
+        << " (t_s = " << o.t_switch << ")";
+  }
+  out << "; " << o.observations << " observations x " << o.samples << " chains";
+  return out.str();
+}
+
+}  // namespace hcp

@@ -1,0 +1,158 @@
+// The switch time t_s* as a user meets it: `hcp run` with sampler.prefix_steps: auto selects it
+// in a stage of its own between the teacher and the evaluations (cached, keyed by the switch
+// section), and `hcp switch-time` does the same for a given teacher checkpoint.
+#include <catch2/catch.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "test/support/cli_checks.h"
+#include "test/support/run_process.h"
+#include "test/support/temp_dir.h"
+
+namespace fs = std::filesystem;
+using hcp::test::read_text;
+using hcp::test::run_hcp;
+using hcp::test::TempDir;
+
+namespace {
+
+const char* kAutoExperiment =
+    "name: tiny_switch\n"
+    "runtime: {device: cpu, threads: 1, seed: 1}\n"
+    "run: {root: runs}\n"
+    "env: {type: avoiding}\n"
+    "collect: {episodes: 4, seed: 3}\n"
+    "dataset: {obs_keys: [state]}\n"
+    "policy:\n"
+    "  horizon: 8\n"
+    "  n_obs_steps: 2\n"
+    "  n_action_steps: 4\n"
+    "  unet: {down_dims: [16, 32], kernel_size: 3, n_groups: 4, step_embed_dim: 16}\n"
+    "  noise_scheduler: {num_train_timesteps: 20}\n"
+    "train: {steps: 6, batch_size: 16, lr: 3.0e-3, warmup_steps: 2, log_every: 1, "
+    "checkpoint_every: 3}\n"
+    "distill: {steps: 4, batch_size: 16, warmup_steps: 1, log_every: 1, val_every: 2, "
+    "checkpoint_every: 2}\n"
+    "switch: {samples: 32, observations: 2, k_max: 3, window: 2, grid_points: 64, tau: 0.05, "
+    "eta: 0.99, gamma: 0.9, fallback_prefix: 7}\n"
+    "eval: {episodes: 2, num_envs: 2, max_steps: 8, seed: 5, latency_calls: 0}\n"
+    "tasks: [{name: Avoiding-Sim}]\n"
+    "methods:\n"
+    "  - {name: HCP, set: {sampler: {type: hcp, prefix_steps: auto}}}\n";
+
+fs::path only_folder(const fs::path& parent, const std::string& prefix) {
+  fs::path found;
+  int n = 0;
+  for (const auto& entry : fs::directory_iterator(parent)) {
+    if (entry.path().filename().string().rfind(prefix, 0) == 0) {
+      found = entry.path();
+      ++n;
+    }
+  }
+  REQUIRE(n == 1);
+  return found;
+}
+
+}  // namespace
+
+TEST_CASE("hcp run: prefix_steps auto selects t_s* in a cached stage and evaluates with it",
+          "[cli][switch]") {
+  TempDir dir;
+  dir.write("e.yaml", kAutoExperiment);
+  const auto first = run_hcp("run e.yaml", dir.path());
+  INFO(first.err);
+  REQUIRE(first.exit_code == 0);
+  CHECK_THAT(first.err, Catch::Contains("[3/5] Avoiding-Sim: switch time: running"));
+  CHECK_THAT(first.out, Catch::Contains("5 stage(s) ran, 0 cached"));
+  CHECK_THAT(first.out, Catch::Contains("Switch time (sampler.prefix_steps: auto):"));
+
+  const fs::path task = dir.path() / "runs/tiny_switch/avoiding-sim";
+  const fs::path sw = only_folder(task, "switch-");
+  for (const char* f : {"switch_time.json", "curves.csv", "phases.png", "config.yaml", "stage.json"}) {
+    CHECK(fs::is_regular_file(sw / f));
+  }
+  const auto result = nlohmann::json::parse(read_text(sw / "switch_time.json"));
+  const std::int64_t prefix = result.at("prefix_steps").get<std::int64_t>();
+  CHECK(result.at("chain_steps") == 20);
+  CHECK(result.at("observations") == 2);
+  CHECK(prefix >= 0);
+  CHECK(prefix < 20);
+  if (!result.at("found").get<bool>()) CHECK(prefix == 7);
+  // one header and one row per chain step, in sampling order (t = 19 first)
+  const std::string csv = read_text(sw / "curves.csv");
+  CHECK(std::count(csv.begin(), csv.end(), '\n') == 21);
+  CHECK(csv.rfind("step,t,noise_share,k,gap,gap_smoothed,change\n0,19,", 0) == 0);
+  // the evaluation ran with the selected prefix: NFE = N_s + 1
+  const fs::path ev = only_folder(task, "eval-hcp-");
+  CHECK_THAT(read_text(ev / "config.yaml"), Catch::Contains("prefix_steps: " + std::to_string(prefix)));
+  const auto evaluation = nlohmann::json::parse(read_text(ev / "eval.json"));
+  CHECK(evaluation.at("metrics").at("nfe").get<double>() == static_cast<double>(prefix + 1));
+  CHECK_THAT(read_text(dir.path() / "runs/tiny_switch/report.md"),
+             Catch::Contains("figures/switch_avoiding-sim_0.png"));
+
+  const auto second = run_hcp("run e.yaml", dir.path());
+  REQUIRE(second.exit_code == 0);
+  CHECK_THAT(second.out, Catch::Contains("0 stage(s) ran, 5 cached"));
+
+  SECTION("a changed switch section reruns the selection and the evaluation only") {
+    const auto r = run_hcp("run e.yaml switch.gamma=0.8", dir.path());
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    CHECK_THAT(r.out, Catch::Contains("2 stage(s) ran, 3 cached"));
+  }
+  SECTION("hcp switch-time on the teacher gives the same t_s* (fixed seed)") {
+    const fs::path teacher = only_folder(task, "teacher-") / "teacher.ckpt";
+    const auto r = run_hcp("switch-time e.yaml --teacher " + teacher.string() +
+                               " dataset.path=" + (only_folder(task, "dataset-") / "demos.h5").string(),
+                           dir.path());
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    // the last line is the run folder (relative to where hcp ran)
+    const std::string out = r.out.substr(0, r.out.find_last_not_of('\n') + 1);
+    const fs::path folder = dir.path() / out.substr(out.rfind('\n') + 1);
+    const auto again = nlohmann::json::parse(read_text(folder / "switch_time.json"));
+    CHECK(again.at("prefix_steps") == result.at("prefix_steps"));
+    CHECK(again.at("t_switch") == result.at("t_switch"));
+    CHECK_THAT(r.out, Catch::Contains(result.at("found").get<bool>() ? "t_s* = " : "fallback prefix"));
+    CHECK(read_text(folder / "curves.csv") == csv);
+  }
+  SECTION("observations from env resets and one chunk element as the feature") {
+    const fs::path teacher = only_folder(task, "teacher-") / "teacher.ckpt";
+    const auto r = run_hcp("switch-time e.yaml --teacher " + teacher.string() +
+                               " switch.source=env switch.feature=element switch.element=3",
+                           dir.path());
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    CHECK_THAT(r.out, Catch::Contains("2 observations x 32 chains"));
+  }
+}
+
+TEST_CASE("hcp switch-time and prefix_steps auto: bad input is one line", "[cli][switch]") {
+  TempDir dir;
+  dir.write("e.yaml", kAutoExperiment);
+  SECTION("no teacher") {
+    const auto r = run_hcp("switch-time e.yaml", dir.path());
+    CHECK(r.exit_code != 0);
+    CHECK_THAT(r.err, Catch::Contains("--teacher"));
+  }
+  SECTION("a checkpoint that does not exist") {
+    const auto r = run_hcp("switch-time e.yaml --teacher nowhere.ckpt", dir.path());
+    CHECK(r.exit_code != 0);
+    hcp::test::check_one_line_error(r, "nowhere.ckpt");
+  }
+  SECTION("a bad switch value") {
+    const auto r = run_hcp("switch-time e.yaml --teacher x.ckpt switch.source=file", dir.path());
+    CHECK(r.exit_code == 2);
+    hcp::test::check_one_line_error(r, "switch.source");
+  }
+  SECTION("prefix_steps takes a number or auto") {
+    const auto r = run_hcp("run e.yaml sampler.prefix_steps=soon --dry-run", dir.path());
+    CHECK(r.exit_code == 2);
+    hcp::test::check_one_line_error(r, "a number of steps >= 0, or auto");
+  }
+  CHECK_FALSE(fs::exists(dir.path() / "runs"));
+}
