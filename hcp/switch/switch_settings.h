@@ -25,7 +25,7 @@ struct SwitchTimeSettings {
   int window = 3;                  ///< w: moving average of the gap over w steps (Eq. gap)
   double tau = 0.5;                ///< least smoothed inter-mode gap (normalized action units)
   double eta = 0.9;                ///< largest noise share 1 - alphas_cumprod(t)
-  double gamma = 0.5;              ///< c(t) >= (1 - gamma) max c
+  double gamma = 0.8;              ///< c(t) >= (1 - gamma) max c
   int grid_points = 512;           ///< KDE evaluation grid
   int fallback_prefix = 25;        ///< prefix steps used when no step meets the rule
   std::uint64_t seed = 0;          ///< noise of the chains
