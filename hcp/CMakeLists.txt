@@ -26,6 +26,7 @@ hcp_add_module(core
     core/run_dir.cpp
     core/runtime_settings.cpp
     core/settings_io.cpp
+    core/settings_json.cpp
     core/text.cpp
     ${HCP_GENERATED}/embedded_files.cpp
   TORCH_SOURCES
@@ -33,7 +34,7 @@ hcp_add_module(core
     core/runtime.cpp
     core/seeding.cpp
     core/system_info.cpp
-  DEPS torch yaml-cpp spdlog::spdlog
+  DEPS torch yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json
   PRIVATE_DEPS ${CMAKE_DL_LIBS})
 target_include_directories(hcp_core PUBLIC $<BUILD_INTERFACE:${HCP_GENERATED}>)
 

@@ -3,11 +3,11 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
-#include <cstring>
 #include <string>
 
 #include "envs/avoiding/avoiding_geometry.h"
 #include "hcp/core/error.h"
+#include "hcp/env/image_rows.h"
 
 namespace hcp::envs::avoiding {
 namespace {
@@ -51,17 +51,7 @@ struct Canvas {
     cv::polylines(mat, points, false, colour, thick, cv::LINE_AA, kShift);
   }
 
-  env::Image image() const {
-    env::Image out;
-    out.width = mat.cols;
-    out.height = mat.rows;
-    out.rgb.resize(static_cast<size_t>(mat.total() * 3));
-    for (int r = 0; r < mat.rows; ++r) {
-      std::memcpy(out.rgb.data() + static_cast<size_t>(r) * mat.cols * 3, mat.ptr(r),
-                  static_cast<size_t>(mat.cols) * 3);
-    }
-    return out;
-  }
+  env::Image image() const { return env::image_from_rows(mat.cols, mat.rows, mat.data, mat.step); }
 };
 
 void check_size(int size_px) {

@@ -4,9 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 
 #include "hcp/core/error.h"
+#include "hcp/env/image_rows.h"
 
 namespace hcp::envs::pusht {
 namespace {
@@ -83,15 +83,7 @@ cv::Mat draw(const SceneDrawing& d, int size_px) {
 }
 
 env::Image to_image(const cv::Mat& mat) {
-  env::Image out;
-  out.width = mat.cols;
-  out.height = mat.rows;
-  out.rgb.resize(static_cast<size_t>(mat.total() * 3));
-  for (int r = 0; r < mat.rows; ++r) {
-    std::memcpy(out.rgb.data() + static_cast<size_t>(r) * mat.cols * 3, mat.ptr(r),
-                static_cast<size_t>(mat.cols) * 3);
-  }
-  return out;
+  return env::image_from_rows(mat.cols, mat.rows, mat.data, mat.step);
 }
 
 }  // namespace

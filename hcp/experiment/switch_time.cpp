@@ -15,6 +15,7 @@
 #include "hcp/core/error.h"
 #include "hcp/core/progress.h"
 #include "hcp/core/seeding.h"
+#include "hcp/core/settings_json.h"
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/switch/chain_features.h"
 #include "hcp/train/policy_loader.h"
@@ -244,13 +245,7 @@ SwitchTimeOutcome SwitchTimeSelection::run(const fs::path& out_dir) {
 
   fs::create_directories(out_dir);
   nlohmann::json json = switch_time_to_json(o);
-  json["settings"] = {{"samples", st.samples},         {"observations", st.observations},
-                      {"source", st.source},           {"feature", st.feature},
-                      {"element", st.element},         {"k_max", st.k_max},
-                      {"window", st.window},           {"tau", st.tau},
-                      {"eta", st.eta},                 {"gamma", st.gamma},
-                      {"grid_points", st.grid_points}, {"fallback_prefix", st.fallback_prefix},
-                      {"seed", st.seed}};
+  json["settings"] = settings_to_json(st);
   write_file_atomic(out_dir / "curves.csv", curves_csv(o.curves));
 #ifdef HCP_WITH_OPENCV
   env::write_png(out_dir / "phases.png", phases_figure(o, st.tau));
