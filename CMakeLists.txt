@@ -25,6 +25,9 @@ include(cmake/HcpTarget.cmake)
 add_subdirectory(hcp hcp-lib)  # build/hcp is the program
 add_subdirectory(envs)
 add_subdirectory(apps)
+if(HCP_WITH_HDF5)
+  add_subdirectory(examples/deploy_policy)  # links only LibTorch: loads what `hcp export` writes
+endif()
 
 if(HCP_BUILD_TESTS)
   enable_testing()

@@ -6,10 +6,10 @@ add_executable(hcp
   hcp/cmd_version.cpp)
 if(HCP_WITH_HDF5)
   target_sources(hcp PRIVATE hcp/cmd_bench.cpp hcp/cmd_collect.cpp hcp/cmd_distill.cpp
-                             hcp/cmd_eval.cpp hcp/cmd_import.cpp hcp/cmd_info.cpp
+                             hcp/cmd_eval.cpp hcp/cmd_export.cpp hcp/cmd_import.cpp hcp/cmd_info.cpp
                              hcp/cmd_replay.cpp hcp/cmd_run.cpp hcp/cmd_switch_time.cpp hcp/cmd_train.cpp
                              hcp/training_run.cpp)
-  target_link_libraries(hcp PRIVATE hcp::train hcp::policy)
+  target_link_libraries(hcp PRIVATE hcp::export hcp::train hcp::policy)
 endif()
 target_link_libraries(hcp PRIVATE hcp::experiment hcp::eval hcp::envs hcp::data hcp::core CLI11::CLI11
                                   nlohmann_json::nlohmann_json)
@@ -17,7 +17,7 @@ target_compile_options(hcp PRIVATE ${HCP_WARNINGS})
 # The subcommands that include torch share the library's precompiled header (~8 s less each).
 if(HCP_WITH_HDF5)
   hcp_use_torch_pch(hcp hcp/cmd_bench.cpp hcp/cmd_collect.cpp hcp/cmd_distill.cpp hcp/cmd_eval.cpp
-                        hcp/cmd_info.cpp hcp/cmd_replay.cpp hcp/cmd_train.cpp hcp/training_run.cpp)
+                        hcp/cmd_export.cpp hcp/cmd_info.cpp hcp/cmd_replay.cpp hcp/cmd_train.cpp hcp/training_run.cpp)
 endif()
 # build/hcp, as README and the scripts call it.
 set_target_properties(hcp PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

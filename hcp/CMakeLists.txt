@@ -92,6 +92,8 @@ if(HCP_WITH_HDF5)
       policy/obs_preprocess.cpp
       policy/sampler_bench.cpp
       policy/samplers.cpp
+    SOURCES
+      policy/sampler_fragment.cpp
     DEPS hcp::models hcp::diffusion hcp::data hcp::core
     PRIVATE_DEPS nlohmann_json::nlohmann_json)
   hcp_add_module(train
@@ -105,6 +107,16 @@ if(HCP_WITH_HDF5)
       train/teacher_trainer.cpp
       train/training_data.cpp
     DEPS hcp::policy hcp::models hcp::diffusion hcp::data hcp::core)
+  # ---- export: TorchScript archives of trained policies (DESIGN §10) ---------------------------
+  hcp_add_module(export
+    TORCH_SOURCES
+      export/policy_export.cpp
+      export/script_builder.cpp
+      export/script_encoder.cpp
+      export/script_unet.cpp
+      export/scripted_policy.cpp
+    DEPS hcp::policy hcp::models hcp::diffusion hcp::data hcp::core
+    PRIVATE_DEPS nlohmann_json::nlohmann_json)
 endif()
 
 # ---- switch: the switch time t_s* (DESIGN §7): mixtures, densities, the rule; the teacher's chains --

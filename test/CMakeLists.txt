@@ -38,13 +38,17 @@ if(HCP_WITH_HDF5)
     data/test_d3il_import.cpp
     envs/avoiding/test_avoiding_modes.cpp
     cli/test_cli_distill.cpp
+    cli/test_cli_export.cpp
     experiment/test_pipeline_settings.cpp
     policy/test_consistency_model.cpp
     policy/test_obs_preprocess.cpp
     policy/test_samplers.cpp
     train/test_distill_trainer.cpp
-    train/test_teacher_trainer.cpp)
-  target_link_libraries(hcp_tests PRIVATE hdf5::hdf5 hcp::train hcp::policy)
+    train/test_teacher_trainer.cpp
+    export/test_policy_export.cpp)
+  target_link_libraries(hcp_tests PRIVATE hdf5::hdf5 hcp::export hcp::train hcp::policy)
+  target_compile_definitions(hcp_tests PRIVATE HCP_DEPLOY_POLICY_PATH="$<TARGET_FILE:deploy_policy>")
+  add_dependencies(hcp_tests deploy_policy)
 endif()
 if(HCP_WITH_MUJOCO)
   target_sources(hcp_tests PRIVATE
@@ -91,3 +95,11 @@ set_source_files_properties(test_main.cpp TARGET_DIRECTORY hcp_tests PROPERTIES
                             SKIP_PRECOMPILE_HEADERS ON)
 
 catch_discover_tests(hcp_tests WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+
+# An exported archive in Python's torch.jit.load (skipped, exit 77, where python3 has no torch).
+if(HCP_WITH_HDF5)
+  add_test(NAME python_torch_jit_load
+           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/python/run_check_export.sh $<TARGET_FILE:hcp_tests>
+                   ${CMAKE_CURRENT_SOURCE_DIR}/python/check_export.py)
+  set_tests_properties(python_torch_jit_load PROPERTIES SKIP_RETURN_CODE 77)
+endif()

@@ -15,6 +15,8 @@
 #include "hcp/core/system_info.h"
 #include "hcp/data/dataset_file.h"
 #include "hcp/experiment/experiment_settings.h"
+#include "hcp/export/policy_export.h"
+#include "hcp/export/scripted_policy.h"
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/policy/sampler_bench.h"
 #include "hcp/train/policy_loader.h"
@@ -89,7 +91,13 @@ void add_bench_command(CLI::App& root, Commands& commands) {
                  "{} threads, weights: {}",
                  s.name, entries.size(), s.bench.batch_sizes.size(), s.bench.calls, s.bench.warmup,
                  runtime.device.str(), runtime.threads, weights);
-    const auto rows = policy::run_bench(loaded.models, loaded.normalizer, entries, s.bench, runtime.seed);
+    // Each sampler also as its exported TorchScript module (hcp export), on the same device.
+    const policy::BenchExporter exporter = [&](const policy::HybridPolicy& eager) {
+      const exporting::ExportedPolicy e = exporting::export_policy(eager, {});
+      return std::make_unique<exporting::ScriptedPolicy>(e.module, e.metadata_json, runtime.device);
+    };
+    const auto rows = policy::run_bench(loaded.models, loaded.normalizer, entries, s.bench,
+                                        runtime.seed, exporter);
 
     const RunDir run = create_run_dir(s.run, s.name);
     write_file_atomic(run.config(), experiment.resolved_yaml());

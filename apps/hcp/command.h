@@ -27,6 +27,7 @@ void add_bench_command(CLI::App& root, Commands& commands);
 void add_collect_command(CLI::App& root, Commands& commands);
 void add_distill_command(CLI::App& root, Commands& commands);
 void add_eval_command(CLI::App& root, Commands& commands);
+void add_export_command(CLI::App& root, Commands& commands);
 void add_switch_time_command(CLI::App& root, Commands& commands);
 void add_replay_command(CLI::App& root, Commands& commands);
 #endif

@@ -42,6 +42,7 @@ int main(int argc, char** argv) {
   hcp::cli::add_distill_command(app, commands);
   hcp::cli::add_bench_command(app, commands);
   hcp::cli::add_eval_command(app, commands);
+  hcp::cli::add_export_command(app, commands);
   hcp::cli::add_switch_time_command(app, commands);
   hcp::cli::add_import_command(app, commands);
   hcp::cli::add_info_command(app, commands);

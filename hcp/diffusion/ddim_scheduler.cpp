@@ -27,26 +27,40 @@ double DdimScheduler::variance(int64_t t, int64_t num_inference_steps) const {
   return (1.0 - ac_prev) / (1.0 - ac_t) * (1.0 - ac_t / ac_prev);
 }
 
+StepCoefficients DdimScheduler::step_coefficients(int64_t t, int64_t num_inference_steps,
+                                                  double eta) const {
+  HCP_CHECK(eta >= 0.0, "DDIM step: eta = " << eta << " must be >= 0");
+  const double var = variance(t, num_inference_steps);  // checks t and N
+  const double ac_t = schedule_.alpha_cumprod(t);
+  const double ac_prev = alpha_cumprod(schedule_.prev_timestep(t, num_inference_steps));
+  const double std_dev = eta * std::sqrt(var);
+  StepCoefficients c;
+  c.timestep = t;
+  c.eps_scale = std::sqrt(1.0 - ac_t);  // x0_hat as DdpmScheduler::predict_x0
+  c.x0_divisor = std::sqrt(ac_t);
+  c.clip = settings().clip_sample;
+  c.x0_weight = std::sqrt(ac_prev);
+  // 1 - ac_prev - std^2 >= 0 analytically; the clamp only guards rounding below 0.
+  c.carry_weight = std::sqrt(std::max(1.0 - ac_prev - std_dev * std_dev, 0.0));
+  c.carry_eps = true;
+  c.add_noise = eta > 0.0;
+  c.noise_scale = std_dev;
+  return c;
+}
+
 at::Tensor DdimScheduler::step(const at::Tensor& eps, int64_t t, const at::Tensor& x_t,
                                int64_t num_inference_steps, double eta,
                                const at::Tensor& noise) const {
   HCP_CHECK(eps.sizes() == x_t.sizes(),
             "DDIM step: eps " << eps.sizes() << " and x_t " << x_t.sizes() << " differ in shape");
-  HCP_CHECK(eta >= 0.0, "DDIM step: eta = " << eta << " must be >= 0");
-  const double var = variance(t, num_inference_steps);  // checks t and N
-  const double ac_prev = alpha_cumprod(schedule_.prev_timestep(t, num_inference_steps));
-
-  at::Tensor x0_hat = schedule_.predict_x0(eps, t, x_t);
-  if (settings().clip_sample) x0_hat = x0_hat.clamp(-1.0, 1.0);
-
-  const double std_dev = eta * std::sqrt(var);
-  // 1 - ac_prev - std^2 >= 0 analytically; the clamp only guards rounding below 0.
-  const double direction = std::sqrt(std::max(1.0 - ac_prev - std_dev * std_dev, 0.0));
-  at::Tensor x_prev = std::sqrt(ac_prev) * x0_hat + direction * eps;
-  if (eta > 0.0) {
+  const StepCoefficients c = step_coefficients(t, num_inference_steps, eta);
+  at::Tensor x0_hat = (x_t - c.eps_scale * eps) / c.x0_divisor;
+  if (c.clip) x0_hat = x0_hat.clamp(-1.0, 1.0);
+  at::Tensor x_prev = c.x0_weight * x0_hat + c.carry_weight * eps;
+  if (c.add_noise) {
     HCP_CHECK(noise.defined() && noise.sizes() == x_t.sizes(),
               "DDIM step with eta > 0 needs noise shaped like x_t " << x_t.sizes());
-    x_prev = x_prev + std_dev * noise;
+    x_prev = x_prev + c.noise_scale * noise;
   }
   return x_prev;
 }

@@ -50,6 +50,8 @@ class DdimScheduler {
   at::Tensor step(const at::Tensor& eps, int64_t t, const at::Tensor& x_t,
                   int64_t num_inference_steps, double eta = 0.0,
                   const at::Tensor& noise = at::Tensor()) const;
+  /// The scalars step() applies at t with `eta` (step_coefficients.h).
+  StepCoefficients step_coefficients(int64_t t, int64_t num_inference_steps, double eta) const;
 
   /// The deterministic (eta = 0) DDIM update from timestep t to any s <= t on the training grid,
   /// 0 <= s <= t < K: the exact solution of the probability-flow ODE when eps is constant along

@@ -97,11 +97,8 @@ double DdpmScheduler::variance(int64_t t, int64_t num_inference_steps) const {
   return std::max((1.0 - ac_prev) / (1.0 - ac_t) * beta_t, 1e-20);
 }
 
-at::Tensor DdpmScheduler::step(const at::Tensor& eps, int64_t t, const at::Tensor& x_t,
-                               int64_t num_inference_steps, const at::Tensor& noise) const {
+StepCoefficients DdpmScheduler::step_coefficients(int64_t t, int64_t num_inference_steps) const {
   check_timestep(t);
-  HCP_CHECK(eps.sizes() == x_t.sizes(),
-            "DDPM step: eps " << eps.sizes() << " and x_t " << x_t.sizes() << " differ in shape");
   // prev_t < 0 only after the last grid step (t < K / N): ac_prev = 1 there, as diffusers' `one`.
   const int64_t prev_t = std::max<int64_t>(prev_timestep(t, num_inference_steps), -1);
   const double ac_t = alpha_cumprod(t);
@@ -110,19 +107,32 @@ at::Tensor DdpmScheduler::step(const at::Tensor& eps, int64_t t, const at::Tenso
   const double beta_prod_prev = 1.0 - ac_prev;
   const double alpha_t = ac_t / ac_prev;  // the effective per-step alpha over t -> prev_t
   const double beta_t = 1.0 - alpha_t;
+  StepCoefficients c;
+  c.timestep = t;
+  c.eps_scale = std::sqrt(1.0 - ac_t);  // x0_hat as predict_x0 (Ho et al. Eq. 15)
+  c.x0_divisor = std::sqrt(ac_t);
+  c.clip = settings_.clip_sample;
+  // Posterior mean of q(x_prev | x_t, x0) (Ho et al. Eq. 7), plus the posterior noise for t > 0.
+  c.x0_weight = std::sqrt(ac_prev) * beta_t / beta_prod_t;
+  c.carry_weight = std::sqrt(alpha_t) * beta_prod_prev / beta_prod_t;
+  c.carry_eps = false;
+  c.add_noise = t > 0;
+  c.noise_scale = c.add_noise ? std::sqrt(variance(t, num_inference_steps)) : 0.0;
+  return c;
+}
 
-  at::Tensor x0_hat = predict_x0(eps, t, x_t);
-  if (settings_.clip_sample) x0_hat = x0_hat.clamp(-1.0, 1.0);
-
-  // Posterior mean of q(x_prev | x_t, x0) (Ho et al. Eq. 7).
-  const double x0_coeff = std::sqrt(ac_prev) * beta_t / beta_prod_t;
-  const double xt_coeff = std::sqrt(alpha_t) * beta_prod_prev / beta_prod_t;
-  at::Tensor x_prev = x0_coeff * x0_hat + xt_coeff * x_t;
-
-  if (t > 0) {
+at::Tensor DdpmScheduler::step(const at::Tensor& eps, int64_t t, const at::Tensor& x_t,
+                               int64_t num_inference_steps, const at::Tensor& noise) const {
+  HCP_CHECK(eps.sizes() == x_t.sizes(),
+            "DDPM step: eps " << eps.sizes() << " and x_t " << x_t.sizes() << " differ in shape");
+  const StepCoefficients c = step_coefficients(t, num_inference_steps);
+  at::Tensor x0_hat = (x_t - c.eps_scale * eps) / c.x0_divisor;
+  if (c.clip) x0_hat = x0_hat.clamp(-1.0, 1.0);
+  at::Tensor x_prev = c.x0_weight * x0_hat + c.carry_weight * x_t;
+  if (c.add_noise) {
     HCP_CHECK(noise.defined() && noise.sizes() == x_t.sizes(),
               "DDPM step at t = " << t << " needs noise shaped like x_t " << x_t.sizes());
-    x_prev = x_prev + std::sqrt(variance(t, num_inference_steps)) * noise;
+    x_prev = x_prev + c.noise_scale * noise;
   }
   return x_prev;
 }

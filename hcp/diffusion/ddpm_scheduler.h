@@ -14,6 +14,7 @@
 
 #include "hcp/diffusion/beta_schedule.h"
 #include "hcp/diffusion/noise_schedule_settings.h"
+#include "hcp/diffusion/step_coefficients.h"
 
 namespace hcp::diffusion {
 
@@ -63,6 +64,8 @@ class DdpmScheduler {
   /// sampling is reproducible; it is ignored (and may be undefined) at t == 0. t in [0, K).
   at::Tensor step(const at::Tensor& eps, int64_t t, const at::Tensor& x_t,
                   int64_t num_inference_steps, const at::Tensor& noise) const;
+  /// The scalars step() applies at t (step_coefficients.h); t in [0, K).
+  StepCoefficients step_coefficients(int64_t t, int64_t num_inference_steps) const;
 
  private:
   void check_timestep(int64_t t) const;

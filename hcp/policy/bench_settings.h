@@ -19,6 +19,7 @@ struct BenchSettings {
   std::int64_t calls = 50;   ///< timed calls per sampler and batch size (figures use >= 50)
   std::int64_t warmup = 5;   ///< untimed calls first
   std::string baseline;      ///< the entry the ratios are relative to; empty = the first ddpm one
+  bool torchscript = true;   ///< also time each sampler exported as TorchScript (hcp export)
 };
 
 template <class V>
@@ -28,6 +29,7 @@ void visit_fields(V& v, BenchSettings& s) {
   v.field("calls", s.calls, Rule().min(1));
   v.field("warmup", s.warmup, Rule().min(0));
   v.field("baseline", s.baseline);
+  v.field("torchscript", s.torchscript);
 }
 
 }  // namespace hcp::policy

@@ -23,6 +23,8 @@ class HybridPolicy : public Policy {
 
   /// NFE of one predict_action call, split by network.
   SamplerNfe nfe() const { return sampler_->nfe(); }
+  /// The sampler's steps and scalars (what the TorchScript export replays).
+  SamplerPlan plan() const { return sampler_->plan(); }
   const SamplerSettings& sampler_settings() const { return settings_; }
   const SamplerModels& models() const { return models_; }
   const data::Normalizer& normalizer() const { return normalizer_; }

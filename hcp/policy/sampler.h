@@ -46,6 +46,21 @@ struct SamplerModels {
   c10::Device device{c10::kCPU};       ///< where the networks live
 };
 
+/// What a sampler runs, scalar by scalar, for the TorchScript export that replays it
+/// (hcp/export/). Every call draws noise_draws() N(0, I) tensors of [B, T, Da], in this order:
+/// x_T, one per teacher step (used or not, as DiffusionPolicy draws them), one per chain time.
+struct SamplerPlan {
+  std::vector<diffusion::StepCoefficients> teacher_steps;  ///< the chain steps run, in order
+  std::int64_t jump_timestep = -1;        ///< grid index t_s of the student's jump; -1: none
+  std::vector<std::int64_t> chain_times;  ///< hcp_chain: the re-noising grid indices tau
+  std::vector<double> chain_det_scale;    ///< per tau: sqrt(1 - gamma^2) sigma_tau
+  std::vector<double> chain_noise_scale;  ///< per tau: gamma sigma_tau
+  bool clamp_output = false;              ///< the result is clipped to [-1, 1]
+  std::int64_t noise_draws() const {
+    return 1 + static_cast<std::int64_t>(teacher_steps.size() + chain_times.size());
+  }
+};
+
 /// Conditioning vectors of one batch, computed once per action sequence.
 struct SamplerConditioning {
   torch::Tensor teacher;  ///< [B, G] from the teacher's encoder (undefined when unused)
@@ -57,6 +72,8 @@ class Sampler {
   virtual ~Sampler() = default;
   /// Evaluations per action sequence (independent of the batch size).
   virtual SamplerNfe nfe() const = 0;
+  /// The steps and scalars of one call (see SamplerPlan).
+  virtual SamplerPlan plan() const = 0;
   /// The clean normalized trajectory x0 [B, T, Da]; `batch` = B. No autograd.
   virtual torch::Tensor sample(const SamplerConditioning& cond, std::int64_t batch,
                                at::Generator& generator) = 0;
@@ -107,6 +124,8 @@ struct TeacherChain {
 
   torch::Tensor run(torch::Tensor x, const torch::Tensor& cond, std::int64_t first,
                     std::int64_t count, at::Generator& generator);
+  /// The scheduler's scalars of chain steps [first, first + count), as run() applies them.
+  std::vector<diffusion::StepCoefficients> coefficients(std::int64_t first, std::int64_t count) const;
   /// The grid timestep x is at after `steps` chain steps (t_s of the hybrid sampler); -1 once
   /// the whole chain has run.
   std::int64_t timestep_after(std::int64_t steps) const;

@@ -17,6 +17,7 @@
 #include "hcp/core/seeding.h"
 #include "hcp/policy/diffusion_policy.h"
 #include "hcp/policy/hybrid_policy.h"
+#include "hcp/policy/sampler_fragment.h"
 
 namespace hcp::policy {
 namespace {
@@ -34,15 +35,6 @@ ObsBatch bench_obs(const PolicyShape& shape, std::int64_t n_obs_steps, std::int6
 
 void synchronize(c10::Device device) {
   if (device.is_cuda()) torch::cuda::synchronize();
-}
-
-struct SamplerSection {
-  SamplerSettings sampler;
-};
-
-template <class V>
-void visit_fields(V& v, SamplerSection& s) {
-  v.section("sampler", s.sampler);
 }
 
 }  // namespace
@@ -63,13 +55,10 @@ std::vector<BenchEntry> resolve_bench_entries(const BenchSettings& settings,
       if (!is_override(word)) {
         throw ConfigError("bench.samplers: '" + entry + "': '" + word + "' is not a key=value override");
       }
-      overrides.push_back("sampler." + word);
+      overrides.push_back(word);
     }
     try {
-      const Config config =
-          load_config_text("defaults: [" + fragment + "]\n", base_file, overrides);
-      if (!config.root()["sampler"]) throw ConfigError("no sampler: section");
-      out.push_back({entry, parse_settings<SamplerSection>(config).sampler});
+      out.push_back({entry, sampler_from_fragment(fragment, overrides, base_file)});
     } catch (const ConfigError& e) {
       throw ConfigError("bench.samplers: '" + entry + "': " + e.what());
     }
@@ -93,7 +82,7 @@ data::Normalizer identity_normalizer(const PolicyShape& shape) {
 
 std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normalizer& normalizer,
                                 const std::vector<BenchEntry>& entries, const BenchSettings& settings,
-                                std::uint64_t seed) {
+                                std::uint64_t seed, const BenchExporter& exporter) {
   if (entries.empty()) throw ConfigError("bench.samplers: no samplers to time");
   if (settings.batch_sizes.empty()) throw ConfigError("bench.batch_sizes: no batch sizes");
   for (const std::int64_t b : settings.batch_sizes) {
@@ -111,36 +100,54 @@ std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normali
                           [&](const BenchEntry& e) { return e.label == baseline; })) {
     throw ConfigError("bench.baseline: '" + baseline + "' is not one of bench.samplers");
   }
-  std::vector<std::unique_ptr<HybridPolicy>> policies;  // built (and validated) before any timing
-  for (const auto& e : entries) policies.push_back(std::make_unique<HybridPolicy>(models, normalizer, e.sampler));
+  // Every policy is built (and validated) before any timing: each eager one, then its export.
+  struct Subject {
+    const BenchEntry* entry;
+    std::string runtime;
+    SamplerNfe nfe;
+    std::unique_ptr<Policy> policy;
+  };
+  std::vector<Subject> subjects;
+  for (const auto& e : entries) {
+    auto eager = std::make_unique<HybridPolicy>(models, normalizer, e.sampler);
+    const SamplerNfe nfe = eager->nfe();
+    std::unique_ptr<Policy> exported =
+        exporter && settings.torchscript ? exporter(*eager) : nullptr;
+    subjects.push_back({&e, "eager", nfe, std::move(eager)});
+    if (exported) subjects.push_back({&e, "torchscript", nfe, std::move(exported)});
+  }
 
   std::vector<BenchRow> rows;
   at::Generator generator = make_generator(derive_seed(seed, "bench"));
   for (const std::int64_t batch : settings.batch_sizes) {
     const ObsBatch obs = bench_obs(models.teacher->shape(), models.policy.n_obs_steps, batch);
     const size_t first = rows.size();
-    for (size_t i = 0; i < entries.size(); ++i) {
-      for (std::int64_t w = 0; w < settings.warmup; ++w) policies[i]->predict_action(obs, generator);
+    for (Subject& subject : subjects) {
+      for (std::int64_t w = 0; w < settings.warmup; ++w) subject.policy->predict_action(obs, generator);
       synchronize(models.device);
       std::vector<double> ms;
       for (std::int64_t c = 0; c < settings.calls; ++c) {
         const auto t0 = std::chrono::steady_clock::now();
-        policies[i]->predict_action(obs, generator);
+        subject.policy->predict_action(obs, generator);
         synchronize(models.device);
         ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
       }
       BenchRow row;
-      row.label = entries[i].label;
-      row.type = entries[i].sampler.type;
+      row.label = subject.entry->label;
+      row.type = subject.entry->sampler.type;
+      row.runtime = subject.runtime;
       row.batch = batch;
-      row.nfe = policies[i]->nfe();
+      row.nfe = subject.nfe;
       row.median_ms = quantile(ms, 0.5);
       row.p90_ms = quantile(ms, 0.9);
       row.ms_per_nfe = row.nfe.total() > 0 ? row.median_ms / row.nfe.total() : 0.0;
+      if (row.runtime != "eager" && !rows.empty() && rows.back().label == row.label) {
+        row.vs_eager = row.median_ms / rows.back().median_ms;
+      }
       rows.push_back(row);
     }
     const auto base = std::find_if(rows.begin() + static_cast<std::ptrdiff_t>(first), rows.end(),
-                                   [&](const BenchRow& r) { return r.label == baseline; });
+                                   [&](const BenchRow& r) { return r.label == baseline && r.runtime == "eager"; });
     for (size_t i = first; base != rows.end() && i < rows.size(); ++i) {
       rows[i].time_ratio = rows[i].median_ms / base->median_ms;
       rows[i].speedup = base->median_ms / rows[i].median_ms;
@@ -154,15 +161,17 @@ std::string bench_table(const std::vector<BenchRow>& rows) {
   for (const auto& r : rows) width = std::max(width, r.label.size());
   std::string out;
   char line[512];
-  std::snprintf(line, sizeof line, "%-*s  %-11s  %5s  %4s  %10s  %10s  %9s  %8s  %8s\n",
-                static_cast<int>(width), "sampler", "type", "batch", "NFE", "median ms", "p90 ms",
-                "ms/NFE", "time/base", "speed-up");
+  std::snprintf(line, sizeof line, "%-*s  %-11s  %-11s  %5s  %4s  %10s  %10s  %9s  %8s  %8s  %8s\n",
+                static_cast<int>(width), "sampler", "type", "runtime", "batch", "NFE", "median ms",
+                "p90 ms", "ms/NFE", "time/base", "speed-up", "vs eager");
   out += line;
   for (const auto& r : rows) {
-    std::snprintf(line, sizeof line, "%-*s  %-11s  %5lld  %4d  %10.3f  %10.3f  %9.3f  %8.3f  %7.1fx\n",
-                  static_cast<int>(width), r.label.c_str(), r.type.c_str(),
+    char vs_eager[32] = "";
+    if (r.vs_eager > 0.0) std::snprintf(vs_eager, sizeof vs_eager, "%.3f", r.vs_eager);
+    std::snprintf(line, sizeof line, "%-*s  %-11s  %-11s  %5lld  %4d  %10.3f  %10.3f  %9.3f  %8.3f  %7.1fx  %8s\n",
+                  static_cast<int>(width), r.label.c_str(), r.type.c_str(), r.runtime.c_str(),
                   static_cast<long long>(r.batch), r.nfe.total(), r.median_ms, r.p90_ms,
-                  r.ms_per_nfe, r.time_ratio, r.speedup);
+                  r.ms_per_nfe, r.time_ratio, r.speedup, vs_eager);
     out += line;
   }
   return out;
@@ -176,6 +185,7 @@ std::string bench_json(const std::vector<BenchRow>& rows,
   for (const auto& r : rows) {
     j["rows"].push_back({{"label", r.label},
                          {"type", r.type},
+                         {"runtime", r.runtime},
                          {"batch", r.batch},
                          {"nfe", r.nfe.total()},
                          {"nfe_teacher", r.nfe.teacher},
@@ -184,7 +194,8 @@ std::string bench_json(const std::vector<BenchRow>& rows,
                          {"p90_ms", r.p90_ms},
                          {"ms_per_nfe", r.ms_per_nfe},
                          {"time_ratio", r.time_ratio},
-                         {"speedup", r.speedup}});
+                         {"speedup", r.speedup},
+                         {"vs_eager", r.vs_eager}});
   }
   return j.dump(2) + "\n";
 }

@@ -6,11 +6,14 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "hcp/data/normalizer.h"
 #include "hcp/policy/bench_settings.h"
+#include "hcp/policy/hybrid_policy.h"
 #include "hcp/policy/sampler.h"
 
 namespace hcp::policy {
@@ -25,6 +28,7 @@ struct BenchEntry {
 struct BenchRow {
   std::string label;
   std::string type;
+  std::string runtime = "eager";  ///< eager (the C++ policy) | torchscript (its exported module)
   std::int64_t batch = 1;
   SamplerNfe nfe;
   double median_ms = 0.0;      ///< per call (one action sequence per batch element)
@@ -32,7 +36,12 @@ struct BenchRow {
   double ms_per_nfe = 0.0;     ///< median_ms / NFE
   double time_ratio = 0.0;     ///< median_ms / the baseline's median_ms at the same batch size
   double speedup = 0.0;        ///< 1 / time_ratio
+  double vs_eager = 0.0;       ///< torchscript rows: median_ms / the eager row's (same sampler, batch)
 };
+
+/// Turns an eager policy into another runtime's policy of the same sampler (the TorchScript
+/// export, hcp/export/), timed as an extra row after each eager one.
+using BenchExporter = std::function<std::unique_ptr<Policy>(const HybridPolicy&)>;
 
 /// bench.samplers resolved: each "FRAGMENT [key=value ...]" becomes the `sampler:` section of
 /// that configs/ fragment (searched from `base_file`'s folder up, then $HCP_CONFIG_PATH, then the
@@ -42,10 +51,11 @@ std::vector<BenchEntry> resolve_bench_entries(const BenchSettings& settings, con
 
 /// Times every entry at every batch size with the same models (see the header comment). The
 /// baseline is `settings.baseline` (a label) or the first ddpm entry; without one the ratios are
-/// 0. Throws ConfigError for a sampler the models cannot run (e.g. hcp without a student).
+/// 0. With an `exporter` (and bench.torchscript on) each sampler also gets a torchscript row.
+/// Throws ConfigError for a sampler the models cannot run (e.g. hcp without a student).
 std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normalizer& normalizer,
                                 const std::vector<BenchEntry>& entries, const BenchSettings& settings,
-                                std::uint64_t seed);
+                                std::uint64_t seed, const BenchExporter& exporter = nullptr);
 
 /// The rows as a fixed-width table (label, type, batch, NFE, median, p90, ms/NFE, vs baseline).
 std::string bench_table(const std::vector<BenchRow>& rows);

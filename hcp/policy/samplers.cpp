@@ -39,6 +39,19 @@ torch::Tensor TeacherChain::run(torch::Tensor x, const torch::Tensor& cond, std:
   return x;
 }
 
+std::vector<diffusion::StepCoefficients> TeacherChain::coefficients(std::int64_t first,
+                                                                   std::int64_t count) const {
+  const std::vector<std::int64_t> timesteps = ddpm->inference_timesteps(num_inference_steps);
+  const std::int64_t last = std::min<std::int64_t>(first + count, static_cast<std::int64_t>(timesteps.size()));
+  std::vector<diffusion::StepCoefficients> out;
+  for (std::int64_t i = first; i < last; ++i) {
+    const std::int64_t t = timesteps[static_cast<size_t>(i)];
+    out.push_back(use_ddim ? ddim->step_coefficients(t, num_inference_steps, eta)
+                           : ddpm->step_coefficients(t, num_inference_steps));
+  }
+  return out;
+}
+
 std::int64_t TeacherChain::timestep_after(std::int64_t steps) const {
   const std::vector<std::int64_t> timesteps = ddpm->inference_timesteps(num_inference_steps);
   return steps < static_cast<std::int64_t>(timesteps.size()) ? timesteps[static_cast<size_t>(steps)]
@@ -99,6 +112,11 @@ class TeacherSampler final : public SamplerBase {
   TeacherSampler(const SamplerModels& m, const SamplerSettings& s, bool ddim)
       : SamplerBase(m), chain_(make_chain(m, ddpm_, ddim_, s, ddim)) {}
   SamplerNfe nfe() const override { return {static_cast<int>(chain_.num_inference_steps), 0}; }
+  SamplerPlan plan() const override {
+    SamplerPlan p;
+    p.teacher_steps = chain_.coefficients(0, chain_.num_inference_steps);
+    return p;
+  }
   torch::Tensor sample(const SamplerConditioning& cond, std::int64_t batch,
                        at::Generator& g) override {
     const torch::Tensor x = initial_noise(batch, g);
@@ -147,6 +165,11 @@ class JumpSampler final : public SamplerBase {
         above = tau;
       }
       chain_times_ = s.chain_times;
+      for (const std::int64_t tau : chain_times_) {
+        const double sigma_tau = m.student->sigmas().sigma(tau);
+        chain_det_scale_.push_back(std::sqrt(1.0 - gamma_ * gamma_) * sigma_tau);
+        chain_noise_scale_.push_back(gamma_ * sigma_tau);
+      }
     } else if (!s.chain_times.empty()) {
       throw sampler_error("chain_times", "only used by type hcp_chain");
     }
@@ -155,6 +178,17 @@ class JumpSampler final : public SamplerBase {
   SamplerNfe nfe() const override {
     if (t_s_ < 0) return {static_cast<int>(prefix_), 0};  // the whole chain ran: no jump
     return {static_cast<int>(prefix_), 1 + static_cast<int>(chain_times_.size())};
+  }
+
+  SamplerPlan plan() const override {
+    SamplerPlan p;
+    p.teacher_steps = chain_.coefficients(0, prefix_);
+    p.jump_timestep = t_s_;
+    p.chain_times = chain_times_;
+    p.chain_det_scale = chain_det_scale_;
+    p.chain_noise_scale = chain_noise_scale_;
+    p.clamp_output = true;
+    return p;
   }
 
   torch::Tensor sample(const SamplerConditioning& cond, std::int64_t batch,
@@ -168,12 +202,12 @@ class JumpSampler final : public SamplerBase {
     torch::Tensor x0 = student->jump_from_vp(x, t_s_, cond.student).clamp(-1.0, 1.0);
     torch::Tensor x_ve = sigmas.to_ve(x, t_s_);
     std::int64_t previous = t_s_;
-    for (const std::int64_t tau : chain_times_) {
+    for (size_t j = 0; j < chain_times_.size(); ++j) {
+      const std::int64_t tau = chain_times_[j];
       const double sigma_prev = sigmas.sigma(previous);
-      const double sigma_tau = sigmas.sigma(tau);
       const torch::Tensor eps_det = (x_ve - x0) / sigma_prev;
       const torch::Tensor z = cpu_randn(x0.sizes(), g, x0.device());
-      x_ve = x0 + std::sqrt(1.0 - gamma_ * gamma_) * sigma_tau * eps_det + gamma_ * sigma_tau * z;
+      x_ve = x0 + chain_det_scale_[j] * eps_det + chain_noise_scale_[j] * z;
       const torch::Tensor index =
           torch::full({batch}, tau, torch::TensorOptions().dtype(torch::kInt64).device(x0.device()));
       x0 = student->forward(x_ve, index, cond.student).clamp(-1.0, 1.0);
@@ -188,6 +222,8 @@ class JumpSampler final : public SamplerBase {
   std::int64_t prefix_ = 0;
   std::int64_t t_s_ = 0;  ///< grid index of the first jump; < 0 when the prefix is the whole chain
   std::vector<std::int64_t> chain_times_;
+  std::vector<double> chain_det_scale_;    // sqrt(1 - gamma^2) sigma_tau, per chain time
+  std::vector<double> chain_noise_scale_;  // gamma sigma_tau
 };
 
 }  // namespace

@@ -79,13 +79,15 @@ TEST_CASE("hcp bench times every sampler and writes bench.json", "[cli][bench]")
   INFO(r.err);
   REQUIRE(r.exit_code == 0);
   CHECK_THAT(r.out, Catch::Contains("sampler/ddpm") && Catch::Contains("sampler/consistency"));
-  CHECK_THAT(r.out, Catch::Contains("speed-up"));
+  CHECK_THAT(r.out, Catch::Contains("speed-up") && Catch::Contains("vs eager"));
+  CHECK_THAT(r.out, Catch::Contains("eager") && Catch::Contains("torchscript"));
   const std::string last = r.out.substr(r.out.rfind('\n', r.out.size() - 2) + 1);
   const fs::path run = last.substr(0, last.size() - 1);
   const std::string json = read_text(run / "bench.json");
   CHECK_THAT(json, Catch::Contains("\"nfe\": 80") && Catch::Contains("\"nfe\": 26") &&
                        Catch::Contains("\"nfe\": 6") && Catch::Contains("\"nfe\": 1,"));
   CHECK_THAT(json, Catch::Contains("\"batch\": 8"));
+  CHECK_THAT(json, Catch::Contains("\"runtime\": \"torchscript\""));
 
   const auto unknown = run_hcp("bench experiments/bench.yaml" + small + " bench.samplers=[sampler/nope]", kRepo);
   CHECK(unknown.exit_code == 2);

@@ -1,0 +1,144 @@
+#include "hcp/export/script_unet.h"
+
+#include <cmath>
+
+namespace hcp::exporting {
+namespace {
+
+namespace jit = torch::jit;
+
+// Conv1d(k, padding k / 2) -> GroupNorm -> Mish (models::Conv1dBlock; "block.0" conv, "block.1"
+// norm). GroupNorm's eps is LibTorch's default, 1e-5.
+constexpr const char* kConv1dBlock = R"JIT(
+def forward(self, x: Tensor) -> Tensor:
+    x = torch.conv1d(x, self.conv_weight, self.conv_bias, [1], [self.padding])
+    x = torch.group_norm(x, self.groups, self.norm_weight, self.norm_bias, 1e-05, True)
+    return torch.mish(x)
+)JIT";
+
+jit::Module conv1d_block(ScriptBuilder& b, TensorSource t, std::int64_t kernel, std::int64_t groups) {
+  jit::Module m = b.instance("Conv1dBlock");
+  add_parameter(m, "conv_weight", t.take("block.0.weight"));
+  add_parameter(m, "conv_bias", t.take("block.0.bias"));
+  add_parameter(m, "norm_weight", t.take("block.1.weight"));
+  add_parameter(m, "norm_bias", t.take("block.1.bias"));
+  add_int(m, "padding", kernel / 2);
+  add_int(m, "groups", groups);
+  b.define_once(m, kConv1dBlock);
+  return m;
+}
+
+// FiLM residual block (models::ConditionalResidualBlock1D): scale * h + bias, or h + bias.
+std::string residual_block_source(bool projection) {
+  std::string s = R"JIT(
+def forward(self, x: Tensor, cond: Tensor) -> Tensor:
+    out = self.block0.forward(x)
+    embed = torch.linear(torch.mish(cond), self.cond_weight, self.cond_bias).unsqueeze(-1)
+    if self.film:
+        scale = embed.narrow(1, 0, self.channels)
+        bias = embed.narrow(1, self.channels, self.channels)
+        out = torch.addcmul(bias, scale, out)
+    else:
+        out = out + embed
+    out = self.block1.forward(out)
+)JIT";
+  s += projection ? "    return out + torch.conv1d(x, self.residual_weight, self.residual_bias)\n"
+                  : "    return out + x\n";
+  return s;
+}
+
+jit::Module residual_block(ScriptBuilder& b, TensorSource t, std::int64_t in, std::int64_t out,
+                           const models::UnetSettings& s) {
+  const bool projection = in != out;
+  jit::Module m = b.instance(projection ? "ConditionalResidualBlock1DProj" : "ConditionalResidualBlock1D");
+  m.register_module("block0", conv1d_block(b, t.under("blocks.0."), s.kernel_size, s.n_groups));
+  m.register_module("block1", conv1d_block(b, t.under("blocks.1."), s.kernel_size, s.n_groups));
+  add_parameter(m, "cond_weight", t.take("cond_encoder.1.weight"));
+  add_parameter(m, "cond_bias", t.take("cond_encoder.1.bias"));
+  if (projection) {
+    add_parameter(m, "residual_weight", t.take("residual_conv.weight"));
+    add_parameter(m, "residual_bias", t.take("residual_conv.bias"));
+  }
+  add_int(m, "channels", out);
+  add_bool(m, "film", s.cond_predict_scale);
+  b.define_once(m, residual_block_source(projection));
+  return m;
+}
+
+}  // namespace
+
+jit::Module script_unet(ScriptBuilder& b, TensorSource t, const models::UnetSettings& s,
+                        std::int64_t input_dim, std::int64_t global_cond_dim) {
+  jit::Module m = b.instance("ConditionalUnet1D");
+  // The step encoder: SinusoidalPosEmb's frequencies exactly as the eager module computes them
+  // (float64, then the sample dtype), Linear -> Mish -> Linear.
+  const std::int64_t half = s.diffusion_step_embed_dim / 2;
+  const double step = std::log(10000.0) / static_cast<double>(half - 1);
+  add_buffer(m, "step_freqs",
+             torch::exp(torch::arange(half, torch::kFloat64) * -step).to(torch::kFloat32).unsqueeze(0));
+  add_parameter(m, "step_weight1", t.take("diffusion_step_encoder.1.weight"));
+  add_parameter(m, "step_bias1", t.take("diffusion_step_encoder.1.bias"));
+  add_parameter(m, "step_weight2", t.take("diffusion_step_encoder.3.weight"));
+  add_parameter(m, "step_bias2", t.take("diffusion_step_encoder.3.bias"));
+
+  std::vector<std::int64_t> dims{input_dim};
+  dims.insert(dims.end(), s.down_dims.begin(), s.down_dims.end());
+  const std::size_t levels = s.down_dims.size();
+
+  std::string src = R"JIT(
+def forward(self, sample: Tensor, timestep: Tensor, global_cond: Tensor) -> Tensor:
+    t = timestep.to(sample.dtype).expand([sample.size(0)])
+    emb = t.unsqueeze(1) * self.step_freqs
+    emb = torch.cat([emb.sin(), emb.cos()], -1)
+    emb = torch.linear(emb, self.step_weight1, self.step_bias1)
+    cond = torch.linear(torch.mish(emb), self.step_weight2, self.step_bias2)
+)JIT";
+  if (global_cond_dim > 0) src += "    cond = torch.cat([cond, global_cond], -1)\n";
+  src += "    x = sample.transpose(1, 2)\n";
+  for (std::size_t i = 0; i < levels; ++i) {
+    const std::string name = "down" + std::to_string(i);
+    const std::string eager = "down_modules." + std::to_string(i) + ".";
+    m.register_module(name + "_res0", residual_block(b, t.under(eager + "0."), dims[i], dims[i + 1], s));
+    m.register_module(name + "_res1", residual_block(b, t.under(eager + "1."), dims[i + 1], dims[i + 1], s));
+    src += "    x = self." + name + "_res0.forward(x, cond)\n";
+    src += "    x = self." + name + "_res1.forward(x, cond)\n";
+    src += "    skip" + std::to_string(i) + " = x\n";
+    if (i + 1 < levels) {  // Downsample1d: Conv1d(d, d, 3, stride 2, padding 1)
+      add_parameter(m, name + "_down_weight", t.take(eager + "2.conv.weight"));
+      add_parameter(m, name + "_down_bias", t.take(eager + "2.conv.bias"));
+      src += "    x = torch.conv1d(x, self." + name + "_down_weight, self." + name +
+             "_down_bias, [2], [1])\n";
+    }
+  }
+  for (int j = 0; j < 2; ++j) {
+    const std::string name = "mid" + std::to_string(j);
+    m.register_module(name, residual_block(b, t.under("mid_modules." + std::to_string(j) + "."),
+                                           dims.back(), dims.back(), s));
+    src += "    x = self." + name + ".forward(x, cond)\n";
+  }
+  // Up levels over reversed(levels[1:]), each consuming the skip of the matching down level.
+  std::size_t up = 0;
+  for (std::size_t i = levels - 1; i >= 1; --i, ++up) {
+    const std::string name = "up" + std::to_string(up);
+    const std::string eager = "up_modules." + std::to_string(up) + ".";
+    m.register_module(name + "_res0", residual_block(b, t.under(eager + "0."), 2 * dims[i + 1], dims[i], s));
+    m.register_module(name + "_res1", residual_block(b, t.under(eager + "1."), dims[i], dims[i], s));
+    add_parameter(m, name + "_up_weight", t.take(eager + "2.conv.weight"));
+    add_parameter(m, name + "_up_bias", t.take(eager + "2.conv.bias"));
+    src += "    x = torch.cat([x, skip" + std::to_string(i) + "], 1)\n";
+    src += "    x = self." + name + "_res0.forward(x, cond)\n";
+    src += "    x = self." + name + "_res1.forward(x, cond)\n";
+    // Upsample1d: ConvTranspose1d(d, d, 4, stride 2, padding 1)
+    src += "    x = torch.conv_transpose1d(x, self." + name + "_up_weight, self." + name +
+           "_up_bias, [2], [1], [0], 1, [1])\n";
+  }
+  m.register_module("final_block", conv1d_block(b, t.under("final_conv.0."), s.kernel_size, 8));
+  add_parameter(m, "final_weight", t.take("final_conv.1.weight"));
+  add_parameter(m, "final_bias", t.take("final_conv.1.bias"));
+  src += "    x = torch.conv1d(self.final_block.forward(x), self.final_weight, self.final_bias)\n";
+  src += "    return x.transpose(1, 2)\n";
+  b.define_once(m, src);
+  return m;
+}
+
+}  // namespace hcp::exporting
