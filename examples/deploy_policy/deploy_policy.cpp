@@ -1,4 +1,4 @@
-// deploy_policy POLICY.pt [--steps N] [--seed S] [--threads T] [--cuda]
+// deploy_policy POLICY.pt [--steps N] [--seed S] [--threads T] [--warmup W] [--cuda]
 //
 // A robot-side program that runs a policy exported by `hcp export`. It links only LibTorch (no hcp
 // code): it loads the TorchScript archive, keeps the history of the last To observations, and at
@@ -10,7 +10,9 @@
 //
 // --seed S draws the noise on the CPU exactly as hcp does (noise_draws tensors of [B, T, Da] from
 // a generator seeded S), so the result is reproducible and equals `hcp`'s eager policy for the
-// same seed; without it the module draws its own noise.
+// same seed; without it the module draws its own noise. TorchScript's profiling executor
+// specializes the graph during the first calls (here the first two took ~10x longer), so W calls
+// (default 2) run before the control loop, on the first observation, with the module's own noise.
 #include <ATen/CPUGeneratorImpl.h>
 #include <ATen/Parallel.h>
 #include <torch/script.h>
@@ -52,7 +54,8 @@ c10::Dict<std::string, at::Tensor> batch_of(const std::deque<Observation>& histo
 }
 
 int usage() {
-  std::fprintf(stderr, "usage: deploy_policy POLICY.pt [--steps N] [--seed S] [--threads T] [--cuda]\n");
+  std::fprintf(stderr,
+               "usage: deploy_policy POLICY.pt [--steps N] [--seed S] [--threads T] [--warmup W] [--cuda]\n");
   return 2;
 }
 
@@ -61,7 +64,7 @@ int usage() {
 int main(int argc, char** argv) {
   if (argc < 2) return usage();
   const std::string path = argv[1];
-  int steps = 3, threads = 1;
+  int steps = 3, threads = 1, warmup = 2;
   long long seed = -1;
   bool cuda = false;
   for (int i = 2; i < argc; ++i) {
@@ -69,6 +72,7 @@ int main(int argc, char** argv) {
     if (a == "--steps" && i + 1 < argc) steps = std::atoi(argv[++i]);
     else if (a == "--seed" && i + 1 < argc) seed = std::atoll(argv[++i]);
     else if (a == "--threads" && i + 1 < argc) threads = std::atoi(argv[++i]);
+    else if (a == "--warmup" && i + 1 < argc) warmup = std::atoi(argv[++i]);
     else if (a == "--cuda") cuda = true;
     else return usage();
   }
@@ -104,6 +108,34 @@ int main(int argc, char** argv) {
               static_cast<long long>(policy.attr("nfe").toInt()), static_cast<long long>(to),
               static_cast<long long>(ta), static_cast<long long>(da), extra["metadata.json"].size());
 
+  auto milliseconds_since = [](std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  };
+  // The noise of one call: drawn as hcp draws it with --seed, else None (the module draws it).
+  auto noise_from = [&](at::Generator& g) -> c10::IValue {
+    if (seed < 0) return c10::IValue();
+    std::vector<at::Tensor> n;
+    for (int64_t i = 0; i < draws; ++i) n.push_back(torch::randn({1, horizon, da}, g));
+    return torch::stack(n);
+  };
+  {  // warm-up before the control loop, with the loop's kind of noise argument: the executor
+     // specializes the graph on the first calls (and again when the arguments' types change)
+    at::Generator scratch = at::detail::createCPUGenerator(0);
+    const std::deque<Observation> first(static_cast<size_t>(to), read_sensors(shapes, image_keys, 0));
+    std::printf("warm-up:");
+    for (int i = 0; i < warmup; ++i) {
+      const auto t0 = std::chrono::steady_clock::now();
+      try {
+        policy.get_method("predict_action")({batch_of(first), noise_from(scratch)});
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "deploy_policy: predict_action failed: %s\n", e.what());
+        return 1;
+      }
+      std::printf(" %.1f ms", milliseconds_since(t0));
+    }
+    std::printf("\n");
+  }
+
   at::Generator generator = at::detail::createCPUGenerator(seed >= 0 ? static_cast<uint64_t>(seed) : 0);
   std::deque<Observation> history;
   for (int64_t k = 0; k < steps; ++k) {
@@ -111,12 +143,7 @@ int main(int argc, char** argv) {
     while (static_cast<int64_t>(history.size()) < to) history.push_front(history.front());  // pad at start
     while (static_cast<int64_t>(history.size()) > to) history.pop_front();
 
-    c10::IValue noise;  // None: the module draws its own
-    if (seed >= 0) {
-      std::vector<at::Tensor> n;
-      for (int64_t i = 0; i < draws; ++i) n.push_back(torch::randn({1, horizon, da}, generator));
-      noise = torch::stack(n);
-    }
+    const c10::IValue noise = noise_from(generator);
     const auto t0 = std::chrono::steady_clock::now();
     at::Tensor action;
     try {
@@ -125,7 +152,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "deploy_policy: predict_action failed: %s\n", e.what());
       return 1;
     }
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const double ms = milliseconds_since(t0);
     std::printf("step %lld: action chunk [1, %lld, %lld] in %.2f ms\n", static_cast<long long>(k),
                 static_cast<long long>(action.size(1)), static_cast<long long>(action.size(2)), ms);
     for (int64_t i = 0; i < action.size(1); ++i) {
