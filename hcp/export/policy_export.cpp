@@ -150,7 +150,7 @@ std::string check_obs_source(const policy::PolicyShape& shape, std::int64_t to) 
     src += "    if batch >= 0 and x.size(0) != batch:\n";
     src += "        raise RuntimeError(" +
            string_literal("observation '" + key.name + "' has batch size ") +
-           ", x.size(0), \", the keys before it \", batch)\n";
+           ", x.size(0), \" but the keys before it have \", batch)\n";
     src += "    batch = x.size(0)\n";
   }
   src += "    return batch\n";

@@ -193,7 +193,7 @@ TEST_CASE("bad input at call time names the key and the expected shape", "[expor
                                 "[B, 2, 3, 24, 24] in [0, 1] or uint8 [B, 2, 24, 24, 3]");
   policy::ObsBatch batches = f.obs;
   batches["state"] = torch::zeros({2, 2, 3});
-  fails_with(batches, {}, "observation 'image' has batch size 3, the keys before it 2");
+  fails_with(batches, {}, "observation 'image' has batch size 3 but the keys before it have 2");
   policy::ObsBatch integers = f.obs;
   integers["state"] = torch::zeros({3, 2, 3}, torch::kInt64);
   fails_with(integers, {}, "observation 'state' must be a float tensor");
