@@ -78,10 +78,6 @@ void add_export_command(CLI::App& root, Commands& commands) {
     const std::string fragment = args->sampler.empty() ? (student ? "hcp" : "ddpm") : args->sampler;
     const policy::SamplerSettings sampler = policy::sampler_from_fragment(
         fragment.find('/') == std::string::npos ? "sampler/" + fragment : fragment, args->overrides);
-    if (sampler.prefix_steps.automatic) {
-      throw ConfigError("sampler.prefix_steps: auto is chosen by hcp run's switch_time stage; "
-                        "give the number it selected (switch_time.json), e.g. prefix_steps=47");
-    }
     train::PolicyCheckpoints sources;
     (student ? sources.student : sources.teacher) = args->checkpoint;
     const c10::Device cpu(c10::kCPU);

@@ -24,12 +24,6 @@ using models::ObsKeyType;
 
 bool is_rgb(const ObsKeySpec& key) { return key.type == ObsKeyType::Rgb; }
 
-std::string dims_text(const std::vector<std::int64_t>& dims) {
-  std::vector<std::string> parts;
-  for (const auto d : dims) parts.push_back(std::to_string(d));
-  return join(parts, ", ");
-}
-
 // encoder + UNet (policy::DiffusionModel): the teacher, and the student's F.
 constexpr const char* kNetwork = R"JIT(
 def encode(self, obs: Dict[str, Tensor]) -> Tensor:
@@ -365,7 +359,7 @@ ExportedPolicy export_policy(const policy::HybridPolicy& policy, const ExportPro
   }
   std::vector<std::int64_t> timesteps;
   std::vector<double> eps_scale, x0_divisor, x0_weight, carry_weight, noise_scale;
-  c10::List<bool> clip, carry_eps, add_noise;
+  std::vector<bool> clip, carry_eps, add_noise;
   for (const auto& c : plan.teacher_steps) {
     timesteps.push_back(c.timestep);
     eps_scale.push_back(c.eps_scale);
@@ -383,9 +377,9 @@ ExportedPolicy export_policy(const policy::HybridPolicy& policy, const ExportPro
   add_float_list(m, "step_x0_weight", x0_weight);
   add_float_list(m, "step_carry_weight", carry_weight);
   add_float_list(m, "step_noise_scale", noise_scale);
-  m.register_attribute("step_clip", c10::ListType::create(c10::BoolType::get()), clip);
-  m.register_attribute("step_carry_eps", c10::ListType::create(c10::BoolType::get()), carry_eps);
-  m.register_attribute("step_add_noise", c10::ListType::create(c10::BoolType::get()), add_noise);
+  add_bool_list(m, "step_clip", clip);
+  add_bool_list(m, "step_carry_eps", carry_eps);
+  add_bool_list(m, "step_add_noise", add_noise);
   add_int(m, "jump_timestep", plan.jump_timestep);
   add_int_list(m, "chain_times", plan.chain_times);
   add_float_list(m, "chain_det_scale", plan.chain_det_scale);

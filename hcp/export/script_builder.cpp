@@ -120,10 +120,14 @@ std::string string_literal(const std::string& text) {
   return out + "\"";
 }
 
-std::string list_literal(const std::vector<std::int64_t>& values) {
+std::string dims_text(const std::vector<std::int64_t>& values) {
   std::vector<std::string> parts;
   for (const auto v : values) parts.push_back(std::to_string(v));
-  return "[" + join(parts, ", ") + "]";
+  return join(parts, ", ");
+}
+
+std::string list_literal(const std::vector<std::int64_t>& values) {
+  return "[" + dims_text(values) + "]";
 }
 
 void add_parameter(jit::Module& m, const std::string& name, const at::Tensor& tensor) {
@@ -156,6 +160,12 @@ void add_int_list(jit::Module& m, const std::string& name, const std::vector<std
 
 void add_float_list(jit::Module& m, const std::string& name, const std::vector<double>& values) {
   m.register_attribute(name, c10::ListType::ofFloats(), c10::List<double>(values));
+}
+
+void add_bool_list(jit::Module& m, const std::string& name, const std::vector<bool>& values) {
+  c10::List<bool> list;
+  for (const bool v : values) list.push_back(v);
+  m.register_attribute(name, c10::ListType::create(c10::BoolType::get()), list);
 }
 
 }  // namespace hcp::exporting

@@ -63,7 +63,8 @@ class ScriptBuilder {
 std::string identifier(const std::string& name);
 /// A TorchScript string literal (double quotes, escaped).
 std::string string_literal(const std::string& text);
-/// "[1, 2, 3]" for an int list; doubles printed with 17 significant digits.
+/// "1, 2, 3" for an int list, and "[1, 2, 3]".
+std::string dims_text(const std::vector<std::int64_t>& values);
 std::string list_literal(const std::vector<std::int64_t>& values);
 
 /// Registers `tensor` as a parameter (trained weights) or buffer of `m`.
@@ -77,5 +78,6 @@ void add_int_list(torch::jit::Module& m, const std::string& name,
                   const std::vector<std::int64_t>& values);
 void add_float_list(torch::jit::Module& m, const std::string& name,
                     const std::vector<double>& values);
+void add_bool_list(torch::jit::Module& m, const std::string& name, const std::vector<bool>& values);
 
 }  // namespace hcp::exporting

@@ -12,6 +12,7 @@
 #include "test/support/cli_checks.h"
 #include "test/support/run_process.h"
 #include "test/support/temp_dir.h"
+#include "test/support/tiny_configs.h"
 
 namespace fs = std::filesystem;
 using hcp::test::read_text;
@@ -20,31 +21,16 @@ using hcp::test::TempDir;
 
 namespace {
 
-const char* kTinyExperiment =
-    "name: tiny_pipeline\n"
+const std::string kTinyExperiment = hcp::test::tiny_avoiding_pipeline_yaml(
+    "tiny_pipeline",
     "description: every stage on tiny sizes\n"
-    "runtime: {device: cpu, threads: 1, seed: 1}\n"
-    "run: {root: runs}\n"
-    "env: {type: avoiding}\n"
-    "collect: {episodes: 4, seed: 3}\n"
-    "dataset: {obs_keys: [state]}\n"
-    "policy:\n"
-    "  horizon: 8\n"
-    "  n_obs_steps: 2\n"
-    "  n_action_steps: 4\n"
-    "  unet: {down_dims: [16, 32], kernel_size: 3, n_groups: 4, step_embed_dim: 16}\n"
-    "  noise_scheduler: {num_train_timesteps: 20}\n"
-    "train: {steps: 6, batch_size: 16, lr: 3.0e-3, warmup_steps: 2, log_every: 1, "
-    "checkpoint_every: 3}\n"
-    "distill: {steps: 4, batch_size: 16, warmup_steps: 1, log_every: 1, val_every: 2, "
-    "checkpoint_every: 2}\n"
     "eval: {episodes: 3, num_envs: 2, max_steps: 12, seed: 5, latency_calls: 2}\n"
     "tasks: [{name: Avoiding-Sim}]\n"
     "methods:\n"
     "  - {name: DP-ddpm, set: {sampler: {type: ddpm, num_inference_steps: 0}}}\n"
     "  - {name: DP-ddim, set: {sampler: {type: ddim, num_inference_steps: 4}}}\n"
     "  - {name: HCP, set: {sampler: {type: hcp, prefix_steps: 5}}}\n"
-    "sweep: {method: HCP, sampler.prefix_steps: [0, 10]}\n";
+    "sweep: {method: HCP, sampler.prefix_steps: [0, 10]}\n");
 
 // The results without the timing columns (ms_median, ms_p90, episode_s differ run to run).
 std::string quality_columns(const fs::path& csv) {

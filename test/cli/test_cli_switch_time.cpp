@@ -12,6 +12,7 @@
 #include "test/support/cli_checks.h"
 #include "test/support/run_process.h"
 #include "test/support/temp_dir.h"
+#include "test/support/tiny_configs.h"
 
 namespace fs = std::filesystem;
 using hcp::test::read_text;
@@ -20,29 +21,14 @@ using hcp::test::TempDir;
 
 namespace {
 
-const char* kAutoExperiment =
-    "name: tiny_switch\n"
-    "runtime: {device: cpu, threads: 1, seed: 1}\n"
-    "run: {root: runs}\n"
-    "env: {type: avoiding}\n"
-    "collect: {episodes: 4, seed: 3}\n"
-    "dataset: {obs_keys: [state]}\n"
-    "policy:\n"
-    "  horizon: 8\n"
-    "  n_obs_steps: 2\n"
-    "  n_action_steps: 4\n"
-    "  unet: {down_dims: [16, 32], kernel_size: 3, n_groups: 4, step_embed_dim: 16}\n"
-    "  noise_scheduler: {num_train_timesteps: 20}\n"
-    "train: {steps: 6, batch_size: 16, lr: 3.0e-3, warmup_steps: 2, log_every: 1, "
-    "checkpoint_every: 3}\n"
-    "distill: {steps: 4, batch_size: 16, warmup_steps: 1, log_every: 1, val_every: 2, "
-    "checkpoint_every: 2}\n"
+const std::string kAutoExperiment = hcp::test::tiny_avoiding_pipeline_yaml(
+    "tiny_switch",
     "switch: {samples: 32, observations: 2, k_max: 3, window: 2, grid_points: 64, tau: 0.05, "
     "eta: 0.99, gamma: 0.9, fallback_prefix: 7}\n"
     "eval: {episodes: 2, num_envs: 2, max_steps: 8, seed: 5, latency_calls: 0}\n"
     "tasks: [{name: Avoiding-Sim}]\n"
     "methods:\n"
-    "  - {name: HCP, set: {sampler: {type: hcp, prefix_steps: auto}}}\n";
+    "  - {name: HCP, set: {sampler: {type: hcp, prefix_steps: auto}}}\n");
 
 fs::path only_folder(const fs::path& parent, const std::string& prefix) {
   fs::path found;

@@ -9,29 +9,14 @@
 #include "envs/avoiding/avoiding_geometry.h"
 #include "envs/avoiding/avoiding_modes.h"
 #include "hcp/core/error.h"
+#include "test/support/expert_episode.h"
 
 namespace av = hcp::envs::avoiding;
 
 namespace {
 
-struct Episode {
-  hcp::env::StepResult last;
-  std::vector<hcp::env::Observation> obs;
-  std::vector<std::vector<float>> actions;
-};
-
-Episode run(av::AvoidingEnv& env, av::AvoidingExpert& expert, std::uint64_t seed,
-            std::optional<int> mode) {
-  Episode e;
-  e.obs.push_back(env.reset(seed));
-  expert.reset(seed, mode);
-  do {
-    e.actions.push_back(expert.act(e.obs.back()));
-    e.last = env.step(e.actions.back());
-    e.obs.push_back(e.last.obs);
-  } while (!e.last.done);
-  return e;
-}
+using Episode = hcp::test::ExpertEpisode;
+using hcp::test::run_expert_episode;
 
 }  // namespace
 
@@ -43,7 +28,7 @@ TEST_CASE("the expert succeeds in every mode and is labelled with it", "[avoidin
   std::set<double> speeds;
   for (int mode = 0; mode < 24; ++mode) {
     INFO("mode " << mode);
-    const Episode e = run(env, expert, 100 + mode, mode);
+    const Episode e = run_expert_episode(env, expert, 100 + mode, mode);
     CHECK(expert.mode() == mode);
     CHECK(e.last.success);
     CHECK(e.last.info.at("collision") == 0.0);
@@ -71,10 +56,10 @@ TEST_CASE("the expert succeeds in every mode and is labelled with it", "[avoidin
 TEST_CASE("the expert is deterministic in its seed and varies between seeds", "[avoiding]") {
   av::AvoidingEnv env;
   av::AvoidingExpert expert;
-  const Episode a = run(env, expert, 5, 7);
-  const Episode b = run(env, expert, 5, 7);
+  const Episode a = run_expert_episode(env, expert, 5, 7);
+  const Episode b = run_expert_episode(env, expert, 5, 7);
   CHECK(a.actions == b.actions);
-  const Episode c = run(env, expert, 6, 7);
+  const Episode c = run_expert_episode(env, expert, 6, 7);
   CHECK(a.actions != c.actions);
   // The passage through row 2 (mode 7: the middle gap) moves with the seed: lateral offset.
   auto x_at_row2 = [](const Episode& e) {

@@ -7,29 +7,14 @@
 #include "envs/pusht/pusht_expert.h"
 #include "envs/pusht/pusht_modes.h"
 #include "hcp/core/error.h"
+#include "test/support/expert_episode.h"
 
 namespace pt = hcp::envs::pusht;
 
 namespace {
 
-struct Episode {
-  hcp::env::StepResult last;
-  std::vector<hcp::env::Observation> obs;
-  std::vector<std::vector<float>> actions;
-};
-
-Episode run(pt::PushTEnv& env, pt::PushTExpert& expert, std::uint64_t seed,
-            std::optional<int> mode) {
-  Episode e;
-  e.obs.push_back(env.reset(seed));
-  expert.reset(seed, mode);
-  do {
-    e.actions.push_back(expert.act(e.obs.back()));
-    e.last = env.step(e.actions.back());
-    e.obs.push_back(e.last.obs);
-  } while (!e.last.done);
-  return e;
-}
+using Episode = hcp::test::ExpertEpisode;
+using hcp::test::run_expert_episode;
 
 pt::PushTSettings state_only() {
   pt::PushTSettings s;
@@ -48,7 +33,7 @@ TEST_CASE("the pusht expert solves fixed seeds in the requested mode", "[pusht]"
     const int mode = k % 2;
     const std::uint64_t seed = 1000 + k;
     INFO("seed " << seed << " mode " << mode);
-    const Episode e = run(env, expert, seed, mode);
+    const Episode e = run_expert_episode(env, expert, seed, mode);
     CHECK(expert.mode() == mode);
     CHECK(e.last.success);
     CHECK(labeller.label(e.obs).mode == mode);
@@ -66,11 +51,11 @@ TEST_CASE("the pusht expert is deterministic and draws the mode from the seed", 
   const pt::PushTSettings settings = state_only();
   pt::PushTEnv env(settings);
   pt::PushTExpert expert(settings);
-  const Episode a = run(env, expert, 7, 1);
-  const Episode b = run(env, expert, 7, 1);
+  const Episode a = run_expert_episode(env, expert, 7, 1);
+  const Episode b = run_expert_episode(env, expert, 7, 1);
   CHECK(a.actions == b.actions);
   // The other mode goes round the other way from the same start.
-  const Episode c = run(env, expert, 7, 0);
+  const Episode c = run_expert_episode(env, expert, 7, 0);
   CHECK(a.actions != c.actions);
 
   bool seen[2] = {false, false};
