@@ -144,7 +144,7 @@ endif()
 
 # ---- eval: the vectorized rollout runner, metrics and figures (DESIGN §9) ----------------------------
 set(HCP_EVAL_SOURCES eval/diversity.cpp eval/eval_json.cpp eval/metrics_csv.cpp eval/results_table.cpp
-                     eval/rollout_metrics.cpp eval/worker_pool.cpp)
+                     eval/rollout_metrics.cpp eval/wilson_interval.cpp eval/worker_pool.cpp)
 if(HCP_WITH_OPENCV)
   list(APPEND HCP_EVAL_SOURCES eval/line_plot.cpp eval/rollout_figures.cpp)
 endif()

@@ -4,7 +4,10 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <optional>
 #include <sstream>
+
+#include "hcp/eval/wilson_interval.h"
 
 namespace hcp::eval {
 namespace {
@@ -43,6 +46,15 @@ std::string format_percent(double rate) {
   const double percent = round_to(rate * 100.0, 1);
   if (percent == std::round(percent)) return printf_string("%.0f", percent) + "%";
   return printf_string("%.1f", percent) + "%";
+}
+
+/// Acc. with its 95% Wilson score interval in whole percent: 70 of 100 -> "70% [60, 78]". The
+/// rate alone when there are no episodes to bound it.
+std::string format_accuracy(double rate, int successes, int episodes) {
+  const std::optional<WilsonInterval> interval = wilson_interval(successes, episodes);
+  if (!interval) return format_percent(rate);
+  return format_percent(rate) + " [" + printf_string("%.0f", round_to(100.0 * interval->low, 0)) +
+         ", " + printf_string("%.0f", round_to(100.0 * interval->high, 0)) + "]";
 }
 
 /// Entropy in bits with two decimals.
@@ -187,11 +199,14 @@ std::string row_value(const std::vector<const MethodResult*>& cells,
   return all_same ? values[0] : join(values, "/");
 }
 
-/// The paper's Overall columns: mean Acc. and mean entropy over the tasks the method has.
+/// The paper's Overall columns: mean Acc. and mean entropy over the tasks the method has, and
+/// the episodes and successes pooled over those tasks for Acc.'s interval.
 struct Overall {
   bool any = false;
   double success_rate = 0;
   double entropy_bits = 0;
+  int episodes = 0;
+  int successes = 0;
 };
 
 Overall overall_of(const std::vector<const MethodResult*>& cells) {
@@ -201,6 +216,8 @@ Overall overall_of(const std::vector<const MethodResult*>& cells) {
   for (const MethodResult* cell : cells) {
     overall.success_rate += cell->success_rate;
     overall.entropy_bits += cell->entropy_bits;
+    overall.episodes += cell->episodes;
+    overall.successes += cell->successes;
   }
   overall.success_rate /= static_cast<double>(cells.size());
   overall.entropy_bits /= static_cast<double>(cells.size());
@@ -211,16 +228,30 @@ Overall overall_of(const std::vector<const MethodResult*>& cells) {
 
 const char* const kResultFields =
     "method,task,nfe,episodes,successes,success_rate,entropy_bits,entropy_d3il,modes,ms_median,"
-    "ms_p90,batch,episode_s";
+    "ms_p90,batch,episode_s,success_rate_low,success_rate_high";
+
+/// A bound of the 95% Wilson interval as a fraction; "nan" without episodes.
+std::string csv_bound(const MethodResult& r, double WilsonInterval::*bound) {
+  const std::optional<WilsonInterval> interval = wilson_interval(r.successes, r.episodes);
+  return csv_number(interval ? (*interval).*bound : std::nan(""));
+}
 
 std::string csv_fields(const MethodResult& r) {
-  std::vector<std::string> cells = {csv_text(r.method),          csv_text(r.task),
-                                    csv_number(r.nfe),           std::to_string(r.episodes),
-                                    std::to_string(r.successes), csv_number(r.success_rate),
-                                    csv_number(r.entropy_bits),  csv_number(r.entropy_d3il),
-                                    std::to_string(r.modes),     csv_number(r.ms_median),
-                                    csv_number(r.ms_p90),        csv_number(r.batch),
-                                    csv_number(r.episode_s)};
+  std::vector<std::string> cells = {csv_text(r.method),
+                                    csv_text(r.task),
+                                    csv_number(r.nfe),
+                                    std::to_string(r.episodes),
+                                    std::to_string(r.successes),
+                                    csv_number(r.success_rate),
+                                    csv_number(r.entropy_bits),
+                                    csv_number(r.entropy_d3il),
+                                    std::to_string(r.modes),
+                                    csv_number(r.ms_median),
+                                    csv_number(r.ms_p90),
+                                    csv_number(r.batch),
+                                    csv_number(r.episode_s),
+                                    csv_bound(r, &WilsonInterval::low),
+                                    csv_bound(r, &WilsonInterval::high)};
   return join(cells, ",");
 }
 
@@ -281,14 +312,16 @@ std::string results_markdown(const ResultsTable& table) {
         row_value(cells, [](const MethodResult& r) { return format_ms(r.ms_median); })};
     for (const std::string& task : layout.tasks) {
       if (const MethodResult* cell = table.find(method, task)) {
-        row.insert(row.end(), {format_percent(cell->success_rate),
+        row.insert(row.end(), {format_accuracy(cell->success_rate, cell->successes, cell->episodes),
                                format_entropy(cell->entropy_bits), std::to_string(cell->modes)});
       } else {
         row.insert(row.end(), {"-", "-", "-"});
       }
     }
     const Overall overall = overall_of(cells);
-    row.push_back(overall.any ? format_percent(overall.success_rate) : "-");
+    row.push_back(overall.any
+                      ? format_accuracy(overall.success_rate, overall.successes, overall.episodes)
+                      : "-");
     row.push_back(overall.any ? format_entropy(overall.entropy_bits) : "-");
     out << "| " << join(row, " | ") << " |\n";
   }
@@ -333,10 +366,8 @@ std::string results_latex(const ResultsTable& table) {
   out << "    " << join(header, " & ") << " \\\\\n";
   out << "    \\midrule\n";
 
-  const auto latex_percent = [](double rate) {
-    std::string text = format_percent(rate);
-    if (!text.empty() && text.back() == '%') text.insert(text.size() - 1, "\\");
-    return text;
+  const auto latex_accuracy = [](double rate, int successes, int episodes) {
+    return latex_escape(format_accuracy(rate, successes, episodes));
   };
   for (const std::string& method : layout.methods) {
     const auto cells = layout.cells_of(table, method);
@@ -346,14 +377,16 @@ std::string results_latex(const ResultsTable& table) {
         row_value(cells, [](const MethodResult& r) { return format_ms(r.ms_median); })};
     for (const std::string& task : layout.tasks) {
       if (const MethodResult* cell = table.find(method, task)) {
-        row.insert(row.end(), {latex_percent(cell->success_rate),
+        row.insert(row.end(), {latex_accuracy(cell->success_rate, cell->successes, cell->episodes),
                                format_entropy(cell->entropy_bits), std::to_string(cell->modes)});
       } else {
         row.insert(row.end(), {"-", "-", "-"});
       }
     }
     const Overall overall = overall_of(cells);
-    row.push_back(overall.any ? latex_percent(overall.success_rate) : "-");
+    row.push_back(overall.any
+                      ? latex_accuracy(overall.success_rate, overall.successes, overall.episodes)
+                      : "-");
     row.push_back(overall.any ? format_entropy(overall.entropy_bits) : "-");
     out << "    " << join(row, " & ") << " \\\\\n";
   }
@@ -380,8 +413,9 @@ std::string sweep_markdown(const SweepTable& table) {
   for (const SweepPoint& point : table.points) {
     const MethodResult& r = point.result;
     out << "| " << markdown_text(point.value) << " | " << format_nfe(r.nfe) << " | "
-        << format_percent(r.success_rate) << " | " << format_entropy(r.entropy_bits) << " | "
-        << r.modes << " | " << format_ms(r.ms_median) << " |\n";
+        << format_accuracy(r.success_rate, r.successes, r.episodes) << " | "
+        << format_entropy(r.entropy_bits) << " | " << r.modes << " | " << format_ms(r.ms_median)
+        << " |\n";
   }
   return out.str();
 }

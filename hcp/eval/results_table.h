@@ -3,6 +3,8 @@
 // Entropy, where Overall is the mean over the tasks the method was evaluated on. Written as CSV
 // (every field, for scripts), GitHub markdown (for reports) and LaTeX (booktabs, for the paper).
 // Plus sweep tables: one method at several values of one config key (e.g. sampler.prefix_steps).
+// Every Acc. carries its 95% Wilson score interval (hcp/eval/wilson_interval.h), from the cell's
+// episodes and successes: 100 episodes leave about +-10 points of sampling noise at 50%.
 //
 // std only: callers fill MethodResult from eval::RolloutMetrics.
 #pragma once
@@ -40,23 +42,29 @@ struct ResultsTable {
 };
 
 /// Header, then one row per cell (in row order, task order; cells of unlisted methods or tasks
-/// last), every MethodResult field. Text fields are quoted per RFC 4180 when they contain a
-/// comma, a quote or a line break; numbers are written with up to 10 significant digits, "nan"
-/// and "inf" as they are. Lines end in "\n".
+/// last), every MethodResult field, then success_rate_low and success_rate_high: the 95% Wilson
+/// interval of successes / episodes as fractions like success_rate ("nan" for 0 episodes; last,
+/// so that the earlier columns keep their positions). Text fields are quoted per RFC 4180 when
+/// they contain a comma, a quote or a line break; numbers are written with up to 10 significant
+/// digits, "nan" and "inf" as they are. Lines end in "\n".
 std::string results_csv(const ResultsTable& table);
 
 /// A GitHub markdown table, preceded by the caption in italics when there is one:
 ///   | Method | NFE | ms/seq (median) | <task> Acc. | <task> Entropy | <task> Mode | ... |
 ///   Overall Acc. | Overall Entropy |
-/// Acc. in percent with at most one decimal ("89%", "87.5%"), entropy (bits) with two decimals,
-/// NFE as an integer when integral; a method whose NFE (or ms) differs between tasks shows the
-/// values joined by "/", in task order. Overall = mean over the tasks where the method has a cell.
+/// Acc. in percent with at most one decimal ("89%", "87.5%"), followed by its 95% Wilson interval
+/// in whole percent ("70% [60, 78]"; the rate alone for 0 episodes); entropy (bits) with two
+/// decimals, NFE as an integer when integral; a method whose NFE (or ms) differs between tasks
+/// shows the values joined by "/", in task order. Overall = mean over the tasks where the method
+/// has a cell; Overall Acc.'s interval pools the episodes and successes of those tasks (its
+/// centre is the mean when every task ran the same number of episodes, as `hcp run` does).
 std::string results_markdown(const ResultsTable& table);
 
 /// A complete table* environment (needs \usepackage{booktabs}) laid out like Table I with a
 /// "Time (ms)" column after NFE: \toprule, a \multicolumn header per task group with \cmidrule
-/// under it, \midrule, one row per method, \bottomrule. LaTeX specials in names and caption are
-/// escaped, and "t_s*" in a name is typeset as $t_s^\ast$.
+/// under it, \midrule, one row per method, \bottomrule. Cells as in results_markdown (Acc. as
+/// "70\% [60, 78]"). LaTeX specials in names and caption are escaped, and "t_s*" in a name is
+/// typeset as $t_s^\ast$.
 std::string results_latex(const ResultsTable& table);
 
 /// One point of a sweep: the config value (as written in the YAML override) and its result.
@@ -71,11 +79,11 @@ struct SweepTable {
   std::vector<SweepPoint> points;  ///< in sweep order
 };
 
-/// Header `<key>,method,task,nfe,...` (every MethodResult field), one row per point.
+/// Header `<key>,method,task,nfe,...` (the columns of results_csv), one row per point.
 std::string sweep_csv(const SweepTable& table);
 
-/// `| <key> | NFE | Acc. | Entropy | Mode | ms/seq |`, one row per point, preceded by
-/// "*<task>*" in italics when the task is named.
+/// `| <key> | NFE | Acc. | Entropy | Mode | ms/seq |`, one row per point (Acc. with its interval,
+/// as in results_markdown), preceded by "*<task>*" in italics when the task is named.
 std::string sweep_markdown(const SweepTable& table);
 
 }  // namespace hcp::eval

@@ -1,5 +1,6 @@
 // Results tables in the layout of the paper's Table I: exact CSV and markdown text, the LaTeX
-// table's structure and escaping, Overall means over the tasks a method has, sweep tables.
+// table's structure and escaping, Overall means over the tasks a method has, sweep tables, and
+// the 95% Wilson interval every Acc. carries.
 #include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -7,7 +8,9 @@
 #include <string>
 #include <vector>
 
+#include "hcp/core/error.h"
 #include "hcp/eval/results_table.h"
+#include "hcp/eval/wilson_interval.h"
 
 using hcp::eval::MethodResult;
 using hcp::eval::ResultsTable;
@@ -72,10 +75,12 @@ TEST_CASE("results_table: find returns the cell or nullptr", "[results_table]") 
 TEST_CASE("results_table: CSV has every field, rows in table order", "[results_table]") {
   CHECK(hcp::eval::results_csv(two_by_two()) ==
         "method,task,nfe,episodes,successes,success_rate,entropy_bits,entropy_d3il,modes,"
-        "ms_median,ms_p90,batch,episode_s\n"
-        "DP-ddpm,Push-T-Sim,80,100,69,0.69,0.99,0.5,2,244.4,250,10,1.5\n"
-        "DP-ddpm,Avoiding-Sim,100,100,89,0.89,2.52,0.55,6,31.25,40,10,2.25\n"
-        "HCP w/o t_s*,Avoiding-Sim,5,40,35,0.875,1.5,0.33,3,3.431,4,10,0.5\n");
+        "ms_median,ms_p90,batch,episode_s,success_rate_low,success_rate_high\n"
+        "DP-ddpm,Push-T-Sim,80,100,69,0.69,0.99,0.5,2,244.4,250,10,1.5,0.593739442,0.7722030285\n"
+        "DP-ddpm,Avoiding-Sim,100,100,89,0.89,2.52,0.55,6,31.25,40,10,2.25,0.8136870343,"
+        "0.9374580367\n"
+        "HCP w/o t_s*,Avoiding-Sim,5,40,35,0.875,1.5,0.33,3,3.431,4,10,0.5,0.7388788003,"
+        "0.9454049978\n");
 }
 
 TEST_CASE("results_table: CSV quotes text per RFC 4180 and keeps NaN visible", "[results_table]") {
@@ -86,7 +91,7 @@ TEST_CASE("results_table: CSV quotes text per RFC 4180 and keeps NaN visible", "
   const std::vector<std::string> lines = lines_of(hcp::eval::results_csv(table));
   REQUIRE(lines.size() == 3);  // the quoted line break splits the row in two text lines
   CHECK(lines[1] == "\"HCP, \"\"fast\"\"\",\"Push-T");
-  CHECK(lines[2] == "Sim\",25,10,0,0,nan,0,0,1,2,10,3");
+  CHECK(lines[2] == "Sim\",25,10,0,0,nan,0,0,1,2,10,3,0,0.277532803");
 }
 
 TEST_CASE("results_table: markdown is Table I with a missing cell and Overall means",
@@ -98,10 +103,13 @@ TEST_CASE("results_table: markdown is Table I with a missing cell and Overall me
         "Push-T-Sim Mode | Avoiding-Sim Acc. | Avoiding-Sim Entropy | Avoiding-Sim Mode | "
         "Overall Acc. | Overall Entropy |\n"
         "|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"
-        // Overall: (69% + 89%) / 2 = 79%, (0.99 + 2.52) / 2 = 1.755 -> 1.76.
-        "| DP-ddpm | 80/100 | 244/31.3 | 69% | 0.99 | 2 | 89% | 2.52 | 6 | 79% | 1.76 |\n"
+        // Overall: (69% + 89%) / 2 = 79%, (0.99 + 2.52) / 2 = 1.755 -> 1.76; the interval of
+        // 158 of 200.
+        "| DP-ddpm | 80/100 | 244/31.3 | 69% [59, 77] | 0.99 | 2 | 89% [81, 94] | 2.52 | 6 | "
+        "79% [73, 84] | 1.76 |\n"
         // Overall over the one task HCP has.
-        "| HCP w/o t_s* | 5 | 3.43 | - | - | - | 87.5% | 1.50 | 3 | 87.5% | 1.50 |\n");
+        "| HCP w/o t_s* | 5 | 3.43 | - | - | - | 87.5% [74, 95] | 1.50 | 3 | 87.5% [74, 95] | "
+        "1.50 |\n");
 }
 
 TEST_CASE("results_table: markdown without caption, derived order, a method without cells",
@@ -112,7 +120,7 @@ TEST_CASE("results_table: markdown without caption, derived order, a method with
         "| Method | NFE | ms/seq (median) | Avoiding-Sim Acc. | Avoiding-Sim Entropy | "
         "Avoiding-Sim Mode | Overall Acc. | Overall Entropy |\n"
         "|:---|---:|---:|---:|---:|---:|---:|---:|\n"
-        "| DP-ddim | 50 | 12.0 | 100% | 0.00 | 1 | 100% | 0.00 |\n");
+        "| DP-ddim | 50 | 12.0 | 100% [51, 100] | 0.00 | 1 | 100% [51, 100] | 0.00 |\n");
 
   table.methods = {"DP-ddim", "Never | run"};
   const std::vector<std::string> lines = lines_of(hcp::eval::results_markdown(table));
@@ -141,8 +149,8 @@ TEST_CASE("results_table: LaTeX is a booktabs table* with consistent columns", "
   CHECK(latex.find("\\cmidrule(lr){4-6} \\cmidrule(lr){7-9} \\cmidrule(lr){10-11}") !=
         std::string::npos);
   CHECK(latex.find("Time (ms)") != std::string::npos);
-  CHECK(latex.find("HCP w/o $t_s^\\ast$ & 5 & 3.43 & - & - & - & 87.5\\% & 1.50 & 3 & 87.5\\% & "
-                   "1.50 \\\\") != std::string::npos);
+  CHECK(latex.find("HCP w/o $t_s^\\ast$ & 5 & 3.43 & - & - & - & 87.5\\% [74, 95] & 1.50 & 3 & "
+                   "87.5\\% [74, 95] & 1.50 \\\\") != std::string::npos);
   CHECK(latex.find("x\\_1 \\#2 \\$3 \\{4\\} \\textasciitilde{}5 \\textasciicircum{}6 "
                    "\\textbackslash{}7 & 12.5 &") != std::string::npos);
 
@@ -180,14 +188,95 @@ TEST_CASE("results_table: sweep CSV and markdown", "[results_table]") {
                   {"25", cell("HCP", "Avoiding-Sim", 26, 8, 6, 1.25, 0.2, 3, 10.25, 11, 2)}};
   CHECK(hcp::eval::sweep_csv(sweep) ==
         "sampler.prefix_steps,method,task,nfe,episodes,successes,success_rate,entropy_bits,"
-        "entropy_d3il,modes,ms_median,ms_p90,batch,episode_s\n"
-        "5,HCP,Avoiding-Sim,6,8,7,0.875,0.5,0.1,2,2.5,3,10,1\n"
-        "25,HCP,Avoiding-Sim,26,8,6,0.75,1.25,0.2,3,10.25,11,10,2\n");
+        "entropy_d3il,modes,ms_median,ms_p90,batch,episode_s,success_rate_low,success_rate_high\n"
+        "5,HCP,Avoiding-Sim,6,8,7,0.875,0.5,0.1,2,2.5,3,10,1,0.5291118149,0.9775825088\n"
+        "25,HCP,Avoiding-Sim,26,8,6,0.75,1.25,0.2,3,10.25,11,10,2,0.4092754279,0.9285207879\n");
   CHECK(hcp::eval::sweep_markdown(sweep) ==
         "*Avoiding-Sim*\n"
         "\n"
         "| sampler.prefix_steps | NFE | Acc. | Entropy | Mode | ms/seq |\n"
         "|---:|---:|---:|---:|---:|---:|\n"
-        "| 5 | 6 | 87.5% | 0.50 | 2 | 2.50 |\n"
-        "| 25 | 26 | 75% | 1.25 | 3 | 10.3 |\n");
+        "| 5 | 6 | 87.5% [53, 98] | 0.50 | 2 | 2.50 |\n"
+        "| 25 | 26 | 75% [41, 93] | 1.25 | 3 | 10.3 |\n");
+}
+
+TEST_CASE("wilson_interval: known values at 95%", "[results_table][wilson]") {
+  using hcp::eval::wilson_interval;
+  const auto seventy = wilson_interval(70, 100);
+  REQUIRE(seventy);
+  CHECK(seventy->low == Approx(0.604).margin(5e-4));
+  CHECK(seventy->high == Approx(0.781).margin(5e-4));
+  // Unlike the normal approximation, no zero-width interval at 0 or n successes.
+  const auto none = wilson_interval(0, 100);
+  REQUIRE(none);
+  CHECK(none->low == 0.0);
+  CHECK(none->high == Approx(0.037).margin(5e-4));
+  const auto all = wilson_interval(100, 100);
+  REQUIRE(all);
+  CHECK(all->low == Approx(0.963).margin(5e-4));
+  CHECK(all->high == Approx(1.0).margin(1e-12));
+  CHECK(all->high <= 1.0);
+  const auto third = wilson_interval(1, 3);
+  REQUIRE(third);
+  CHECK(third->low == Approx(0.061).margin(5e-4));
+  CHECK(third->high == Approx(0.792).margin(5e-4));
+  // 100 episodes at 50%: about +-9.6 points.
+  const auto half = wilson_interval(50, 100);
+  REQUIRE(half);
+  CHECK(half->high - half->low == Approx(0.192).margin(5e-4));
+}
+
+TEST_CASE("wilson_interval: none for 0 trials, impossible counts throw",
+          "[results_table][wilson]") {
+  CHECK_FALSE(hcp::eval::wilson_interval(0, 0).has_value());
+  CHECK_THROWS_AS(hcp::eval::wilson_interval(4, 3), hcp::Error);
+  CHECK_THROWS_AS(hcp::eval::wilson_interval(-1, 3), hcp::Error);
+  CHECK_THROWS_AS(hcp::eval::wilson_interval(0, -1), hcp::Error);
+}
+
+TEST_CASE("results_table: Acc. cells carry the interval in markdown, LaTeX and CSV",
+          "[results_table][wilson]") {
+  ResultsTable table;
+  table.cells = {cell("DP-ddpm", "Avoiding-Sim", 80, 100, 70, 4.13, 0.9, 20, 205, 210, 3)};
+  const std::vector<std::string> md = lines_of(hcp::eval::results_markdown(table));
+  REQUIRE(md.size() == 3);
+  CHECK(md[2] == "| DP-ddpm | 80 | 205 | 70% [60, 78] | 4.13 | 20 | 70% [60, 78] | 4.13 |");
+
+  CHECK(hcp::eval::results_latex(table).find(
+            "DP-ddpm & 80 & 205 & 70\\% [60, 78] & 4.13 & 20 & 70\\% [60, 78] & 4.13 \\\\") !=
+        std::string::npos);
+
+  const std::vector<std::string> csv = lines_of(hcp::eval::results_csv(table));
+  REQUIRE(csv.size() == 2);
+  CHECK(csv[1] ==
+        "DP-ddpm,Avoiding-Sim,80,100,70,0.7,4.13,0.9,20,205,210,10,3,0.6041514529,"
+        "0.7810511476");
+}
+
+TEST_CASE("results_table: a cell without episodes prints the rate alone",
+          "[results_table][wilson]") {
+  ResultsTable table;
+  MethodResult r = cell("HCP", "Push-T-Sim", 26, 1, 0, 1, 0.5, 2, 50, 60, 2);
+  r.episodes = 0;  // a caller that filled only the rate
+  r.success_rate = 0.5;
+  table.cells = {r};
+  const std::vector<std::string> md = lines_of(hcp::eval::results_markdown(table));
+  REQUIRE(md.size() == 3);
+  CHECK(md[2] == "| HCP | 26 | 50.0 | 50% | 1.00 | 2 | 50% | 1.00 |");
+  CHECK(hcp::eval::results_latex(table).find(
+            "HCP & 26 & 50.0 & 50\\% & 1.00 & 2 & 50\\% & 1.00 \\\\") != std::string::npos);
+  const std::vector<std::string> csv = lines_of(hcp::eval::results_csv(table));
+  REQUIRE(csv.size() == 2);
+  CHECK(csv[1] == "HCP,Push-T-Sim,26,0,0,0.5,1,0.5,2,50,60,10,2,nan,nan");
+}
+
+TEST_CASE("results_table: Overall Acc.'s interval pools episodes and successes over the tasks",
+          "[results_table][wilson]") {
+  // 69 of 100 gives [59, 77], 89 of 100 gives [81, 94]; pooled, 158 of 200 gives [73, 84],
+  // narrower than either: not the mean of the bounds ([70, 85]), nor 79 of 100 ([70, 86]).
+  const ResultsTable table = two_by_two();
+  const std::vector<std::string> md = lines_of(hcp::eval::results_markdown(table));
+  REQUIRE(md.size() == 6);
+  CHECK(md[4].find("| 79% [73, 84] | 1.76 |") != std::string::npos);
+  CHECK(hcp::eval::results_latex(table).find("& 79\\% [73, 84] & 1.76 \\\\") != std::string::npos);
 }
