@@ -227,7 +227,8 @@ ReportText write_report(const PipelineResult& r, const Experiment& experiment) {
      << ", LibTorch " << info.torch_version << ", " << info.threads << " threads on " << info.cores
      << " cores, BLAS " << info.blas << ".\n\n";
   md << "## Results\n\n" << text.results_markdown << "\n";
-  md << "Acc. = successful episodes of " << s.eval.episodes << " (fixed seeds); Entropy = Shannon "
+  md << "Acc. = successful episodes of " << s.eval.episodes << " (fixed seeds), [low, high] its 95% "
+     << "Wilson score interval in percent; Entropy = Shannon "
      << "entropy in bits over the modes of the successful rollouts; Mode = distinct modes among "
      << "them; NFE = network evaluations per action sequence; ms/seq = median time of one policy "
      << "call at batch 1 (observation normalization, encoders, sampler loop), after warm-up.\n\n";
