@@ -121,7 +121,8 @@ endif()
 
 # ---- switch: the switch time t_s* (DESIGN §7): mixtures, densities, the rule; the teacher's chains --
 set(HCP_SWITCH_SOURCES switch/density_change.cpp switch/gaussian_mixture.cpp
-                       switch/principal_component.cpp switch/switch_rule.cpp)
+                       switch/principal_component.cpp switch/selection_seeds.cpp
+                       switch/switch_rule.cpp)
 set(HCP_SWITCH_TORCH_SOURCES)
 set(HCP_SWITCH_DEPS hcp::core)
 if(HCP_WITH_HDF5)

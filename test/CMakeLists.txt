@@ -40,6 +40,7 @@ if(HCP_WITH_HDF5)
     cli/test_cli_distill.cpp
     cli/test_cli_export.cpp
     experiment/test_pipeline_settings.cpp
+    experiment/test_switch_time.cpp
     policy/test_consistency_model.cpp
     policy/test_obs_preprocess.cpp
     policy/test_samplers.cpp

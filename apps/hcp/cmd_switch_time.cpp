@@ -1,7 +1,7 @@
 // hcp switch-time FILE.yaml --teacher CKPT [key=value ...]: selects the switch time t_s* of a
 // trained teacher with the rule of DESIGN §7 (the `switch:` section), and writes the curves, the
-// phase figure and the result (switch_time.json) to a run folder. The work is
-// hcp/experiment/switch_time.h.
+// phase figure and the result (switch_time.json: the median N_s over switch.seeds, and each
+// seed's) to a run folder. The work is hcp/experiment/switch_time.h.
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
@@ -39,11 +39,12 @@ void add_switch_time_command(CLI::App& root, Commands& commands) {
     write_file_atomic(run.config(), experiment.resolved_yaml());
     log_to_file(run.log());
     const auto& st = s.switch_time;
-    spdlog::info("switch time of {}: {} observations ({}) x {} chains, feature {}, k_max {}, "
-                 "w {}, tau {}, eta {}, gamma {}",
-                 args->teacher, st.observations, st.source, st.samples, st.feature, st.k_max,
-                 st.window, st.tau, st.eta, st.gamma);
+    spdlog::info("switch time of {}: {} observations ({}) x {} chains, {} seed(s), feature {}, "
+                 "k_max {}, w {}, tau {}, eta {}, gamma {}",
+                 args->teacher, st.observations, st.source, st.samples, st.seeds, st.feature,
+                 st.k_max, st.window, st.tau, st.eta, st.gamma);
     const SwitchTimeOutcome out = selection.run(run.path);
+    // The median N_s over the seeds, its range and every seed's N_s.
     std::printf("%s\n", format_switch_time(out).c_str());
     close_log_files();
     std::cout << run.path.string() << "\n";

@@ -197,9 +197,13 @@ ReportText write_report(const PipelineResult& r, const Experiment& experiment) {
   }
 
   // ---- the switch times of prefix_steps: auto (DESIGN §7) -----------------------------------------
-  std::string switch_lines;
+  // Under the table: the N_s the methods with auto ran with and its range over the seeds, then one
+  // line per selection with its values and every seed's N_s.
+  std::string switch_lines, switch_ranges;
   for (const TaskArtifacts& a : r.artifacts) {
     for (size_t i = 0; i < a.switch_times.size(); ++i) {
+      switch_ranges += (switch_ranges.empty() ? " " : "; ") + a.task + " " +
+                       format_switch_range(a.switch_times[i]);
       switch_lines += "- " + a.task + ": " + format_switch_time(a.switch_times[i]) + "\n";
 #ifdef HCP_WITH_OPENCV
       const fs::path from = a.switch_folders[i] / "phases.png";
@@ -213,7 +217,8 @@ ReportText write_report(const PipelineResult& r, const Experiment& experiment) {
     }
   }
   if (!switch_lines.empty()) {
-    text.results_markdown += "\nSwitch time (sampler.prefix_steps: auto):\n" + switch_lines;
+    text.results_markdown +=
+        "\nSwitch time (sampler.prefix_steps: auto):" + switch_ranges + "\n" + switch_lines;
     write_file_atomic(dir / "results.md", text.results_markdown);
   }
 

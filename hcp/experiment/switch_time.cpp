@@ -18,6 +18,7 @@
 #include "hcp/core/settings_json.h"
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/switch/chain_features.h"
+#include "hcp/switch/selection_seeds.h"
 #include "hcp/train/policy_loader.h"
 #ifdef HCP_WITH_HDF5
 #include "hcp/data/dataset_file.h"
@@ -124,6 +125,14 @@ switching::SwitchCurves average_curves(const std::vector<switching::SwitchCurves
   return out;
 }
 
+// The N_s of every seed, in seed order; an outcome with no seeds counts as its one result.
+std::vector<std::int64_t> seed_prefixes(const SwitchTimeOutcome& o) {
+  std::vector<std::int64_t> out;
+  for (const SwitchSeedResult& r : o.per_seed) out.push_back(r.prefix_steps);
+  if (out.empty()) out.push_back(o.prefix_steps);
+  return out;
+}
+
 std::string curves_csv(const switching::SwitchCurves& c) {
   std::ostringstream out;
   out.precision(10);
@@ -146,9 +155,9 @@ env::Image phases_figure(const SwitchTimeOutcome& o, double tau) {
   const auto marker = [&](const std::vector<double>& values, int axis) {
     const auto [lo, hi] = std::minmax_element(values.begin(), values.end());
     const double x = static_cast<double>(o.prefix_steps);
-    return eval::PlotSeries{o.found ? "t_s* (N_s = " + std::to_string(o.prefix_steps) + ")"
-                                    : "fallback N_s = " + std::to_string(o.prefix_steps),
-                            {x, x}, {*lo, *hi}, axis, false};
+    const std::string label = o.found ? "t_s* (" + format_switch_range(o) + ")"
+                                      : "fallback " + format_switch_range(o);
+    return eval::PlotSeries{label, {x, x}, {*lo, *hi}, axis, false};
   };
   eval::LinePlot a;
   a.title = "(a) modality formation";
@@ -211,42 +220,71 @@ SwitchTimeOutcome SwitchTimeSelection::run(const fs::path& out_dir) {
   o.chain_steps = impl_->chain_steps;
   o.observations = static_cast<int>(observations);
   o.samples = st.samples;
-  std::vector<switching::SwitchCurves> per_observation;
-  ProgressReporter progress("switch-time", observations);
-  for (std::int64_t b = 0; b < observations; ++b) {
-    policy::ObsBatch one;
-    for (const auto& [key, value] : impl_->observations) one[key] = value.narrow(0, b, 1);
-    switching::SwitchTimeSettings per = st;
-    per.seed = derive_seed(st.seed, "switch.chains." + std::to_string(b));
-    const switching::ChainFeatures f = switching::teacher_chain_features(
-        impl_->loaded.models, impl_->loaded.normalizer, one, impl_->chain_steps, per);
-    const std::vector<int> t(f.timesteps.begin(), f.timesteps.end());
-    per_observation.push_back(switching::switch_curves(f.features.front(), t, f.alphas_cumprod,
-                                                       st.k_max, st.window, st.grid_points));
-    progress.update(b + 1);
+  // The whole selection once per seed: the same observations, other chain noise. Seed 0 draws
+  // exactly the chains of a single selection (selection_seed(seed, 0) = seed).
+  std::vector<switching::SwitchCurves> curves_per_seed;
+  std::vector<std::string> reasons;
+  std::vector<std::int64_t> prefixes;
+  ProgressReporter progress("switch-time", st.seeds * observations);
+  for (int s = 0; s < st.seeds; ++s) {
+    const std::uint64_t seed = switching::selection_seed(st.seed, s);
+    std::vector<switching::SwitchCurves> per_observation;
+    for (std::int64_t b = 0; b < observations; ++b) {
+      policy::ObsBatch one;
+      for (const auto& [key, value] : impl_->observations) one[key] = value.narrow(0, b, 1);
+      switching::SwitchTimeSettings per = st;
+      per.seed = derive_seed(seed, "switch.chains." + std::to_string(b));
+      const switching::ChainFeatures f = switching::teacher_chain_features(
+          impl_->loaded.models, impl_->loaded.normalizer, one, impl_->chain_steps, per);
+      const std::vector<int> t(f.timesteps.begin(), f.timesteps.end());
+      per_observation.push_back(switching::switch_curves(f.features.front(), t, f.alphas_cumprod,
+                                                         st.k_max, st.window, st.grid_points));
+      progress.update(s * observations + b + 1);
+    }
+    switching::SwitchCurves curves = average_curves(per_observation);
+    const switching::SwitchDecision d =
+        switching::apply_switch_rule(curves, {st.tau, st.eta, st.gamma, st.window});
+    SwitchSeedResult r;
+    r.seed = seed;
+    r.found = d.found;
+    if (d.found) {
+      r.prefix_steps = static_cast<std::int64_t>(d.index);
+      r.t_switch = d.t;
+    } else {
+      r.prefix_steps = std::min<std::int64_t>(st.fallback_prefix, impl_->chain_steps);
+      r.t_switch = r.prefix_steps < static_cast<std::int64_t>(curves.t.size())
+                       ? curves.t[static_cast<size_t>(r.prefix_steps)]
+                       : -1;
+    }
+    o.per_seed.push_back(r);
+    prefixes.push_back(r.prefix_steps);
+    reasons.push_back(d.reason);
+    curves_per_seed.push_back(std::move(curves));
   }
   progress.finish();
-  o.curves = average_curves(per_observation);
 
-  const switching::SwitchDecision d =
-      switching::apply_switch_rule(o.curves, {st.tau, st.eta, st.gamma, st.window});
-  o.found = d.found;
-  o.reason = d.reason;
-  if (d.found) {
-    o.prefix_steps = static_cast<std::int64_t>(d.index);
-    o.t_switch = d.t;
-  } else {
-    o.prefix_steps = std::min<std::int64_t>(st.fallback_prefix, impl_->chain_steps);
-    o.t_switch = o.prefix_steps < static_cast<std::int64_t>(o.curves.t.size())
-                     ? o.curves.t[static_cast<size_t>(o.prefix_steps)]
-                     : -1;
-  }
+  // Every seed's chain has the same grid of timesteps, so the median seed's t_s* is the timestep
+  // of the median N_s.
+  const switching::PrefixSpread spread = switching::prefix_spread(prefixes);
+  const size_t m = spread.median_index;
+  o.median_seed = static_cast<int>(m);
+  o.found = o.per_seed[m].found;
+  o.t_switch = o.per_seed[m].t_switch;
+  o.prefix_steps = o.per_seed[m].prefix_steps;
+  o.reason = reasons[m];
+  o.curves = curves_per_seed[m];
   o.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
   fs::create_directories(out_dir);
   nlohmann::json json = switch_time_to_json(o);
   json["settings"] = settings_to_json(st);
   write_file_atomic(out_dir / "curves.csv", curves_csv(o.curves));
+  if (curves_per_seed.size() > 1) {
+    for (size_t i = 0; i < curves_per_seed.size(); ++i) {
+      write_file_atomic(out_dir / ("curves_seed" + std::to_string(i) + ".csv"),
+                        curves_csv(curves_per_seed[i]));
+    }
+  }
 #ifdef HCP_WITH_OPENCV
   env::write_png(out_dir / "phases.png", phases_figure(o, st.tau));
 #endif
@@ -255,6 +293,14 @@ SwitchTimeOutcome SwitchTimeSelection::run(const fs::path& out_dir) {
 }
 
 nlohmann::json switch_time_to_json(const SwitchTimeOutcome& o) {
+  nlohmann::json per_seed = nlohmann::json::array();
+  for (const SwitchSeedResult& r : o.per_seed) {
+    per_seed.push_back({{"seed", r.seed},
+                        {"found", r.found},
+                        {"t_switch", r.t_switch},
+                        {"prefix_steps", r.prefix_steps}});
+  }
+  const switching::PrefixSpread spread = switching::prefix_spread(seed_prefixes(o));
   return {{"found", o.found},
           {"t_switch", o.t_switch},
           {"prefix_steps", o.prefix_steps},
@@ -262,6 +308,10 @@ nlohmann::json switch_time_to_json(const SwitchTimeOutcome& o) {
           {"chain_steps", o.chain_steps},
           {"observations", o.observations},
           {"samples", o.samples},
+          {"per_seed", per_seed},
+          {"median_seed", o.median_seed},
+          {"prefix_min", spread.min},
+          {"prefix_max", spread.max},
           {"seconds", o.seconds}};
 }
 
@@ -275,7 +325,37 @@ SwitchTimeOutcome switch_time_from_json(const nlohmann::json& j) {
   o.observations = j.at("observations").get<int>();
   o.samples = j.at("samples").get<int>();
   o.seconds = j.at("seconds").get<double>();
+  if (j.contains("per_seed")) {
+    for (const nlohmann::json& r : j.at("per_seed")) {
+      o.per_seed.push_back({r.at("seed").get<std::uint64_t>(), r.at("found").get<bool>(),
+                            r.at("t_switch").get<std::int64_t>(),
+                            r.at("prefix_steps").get<std::int64_t>()});
+    }
+    o.median_seed = j.value("median_seed", 0);
+  }
+  if (o.per_seed.empty()) {
+    // Written before switch.seeds: one selection, seeded with switch.seed.
+    const std::uint64_t seed =
+        j.contains("settings") ? j.at("settings").value("seed", std::uint64_t{0}) : 0;
+    o.per_seed.push_back({seed, o.found, o.t_switch, o.prefix_steps});
+    o.median_seed = 0;
+  }
+  if (o.median_seed < 0 || o.median_seed >= static_cast<int>(o.per_seed.size())) {
+    throw Error("switch_time.json: median_seed " + std::to_string(o.median_seed) +
+                " is not one of its " + std::to_string(o.per_seed.size()) + " seeds");
+  }
   return o;
+}
+
+std::string format_switch_range(const SwitchTimeOutcome& o) {
+  std::ostringstream out;
+  out << "N_s = " << o.prefix_steps;
+  if (o.per_seed.size() > 1) {
+    const switching::PrefixSpread spread = switching::prefix_spread(seed_prefixes(o));
+    out << ", range " << spread.min << ".." << spread.max << " over " << o.per_seed.size()
+        << " seeds";
+  }
+  return out.str();
 }
 
 std::string format_switch_time(const SwitchTimeOutcome& o) {
@@ -286,6 +366,15 @@ std::string format_switch_time(const SwitchTimeOutcome& o) {
   } else {
     out << "no step meets the rule (" << o.reason << "); fallback prefix N_s = " << o.prefix_steps
         << " (t_s = " << o.t_switch << ")";
+  }
+  if (o.per_seed.size() > 1) {
+    const switching::PrefixSpread spread = switching::prefix_spread(seed_prefixes(o));
+    out << "; median over " << o.per_seed.size() << " seeds, N_s " << spread.min << ".."
+        << spread.max << ":";
+    for (size_t i = 0; i < o.per_seed.size(); ++i) {
+      out << (i == 0 ? " " : ", ") << o.per_seed[i].prefix_steps
+          << (o.per_seed[i].found ? "" : " (fallback)");
+    }
   }
   out << "; " << o.observations << " observations x " << o.samples << " chains";
   return out.str();

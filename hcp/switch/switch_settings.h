@@ -28,7 +28,8 @@ struct SwitchTimeSettings {
   double gamma = 0.8;              ///< c(t) >= (1 - gamma) max c
   int grid_points = 512;           ///< KDE evaluation grid
   int fallback_prefix = 25;        ///< prefix steps used when no step meets the rule
-  std::uint64_t seed = 0;          ///< noise of the chains
+  std::uint64_t seed = 0;          ///< noise of the chains (seed index 0; the others derive from it)
+  int seeds = 3;                   ///< selections with different chain noise; the median N_s is used
 };
 
 template <class V>
@@ -46,6 +47,7 @@ void visit_fields(V& v, SwitchTimeSettings& s) {
   v.field("grid_points", s.grid_points, Rule().min(16).max(100000));
   v.field("fallback_prefix", s.fallback_prefix, Rule().min(0));
   v.field("seed", s.seed);
+  v.field("seeds", s.seeds, Rule().min(1).max(100));
 }
 
 }  // namespace hcp::switching

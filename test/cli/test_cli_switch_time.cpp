@@ -1,13 +1,16 @@
 // The switch time t_s* as a user meets it: `hcp run` with sampler.prefix_steps: auto selects it
 // in a stage of its own between the teacher and the evaluations (cached, keyed by the switch
-// section), and `hcp switch-time` does the same for a given teacher checkpoint.
+// section), as the median over switch.seeds (3 here, the default), and `hcp switch-time` does
+// the same for a given teacher checkpoint.
 #include <catch2/catch.hpp>
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include "test/support/cli_checks.h"
 #include "test/support/run_process.h"
@@ -43,6 +46,12 @@ fs::path only_folder(const fs::path& parent, const std::string& prefix) {
   return found;
 }
 
+// The run folder `hcp switch-time` printed as its last line (relative to where it ran).
+fs::path printed_folder(const fs::path& dir, const std::string& stdout_text) {
+  const std::string out = stdout_text.substr(0, stdout_text.find_last_not_of('\n') + 1);
+  return dir / out.substr(out.rfind('\n') + 1);
+}
+
 }  // namespace
 
 TEST_CASE("hcp run: prefix_steps auto selects t_s* in a cached stage and evaluates with it",
@@ -68,10 +77,32 @@ TEST_CASE("hcp run: prefix_steps auto selects t_s* in a cached stage and evaluat
   CHECK(prefix >= 0);
   CHECK(prefix < 20);
   if (!result.at("found").get<bool>()) CHECK(prefix == 7);
+  // three selections; N_s is their (lower) median, and seed 0 is switch.seed itself
+  const nlohmann::json& per_seed = result.at("per_seed");
+  REQUIRE(per_seed.size() == 3);
+  CHECK(per_seed[0].at("seed") == 0);
+  std::vector<std::int64_t> prefixes;
+  for (const auto& r : per_seed) prefixes.push_back(r.at("prefix_steps").get<std::int64_t>());
+  const std::int64_t median_seed = result.at("median_seed").get<std::int64_t>();
+  CHECK(prefixes.at(static_cast<size_t>(median_seed)) == prefix);
+  CHECK(per_seed[static_cast<size_t>(median_seed)].at("t_switch") == result.at("t_switch"));
+  std::vector<std::int64_t> sorted = prefixes;
+  std::sort(sorted.begin(), sorted.end());
+  CHECK(sorted[1] == prefix);
+  CHECK(result.at("prefix_min") == sorted.front());
+  CHECK(result.at("prefix_max") == sorted.back());
+  CHECK_THAT(first.out, Catch::Contains("Avoiding-Sim N_s = " + std::to_string(prefix) + ", range " +
+                                        std::to_string(sorted.front()) + ".." +
+                                        std::to_string(sorted.back()) + " over 3 seeds"));
   // one header and one row per chain step, in sampling order (t = 19 first)
   const std::string csv = read_text(sw / "curves.csv");
   CHECK(std::count(csv.begin(), csv.end(), '\n') == 21);
   CHECK(csv.rfind("step,t,noise_share,k,gap,gap_smoothed,change\n0,19,", 0) == 0);
+  // curves.csv is the median seed's; every seed's is kept too
+  CHECK(read_text(sw / ("curves_seed" + std::to_string(median_seed) + ".csv")) == csv);
+  for (const char* f : {"curves_seed0.csv", "curves_seed1.csv", "curves_seed2.csv"}) {
+    CHECK(fs::is_regular_file(sw / f));
+  }
   // the evaluation ran with the selected prefix: NFE = N_s + 1
   const fs::path ev = only_folder(task, "eval-hcp-");
   CHECK_THAT(read_text(ev / "config.yaml"), Catch::Contains("prefix_steps: " + std::to_string(prefix)));
@@ -92,19 +123,35 @@ TEST_CASE("hcp run: prefix_steps auto selects t_s* in a cached stage and evaluat
   }
   SECTION("hcp switch-time on the teacher gives the same t_s* (fixed seed)") {
     const fs::path teacher = only_folder(task, "teacher-") / "teacher.ckpt";
-    const auto r = run_hcp("switch-time e.yaml --teacher " + teacher.string() +
-                               " dataset.path=" + (only_folder(task, "dataset-") / "demos.h5").string(),
-                           dir.path());
+    const std::string command = "switch-time e.yaml --teacher " + teacher.string() +
+                                " dataset.path=" +
+                                (only_folder(task, "dataset-") / "demos.h5").string();
+    const auto r = run_hcp(command, dir.path());
     INFO(r.err);
     REQUIRE(r.exit_code == 0);
-    // the last line is the run folder (relative to where hcp ran)
-    const std::string out = r.out.substr(0, r.out.find_last_not_of('\n') + 1);
-    const fs::path folder = dir.path() / out.substr(out.rfind('\n') + 1);
+    const fs::path folder = printed_folder(dir.path(), r.out);
     const auto again = nlohmann::json::parse(read_text(folder / "switch_time.json"));
     CHECK(again.at("prefix_steps") == result.at("prefix_steps"));
     CHECK(again.at("t_switch") == result.at("t_switch"));
+    CHECK(again.at("per_seed") == result.at("per_seed"));
     CHECK_THAT(r.out, Catch::Contains(result.at("found").get<bool>() ? "t_s* = " : "fallback prefix"));
+    CHECK_THAT(r.out, Catch::Contains("; median over 3 seeds, N_s "));
     CHECK(read_text(folder / "curves.csv") == csv);
+
+    // switch.seeds: 1 is the single selection: seed 0 of the three, its curves byte for byte
+    const auto one = run_hcp(command + " switch.seeds=1", dir.path());
+    INFO(one.err);
+    REQUIRE(one.exit_code == 0);
+    const fs::path single = printed_folder(dir.path(), one.out);
+    const auto alone = nlohmann::json::parse(read_text(single / "switch_time.json"));
+    REQUIRE(alone.at("per_seed").size() == 1);
+    CHECK(alone.at("per_seed")[0] == per_seed[0]);
+    CHECK(alone.at("prefix_steps") == per_seed[0].at("prefix_steps"));
+    CHECK(alone.at("t_switch") == per_seed[0].at("t_switch"));
+    CHECK(alone.at("found") == per_seed[0].at("found"));
+    CHECK(read_text(single / "curves.csv") == read_text(sw / "curves_seed0.csv"));
+    CHECK_FALSE(fs::exists(single / "curves_seed0.csv"));
+    CHECK_THAT(one.out, !Catch::Contains("median over"));
   }
   SECTION("observations from env resets and one chunk element as the feature") {
     const fs::path teacher = only_folder(task, "teacher-") / "teacher.ckpt";

@@ -1,6 +1,6 @@
 // The switch-time rule's numerical core (DESIGN §7 / paper Sec. IV-C): 1-D Gaussian mixtures by
 // EM with the BIC choice, Scott's KDE and the density change, the first principal component, the
-// moving average and the rule itself. Samples come from std::mt19937_64 with a Box-Muller of our
+// moving average, the rule itself and the median over several seeds. Samples come from std::mt19937_64 with a Box-Muller of our
 // own (std::normal_distribution is implementation-defined).
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -10,9 +10,11 @@
 #include <vector>
 
 #include "hcp/core/error.h"
+#include "hcp/core/seeding.h"
 #include "hcp/switch/density_change.h"
 #include "hcp/switch/gaussian_mixture.h"
 #include "hcp/switch/principal_component.h"
+#include "hcp/switch/selection_seeds.h"
 #include "hcp/switch/switch_rule.h"
 
 namespace sw = hcp::switching;
@@ -341,4 +343,46 @@ TEST_CASE("the same input gives an identical result", "[switch]") {
   CHECK(s1.mixture.variances == s2.mixture.variances);
   CHECK(s1.mixture.weights == s2.mixture.weights);
   CHECK(s1.bic == s2.bic);
+}
+
+TEST_CASE("seed 0 of the selection is switch.seed itself; the others derive from it", "[switch]") {
+  CHECK(sw::selection_seed(7, 0) == 7);  // switch.seeds: 1 draws the chains of before
+  CHECK(sw::selection_seed(0, 0) == 0);
+  CHECK(sw::selection_seed(7, 1) == hcp::derive_seed(7, "switch.seed.1"));
+  CHECK(sw::selection_seed(7, 2) == hcp::derive_seed(7, "switch.seed.2"));
+  CHECK(sw::selection_seed(7, 1) != 7);
+  CHECK(sw::selection_seed(7, 1) != sw::selection_seed(7, 2));
+  CHECK(sw::selection_seed(7, 1) != sw::selection_seed(8, 1));
+  CHECK_THROWS_AS(sw::selection_seed(7, -1), hcp::Error);
+}
+
+TEST_CASE("the median N_s over seeds is the middle one, the lower middle one for an even count",
+          "[switch]") {
+  const sw::PrefixSpread odd = sw::prefix_spread({51, 47, 50});
+  CHECK(odd.median == 50);
+  CHECK(odd.median_index == 2);
+  CHECK(odd.min == 47);
+  CHECK(odd.max == 51);
+
+  const sw::PrefixSpread even = sw::prefix_spread({47, 51, 50, 44});  // sorted 44 47 50 51
+  CHECK(even.median == 47);
+  CHECK(even.median_index == 0);
+  CHECK(even.min == 44);
+  CHECK(even.max == 51);
+
+  const sw::PrefixSpread two = sw::prefix_spread({50, 47});
+  CHECK(two.median == 47);
+  CHECK(two.median_index == 1);
+
+  const sw::PrefixSpread ties = sw::prefix_spread({30, 25, 47, 25, 25});  // the first seed with 25
+  CHECK(ties.median == 25);
+  CHECK(ties.median_index == 1);
+
+  const sw::PrefixSpread one = sw::prefix_spread({12});
+  CHECK(one.median == 12);
+  CHECK(one.median_index == 0);
+  CHECK(one.min == 12);
+  CHECK(one.max == 12);
+
+  CHECK_THROWS_AS(sw::prefix_spread({}), hcp::Error);
 }
