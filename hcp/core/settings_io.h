@@ -23,6 +23,7 @@
 #include <optional>
 #include <string>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "hcp/core/config.h"
@@ -118,6 +119,43 @@ struct Codec<std::string> {
     return true;
   }
   static YAML::Node encode(const std::string& value) { return YAML::Node(value); }
+};
+
+/// The YAML names of an enum class's values, for the enum Codec: specialise it next to the enum,
+///   template <> struct EnumNames<Mode> {
+///     static constexpr std::pair<Mode, const char*> values[] = {{Mode::a, "a"}, {Mode::b, "b"}};
+///   };
+template <class E>
+struct EnumNames;
+
+/// The YAML name of an enum value ("?" for a value without one).
+template <class E>
+const char* enum_name(E value) {
+  for (const auto& [v, name] : EnumNames<E>::values) {
+    if (v == value) return name;
+  }
+  return "?";
+}
+
+template <class T>
+struct Codec<T, std::enable_if_t<std::is_enum_v<T>>> {
+  static bool decode(const YAML::Node& node, T& out, std::string& expected) {
+    expected = "one of";
+    const char* sep = " ";
+    for (const auto& [v, name] : EnumNames<T>::values) {
+      expected += sep + std::string(name);
+      sep = ", ";
+    }
+    if (!node || !node.IsScalar()) return false;
+    for (const auto& [v, name] : EnumNames<T>::values) {
+      if (node.Scalar() == name) {
+        out = v;
+        return true;
+      }
+    }
+    return false;
+  }
+  static YAML::Node encode(T value) { return YAML::Node(std::string(enum_name(value))); }
 };
 
 template <class T>

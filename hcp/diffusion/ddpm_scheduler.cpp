@@ -45,15 +45,28 @@ int64_t DdpmScheduler::step_ratio(int64_t num_inference_steps) const {
 
 std::vector<int64_t> DdpmScheduler::inference_timesteps(int64_t num_inference_steps) const {
   const int64_t ratio = step_ratio(num_inference_steps);
+  const int64_t K = num_train_timesteps();
   std::vector<int64_t> timesteps(static_cast<size_t>(num_inference_steps));
   for (int64_t i = 0; i < num_inference_steps; ++i) {
-    timesteps[static_cast<size_t>(i)] = (num_inference_steps - 1 - i) * ratio;
+    timesteps[static_cast<size_t>(i)] =
+        settings_.timestep_spacing == "leading"
+            ? (num_inference_steps - 1 - i) * ratio
+            // np.round(np.arange(K, 0, -K / N)) - 1, rounding half to even as numpy does.
+            : static_cast<int64_t>(std::nearbyint(static_cast<double>(K) -
+                                                  static_cast<double>(i) * static_cast<double>(K) /
+                                                      static_cast<double>(num_inference_steps))) -
+                  1;
   }
   return timesteps;
 }
 
 int64_t DdpmScheduler::prev_timestep(int64_t t, int64_t num_inference_steps) const {
-  return t - step_ratio(num_inference_steps);
+  if (settings_.timestep_spacing == "leading") return t - step_ratio(num_inference_steps);
+  const std::vector<int64_t> timesteps = inference_timesteps(num_inference_steps);
+  const auto it = std::find(timesteps.begin(), timesteps.end(), t);
+  HCP_CHECK(it != timesteps.end(), "timestep " << t << " is not on the " << num_inference_steps
+                                               << "-step trailing schedule");
+  return it + 1 == timesteps.end() ? -1 : *(it + 1);
 }
 
 at::Tensor DdpmScheduler::add_noise(const at::Tensor& x0, const at::Tensor& noise,
@@ -116,7 +129,7 @@ StepCoefficients DdpmScheduler::step_coefficients(int64_t t, int64_t num_inferen
   c.x0_weight = std::sqrt(ac_prev) * beta_t / beta_prod_t;
   c.carry_weight = std::sqrt(alpha_t) * beta_prod_prev / beta_prod_t;
   c.carry_eps = false;
-  c.add_noise = t > 0;
+  c.add_noise = prev_t >= 0;  // not after the last step (t = 0 for leading spacing)
   c.noise_scale = c.add_noise ? std::sqrt(variance(t, num_inference_steps)) : 0.0;
   return c;
 }

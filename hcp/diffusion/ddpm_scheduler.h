@@ -37,10 +37,12 @@ class DdpmScheduler {
 
   /// K / N (integer division, as diffusers). Throws hcp::Error unless 1 <= N <= K.
   int64_t step_ratio(int64_t num_inference_steps) const;
-  /// diffusers' set_timesteps (leading spacing, steps_offset 0): [(N-1) r, ..., r, 0], r = K / N,
-  /// in sampling (descending) order. Throws hcp::Error unless 1 <= N <= K.
+  /// diffusers' set_timesteps (steps_offset 0), in sampling (descending) order, by the settings'
+  /// timestep_spacing: trailing round(K - i K / N) - 1 for i = 0..N-1 (starts at K - 1), or
+  /// leading [(N-1) r, ..., r, 0] with r = K / N. Throws hcp::Error unless 1 <= N <= K.
   std::vector<int64_t> inference_timesteps(int64_t num_inference_steps) const;
-  /// t - K / N; negative after the last step.
+  /// The timestep after t in inference_timesteps(N) (t must be one of them); -1 after the last.
+  /// For leading spacing t - K / N (negative after the last step), as diffusers.
   int64_t prev_timestep(int64_t t, int64_t num_inference_steps) const;
 
   /// The forward process q(x_t | x0): sqrt(ac_t) x0 + sqrt(1 - ac_t) noise, per sample.

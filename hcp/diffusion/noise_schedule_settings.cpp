@@ -29,6 +29,7 @@ void validate(const NoiseScheduleSettings& s) {
   check_choice("beta_schedule", s.beta_schedule, {"squaredcos_cap_v2", "linear"});
   check_choice("prediction_type", s.prediction_type, {"epsilon"});
   check_choice("variance_type", s.variance_type, {"fixed_small"});
+  check_choice("timestep_spacing", s.timestep_spacing, {"trailing", "leading"});
   if (s.beta_schedule == "linear") {
     // Every beta must lie in (0, 1): beta = 0 makes 1 - ac_0 = 0 (division by zero in the
     // posterior), beta = 1 makes every later alphas_cumprod 0.

@@ -20,6 +20,10 @@ struct NoiseScheduleSettings {
   std::string prediction_type = "epsilon";          ///< the model predicts the noise eps
   std::string variance_type = "fixed_small";        ///< DDPM posterior variance (beta tilde)
   bool set_alpha_to_one = true;  ///< DDIM: alphas_cumprod "before t = 0" is 1 (else ac[0])
+  /// Where N < K inference steps sit on the grid: trailing (diffusers' `trailing`: round(K - i K/N)
+  /// - 1, starts at K - 1) | leading (diffusers' default: (N - 1 - i) floor(K/N), which for
+  /// K = 80, N = 50 starts at t = 49). Identical when N = K. docs/method.md, "Timestep spacing".
+  std::string timestep_spacing = "trailing";
 };
 
 template <class V>
@@ -32,6 +36,7 @@ void visit_fields(V& v, NoiseScheduleSettings& s) {
   v.field("prediction_type", s.prediction_type, Rule().one_of({"epsilon"}));
   v.field("variance_type", s.variance_type, Rule().one_of({"fixed_small"}));
   v.field("set_alpha_to_one", s.set_alpha_to_one);
+  v.field("timestep_spacing", s.timestep_spacing, Rule().one_of({"trailing", "leading"}));
 }
 
 /// Checks what the YAML rules check, for settings built in code, plus the linear range

@@ -37,9 +37,13 @@ double sigma_from_alphas_cumprod(double alphas_cumprod) {
   return std::sqrt((1.0 - alphas_cumprod) / (alphas_cumprod + SigmaSchedule::kSigmaEps));
 }
 
+double ve_sigma_from_alphas_cumprod(double alphas_cumprod) {
+  return std::sqrt((1.0 - alphas_cumprod) / alphas_cumprod);
+}
+
 SigmaSchedule::SigmaSchedule(const std::vector<double>& alphas_cumprod)
     : alpha_(transformed(checked(alphas_cumprod), &alpha_from_alphas_cumprod)),
-      sigma_(transformed(alphas_cumprod, &sigma_from_alphas_cumprod)),
+      sigma_(transformed(alphas_cumprod, &ve_sigma_from_alphas_cumprod)),
       alphas_(to_tensor(alpha_)),
       sigmas_(to_tensor(sigma_)) {}
 

@@ -1,18 +1,22 @@
 // Alignment of the DDPM teacher's discrete steps with the student's continuous (alpha, sigma)
 // domain (DESIGN §5, the paper's Eqs. 3-5):
 //   alpha(t_k) = sqrt(ac(t_k))                              (Eq. 3)
-//   sigma(t_k) = sqrt((1 - ac(t_k)) / (ac(t_k) + eps))      (Eq. 4, eps = 1e-8)
+//   sigma(t_k) = sqrt((1 - ac(t_k)) / ac(t_k))              (Eq. 4 without its eps, see below)
 //   x_ve = x_vp / alpha(t): the variance-exploding variable,
-//   x_ve = x0 + sqrt((1 - ac) / ac) noise ~ x0 + sigma(t) noise;
+//   x_ve = x0 + sigma(t) noise exactly, for x_vp = sqrt(ac) x0 + sqrt(1 - ac) noise;
 //   Eq. 5, "x_{t-1} = x_t - sigma(t) eps_hat", read as the eps -> x0 conversion in that domain:
 //   x0_hat = x_ve - sigma(t) * eps_hat.
 // Grid index t = 0..K-1 (t = 0 the least noisy); sigma(t) is strictly increasing in t.
 // Equation numbers as DESIGN §5 counts them (Sec. IV-A's Eqs. 2-5: alpha_cum, alpha, sigma,
 // eps -> x0); the paper's LaTeX numbers all equations in sequence, which makes them (5)-(8).
 //
-// The eps of Eq. 4 makes the conversion exact only where ac >> 1e-8: with x_vp = sqrt(ac) x0 +
-// sqrt(1 - ac) e, x_ve - sigma e = x0 + (sqrt((1 - ac) / ac) - sigma) e, and at the last cosine
-// step of K = 100 (ac ~ 2.4e-7) sigma is 1988.7 against sqrt((1 - ac) / ac) = 2029.2.
+// One sigma everywhere (DESIGN §6). Eq. 4 as printed adds eps = 1e-8 to the denominator; with that
+// sigma and x_ve = x_vp / alpha the conversion is off by (sqrt((1 - ac) / ac) - sigma) noise, which
+// at the last cosine step of K = 80 (ac ~ 3.8e-7) is 21 noise: a perfect eps then gave the student's
+// jump from t = K - 1 as x0 + 21 eps, and 97% of its elements clipped to +-1. The schedule's sigma is
+// therefore the one that makes the VE variable exact; Eq. 4's value (sigma_from_alphas_cumprod, the
+// reference file's) is kept for `hcp info schedule` and the reference test. They differ by less than
+// 1e-6 relative wherever ac > 0.01.
 //
 // Tensor contracts: samples [B, ...] (batch first; [B, T, Da] action trajectories), in any
 // floating dtype and on any device; the tables are [K] float64 on the CPU.
@@ -29,12 +33,14 @@ class DdpmScheduler;
 
 /// Eq. 3 for one value of alphas_cumprod.
 double alpha_from_alphas_cumprod(double alphas_cumprod);
-/// Eq. 4 for one value of alphas_cumprod, with the reference's eps = 1e-8.
+/// Eq. 4 as printed for one value of alphas_cumprod, with the reference's eps = 1e-8.
 double sigma_from_alphas_cumprod(double alphas_cumprod);
+/// The VE sigma consistent with x_ve = x_vp / alpha: sqrt((1 - ac) / ac) (SigmaSchedule's).
+double ve_sigma_from_alphas_cumprod(double alphas_cumprod);
 
 class SigmaSchedule {
  public:
-  /// The varepsilon of Eq. 4 (the reference file's value).
+  /// The varepsilon of Eq. 4 as printed (the reference file's value; not in the schedule's sigma).
   static constexpr double kSigmaEps = 1e-8;
 
   /// From alphas_cumprod [K] (K >= 1, each in (0, 1]).
@@ -45,11 +51,11 @@ class SigmaSchedule {
   int64_t size() const { return static_cast<int64_t>(alpha_.size()); }
   /// [K] float64, CPU: alpha(t), Eq. 3.
   const at::Tensor& alphas() const { return alphas_; }
-  /// [K] float64, CPU: sigma(t), Eq. 4.
+  /// [K] float64, CPU: sigma(t) = sqrt((1 - ac) / ac), Eq. 4 without its eps.
   const at::Tensor& sigmas() const { return sigmas_; }
   /// alpha(t), t in [0, K).
   double alpha(int64_t t) const;
-  /// sigma(t), t in [0, K).
+  /// sigma(t), t in [0, K): x_ve = x0 + sigma(t) noise.
   double sigma(int64_t t) const;
   /// sigma(0), the smallest sigma of the grid.
   double sigma_min() const { return sigma_.front(); }

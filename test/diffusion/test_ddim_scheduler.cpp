@@ -31,6 +31,7 @@ NoiseScheduleSettings settings(int64_t k = 100, bool clip = true, bool alpha_to_
   s.clip_sample = clip;
   s.set_alpha_to_one = alpha_to_one;
   s.beta_schedule = schedule;
+  s.timestep_spacing = "leading";  // diffusers' default: most tests here are about parity with it
   return s;
 }
 
@@ -172,6 +173,24 @@ TEST_CASE("a full DDIM chain with the true eps recovers x0", "[diffusion][ddim]"
     for (int64_t t : steps) x = ddim.step(eps, t, x, n, 0.0);
     CHECK(max_abs_diff(x, x0) < 1e-9);
   }
+}
+
+TEST_CASE("a trailing DDIM chain starts at K - 1 and recovers x0 with the true eps", "[diffusion][ddim]") {
+  torch::manual_seed(19);
+  const auto x0 = torch::rand({2, 16, 2}, torch::kFloat64) - 0.5;
+  const auto eps = torch::randn({2, 16, 2}, torch::kFloat64);
+  NoiseScheduleSettings trailing = settings(80);
+  trailing.timestep_spacing = "trailing";
+  const DdimScheduler ddim(trailing);
+  for (int64_t n : {30, 40, 50, 80}) {
+    INFO("N = " << n);
+    const auto steps = ddim.inference_timesteps(n);
+    CHECK(steps.front() == 79);  // leading spacing starts N = 50 at 49 (ac = 0.30)
+    auto x = noised(ddim.alpha_cumprod(steps.front()), x0, eps);
+    for (int64_t t : steps) x = ddim.step(eps, t, x, n, 0.0);
+    CHECK(max_abs_diff(x, x0) < 1e-9);
+  }
+  CHECK(DdimScheduler(settings(80)).inference_timesteps(50).front() == 49);
 }
 
 TEST_CASE("the per-sample ddim_step_between equals the scalar one", "[diffusion][ddim]") {

@@ -22,16 +22,45 @@ using hcp::test::noised;
 
 namespace {
 
-NoiseScheduleSettings cosine(int64_t k = 100, bool clip = true) {
+NoiseScheduleSettings cosine(int64_t k = 100, bool clip = true, const char* spacing = "leading") {
   NoiseScheduleSettings s;
   s.num_train_timesteps = k;
   s.clip_sample = clip;
+  s.timestep_spacing = spacing;
   return s;
 }
 
 }  // namespace
 
-TEST_CASE("inference timesteps follow diffusers' set_timesteps", "[diffusion][ddpm]") {
+TEST_CASE("trailing inference timesteps start at K - 1 (diffusers' trailing)", "[diffusion][ddpm]") {
+  CHECK(NoiseScheduleSettings().timestep_spacing == "trailing");  // the default
+  const DdpmScheduler ddpm(cosine(100, true, "trailing"));
+  CHECK(ddpm.inference_timesteps(10) ==
+        std::vector<int64_t>{99, 89, 79, 69, 59, 49, 39, 29, 19, 9});
+  // K = 80, N = 50: np.round(np.arange(80, 0, -1.6)) - 1 = 79, 77, 76, 74, 73, 71, ...
+  const DdpmScheduler k80(cosine(80, true, "trailing"));
+  const auto fifty = k80.inference_timesteps(50);
+  REQUIRE(fifty.size() == 50);
+  CHECK(std::vector<int64_t>(fifty.begin(), fifty.begin() + 6) ==
+        std::vector<int64_t>{79, 77, 76, 74, 73, 71});
+  CHECK(fifty.back() == 0);  // round(1.6) - 1
+  for (size_t i = 1; i < fifty.size(); ++i) CHECK(fifty[i] < fifty[i - 1]);
+  // prev is the next timestep of the list (K / N is not an integer), -1 after the last.
+  CHECK(k80.prev_timestep(79, 50) == 77);
+  CHECK(k80.prev_timestep(77, 50) == 76);
+  CHECK(k80.prev_timestep(0, 50) == -1);
+  CHECK_THROWS_AS(k80.prev_timestep(78, 50), hcp::Error);
+  // N = K: the same as leading.
+  CHECK(k80.inference_timesteps(80) == DdpmScheduler(cosine(80)).inference_timesteps(80));
+  // The last step of a trailing chain ending at t > 0 adds no noise (prev = -1, ac_prev = 1).
+  const auto forty = k80.inference_timesteps(40);
+  CHECK(forty.front() == 79);
+  CHECK(forty.back() == 1);
+  CHECK_FALSE(k80.step_coefficients(1, 40).add_noise);
+  CHECK(k80.step_coefficients(3, 40).add_noise);
+}
+
+TEST_CASE("leading inference timesteps follow diffusers' default set_timesteps", "[diffusion][ddpm]") {
   const DdpmScheduler ddpm(cosine(100));
   CHECK(ddpm.inference_timesteps(10) ==
         std::vector<int64_t>{90, 80, 70, 60, 50, 40, 30, 20, 10, 0});

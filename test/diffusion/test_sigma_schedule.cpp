@@ -51,15 +51,21 @@ TEST_CASE("alpha and sigma match the reference for K = 80 and 100", "[diffusion]
       INFO("t = " << t);
       const auto i = static_cast<size_t>(t);
       CHECK(std::abs(sigma.alpha(t) - ref.alpha[i]) <= 1e-12);
-      // sigma reaches ~2000 at the top cosine step: tight relative tolerance there.
-      CHECK(std::abs(sigma.sigma(t) - ref.sigma[i]) <= 1e-12 * std::max(1.0, ref.sigma[i]));
+      // Eq. 4 as printed (with its eps) is the reference's sigma; it reaches ~2000 at the top
+      // cosine step: tight relative tolerance there.
+      const double ac = sigma.alpha(t) * sigma.alpha(t);
+      CHECK(std::abs(hcp::diffusion::sigma_from_alphas_cumprod(ac) - ref.sigma[i]) <=
+            1e-9 * std::max(1.0, ref.sigma[i]));
+      // The schedule's sigma drops the eps (one sigma for c_out and x_ve): equal to the
+      // reference to 1e-6 relative wherever ac > 0.01.
+      if (ac > 0.01) CHECK(std::abs(sigma.sigma(t) - ref.sigma[i]) <= 1e-6 * ref.sigma[i]);
       CHECK(sigma.alphas()[t].item<double>() == sigma.alpha(t));
       CHECK(sigma.sigmas()[t].item<double>() == sigma.sigma(t));
     }
   }
 }
 
-TEST_CASE("sigma follows Eq. 4 with eps = 1e-8 and increases with t", "[diffusion][sigma]") {
+TEST_CASE("sigma is sqrt((1 - ac) / ac) and increases with t; Eq. 4 keeps its eps", "[diffusion][sigma]") {
   const DdpmScheduler ddpm = scheduler("squaredcos_cap_v2", 100);
   const SigmaSchedule sigma(ddpm);
   CHECK(SigmaSchedule::kSigmaEps == 1e-8);
@@ -68,14 +74,17 @@ TEST_CASE("sigma follows Eq. 4 with eps = 1e-8 and increases with t", "[diffusio
   for (int64_t t = 0; t < 100; ++t) {
     const double ac = ddpm.alpha_cumprod(t);
     CHECK(sigma.alpha(t) * sigma.alpha(t) == Approx(ac).epsilon(1e-14));
-    CHECK(sigma.sigma(t) * sigma.sigma(t) * (ac + 1e-8) == Approx(1 - ac).epsilon(1e-13));
+    CHECK(sigma.sigma(t) * sigma.sigma(t) * ac == Approx(1 - ac).epsilon(1e-13));
+    const double eq4 = hcp::diffusion::sigma_from_alphas_cumprod(ac);
+    CHECK(eq4 * eq4 * (ac + 1e-8) == Approx(1 - ac).epsilon(1e-13));
     if (t > 0) CHECK(sigma.sigma(t) > sigma.sigma(t - 1));
   }
   CHECK(sigma.sigma_min() == sigma.sigma(0));
   CHECK(sigma.sigma_max() == sigma.sigma(99));
-  // The eps matters at the top cosine step (ac ~ 2.4e-7): sigma ~ 1989 rather than ~ 2029.
-  CHECK(sigma.sigma_max() == Approx(1988.6678880040447).epsilon(1e-12));
-  CHECK(std::sqrt((1 - ddpm.alpha_cumprod(99)) / ddpm.alpha_cumprod(99)) > 2029.0);
+  // Eq. 4's eps matters at the top cosine step (ac ~ 2.4e-7): 1989 there instead of ~ 2029.
+  CHECK(hcp::diffusion::sigma_from_alphas_cumprod(ddpm.alpha_cumprod(99)) ==
+        Approx(1988.6678880040447).epsilon(1e-12));
+  CHECK(sigma.sigma_max() > 2029.0);
   CHECK_THROWS_AS(sigma.sigma(100), hcp::Error);
   CHECK_THROWS_AS(sigma.alpha(-1), hcp::Error);
   CHECK_THROWS_AS(SigmaSchedule(std::vector<double>{0.5, 0.0}), hcp::Error);
@@ -94,21 +103,18 @@ TEST_CASE("to_ve and to_vp are inverse; the VE variable is x0 + sigma eps", "[di
     const auto x_ve = sigma.to_ve(x_vp, t);
     CHECK(max_abs_diff(x_ve, x_vp / std::sqrt(ac)) < 1e-9);
     CHECK(max_abs_diff(sigma.to_vp(x_ve, t), x_vp) < 1e-12);
-    // Eq. 5 as eps -> x0: exact up to the eps of Eq. 4, i.e. by (sqrt((1-ac)/ac) - sigma) |eps|.
+    // Eq. 5 as eps -> x0 is exact at every t, the top of the grid included (one sigma for
+    // x_ve and the conversion): the error is rounding only, relative to sigma.
     const auto x0_hat = sigma.x0_from_eps_ve(x_ve, eps, t);
-    const double eps_gap = std::sqrt((1 - ac) / ac) - sigma.sigma(t);
-    CHECK(eps_gap >= 0.0);
-    const double bound = eps_gap * eps.abs().max().item<double>() + 1e-9;
-    CHECK(max_abs_diff(x0_hat, x0) <= bound);
-    // The gap is ~ sigma * 0.5e-8 / ac: negligible wherever ac is not small.
-    if (ac > 0.1) CHECK(max_abs_diff(x0_hat, x0) < 1e-6);
+    CHECK(max_abs_diff(x0_hat, x0) <= 1e-12 * std::max(1.0, sigma.sigma(t)));
     // float32 samples keep their dtype.
     const auto f32 = sigma.to_ve(x_vp.to(torch::kFloat32), t);
     CHECK(f32.scalar_type() == torch::kFloat32);
   }
-  // At the top step the eps visibly biases the conversion (documented in sigma_schedule.h).
-  const auto x_top = sigma.to_ve(ddpm.add_noise(x0, eps, torch::full({2}, 79, torch::kLong)), 79);
-  CHECK(max_abs_diff(sigma.x0_from_eps_ve(x_top, eps, 79), x0) > 1.0);
+  // With Eq. 4's eps in sigma the top step would return x0 + 21 eps (sigma_schedule.h): the gap
+  // between the two sigmas there is what the old conversion was off by.
+  const double ac_top = ddpm.alpha_cumprod(79);
+  CHECK(sigma.sigma(79) - hcp::diffusion::sigma_from_alphas_cumprod(ac_top) > 20.0);
 }
 
 TEST_CASE("the per-sample forms equal the scalar ones", "[diffusion][sigma]") {
