@@ -1,8 +1,9 @@
 // hcp export CKPT [--sampler NAME] [key=value ...] --out policy.pt: one TorchScript archive of the
 // trained policy with that sampler (hcp/export/policy_export.h), loadable by torch::jit::load in
 // C++ and torch.jit.load in Python without hcp. CKPT is a student checkpoint (hcp distill, holds
-// its teacher: any sampler) or a teacher checkpoint (hcp train: ddpm / ddim). The sampler is a
-// configs/sampler/ fragment (ddpm, ddim, hcp, hcp_no_ts, consistency, hcp_chain) with overrides
+// its teacher: any sampler) or a teacher checkpoint (hcp train: ddpm, ddim, hcp_ode, hcp_denoise).
+// The sampler is a configs/sampler/ fragment (ddpm, ddim, hcp, hcp_no_ts, consistency, hcp_chain,
+// hcp_ode, hcp_denoise) with overrides
 // of its section, e.g. `--sampler hcp prefix_steps=30`. After writing, the archive is loaded back
 // and checked against the eager policy on a random observation batch with the same noise.
 #include <spdlog/spdlog.h>
@@ -62,7 +63,8 @@ void add_export_command(CLI::App& root, Commands& commands) {
       ->required();
   app->add_option("overrides", args->overrides, "key=value overrides of the sampler section");
   app->add_option("--sampler", args->sampler,
-                  "configs/sampler/ fragment: ddpm, ddim, hcp, hcp_no_ts, consistency, hcp_chain "
+                  "configs/sampler/ fragment: ddpm, ddim, hcp, hcp_no_ts, consistency, hcp_chain, "
+                  "hcp_ode, hcp_denoise "
                   "(default: hcp for a student checkpoint, ddpm for a teacher's)");
   app->add_option("--out", args->out, "the archive to write, e.g. policy.pt")->required();
   commands.push_back({app, [args] {

@@ -7,6 +7,11 @@
 //   consistency  one student jump from t = T (the Consistency-Policy baseline)   NFE = 1
 //   hcp_chain    hcp, then for each of `chain_times` a CTM gamma re-noising and
 //                another jump                                                    NFE = N_s + 1 + m
+//   hcp_ode      hcp's N_s ancestral steps, then the teacher's own deterministic
+//                DDIM (eta = 0) from t_s down to 0: what a perfect student
+//                returns (the ceiling)                                           NFE = N
+//   hcp_denoise  hcp's N_s ancestral steps, then the teacher's x0_hat (Tweedie)
+//                at t_s: what a pure denoiser returns (the floor)                NFE = N_s + 1
 //
 // A sampler works on normalized actions: it draws x_T ~ N(0, I) and every later noise from a CPU
 // generator (so results do not depend on the device), runs without autograd, and returns the
@@ -83,34 +88,42 @@ class Sampler {
 using SamplerFactory =
     std::function<std::unique_ptr<Sampler>(const SamplerModels&, const SamplerSettings&)>;
 
+/// What other code needs to know of a sampler type without building it.
+struct SamplerTraits {
+  bool needs_student = false;  ///< it runs the consistency student
+  bool has_switch = false;     ///< it leaves the teacher's chain at a t_s (switch_timestep())
+};
+
 class SamplerRegistry {
  public:
   /// Registers `type`; a second registration of the same type is a bug (hcp::Error).
-  void add(const std::string& type, SamplerFactory factory, bool needs_student);
+  void add(const std::string& type, SamplerFactory factory, SamplerTraits traits);
   /// Throws ConfigError "sampler.type: unknown sampler 'x' (known: ...)".
   std::unique_ptr<Sampler> create(const SamplerModels& models, const SamplerSettings& settings) const;
   bool has(const std::string& type) const { return entries_.count(type) > 0; }
   /// Whether `type` needs a student checkpoint (ConfigError for an unknown type).
-  bool needs_student(const std::string& type) const;
+  bool needs_student(const std::string& type) const { return traits(type).needs_student; }
+  /// The type's traits (ConfigError for an unknown type).
+  const SamplerTraits& traits(const std::string& type) const { return entry(type).traits; }
   std::vector<std::string> types() const;
 
  private:
   struct Entry {
     SamplerFactory factory;
-    bool needs_student = false;
+    SamplerTraits traits;
   };
   const Entry& entry(const std::string& type) const;
   std::map<std::string, Entry> entries_;
 };
 
-/// Adds ddpm, ddim, hcp, consistency and hcp_chain.
+/// Adds ddpm, ddim, hcp, consistency, hcp_chain, hcp_ode and hcp_denoise.
 void register_builtin_samplers(SamplerRegistry& registry);
 
 /// The process-wide registry, filled with the builtin samplers on first use.
 SamplerRegistry& sampler_registry();
 
 /// The teacher's N-step inference chain shared by the samplers and DiffusionPolicy: runs chain
-/// steps [first, first + count) of the N-step schedule (diffusers' leading spacing) on x_t
+/// steps [first, first + count) of the N-step schedule (noise_scheduler.timestep_spacing) on x_t
 /// [B, T, Da], each a DDPM ancestral step (or a DDIM step with `eta` when `ddim`), drawing one
 /// N(0, I) per step from `generator` as DiffusionPolicy always has. Returns x at the timestep
 /// after the last step run. No autograd.
@@ -134,6 +147,15 @@ struct TeacherChain {
 /// N of a sampler: num_inference_steps, or K when it is 0.
 std::int64_t resolved_inference_steps(const SamplerSettings& sampler,
                                       const diffusion::NoiseScheduleSettings& schedule);
+
+/// t_s, the grid index where a sampler leaves the teacher's ancestral chain: the student's jump
+/// (hcp, hcp_chain; consistency: K - 1) or the hand-over to the teacher's ODE / denoiser
+/// (hcp_ode, hcp_denoise). N_s = 0 gives K - 1 (x_T is drawn there), N_s = N gives -1 (the
+/// whole chain ran: no switch), and otherwise the chain's (N_s + 1)-th timestep. -1 for a type
+/// without a switch (ddpm, ddim). The one definition for the samplers, distillation and the
+/// pipeline. ConfigError ("sampler.prefix_steps: ...") for `auto` or a prefix longer than N.
+std::int64_t switch_timestep(const SamplerSettings& sampler,
+                             const diffusion::NoiseScheduleSettings& schedule);
 
 /// N(0, I) of `shape` drawn on the CPU from `generator`, then moved to `device` (float32).
 torch::Tensor cpu_randn(at::IntArrayRef shape, at::Generator& generator, c10::Device device);

@@ -64,6 +64,26 @@ ConfigError sampler_error(const std::string& key, const std::string& message) {
   return ConfigError("sampler." + key + ": " + message);
 }
 
+}  // namespace
+
+std::int64_t switch_timestep(const SamplerSettings& s,
+                             const diffusion::NoiseScheduleSettings& schedule) {
+  const std::int64_t K = schedule.num_train_timesteps;
+  if (s.type == "consistency") return K - 1;  // t = T: the top of the training grid
+  if (!sampler_registry().traits(s.type).has_switch) return -1;
+  const std::int64_t N = resolved_inference_steps(s, schedule);
+  const std::int64_t prefix = s.prefix_steps.resolved("sampler");
+  if (prefix > N) {
+    throw sampler_error("prefix_steps", std::to_string(prefix) + " exceeds the " +
+                                            std::to_string(N) + " steps of the teacher's chain");
+  }
+  if (prefix == 0) return K - 1;
+  if (prefix == N) return -1;
+  return diffusion::DdpmScheduler(schedule).inference_timesteps(N)[static_cast<size_t>(prefix)];
+}
+
+namespace {
+
 // The teacher's chain from the settings (N checked against K).
 TeacherChain make_chain(const SamplerModels& m, const diffusion::DdpmScheduler& ddpm,
                         const diffusion::DdimScheduler& ddim, const SamplerSettings& s, bool use_ddim) {
@@ -138,19 +158,8 @@ class JumpSampler final : public SamplerBase {
   JumpSampler(const SamplerModels& m, const SamplerSettings& s, const std::string& type)
       : SamplerBase(m), chain_(make_chain(m, ddpm_, ddim_, s, false)), gamma_(s.gamma) {
     require_student(type);
-    const std::int64_t N = chain_.num_inference_steps;
-    const std::int64_t K = m.policy.noise_scheduler.num_train_timesteps;
-    if (type == "consistency") {
-      prefix_ = 0;
-      t_s_ = K - 1;  // t = T: the top of the training grid
-    } else {
-      prefix_ = s.prefix_steps.resolved("sampler");
-      if (prefix_ > N) {
-        throw sampler_error("prefix_steps", std::to_string(prefix_) + " exceeds the " +
-                                                std::to_string(N) + " steps of the teacher's chain");
-      }
-      t_s_ = prefix_ == 0 ? K - 1 : chain_.timestep_after(prefix_);  // -1: the chain is done
-    }
+    prefix_ = type == "consistency" ? 0 : s.prefix_steps.resolved("sampler");
+    t_s_ = switch_timestep(s, m.policy.noise_scheduler);  // -1: the chain is done
     if (type == "hcp_chain") {
       if (t_s_ < 0 && !s.chain_times.empty()) {
         throw sampler_error("chain_times", "no jumps after a prefix that reaches t = 0");
@@ -226,11 +235,84 @@ class JumpSampler final : public SamplerBase {
   std::vector<double> chain_noise_scale_;  // gamma sigma_tau
 };
 
+// hcp_ode / hcp_denoise: the bounds of every student sampler at the same t_s and seeds. The
+// same N_s ancestral teacher steps as hcp down to t_s, then either the teacher's deterministic
+// DDIM (eta = 0) over the rest of the N-step chain (the teacher's own probability-flow ODE: what
+// a perfect consistency student returns) or the teacher's x0_hat at t_s (Ho et al. Eq. 15,
+// clipped as clip_sample says: what a pure denoiser E[x0 | x_t] returns). Both are steps of the
+// teacher's chain, so the TorchScript export replays them from plan() as it replays ddpm.
+class TeacherSwitchSampler final : public SamplerBase {
+ public:
+  TeacherSwitchSampler(const SamplerModels& m, const SamplerSettings& s, bool ode)
+      : SamplerBase(m),
+        prefix_chain_(make_chain(m, ddpm_, ddim_, s, false)),
+        ode_chain_(make_chain(m, ddpm_, ddim_, s, true)),
+        ode_(ode) {
+    ode_chain_.eta = 0.0;
+    prefix_ = s.prefix_steps.resolved("sampler");
+    t_s_ = switch_timestep(s, m.policy.noise_scheduler);
+  }
+  SamplerNfe nfe() const override {
+    const std::int64_t tail = t_s_ < 0 ? 0 : ode_ ? ode_chain_.num_inference_steps - prefix_ : 1;
+    return {static_cast<int>(prefix_ + tail), 0};
+  }
+  SamplerPlan plan() const override {
+    SamplerPlan p;
+    p.teacher_steps = prefix_chain_.coefficients(0, prefix_);
+    if (t_s_ < 0) return p;
+    if (ode_) {
+      const auto rest = ode_chain_.coefficients(prefix_, ode_chain_.num_inference_steps - prefix_);
+      p.teacher_steps.insert(p.teacher_steps.end(), rest.begin(), rest.end());
+    } else {
+      p.teacher_steps.push_back(denoise_step());
+      p.clamp_output = true;
+    }
+    return p;
+  }
+  torch::Tensor sample(const SamplerConditioning& cond, std::int64_t batch,
+                       at::Generator& g) override {
+    torch::NoGradGuard no_grad;
+    torch::Tensor x = initial_noise(batch, g);
+    if (prefix_ > 0) x = prefix_chain_.run(x, cond.teacher, 0, prefix_, g);
+    if (t_s_ < 0) return x;
+    if (ode_) return ode_chain_.run(x, cond.teacher, prefix_, ode_chain_.num_inference_steps - prefix_, g);
+    const diffusion::StepCoefficients c = denoise_step();
+    const torch::Tensor timestep =
+        torch::full({batch}, t_s_, torch::TensorOptions().dtype(torch::kInt64).device(x.device()));
+    const torch::Tensor eps = models_.teacher->predict_eps(x, timestep, cond.teacher);
+    cpu_randn(x.sizes(), g, x.device());  // the step's noise draw, unused (SamplerPlan's order)
+    torch::Tensor x0 = (x - c.eps_scale * eps) / c.x0_divisor;
+    if (c.clip) x0 = x0.clamp(-1.0, 1.0);
+    return x0.clamp(-1.0, 1.0);
+  }
+
+ private:
+  // x0_hat at t_s as a chain step: x_prev = 1 * x0_hat + 0 * eps, no noise.
+  diffusion::StepCoefficients denoise_step() const {
+    const double ac = ddpm_.alpha_cumprod(t_s_);
+    diffusion::StepCoefficients c;
+    c.timestep = t_s_;
+    c.eps_scale = std::sqrt(1.0 - ac);
+    c.x0_divisor = std::sqrt(ac);
+    c.clip = ddpm_.settings().clip_sample;
+    c.x0_weight = 1.0;
+    c.carry_weight = 0.0;
+    c.carry_eps = true;
+    c.add_noise = false;
+    return c;
+  }
+
+  TeacherChain prefix_chain_, ode_chain_;
+  bool ode_ = true;
+  std::int64_t prefix_ = 0;
+  std::int64_t t_s_ = -1;
+};
+
 }  // namespace
 
-void SamplerRegistry::add(const std::string& type, SamplerFactory factory, bool needs_student) {
+void SamplerRegistry::add(const std::string& type, SamplerFactory factory, SamplerTraits traits) {
   HCP_CHECK(!entries_.count(type), "sampler type '" << type << "' registered twice");
-  entries_[type] = Entry{std::move(factory), needs_student};
+  entries_[type] = Entry{std::move(factory), traits};
 }
 
 const SamplerRegistry::Entry& SamplerRegistry::entry(const std::string& type) const {
@@ -246,10 +328,6 @@ std::unique_ptr<Sampler> SamplerRegistry::create(const SamplerModels& models,
   return entry(settings.type).factory(models, settings);
 }
 
-bool SamplerRegistry::needs_student(const std::string& type) const {
-  return entry(type).needs_student;
-}
-
 std::vector<std::string> SamplerRegistry::types() const {
   std::vector<std::string> out;
   for (const auto& [type, e] : entries_) out.push_back(type);
@@ -259,15 +337,21 @@ std::vector<std::string> SamplerRegistry::types() const {
 void register_builtin_samplers(SamplerRegistry& r) {
   r.add("ddpm", [](const SamplerModels& m, const SamplerSettings& s) {
     return std::make_unique<TeacherSampler>(m, s, false);
-  }, false);
+  }, {false, false});
   r.add("ddim", [](const SamplerModels& m, const SamplerSettings& s) {
     return std::make_unique<TeacherSampler>(m, s, true);
-  }, false);
+  }, {false, false});
   for (const char* type : {"hcp", "consistency", "hcp_chain"}) {
     r.add(type, [type](const SamplerModels& m, const SamplerSettings& s) {
       return std::make_unique<JumpSampler>(m, s, type);
-    }, true);
+    }, {true, true});
   }
+  r.add("hcp_ode", [](const SamplerModels& m, const SamplerSettings& s) {
+    return std::make_unique<TeacherSwitchSampler>(m, s, true);
+  }, {false, true});
+  r.add("hcp_denoise", [](const SamplerModels& m, const SamplerSettings& s) {
+    return std::make_unique<TeacherSwitchSampler>(m, s, false);
+  }, {false, true});
 }
 
 SamplerRegistry& sampler_registry() {

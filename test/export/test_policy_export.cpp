@@ -87,7 +87,9 @@ std::vector<std::pair<std::string, policy::SamplerSettings>> all_samplers() {
           {"hcp whole chain", sampler("hcp", 10, 10)},
           {"hcp_no_ts", sampler("hcp", 0, 0)},
           {"consistency", sampler("consistency")},
-          {"hcp_chain", chain}};
+          {"hcp_chain", chain},
+          {"hcp_ode", sampler("hcp_ode", 0, 7)},
+          {"hcp_denoise", sampler("hcp_denoise", 0, 7)}};
 }
 
 double max_diff(const at::Tensor& a, const at::Tensor& b) { return (a - b).abs().max().item<double>(); }

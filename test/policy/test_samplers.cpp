@@ -164,6 +164,91 @@ TEST_CASE("every sampler reports its NFE and the family's identities hold", "[po
   }
 }
 
+TEST_CASE("hcp_ode and hcp_denoise bracket the student at the same t_s and seeds", "[policy][sampler]") {
+  const Fixture f;
+  const policy::ObsBatch normalized =
+      policy::prepare_obs(f.obs, f.models.teacher->shape(), f.models.policy, f.normalizer, torch::kCPU);
+  policy::DiffusionModel teacher = f.models.teacher;
+  const torch::Tensor cond = teacher->encode(normalized);
+  const diffusion::DdpmScheduler ddpm(f.models.policy.noise_scheduler);
+  const diffusion::DdimScheduler ddim(f.models.policy.noise_scheduler);
+  // The 5-step ancestral prefix of the 20-step chain, as the hcp sampler runs it.
+  const auto prefix = [&](at::Generator& g) {
+    torch::Tensor x = policy::cpu_randn({5, 8, 1}, g, torch::kCPU);
+    policy::TeacherChain chain{teacher, &ddpm, &ddim, 20, false, 0.0};
+    return chain.run(x, cond, 0, 5, g);
+  };
+  torch::NoGradGuard no_grad;
+  SECTION("hcp_ode: the prefix, then the teacher's deterministic DDIM from t_s = 14 to 0") {
+    at::Generator g = policy::make_generator(31);
+    torch::Tensor x = prefix(g);
+    for (std::int64_t t = 14; t >= 0; --t) {
+      const torch::Tensor eps = teacher->predict_eps(x, torch::full({5}, t, torch::kLong), cond);
+      policy::cpu_randn(x.sizes(), g, torch::kCPU);  // one draw per step, used or not
+      x = ddim.step(eps, t, x, 20, 0.0);
+    }
+    CHECK(torch::equal(f.run(f.sampler("hcp_ode", 0, 5), 31).action_pred, f.normalizer.unnormalize("action", x)));
+    CHECK(f.run(f.sampler("hcp_ode", 0, 5), 31).nfe == 20);
+    // With the whole prefix it is the DDPM teacher; with none the 20-step DDIM.
+    CHECK(torch::equal(f.run(f.sampler("hcp_ode", 0, 20), 4).action, f.run(f.sampler("ddpm"), 4).action));
+    CHECK(torch::equal(f.run(f.sampler("hcp_ode", 0, 0), 4).action, f.run(f.sampler("ddim"), 4).action));
+  }
+  SECTION("hcp_denoise: the prefix, then the teacher's clipped x0_hat at t_s = 14") {
+    at::Generator g = policy::make_generator(32);
+    const torch::Tensor x = prefix(g);
+    const torch::Tensor eps = teacher->predict_eps(x, torch::full({5}, 14, torch::kLong), cond);
+    const torch::Tensor x0 = ddpm.predict_x0(eps, 14, x).clamp(-1.0, 1.0);
+    const auto out = f.run(f.sampler("hcp_denoise", 0, 5), 32);
+    CHECK(test::max_abs_diff(out.action_pred, f.normalizer.unnormalize("action", x0)) < 1e-6);
+    CHECK(out.nfe == 6);
+    // The same prefix noise as hcp: the two differ only in what follows t_s.
+    CHECK(test::max_abs_diff(out.action_pred, f.run(f.sampler("hcp", 0, 5), 32).action_pred) > 1e-4);
+  }
+  SECTION("they need no student, and their plans are teacher steps only (the export replays them)") {
+    policy::SamplerModels teacher_only = f.models;
+    teacher_only.student = nullptr;
+    CHECK_NOTHROW(policy::HybridPolicy(teacher_only, f.normalizer, f.sampler("hcp_ode", 0, 5)));
+    CHECK_FALSE(policy::sampler_registry().needs_student("hcp_denoise"));
+    CHECK(policy::sampler_registry().traits("hcp_ode").has_switch);
+    CHECK_FALSE(policy::sampler_registry().traits("ddim").has_switch);
+    const auto plan = policy::sampler_registry().create(f.models, f.sampler("hcp_denoise", 0, 5))->plan();
+    CHECK(plan.jump_timestep == -1);
+    REQUIRE(plan.teacher_steps.size() == 6);
+    CHECK(plan.teacher_steps.back().timestep == 14);
+    CHECK(plan.teacher_steps.back().x0_weight == 1.0);
+    CHECK(plan.teacher_steps.back().carry_weight == 0.0);
+    CHECK(policy::sampler_registry().create(f.models, f.sampler("hcp_ode", 0, 5))->plan().teacher_steps.size() == 20);
+  }
+}
+
+TEST_CASE("switch_timestep gives t_s for the samplers and distillation alike", "[policy][sampler]") {
+  diffusion::NoiseScheduleSettings k80;
+  k80.num_train_timesteps = 80;
+  policy::SamplerSettings s;
+  s.type = "hcp";
+  for (const auto& [prefix, t_s] : {std::pair<std::int64_t, std::int64_t>{25, 54}, {5, 74}, {0, 79}, {80, -1}}) {
+    s.prefix_steps.steps = prefix;
+    CHECK(policy::switch_timestep(s, k80) == t_s);
+  }
+  s.type = "consistency";
+  CHECK(policy::switch_timestep(s, k80) == 79);
+  s.type = "ddpm";
+  CHECK(policy::switch_timestep(s, k80) == -1);
+  // Prefix 0 with N < K: x_T is drawn at K - 1 whatever the spacing (the old distillation took
+  // the chain's first timestep, 49 with leading spacing and N = 50).
+  s.type = "hcp";
+  s.num_inference_steps = 50;
+  s.prefix_steps.steps = 0;
+  k80.timestep_spacing = "leading";
+  CHECK(policy::switch_timestep(s, k80) == 79);
+  s.prefix_steps.steps = 1;
+  CHECK(policy::switch_timestep(s, k80) == 48);
+  s.prefix_steps.automatic = true;
+  CHECK_THROWS_AS(policy::switch_timestep(s, k80), ConfigError);
+  s.prefix_steps = {51, false};
+  CHECK_THROWS_WITH(policy::switch_timestep(s, k80), Catch::Contains("sampler.prefix_steps: 51 exceeds"));
+}
+
 TEST_CASE("sampler settings the samplers cannot honour are refused", "[policy][sampler]") {
   const Fixture f;
   const auto refused = [&](const policy::SamplerSettings& s, const std::string& fragment,
@@ -174,7 +259,8 @@ TEST_CASE("sampler settings the samplers cannot honour are refused", "[policy][s
     CHECK_THROWS_AS(policy::HybridPolicy(models, f.normalizer, s), ConfigError);
     CHECK_THROWS_WITH(policy::HybridPolicy(models, f.normalizer, s), Catch::Contains(fragment));
   };
-  refused(f.sampler("dpm"), "sampler.type: unknown sampler 'dpm' (known: consistency, ddim, ddpm, hcp, hcp_chain)");
+  refused(f.sampler("dpm"), "sampler.type: unknown sampler 'dpm' (known: consistency, ddim, ddpm, hcp, "
+                            "hcp_chain, hcp_denoise, hcp_ode)");
   refused(f.sampler("hcp", 0, 5), "needs a consistency student", false);
   refused(f.sampler("consistency"), "needs a consistency student", false);
   refused(f.sampler("ddpm", 21), "sampler.num_inference_steps: 21 exceeds the 20 training steps");
