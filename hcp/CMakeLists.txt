@@ -102,10 +102,13 @@ if(HCP_WITH_HDF5)
       train/train_settings.cpp
     TORCH_SOURCES
       train/checkpoint.cpp
+      train/consistency_loss.cpp
       train/distill_trainer.cpp
+      train/distill_validation.cpp
       train/policy_loader.cpp
       train/teacher_trainer.cpp
       train/training_data.cpp
+      train/training_loop.cpp
     DEPS hcp::policy hcp::models hcp::diffusion hcp::data hcp::core)
   # ---- export: TorchScript archives of trained policies (DESIGN §10) ---------------------------
   hcp_add_module(export

@@ -44,6 +44,7 @@ if(HCP_WITH_HDF5)
     policy/test_consistency_model.cpp
     policy/test_obs_preprocess.cpp
     policy/test_samplers.cpp
+    train/test_consistency_loss.cpp
     train/test_distill_trainer.cpp
     train/test_teacher_trainer.cpp
     export/test_policy_export.cpp)

@@ -81,6 +81,9 @@ struct Node {
   int dataset = -1, teacher = -1, student = -1;  ///< upstream nodes
   int switch_time = -1;        ///< upstream switch_time stage: resolves sampler.prefix_steps: auto
   fs::path file;               ///< a dataset given as a file (dataset.path)
+  /// student: the samplers whose jump times it is trained around (distill.t_sampling: windows
+  /// with empty jump_times); `auto` prefixes resolve through switch_time.
+  std::vector<policy::SamplerSettings> jump_samplers;
 
   // Filled while running (or from the cache).
   bool done = false;
@@ -112,6 +115,8 @@ class Pipeline {
   int add(Node node);
   int plan_method(const std::string& task, const fs::path& task_folder, const Experiment& e,
                   const std::string& method);
+  /// The switch_time stage of e's sampler (prefix_steps: auto) on teacher node t.
+  int plan_switch(const std::string& task, const fs::path& task_folder, const Experiment& e, int t);
   void run_node(Node& node, int index, int total);
   std::map<std::string, std::string> inputs_of(const Node& node) const;
   bool forced(Kind kind) const;
@@ -136,6 +141,9 @@ class Pipeline {
   std::vector<Node> nodes_;
   std::map<std::string, int> index_;  ///< kind + key -> node
   std::vector<Row> rows_, sweep_rows_;
+  /// The task being planned: the experiments of its rows (methods and sweep points) whose sampler
+  /// uses the student; distill.jump_windows: experiment trains one student for all their jumps.
+  std::vector<Experiment> task_student_rows_;
   std::vector<std::string> tasks_, methods_;
   PipelineResult result_;
 };
@@ -154,6 +162,28 @@ int Pipeline::add(Node node) {
   nodes_.push_back(std::move(node));
   index_[id] = static_cast<int>(nodes_.size()) - 1;
   return index_[id];
+}
+
+int Pipeline::plan_switch(const std::string& task, const fs::path& task_folder, const Experiment& e,
+                          int t) {
+  const ExperimentSettings& s = e.settings;
+  const std::string seed_device =
+      "seed: " + std::to_string(s.runtime.seed) + "\ndevice: " + runtime_.device.str() + "\n";
+  Node sw;
+  sw.kind = Kind::switch_time;
+  sw.task = task;
+  sw.experiment = e;
+  sw.dataset = nodes_[static_cast<size_t>(t)].dataset;
+  sw.teacher = t;
+  const std::string chain = "chain: " + std::to_string(policy::resolved_inference_steps(
+                                            s.sampler, s.policy.noise_scheduler)) + "\n";
+  const std::string source =
+      s.switch_time.source == "env" ? section_text("env", s.env) : dataset_text(s.dataset);
+  sw.key = digest_text("switch_time\n" + nodes_[static_cast<size_t>(t)].key + "\n" + source +
+                       section_text("switch", s.switch_time) + chain + seed_device);
+  sw.folder = task_folder / ("switch-" + sw.key.substr(0, 12));
+  sw.label = "switch time";
+  return add(sw);
 }
 
 int Pipeline::plan_method(const std::string& task, const fs::path& task_folder,
@@ -199,24 +229,7 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder,
 
   // sampler.prefix_steps: auto -> the teacher's switch time (DESIGN §7), selected once per teacher
   // and switch section; the methods and students that use it depend on it.
-  int switch_node = -1;
-  if (s.sampler.prefix_steps.automatic) {
-    Node sw;
-    sw.kind = Kind::switch_time;
-    sw.task = task;
-    sw.experiment = e;
-    sw.dataset = d;
-    sw.teacher = t;
-    const std::string chain = "chain: " + std::to_string(policy::resolved_inference_steps(
-                                              s.sampler, s.policy.noise_scheduler)) + "\n";
-    const std::string source =
-        s.switch_time.source == "env" ? section_text("env", s.env) : dataset_text(s.dataset);
-    sw.key = digest_text("switch_time\n" + nodes_[t].key + "\n" + source +
-                         section_text("switch", s.switch_time) + chain + seed_device);
-    sw.folder = task_folder / ("switch-" + sw.key.substr(0, 12));
-    sw.label = "switch time";
-    switch_node = add(sw);
-  }
+  const int switch_node = s.sampler.prefix_steps.automatic ? plan_switch(task, task_folder, e, t) : -1;
 
   int model = t;
   if (policy::sampler_registry().needs_student(s.sampler.type)) {
@@ -226,14 +239,30 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder,
     student.experiment = e;
     student.dataset = d;
     student.teacher = t;
-    // The sampler matters to distillation only through the window around t_s (and then, with
-    // prefix_steps: auto, through the switch time).
-    const bool window = s.distill.t_sampling == "window";
-    if (window) student.switch_time = switch_node;
-    const std::string sampler_part =
-        window ? section_text("sampler", s.sampler) +
-                     (switch_node >= 0 ? "switch: " + nodes_[switch_node].key + "\n" : "")
-               : "";
+    // The samplers matter to distillation only through the jump times the windows are around
+    // (and then, with prefix_steps: auto, through the switch time): this method's own, or every
+    // student row's of the task (distill.jump_windows).
+    std::string sampler_part;
+    if (s.distill.t_sampling == train::TimeSampling::windows && s.distill.jump_times.empty()) {
+      std::vector<Experiment> sources{e};
+      if (s.distill.jump_windows == train::JumpWindows::experiment && !task_student_rows_.empty()) {
+        sources = task_student_rows_;
+      }
+      for (const Experiment& source : sources) {
+        const policy::SamplerSettings& sampler = source.settings.sampler;
+        student.jump_samplers.push_back(sampler);
+        sampler_part += section_text("jump sampler", sampler);
+        if (!sampler.prefix_steps.automatic) continue;
+        const int sw = plan_switch(task, task_folder, source, t);
+        if (student.switch_time >= 0 && student.switch_time != sw) {
+          throw ConfigError("distill.jump_windows: experiment: the methods' prefix_steps: auto come "
+                            "from different switch-time stages; use distill.jump_windows: sampler "
+                            "or give distill.jump_times");
+        }
+        student.switch_time = sw;
+        sampler_part += "switch: " + nodes_[static_cast<size_t>(sw)].key + "\n";
+      }
+    }
     student.key = digest_text("student\n" + nodes_[t].key + "\n" + dataset_text(s.dataset) +
                               section_text("distill", s.distill) + sampler_part + seed_device);
     student.folder = task_folder / ("student-" + student.key.substr(0, 12));
@@ -284,12 +313,17 @@ void Pipeline::plan() {
   for (const TaskSpec& task : tasks) {
     tasks_.push_back(task.name);
     const fs::path task_folder = stages_folder_ / slug(task.name);
+    // Every row's experiment first: a student trained for the whole task needs all jump times.
+    struct Planned {
+      std::string name, sweep_value;
+      Experiment e;
+    };
+    std::vector<Planned> planned;
     for (const MethodSpec& m : methods) {
       std::vector<std::string> extra = task.set.as_overrides();
       const auto more = m.set.as_overrides();
       extra.insert(extra.end(), more.begin(), more.end());
-      const Experiment e = load(extra);
-      rows_.push_back({task.name, m.name, "", plan_method(task.name, task_folder, e, m.name)});
+      planned.push_back({m.name, "", load(extra)});
     }
     for (const std::string& value : s.sweep.values) {
       std::vector<std::string> extra = task.set.as_overrides();
@@ -298,9 +332,17 @@ void Pipeline::plan() {
         extra.insert(extra.end(), more.begin(), more.end());
       }
       extra.push_back(s.sweep.key + "=" + value);
-      const Experiment e = load(extra);
-      const std::string name = result_.sweep_method + " " + s.sweep.key + "=" + value;
-      sweep_rows_.push_back({task.name, name, value, plan_method(task.name, task_folder, e, name)});
+      planned.push_back({result_.sweep_method + " " + s.sweep.key + "=" + value, value, load(extra)});
+    }
+    task_student_rows_.clear();
+    for (const Planned& p : planned) {
+      if (policy::sampler_registry().needs_student(p.e.settings.sampler.type)) {
+        task_student_rows_.push_back(p.e);
+      }
+    }
+    for (const Planned& p : planned) {
+      const int node = plan_method(task.name, task_folder, p.e, p.name);
+      (p.sweep_value.empty() ? rows_ : sweep_rows_).push_back({task.name, p.name, p.sweep_value, node});
     }
   }
 }
@@ -483,7 +525,21 @@ Experiment Pipeline::with_switch_time(const Node& node, Experiment e) const {
 }
 
 void Pipeline::run_student(Node& node, bool resume) {
-  train::DistillInputs in = distill_inputs(with_switch_time(node, on_dataset(node)), runtime_.device);
+  Experiment e = with_switch_time(node, on_dataset(node));
+  if (!node.jump_samplers.empty()) {  // the windows' centres, `auto` resolved by the switch stage
+    std::vector<std::int64_t> times;
+    for (policy::SamplerSettings sampler : node.jump_samplers) {
+      if (sampler.prefix_steps.automatic) {
+        sampler.prefix_steps.steps = nodes_[static_cast<size_t>(node.switch_time)]
+                                         .summary.at("prefix_steps").get<std::int64_t>();
+        sampler.prefix_steps.automatic = false;
+      }
+      const std::int64_t t_s = policy::switch_timestep(sampler, e.settings.policy.noise_scheduler);
+      if (t_s >= 1) times.push_back(t_s);
+    }
+    e.settings.distill.jump_times = times;
+  }
+  train::DistillInputs in = distill_inputs(e, runtime_.device);
   in.run = RunDir{node.folder};
   in.teacher = nodes_[static_cast<size_t>(node.teacher)].output;
   if (resume) in.resume_from = train::run_checkpoints(node.folder / "checkpoints").back();
@@ -496,9 +552,11 @@ void Pipeline::run_student(Node& node, bool resume) {
   node.summary = {{"steps", r.steps},
                   {"resumed_from_step", r.start_step},
                   {"last_loss", r.last_loss},
+                  {"jump_times", r.jump_times},
                   {"val_times", r.val_times},
-                  {"initial_val_x0_mse", r.initial_val_x0_mse},
-                  {"final_val_x0_mse", r.final_val_x0_mse}};
+                  {"initial_val_ode_mse", r.initial_val_ode_mse},
+                  {"final_val_ode_mse", r.final_val_ode_mse},
+                  {"denoiser_ode_mse", r.denoiser_ode_mse}};
 }
 
 void Pipeline::run_eval(Node& node) {

@@ -1,11 +1,18 @@
-// The `distill:` section: CTM + DSM consistency distillation of the student from the frozen
-// teacher (the paper's Sec. IV-B, Eqs. 6-10; DESIGN §6; docs/method.md gives the reasons for
-// every default). The optimizer, schedule, EMA, logging and checkpoint keys are train:'s
-// (TrainSettings), read at this level: distill.steps, distill.lr, ...
+// The `distill:` section: consistency distillation of the student from the frozen teacher (the
+// paper's Sec. IV-B, Eqs. 6-10; docs/method.md gives the reasons for every default and where they
+// depart from the equations as printed). The optimizer, schedule, EMA, logging and checkpoint keys
+// are train:'s (TrainSettings), read at this level: distill.steps, distill.lr, ...
+//
+// One training pair per sample: a noisy time t (where the student is asked to jump from) and a
+// less noisy time u < t that the teacher's probability-flow ODE reaches from x_t. The default is
+// u = 0: the target is the teacher's ODE endpoint itself, a plain regression that needs no
+// bootstrap; `to_zero_share` < 1 mixes in bootstrapped segments u > 0 whose target is the
+// student's own (stop-gradient or EMA) jump from the teacher-advanced point.
 #pragma once
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "hcp/core/settings_io.h"
@@ -13,21 +20,56 @@
 
 namespace hcp::train {
 
+/// Which branch of L_CTM = d(f(x_t, t), f(x_u, u)) gets the gradient.
+enum class CtmGradient {
+  noisier,     ///< f(x_t, t) online, sg f(x_u, u) the target: CM, CTM and CP (DESIGN §6)
+  less_noisy,  ///< f(x_u, u) online, sg f(x_t, t) the target: this code's old default
+  both,        ///< no stop-gradient: Eq. 8 as printed
+};
+/// The teacher's probability-flow ODE solver (never an ancestral step, DESIGN §5).
+enum class OdeSolver { ddim, heun };
+/// Where t comes from.
+enum class TimeSampling {
+  windows,  ///< mostly from windows around the jump times, the rest uniform on 1..K-1
+  uniform,  ///< uniform on 1..K-1
+};
+/// Which jump times a student of `hcp run` is trained for (t_sampling: windows).
+enum class JumpWindows {
+  experiment,  ///< every jump time of the task's methods: one student for all of them
+  sampler,     ///< the method's own jump time: one student per jump time
+};
+/// Per-sample weight of both losses.
+enum class LossWeighting {
+  none,  ///< 1 (uniform inside the windows)
+  cout,  ///< sd^2 / ((sigma - sigma_min)^2 + sd^2) at the online time (EDM's c_skip)
+};
+/// The distance d of both losses, per sample.
+enum class LossMetric {
+  mse,           ///< mean squared error over the T x Da elements
+  pseudo_huber,  ///< sqrt(||a - b||^2 + c^2) - c over the elements (Song & Dhariwal 2023; CP)
+};
+
 struct DistillSettings {
-  TrainSettings optim;        ///< steps, batch_size, lr, ..., use_ema (the student EMA used for sampling), checkpoints
-  double alpha = 1.0;         ///< weight of L_CTM (Eq. 10)
-  double beta = 1.0;          ///< weight of L_DSM (Eq. 10)
-  double target_decay = 0.0;  ///< f_target = EMA of the student with this decay; 0 = the online student under stop-gradient (CP)
-  std::string ctm_target = "u";  ///< the stop-gradient branch of L_CTM: u (DESIGN §6), s (CM's direction), none (Eq. 8 as written)
-  std::string solver = "ddim";   ///< the teacher's probability-flow ODE for x_t -> x_u -> x_s: ddim | heun (never ancestral)
-  std::int64_t max_gap = 1;      ///< u in [t - max_gap, t - 1], s in [u - max_gap, u - 1] (grid steps, clipped at 0)
-  std::string t_sampling = "uniform";  ///< the distribution of t on the grid: uniform (1..K-1) | window
-  std::int64_t switch_t = -1;          ///< window centre (grid index); -1 = t_s of the experiment's hcp sampler
-  std::int64_t window_half_width = 5;  ///< window: t in [switch_t - w, switch_t + w] (clipped to 1..K-1)
-  double window_share = 0.8;           ///< window: share of each batch drawn from the window, the rest uniform
-  std::string weighting = "cout";      ///< per-sample loss weight: cout: sd^2 / ((sigma - sigma_min)^2 + sd^2) | none (Eqs. 8-9 as written)
+  TrainSettings optim;  ///< steps, batch_size, lr, ..., use_ema (the student EMA used for sampling), checkpoints
+  double alpha = 1.0;   ///< weight of L_CTM (Eq. 10)
+  double beta = 1.0;    ///< weight of L_DSM (Eq. 10), applied only where t < dsm_below * K
+  double dsm_below = 0.1;  ///< L_DSM only for t < dsm_below * K (1 = everywhere, Eq. 10 as printed): its minimiser E[x0 | x_t] averages the modes higher up
+  CtmGradient ctm_gradient = CtmGradient::noisier;  ///< the branch of L_CTM with the gradient
+  double target_decay = 0.0;  ///< bootstrapped targets: f_target = EMA of the student with this decay; 0 = the online student under stop-gradient (CP)
+  OdeSolver solver = OdeSolver::ddim;  ///< the teacher's PF-ODE for x_t -> x_u
+  std::int64_t ode_steps = 8;   ///< at most this many solver steps per segment t -> u, spread evenly over its grid steps (one per grid step when shorter)
+  double to_zero_share = 1.0;   ///< share of the pairs with u = 0 (the teacher's ODE endpoint as target); the rest have u = t - n, n ~ U{1..min(max_gap, t - 1)}
+  std::int64_t max_gap = 10;    ///< bootstrapped pairs: the largest n (grid steps)
+  TimeSampling t_sampling = TimeSampling::windows;  ///< the distribution of t
+  std::vector<std::int64_t> jump_times;  ///< windows: their centres (grid indices); empty = the experiment's (hcp run) or the sampler section's jump time
+  JumpWindows jump_windows = JumpWindows::experiment;  ///< hcp run with empty jump_times: one student for all the task's jump times, or one per method
+  std::int64_t window_half_width = 3;  ///< windows: t in [centre - w, centre + w] (clipped to 1..K-1), uniform inside
+  double window_share = 0.9;           ///< windows: share of each batch drawn from the windows (centres equally likely), the rest uniform
+  LossWeighting weighting = LossWeighting::cout;  ///< per-sample weight
   double sigma_data = 0.5;             ///< sd of the cout weighting (CP's sigma_data)
-  std::vector<std::int64_t> val_times; ///< grid indices of the one-jump validation; empty = K/4, K/2, 3K/4, K-1
+  LossMetric metric = LossMetric::mse; ///< the distance d
+  double huber_c = 0.0;                ///< pseudo_huber's c; 0 = 0.00054 sqrt(T Da) (iCT's rule)
+  std::vector<std::int64_t> val_times; ///< grid indices of the one-jump validation; empty = the jump times (K/4, K/2, 3K/4, K-1 without any)
   std::string teacher;                 ///< the teacher checkpoint (set by `hcp distill --teacher`)
 };
 
@@ -36,26 +78,70 @@ void visit_fields(V& v, DistillSettings& s) {
   visit_fields(v, s.optim);  // flattened: distill.steps, distill.lr, ...
   v.field("alpha", s.alpha, Rule().min(0));
   v.field("beta", s.beta, Rule().min(0));
+  v.field("dsm_below", s.dsm_below, Rule().min(0).max(1));
+  v.field("ctm_gradient", s.ctm_gradient);
   v.field("target_decay", s.target_decay, Rule().min(0).max(1));
-  v.field("ctm_target", s.ctm_target, Rule().one_of({"u", "s", "none"}));
-  v.field("solver", s.solver, Rule().one_of({"ddim", "heun"}));
+  v.field("solver", s.solver);
+  v.field("ode_steps", s.ode_steps, Rule().min(1));
+  v.field("to_zero_share", s.to_zero_share, Rule().min(0).max(1));
   v.field("max_gap", s.max_gap, Rule().min(1));
-  v.field("t_sampling", s.t_sampling, Rule().one_of({"uniform", "window"}));
-  v.field("switch_t", s.switch_t, Rule().min(-1));
+  v.field("t_sampling", s.t_sampling);
+  v.field("jump_times", s.jump_times);
+  v.field("jump_windows", s.jump_windows);
   v.field("window_half_width", s.window_half_width, Rule().min(0));
   v.field("window_share", s.window_share, Rule().min(0).max(1));
-  v.field("weighting", s.weighting, Rule().one_of({"none", "cout"}));
+  v.field("weighting", s.weighting);
   v.field("sigma_data", s.sigma_data, Rule().min(1e-6));
+  v.field("metric", s.metric);
+  v.field("huber_c", s.huber_c, Rule().min(0));
   v.field("val_times", s.val_times);
   v.field("teacher", s.teacher);
 }
 
-/// Checks the settings against the teacher's K (val_times, switch_t in range, betas);
+/// Checks the settings against the teacher's K (val_times, jump_times in range, weights);
 /// throws ConfigError naming the key.
 void validate_distill_settings(const DistillSettings& settings, std::int64_t num_train_timesteps);
 
-/// val_times, or the defaults K/4, K/2, 3K/4, K-1 (distinct, ascending).
+/// val_times, or else the jump times, or else K/4, K/2, 3K/4, K-1 (distinct, ascending).
 std::vector<std::int64_t> resolved_val_times(const DistillSettings& settings,
+                                             const std::vector<std::int64_t>& jump_times,
                                              std::int64_t num_train_timesteps);
 
 }  // namespace hcp::train
+
+namespace hcp {
+
+template <>
+struct EnumNames<train::CtmGradient> {
+  static constexpr std::pair<train::CtmGradient, const char*> values[] = {
+      {train::CtmGradient::noisier, "noisier"},
+      {train::CtmGradient::less_noisy, "less_noisy"},
+      {train::CtmGradient::both, "both"}};
+};
+template <>
+struct EnumNames<train::OdeSolver> {
+  static constexpr std::pair<train::OdeSolver, const char*> values[] = {
+      {train::OdeSolver::ddim, "ddim"}, {train::OdeSolver::heun, "heun"}};
+};
+template <>
+struct EnumNames<train::TimeSampling> {
+  static constexpr std::pair<train::TimeSampling, const char*> values[] = {
+      {train::TimeSampling::windows, "windows"}, {train::TimeSampling::uniform, "uniform"}};
+};
+template <>
+struct EnumNames<train::JumpWindows> {
+  static constexpr std::pair<train::JumpWindows, const char*> values[] = {
+      {train::JumpWindows::experiment, "experiment"}, {train::JumpWindows::sampler, "sampler"}};
+};
+template <>
+struct EnumNames<train::LossWeighting> {
+  static constexpr std::pair<train::LossWeighting, const char*> values[] = {
+      {train::LossWeighting::none, "none"}, {train::LossWeighting::cout, "cout"}};
+};
+template <>
+struct EnumNames<train::LossMetric> {
+  static constexpr std::pair<train::LossMetric, const char*> values[] = {
+      {train::LossMetric::mse, "mse"}, {train::LossMetric::pseudo_huber, "pseudo_huber"}};
+};
+
+}  // namespace hcp

@@ -1,15 +1,17 @@
-// CTM + DSM consistency distillation (`hcp distill`; the paper's Sec. IV-B, Eqs. 6-10,
-// DESIGN §6): the frozen teacher's probability-flow ODE supplies x_u and x_s from x_t, and the
-// student g_phi (ConsistencyModel, initialised from the teacher's EMA weights) minimises
-//   L = alpha * L_CTM + beta * L_DSM,
-//   L_CTM = || f(x_s, s) - sg(f_target(x_u, u)) ||^2,   L_DSM = || f(x_t, t) - x0 ||^2.
-// Validation writes the one-jump x0 error against the ground truth at several t to metrics.csv.
+// Consistency distillation (`hcp distill`; the paper's Sec. IV-B, Eqs. 6-10 as docs/method.md
+// reads them, DESIGN §6): the student g_phi (ConsistencyModel, initialised from the teacher's EMA
+// weights) learns to jump from x_t at the times it will be used from (windows around the
+// experiment's jump times) to the end of the frozen teacher's probability-flow ODE from the same
+// x_t; the loss is ConsistencyLoss (consistency_loss.h): L = alpha L_CTM + beta L_DSM.
+// Validation writes the one-jump error against that ODE endpoint (the teacher's own answer) at
+// several t to metrics.csv, beside the teacher's one-step denoiser's error (the floor).
 //
-// As the teacher trainer: randomness keyed on (seed, step), atomic checkpoints, exact resume,
-// NaN handling. A student checkpoint (kind "student") is self-contained: the student ("model"),
-// its EMA ("ema", when distill.use_ema), the target network ("target", when target_decay > 0),
-// the optimizer, the teacher's normalizer, the frozen teacher ("teacher", its EMA weights), the
-// resolved config and the step; so resume and sampling need no other file.
+// As the teacher trainer (the same loop, training_loop.h): randomness keyed on (seed, step),
+// atomic checkpoints, exact resume, NaN handling. A student checkpoint (kind "student") is
+// self-contained: the student ("model"), its EMA ("ema", when distill.use_ema), the target
+// network ("target", when target_decay > 0), the optimizer, the teacher's normalizer, the frozen
+// teacher ("teacher", its EMA weights), the resolved config and the step; so resume and sampling
+// need no other file.
 #pragma once
 
 #include <c10/core/Device.h>
@@ -31,7 +33,7 @@ namespace hcp::train {
 struct DistillInputs {
   data::DatasetSettings dataset;            ///< ground-truth actions and observations (x0, c)
   policy::DiffusionPolicySettings policy;   ///< must describe the teacher
-  policy::SamplerSettings sampler;          ///< the experiment's sampler (t_s for the window)
+  policy::SamplerSettings sampler;          ///< the experiment's sampler (its t_s when distill.jump_times is empty)
   DistillSettings distill;
   c10::Device device{c10::kCPU};
   std::uint64_t seed = 0;
@@ -47,12 +49,23 @@ struct DistillResult {
   std::int64_t start_step = 0;       ///< 0, or the step resumed from
   std::int64_t steps = 0;            ///< optimizer steps done at the end
   double last_loss = 0.0;            ///< mean total loss of the last logged interval
+  std::vector<std::int64_t> jump_times;      ///< the window centres trained for (t_sampling: windows)
   std::vector<std::int64_t> val_times;       ///< grid indices of the validation
-  std::vector<double> initial_val_x0_mse;    ///< one-jump x0 MSE per val time before training (fresh runs)
-  std::vector<double> final_val_x0_mse;      ///< the same after the last step
+  /// Per val time: MSE of the clipped one-jump output against the clipped endpoint of the
+  /// teacher's DDIM ODE from the same x_t over every grid step (the teacher's own answer).
+  std::vector<double> initial_val_ode_mse;   ///< before training (fresh runs)
+  std::vector<double> final_val_ode_mse;     ///< after the last step
+  std::vector<double> denoiser_ode_mse;      ///< the teacher's x0_hat (Tweedie) against the same endpoint: the floor
   std::filesystem::path checkpoint;  ///< the final checkpoint (also published as student.ckpt)
 };
 
 DistillResult distill_student(const DistillInputs& inputs);
+
+/// The window centres of a distillation: distill.jump_times, or else the sampler's switch_timestep
+/// (ConfigError when that sampler has none and t_sampling is windows); empty for t_sampling: uniform
+/// with no jump_times.
+std::vector<std::int64_t> resolved_jump_times(const DistillSettings& distill,
+                                              const policy::SamplerSettings& sampler,
+                                              const diffusion::NoiseScheduleSettings& schedule);
 
 }  // namespace hcp::train

@@ -4,13 +4,11 @@
 #include <torch/torch.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <limits>
 
 #include "hcp/core/error.h"
 #include "hcp/core/metrics_writer.h"
-#include "hcp/core/progress.h"
 #include "hcp/core/seeding.h"
 #include "hcp/data/dataset_file.h"
 #include "hcp/data/normalizer.h"
@@ -22,6 +20,7 @@
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/train/checkpoint.h"
 #include "hcp/train/training_data.h"
+#include "hcp/train/training_loop.h"
 
 namespace fs = std::filesystem;
 
@@ -143,62 +142,31 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
   TrainResult result;
   result.start_step = start;
   result.last_val_loss = std::numeric_limits<double>::quiet_NaN();
-  fs::path last_good = start > 0 ? in.resume_from : fs::path();
   model->train();
-  ProgressReporter progress("train", ts.steps - start);
-  double interval_loss = 0.0;
-  std::int64_t interval_steps = 0;
-  const auto interval_start = std::chrono::steady_clock::now();
-  auto last_row_time = interval_start;
-  for (std::int64_t step = start; step < ts.steps; ++step) {
-    const double lr = ts.lr * lr_factor(ts, step);
-    for (auto& group : optimizer.param_groups()) {
-      static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
-    }
-    at::Generator g = step_generator(in.seed, "train.step", step);
+  TrainingLoopHooks hooks;
+  hooks.loss = [&](std::int64_t, at::Generator& g) {
     const auto batch = draw_batch(train_windows, ts.batch_size, g);
-    torch::Tensor loss = policy::diffusion_loss(
-        model, scheduler, normalizer, policy::to_policy_obs(batch.obs, shape), batch.action, g,
-        in.device);
-    const double loss_value = loss.item<double>();
-    if (!std::isfinite(loss_value)) {
-      progress.finish();
-      throw_diverged("training", step + 1, loss_value, "train.lr", last_good);
-    }
-    optimizer_update(optimizer, loss, model->parameters(), ts.grad_clip);
+    return StepLoss{policy::diffusion_loss(model, scheduler, normalizer,
+                                           policy::to_policy_obs(batch.obs, shape), batch.action, g,
+                                           in.device),
+                    {}};
+  };
+  hooks.after_update = [&](std::int64_t step) {
     if (ts.use_ema) models::ema_update(*ema, *model, models::ema_decay(ts.ema, step));
-
-    interval_loss += loss_value;
-    ++interval_steps;
-    const std::int64_t done = step + 1;
-    const bool last = done == ts.steps;
-    std::vector<Metric> row;
-    if (done % ts.log_every == 0 || last) {
-      const auto now = std::chrono::steady_clock::now();
-      const double seconds = std::chrono::duration<double>(now - last_row_time).count();
-      last_row_time = now;
-      result.last_loss = interval_loss / static_cast<double>(interval_steps);
-      row = {{"step", static_cast<double>(done)},
-             {"loss", result.last_loss},
-             {"lr", lr},
-             {"steps_per_s", seconds > 0 ? static_cast<double>(interval_steps) / seconds : 0.0}};
-      interval_loss = 0.0;
-      interval_steps = 0;
-    }
-    if (val_windows && (done % ts.val_every == 0 || last)) {
+  };
+  if (val_windows) {
+    hooks.validate = [&](std::int64_t done) {
       result.last_val_loss = validate();
-      if (row.empty()) row = {{"step", static_cast<double>(done)}};
-      row.push_back({"val_loss", result.last_val_loss});
       spdlog::info("step {}: validation loss {:.5f}", done, result.last_val_loss);
-    }
-    if (!row.empty()) metrics.append(row);
-    progress.update(done - start, {{"loss", loss_value}, {"lr", lr}});
-    if (done % ts.checkpoint_every == 0 || last) {
-      last_good = save(done);
-      result.checkpoint = last_good;
-    }
+      return std::vector<Metric>{{"val_loss", result.last_val_loss}};
+    };
   }
-  progress.finish();
+  hooks.save = save;
+  const TrainingLoopResult loop = run_training_loop(
+      ts, {"train", "training", "train.lr", in.seed, start, start > 0 ? in.resume_from : fs::path()},
+      optimizer, model->parameters(), metrics, hooks);
+  result.last_loss = loop.last_loss;
+  result.checkpoint = loop.checkpoint;
   result.steps = std::max(start, ts.steps);
   if (!result.checkpoint.empty()) {
     publish_checkpoint(result.checkpoint, run.path / "teacher.ckpt");  // the final one, stably named

@@ -30,7 +30,7 @@ struct Toy {
     test_dataset();
     yaml = dir.write("toy.yaml", hcp::test::tiny_teacher_yaml(dir.path() / "toy.h5") +
                                      "run: {root: '" + (dir.path() / "runs").string() + "'}\n"
-                                     "distill: {steps: 4, batch_size: 16, log_every: 2, val_every: 2, val_batches: 1}\n");
+                                     "distill: {steps: 4, batch_size: 16, log_every: 2, val_every: 2, val_batches: 1, jump_times: [14, 19]}\n");
     const hcp::Experiment e = hcp::load_experiment(yaml.string(), {"train.steps=5"});
     hcp::apply_runtime(e.settings.runtime);
     teacher = hcp::test::train_toy_teacher(e, dir.path() / "teacher");
@@ -52,7 +52,8 @@ TEST_CASE("hcp distill writes a student run and refuses bad input in one line", 
   CHECK(fs::exists(run / "student.ckpt"));
   CHECK(fs::exists(run / "config.yaml"));
   CHECK_THAT(read_text(run / "config.yaml"), Catch::Contains("teacher: " + toy.teacher.string()));
-  CHECK_THAT(read_text(run / "metrics.csv"), Catch::Contains("val_x0_mse_t19"));
+  CHECK_THAT(read_text(run / "metrics.csv"),
+             Catch::Contains("val_ode_mse_t19") && Catch::Contains("denoiser_ode_mse_t14"));
 
   // Resume from the run folder with the stored config, extending the run.
   const auto resumed = run_hcp("distill --resume '" + run.string() + "' distill.steps=6", kRepo);
@@ -64,6 +65,9 @@ TEST_CASE("hcp distill writes a student run and refuses bad input in one line", 
   const auto typo = run_hcp("distill " + yaml + " --teacher " + teacher + " distill.alhpa=2", kRepo);
   CHECK(typo.exit_code == 2);
   check_one_line_error(typo, "distill.alhpa");
+  // No jump times and a sampler without a jump (the toy's ddpm): nothing to train the windows on.
+  check_one_line_error(run_hcp("distill " + yaml + " --teacher " + teacher + " distill.jump_times=[]", kRepo),
+                       "distill.jump_times: empty, and the sampler (type 'ddpm') has no jump time");
   const auto wrong = run_hcp("distill " + yaml + " --teacher '" + (run / "student.ckpt").string() + "'", kRepo);
   CHECK(wrong.exit_code == 1);
   check_one_line_error(wrong, "not a teacher");

@@ -1,6 +1,7 @@
-// CTM + DSM distillation end to end on the two-mode toy task: the one-jump x0 error falls, the
-// hybrid sampler from the middle of the chain keeps both modes, exact resume, NaN handling and
-// bad input (mismatched teacher, wrong kind of checkpoint, wrong key).
+// Consistency distillation end to end on the two-mode toy task: one jump from 0.7 K lands on both
+// modes (between the teacher's ODE ceiling and its denoiser floor), the jump approaches the
+// teacher's ODE endpoint, exact resume, NaN handling and bad input (mismatched teacher, wrong
+// kind of checkpoint, wrong key, no jump time).
 #include <catch2/catch.hpp>
 
 #include <torch/torch.h>
@@ -99,53 +100,86 @@ const ToyTeacher& toy_teacher() {
   return teacher;
 }
 
+
+// Share of samples [N] (per-sample mean action) within 0.15 of a toy mode, and in the +0.5 one.
+struct ModeShare {
+  double at_mode = 0, upper = 0, lower = 0;
+};
+ModeShare mode_share(const torch::Tensor& action_pred) {
+  const torch::Tensor m = action_pred.mean({1, 2});  // per sample; the modes are -0.5, +0.5
+  const auto share = [&](const torch::Tensor& mask) { return mask.sum().item<double>() / static_cast<double>(m.numel()); };
+  ModeShare out;
+  out.upper = share((m - 0.5).abs() < 0.15);
+  out.lower = share((m + 0.5).abs() < 0.15);
+  out.at_mode = out.upper + out.lower;
+  return out;
+}
+
+// Distils the toy teacher for a jump from t = 0.7 K (K = 20: t = 14, the hcp sampler after 5 of
+// 20 steps) with `overrides`, and samples 512 actions through that jump and through the teacher's
+// own bounds at the same t_s and seeds.
+struct ToyDistillation {
+  Experiment e;
+  train::DistillResult result;
+  ModeShare student, ode, denoiser;
+};
+ToyDistillation distill_toy(const ToyTeacher& toy, const fs::path& run, const std::vector<std::string>& overrides) {
+  std::vector<std::string> all = {"distill.steps=200", "distill.val_every=100", "distill.checkpoint_every=200",
+                                  "distill.log_every=50", "sampler.type=hcp", "sampler.prefix_steps=5"};
+  all.insert(all.end(), overrides.begin(), overrides.end());
+  ToyDistillation out{load_experiment_text(toy_yaml(toy.dataset), "toy.yaml", all), {}, {}, {}, {}};
+  out.result = train::distill_student(distill_inputs(out.e, toy.teacher, run));
+  const auto sample = [&](const std::string& type) {
+    policy::SamplerSettings s = out.e.settings.sampler;
+    s.type = type;
+    const auto policy = train::load_policy({"", run / "student.ckpt"}, s, torch::kCPU);
+    at::Generator g = policy::make_generator(123);
+    return mode_share(policy->predict_action({{"state", torch::zeros({512, 2, 1})}}, g).action_pred);
+  };
+  out.student = sample("hcp");
+  out.ode = sample("hcp_ode");
+  out.denoiser = sample("hcp_denoise");
+  return out;
+}
+
 }  // namespace
 
-// Slow (~30 s here, like the teacher's two-mode test): a teacher good enough to show both modes
-// takes 1000 steps on this CPU.
-TEST_CASE("distillation on the two-mode toy task", "[train][distill][slow]") {
+// Slow (~40 s here): a teacher good enough to show both modes takes 1000 steps on this CPU.
+TEST_CASE("distillation on the two-mode toy task: one jump from 0.7 K lands on both modes",
+          "[train][distill][slow]") {
   const ToyTeacher& toy = toy_teacher();
-  const Experiment e = load_experiment_text(
-      toy_yaml(toy.dataset), "toy.yaml",
-      {"distill.steps=200", "distill.val_every=200", "distill.checkpoint_every=200", "distill.log_every=50",
-       "distill.val_times=[5, 10, 15]", "sampler.type=hcp", "sampler.prefix_steps=12"});
   static const fs::path run = toy.dir.path() / "student";
-  static train::DistillResult result;
-  if (!fs::exists(run / "student.ckpt")) result = train::distill_student(distill_inputs(e, toy.teacher, run));
+  static const ToyDistillation d = distill_toy(toy, run, {});
   REQUIRE(fs::exists(run / "student.ckpt"));
 
-  SECTION("the one-jump x0 error against the ground truth falls where the hybrid sampler jumps") {
-    // t = 5 and 10 bracket t_s (7 here). Higher up, L_CTM pulls the jump towards one mode and
-    // away from the posterior mean that minimises this error, so it need not fall there
-    // (docs/method.md, Validation); it is reported, not checked.
-    REQUIRE(result.initial_val_x0_mse.size() == 3);
-    REQUIRE(result.final_val_x0_mse.size() == 3);
-    for (size_t j = 0; j < 3; ++j) {
-      INFO("t = " << result.val_times[j] << ": " << result.initial_val_x0_mse[j] << " -> "
-                  << result.final_val_x0_mse[j]);
-      if (result.val_times[j] <= 10) CHECK(result.final_val_x0_mse[j] < result.initial_val_x0_mse[j]);
-    }
+  SECTION("one jump from t = 14 puts >= 90% of samples within 0.15 of a mode, >= 30% in each") {
+    INFO("student: " << d.student.at_mode << " at a mode (" << d.student.upper << " / " << d.student.lower
+                     << "); teacher ODE (ceiling) " << d.ode.at_mode << "; denoiser (floor) " << d.denoiser.at_mode);
+    CHECK(d.result.jump_times == std::vector<std::int64_t>{14});
+    CHECK(d.student.at_mode >= 0.9);
+    CHECK(d.student.upper >= 0.3);
+    CHECK(d.student.lower >= 0.3);
+    // The bounds bracket it: the teacher's own ODE from the same x_14 lands on the modes, its
+    // one-step denoiser (the posterior mean) averages them.
+    CHECK(d.ode.at_mode >= 0.9);
+    CHECK(d.denoiser.at_mode < d.student.at_mode);
+  }
+  SECTION("the jump moves from the denoiser to the teacher's ODE endpoint") {
+    REQUIRE(d.result.val_times == std::vector<std::int64_t>{14});
+    REQUIRE(d.result.initial_val_ode_mse.size() == 1);
+    REQUIRE(d.result.final_val_ode_mse.size() == 1);
+    INFO("MSE to the ODE endpoint at t = 14: " << d.result.initial_val_ode_mse[0] << " -> "
+                                               << d.result.final_val_ode_mse[0] << ", denoiser "
+                                               << d.result.denoiser_ode_mse[0]);
+    CHECK(d.result.final_val_ode_mse[0] < 0.5 * d.result.initial_val_ode_mse[0]);
+    CHECK(d.result.final_val_ode_mse[0] < 0.5 * d.result.denoiser_ode_mse[0]);
     const auto lines = metric_lines(run);
-    CHECK_THAT(lines.front(), Catch::Contains("val_x0_mse_t5") && Catch::Contains("teacher_x0_mse_t15"));
+    CHECK_THAT(lines.front(), Catch::Contains("val_ode_mse_t14") && Catch::Contains("denoiser_ode_mse_t14") &&
+                                  Catch::Contains("val_x0_mse_t14"));
     CHECK_THAT(lines.front(), Catch::Contains("loss_ctm") && Catch::Contains("loss_dsm"));
   }
-  SECTION("the hybrid sampler from the middle of the chain still produces both modes") {
-    const auto policy = train::load_policy({"", run / "student.ckpt"}, e.settings.sampler, torch::kCPU);
-    CHECK(policy->nfe().teacher == 12);
-    CHECK(policy->nfe().student == 1);
-    at::Generator g = policy::make_generator(123);
-    const auto out = policy->predict_action({{"state", torch::zeros({512, 2, 1})}}, g);
-    CHECK(out.nfe == 13);
-    const torch::Tensor m = out.action_pred.mean({1, 2});  // per sample; the modes are -0.5, +0.5
-    const double share_up = (m > 0).sum().item<double>() / static_cast<double>(m.numel());
-    const double at_mode = ((m - 0.5).abs() < 0.15).logical_or((m + 0.5).abs() < 0.15).sum().item<double>() /
-                           static_cast<double>(m.numel());
-    INFO("share in the +0.5 mode " << share_up << ", within 0.15 of a mode " << at_mode);
-    CHECK(share_up >= 0.25);
-    CHECK(share_up <= 0.75);
-    CHECK(at_mode >= 0.8);
-  }
   SECTION("a student checkpoint pairs only with its own teacher") {
+    const Experiment& e = d.e;
     CHECK_NOTHROW(train::load_models({toy.teacher, run / "student.ckpt"}, torch::kCPU));
     const fs::path other = test::train_toy_teacher(
         load_experiment_text(toy_yaml(toy.dataset), "toy.yaml", {"train.steps=2", "runtime.seed=5"}),
@@ -159,11 +193,30 @@ TEST_CASE("distillation on the two-mode toy task", "[train][distill][slow]") {
   }
 }
 
+// The distillation defaults before the consistency rework (configs/distill/ctm_dsm_old.yaml), on
+// the same toy and budget: hidden (not run by ctest), kept to show that the mode test above fails
+// on them: `build/test/hcp_tests "[.old_defaults]"` (docs/method.md has the figures).
+TEST_CASE("the old distillation defaults fail the toy's mode test", "[.old_defaults]") {
+  const ToyTeacher& toy = toy_teacher();
+  const ToyDistillation d =
+      distill_toy(toy, toy.dir.path() / "student_old",
+                  {"distill.beta=1", "distill.dsm_below=1", "distill.ctm_gradient=less_noisy", "distill.ode_steps=1",
+                   "distill.to_zero_share=0", "distill.max_gap=1", "distill.t_sampling=uniform",
+                   "distill.weighting=cout"});
+  INFO("student: " << d.student.at_mode << " at a mode (" << d.student.upper << " / " << d.student.lower
+                   << "); ceiling " << d.ode.at_mode << ", floor " << d.denoiser.at_mode);
+  CHECK(d.student.at_mode >= 0.9);
+  CHECK(d.student.upper >= 0.3);
+  CHECK(d.student.lower >= 0.3);
+}
+
 TEST_CASE("distillation resumes exactly and refuses bad input", "[train][distill]") {
   test::TempDir dir;
   test::write_two_mode_dataset(dir.path() / "toy.h5");
   const Experiment e = load_experiment_text(toy_yaml(dir.path() / "toy.h5"), "toy.yaml",
-                                            {"train.steps=5", "distill.target_decay=0.9", "distill.solver=heun"});
+                                            {"train.steps=5", "distill.target_decay=0.9", "distill.solver=heun",
+                                             "distill.to_zero_share=0.5", "distill.jump_times=[14, 19]",
+                                             "distill.metric=pseudo_huber"});
   apply_runtime(e.settings.runtime);
   const fs::path teacher = test::train_toy_teacher(e, dir.path() / "teacher");
 
@@ -186,14 +239,15 @@ TEST_CASE("distillation resumes exactly and refuses bad input", "[train][distill
   SECTION("a diverging loss stops with the last good checkpoint") {
     const Experiment bad = load_experiment_text(
         toy_yaml(dir.path() / "toy.h5"), "toy.yaml",
-        {"distill.lr=1e30", "distill.lr_schedule=constant", "distill.checkpoint_every=1"});
+        {"distill.lr=1e30", "distill.lr_schedule=constant", "distill.checkpoint_every=1",
+         "distill.jump_times=[14]"});
     CHECK_THROWS_WITH(train::distill_student(distill_inputs(bad, teacher, dir.path() / "nan")),
                       Catch::Contains("distillation stopped at step") &&
                           Catch::Contains("last good checkpoint is"));
   }
   SECTION("a teacher of another architecture is refused before anything is written") {
     const Experiment other = load_experiment_text(toy_yaml(dir.path() / "toy.h5"), "toy.yaml",
-                                                  {"policy.unet.down_dims=[8, 16]"});
+                                                  {"policy.unet.down_dims=[8, 16]", "distill.jump_times=[14]"});
     auto in = distill_inputs(other, teacher, dir.path() / "other");
     bool opened = false;
     in.open_run = [&] { opened = true; return RunDir{dir.path() / "other"}; };
@@ -214,9 +268,8 @@ TEST_CASE("distillation resumes exactly and refuses bad input", "[train][distill
                       Catch::Contains("distill.alhpa") && Catch::Contains("alpha"));
     CHECK_THROWS_WITH(load_experiment_text(toy_yaml(dir.path() / "toy.h5"), "toy.yaml", {"distill.solver=euler"}),
                       Catch::Contains("distill.solver"));
-    const Experiment window = load_experiment_text(toy_yaml(dir.path() / "toy.h5"), "toy.yaml",
-                                                   {"distill.t_sampling=window"});
-    CHECK_THROWS_WITH(train::distill_student(distill_inputs(window, teacher, dir.path() / "w")),
-                      Catch::Contains("distill.switch_t"));
+    const Experiment no_jump = load_experiment_text(toy_yaml(dir.path() / "toy.h5"), "toy.yaml", {});
+    CHECK_THROWS_WITH(train::distill_student(distill_inputs(no_jump, teacher, dir.path() / "w")),
+                      Catch::Contains("distill.jump_times: empty"));
   }
 }
