@@ -1,7 +1,9 @@
 # The switch-time ablation (the paper's Sec. IV-C): HCP with prefixes of 0..40 ancestral teacher
 # steps before the jump, as a sweep; success and entropy against NFE in figures/sweep_*.png.
-# It composes the quickstart and reuses the quickstart's stages (run.stages_of), so after
-# `scripts/run.sh` only the evaluations run on Avoiding-Sim. Push-T-Sim is not in the
+# It composes the quickstart and reuses the quickstart's stages (run.stages_of): after
+# `scripts/run.sh` the dataset, teacher and switch time are reused on Avoiding-Sim. The student is
+# its own: with distill.t_sampling: windows it is trained around the jump time of every sweep
+# point (docs/method.md), which the quickstart's student is not. Push-T-Sim is not in the
 # quickstart: its dataset, teacher and student (quickstart-sized) are made here. For the paper's settings compose table1_sim.yaml and
 # set run.stages_of: table1_sim.
 #   build/hcp run experiments/ablation_prefix.yaml

@@ -1,7 +1,8 @@
 # Quickstart (`scripts/run.sh`, or `build/hcp run`): HCP on Avoiding-Sim end to end on a CPU.
 #   dataset   96 scripted expert demonstrations, 4 per mode (collected in about a second)
 #   teacher   DDPM, K = 80, a small 1-D UNet, short training
-#   student   CTM + DSM distillation from the teacher
+#   student   consistency distillation from the teacher (docs/method.md): one student for every
+#             jump time of the methods below (t_s = 79, 74, 54 and the switch-time rule's)
 #   eval      100 episodes (fixed seeds) per method; the table is printed at the end
 # Budget: at most 15 minutes after the build on a 2-core CPU (docs/experiments.md has the
 # measured times). The teacher is far shorter than the paper's: read the numbers as what this
@@ -47,3 +48,10 @@ methods:
   - {name: HCP, set: {sampler: {type: hcp, num_inference_steps: 0, prefix_steps: 25}}}
   - {name: HCP t_s* auto, set: {sampler: {type: hcp, num_inference_steps: 0, prefix_steps: auto}}}  # N_s selected by the switch-time rule (docs/switch_time.md)
   - {name: Consistency, set: {sampler: {type: consistency}}}                        # NFE 1
+  # The bounds of HCP at the same t_s and seeds (docs/method.md): the teacher's own deterministic
+  # ODE from x_{t_s} (what a perfect student returns) and its one-step denoiser (what a
+  # mode-averaging student returns).
+  - {name: HCP ODE ceiling, set: {sampler: {type: hcp_ode, num_inference_steps: 0, prefix_steps: 25}}}    # NFE 80
+  - {name: HCP denoiser floor, set: {sampler: {type: hcp_denoise, num_inference_steps: 0, prefix_steps: 25}}}  # NFE 26
+  - {name: HCP w/o t_s* ODE ceiling, set: {sampler: {type: hcp_ode, num_inference_steps: 0, prefix_steps: 5}}}
+  - {name: HCP w/o t_s* denoiser floor, set: {sampler: {type: hcp_denoise, num_inference_steps: 0, prefix_steps: 5}}}

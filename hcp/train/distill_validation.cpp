@@ -2,6 +2,7 @@
 
 #include "hcp/diffusion/ddpm_scheduler.h"
 #include "hcp/policy/diffusion_policy.h"
+#include "hcp/policy/obs_preprocess.h"
 #include "hcp/policy/sampler.h"
 #include "hcp/train/consistency_loss.h"
 #include "hcp/train/training_data.h"

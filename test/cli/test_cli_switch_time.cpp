@@ -115,11 +115,13 @@ TEST_CASE("hcp run: prefix_steps auto selects t_s* in a cached stage and evaluat
   REQUIRE(second.exit_code == 0);
   CHECK_THAT(second.out, Catch::Contains("0 stage(s) ran, 5 cached"));
 
-  SECTION("a changed switch section reruns the selection and the evaluation only") {
+  SECTION("a changed switch section reruns the selection, the student and the evaluation only") {
+    // The student is trained around the method's jump time t_s* (distill.t_sampling: windows),
+    // so it follows the selection; the dataset and the teacher are reused.
     const auto r = run_hcp("run e.yaml switch.gamma=0.8", dir.path());
     INFO(r.err);
     REQUIRE(r.exit_code == 0);
-    CHECK_THAT(r.out, Catch::Contains("2 stage(s) ran, 3 cached"));
+    CHECK_THAT(r.out, Catch::Contains("3 stage(s) ran, 2 cached"));
   }
   SECTION("hcp switch-time on the teacher gives the same t_s* (fixed seed)") {
     const fs::path teacher = only_folder(task, "teacher-") / "teacher.ckpt";

@@ -43,13 +43,14 @@ TEST_CASE("trailing inference timesteps start at K - 1 (diffusers' trailing)", "
   REQUIRE(fifty.size() == 50);
   CHECK(std::vector<int64_t>(fifty.begin(), fifty.begin() + 6) ==
         std::vector<int64_t>{79, 77, 76, 74, 73, 71});
-  CHECK(fifty.back() == 0);  // round(1.6) - 1
+  CHECK(fifty.back() == 1);  // round(1.6) - 1
   for (size_t i = 1; i < fifty.size(); ++i) CHECK(fifty[i] < fifty[i - 1]);
   // prev is the next timestep of the list (K / N is not an integer), -1 after the last.
   CHECK(k80.prev_timestep(79, 50) == 77);
   CHECK(k80.prev_timestep(77, 50) == 76);
-  CHECK(k80.prev_timestep(0, 50) == -1);
+  CHECK(k80.prev_timestep(1, 50) == -1);
   CHECK_THROWS_AS(k80.prev_timestep(78, 50), hcp::Error);
+  CHECK_THROWS_AS(k80.prev_timestep(0, 50), hcp::Error);
   // N = K: the same as leading.
   CHECK(k80.inference_timesteps(80) == DdpmScheduler(cosine(80)).inference_timesteps(80));
   // The last step of a trailing chain ending at t > 0 adds no noise (prev = -1, ac_prev = 1).

@@ -58,8 +58,9 @@ TEST_CASE("ode_schedule spreads at most M steps evenly over each segment", "[tra
   REQUIRE(g.sizes() == torch::IntArrayRef({5, 4}));
   CHECK(torch::equal(g[0], t));
   CHECK(torch::equal(g[4], u));
-  CHECK(torch::equal(g.select(1, 0), torch::tensor({19, 14, 10, 5, 0}, kLong)));  // 19 - round(19 i / 4)
-  CHECK(torch::equal(g.select(1, 3), torch::tensor({3, 3, 2, 2, 2}, kLong)));     // a 1-step segment
+  // 19 - round(19 i / 4), rounding half to even: 4.75 -> 5, 9.5 -> 10, 14.25 -> 14.
+  CHECK(torch::equal(g.select(1, 0), torch::tensor({19, 14, 9, 5, 0}, kLong)));
+  CHECK(torch::equal(g.select(1, 3), torch::tensor({3, 3, 3, 2, 2}, kLong)));  // a 1-step segment
   CHECK((g.slice(0, 1) <= g.slice(0, 0, 4)).all().item<bool>());
   // Segments shorter than M: one step per grid point (M shrinks to the longest segment).
   const torch::Tensor fine = train::ode_schedule(torch::tensor({3, 2}, kLong), torch::tensor({0, 1}, kLong), 8);
@@ -87,7 +88,9 @@ TEST_CASE("the n-step teacher ODE equals chained single DDIM steps", "[train][di
         const torch::Tensor eps = n.teacher->predict_eps(y, torch::full({1}, from, kLong), n.cond.slice(0, b, b + 1));
         y = n.ddim.ddim_step_between(eps, from, to, y);
       }
-      CHECK(test::max_abs_diff(got[b], y[0]) < 1e-5);
+      // float32 rounding of the per-sample against the scalar coefficients, amplified by
+      // 1 / sqrt(ac) near t = K - 1; a wrong grid point would differ by O(1).
+      CHECK(test::max_abs_diff(got[b], y[0]) < 1e-3 * (1 + y.abs().max().item<double>()));
     }
   }
   // With one step per grid point the whole solve from 19 is the 20-step DDIM sampler's chain
@@ -99,7 +102,7 @@ TEST_CASE("the n-step teacher ODE equals chained single DDIM steps", "[train][di
   }
   const torch::Tensor full =
       train::solve_teacher_ode(n.teacher, n.ddim, n.sigmas, train::OdeSolver::ddim, x, t, u, 19, n.cond);
-  CHECK(test::max_abs_diff(full[0], y[0]) < 1e-5);
+  CHECK(test::max_abs_diff(full[0], y[0]) < 1e-3 * (1 + y.abs().max().item<double>()));
   // Heun is a different (second-order) solver: close to DDIM on a short segment, not equal.
   const torch::Tensor heun =
       train::solve_teacher_ode(n.teacher, n.ddim, n.sigmas, train::OdeSolver::heun, x, t, u, 19, n.cond);
@@ -175,7 +178,7 @@ TEST_CASE("no gradient reaches the target branch", "[train][distill][loss]") {
         target = n.student->forward(n.sigmas.to_ve(x_u, b.times.u), b.times.u, b.student_cond);
       }
       const torch::Tensor online = n.student->forward(n.sigmas.to_ve(x_t, b.times.t), b.times.t, b.student_cond);
-      loss = train::sample_distance(d, online, target).mean();
+      loss = (train::loss_weight(d, n.sigmas, b.times.t, b.x0) * train::sample_distance(d, online, target)).mean();
     } else {
       loss = train::ConsistencyLoss(d, n.teacher, n.ddim, n.sigmas)(n.student, nullptr, b).total;
     }
@@ -207,8 +210,9 @@ TEST_CASE("no gradient reaches the target branch", "[train][distill][loss]") {
     const torch::Tensor end = train::solve_teacher_ode(n.teacher, n.ddim, n.sigmas, d.solver, x_t, b.times.t,
                                                        b.times.u, d.ode_steps, n.cond);
     const torch::Tensor jump = n.student->forward(n.sigmas.to_ve(x_t, b.times.t), b.times.t, b.student_cond);
-    CHECK(loss.item<double>() ==
-          Approx(((jump - n.sigmas.to_ve(end, b.times.u)).pow(2).mean()).item<double>()).epsilon(1e-5));
+    const torch::Tensor w = train::loss_weight(d, n.sigmas, b.times.t, b.x0);
+    const torch::Tensor per_sample = (jump - n.sigmas.to_ve(end, b.times.u)).pow(2).flatten(1).mean(1);
+    CHECK(loss.item<double>() == Approx((w * per_sample).mean().item<double>()).epsilon(1e-5));
   }
 }
 

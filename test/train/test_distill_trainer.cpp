@@ -79,8 +79,9 @@ std::map<std::string, std::string> cells(const std::string& header, const std::s
   return out;
 }
 
-// The teacher of test_teacher_trainer.cpp's two-mode test (1000 steps, batch 64: both modes,
-// ~96 % of DDPM samples within 0.15 of one), trained once per process: the sections share it.
+// A teacher of the two-mode toy task (2000 steps, batch 64: its own ODE from t = 14 puts 98% of
+// samples within 0.15 of a mode, 89% after 1000 steps), trained once per process: the test cases
+// share it.
 struct ToyTeacher {
   test::TempDir dir;
   fs::path dataset, teacher;
@@ -89,7 +90,7 @@ struct ToyTeacher {
     test::write_two_mode_dataset(dataset);
     const Experiment e = load_experiment_text(
         toy_yaml(dataset), "toy.yaml",
-        {"train.steps=1000", "train.checkpoint_every=1000", "train.log_every=100", "train.batch_size=64"});
+        {"train.steps=2000", "train.checkpoint_every=2000", "train.log_every=100", "train.batch_size=64"});
     apply_runtime(e.settings.runtime);
     teacher = test::train_toy_teacher(e, dir.path() / "teacher");
   }
@@ -124,7 +125,7 @@ struct ToyDistillation {
   ModeShare student, ode, denoiser;
 };
 ToyDistillation distill_toy(const ToyTeacher& toy, const fs::path& run, const std::vector<std::string>& overrides) {
-  std::vector<std::string> all = {"distill.steps=200", "distill.val_every=100", "distill.checkpoint_every=200",
+  std::vector<std::string> all = {"distill.steps=400", "distill.val_every=200", "distill.checkpoint_every=400",
                                   "distill.log_every=50", "sampler.type=hcp", "sampler.prefix_steps=5"};
   all.insert(all.end(), overrides.begin(), overrides.end());
   ToyDistillation out{load_experiment_text(toy_yaml(toy.dataset), "toy.yaml", all), {}, {}, {}, {}};
@@ -144,7 +145,7 @@ ToyDistillation distill_toy(const ToyTeacher& toy, const fs::path& run, const st
 
 }  // namespace
 
-// Slow (~40 s here): a teacher good enough to show both modes takes 1000 steps on this CPU.
+// Slow (~40 s here): a teacher whose own ODE lands on the modes takes 2000 steps on this CPU.
 TEST_CASE("distillation on the two-mode toy task: one jump from 0.7 K lands on both modes",
           "[train][distill][slow]") {
   const ToyTeacher& toy = toy_teacher();
