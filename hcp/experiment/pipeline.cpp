@@ -115,6 +115,10 @@ class Pipeline {
   int add(Node node);
   int plan_method(const std::string& task, const fs::path& task_folder, const Experiment& e,
                   const std::string& method);
+  /// The part of a stage key that every trained stage shares: the seed and the device.
+  std::string seed_device_text(const ExperimentSettings& s) const {
+    return "seed: " + std::to_string(s.runtime.seed) + "\ndevice: " + runtime_.device.str() + "\n";
+  }
   /// The switch_time stage of e's sampler (prefix_steps: auto) on teacher node t.
   int plan_switch(const std::string& task, const fs::path& task_folder, const Experiment& e, int t);
   void run_node(Node& node, int index, int total);
@@ -167,8 +171,7 @@ int Pipeline::add(Node node) {
 int Pipeline::plan_switch(const std::string& task, const fs::path& task_folder, const Experiment& e,
                           int t) {
   const ExperimentSettings& s = e.settings;
-  const std::string seed_device =
-      "seed: " + std::to_string(s.runtime.seed) + "\ndevice: " + runtime_.device.str() + "\n";
+  const std::string seed_device = seed_device_text(s);
   Node sw;
   sw.kind = Kind::switch_time;
   sw.task = task;
@@ -189,8 +192,7 @@ int Pipeline::plan_switch(const std::string& task, const fs::path& task_folder, 
 int Pipeline::plan_method(const std::string& task, const fs::path& task_folder,
                           const Experiment& e, const std::string& method) {
   const ExperimentSettings& s = e.settings;
-  const std::string seed_device =
-      "seed: " + std::to_string(s.runtime.seed) + "\ndevice: " + runtime_.device.str() + "\n";
+  const std::string seed_device = seed_device_text(s);
 
   Node dataset;
   dataset.kind = Kind::dataset;

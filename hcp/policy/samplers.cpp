@@ -115,6 +115,12 @@ class SamplerBase : public Sampler {
     return cpu_randn({batch, models_.policy.horizon, models_.teacher->shape().action_dim}, g,
                      models_.device);
   }
+  /// x_T, then the first `steps` steps of `chain`: x at t_s (Eq. 1's prefix).
+  torch::Tensor run_prefix(TeacherChain& chain, std::int64_t steps, const SamplerConditioning& cond,
+                           std::int64_t batch, at::Generator& g) const {
+    const torch::Tensor x = initial_noise(batch, g);
+    return steps > 0 ? chain.run(x, cond.teacher, 0, steps, g) : x;
+  }
   void require_student(const std::string& type) const {
     if (!models_.student) {
       throw ConfigError("sampler.type: '" + type +
@@ -203,8 +209,7 @@ class JumpSampler final : public SamplerBase {
   torch::Tensor sample(const SamplerConditioning& cond, std::int64_t batch,
                        at::Generator& g) override {
     torch::NoGradGuard no_grad;
-    torch::Tensor x = initial_noise(batch, g);
-    if (prefix_ > 0) x = chain_.run(x, cond.teacher, 0, prefix_, g);
+    const torch::Tensor x = run_prefix(chain_, prefix_, cond, batch, g);
     if (t_s_ < 0) return x.clamp(-1.0, 1.0);
     ConsistencyModel& student = models_.student;
     const diffusion::SigmaSchedule& sigmas = student->sigmas();
@@ -272,8 +277,7 @@ class TeacherSwitchSampler final : public SamplerBase {
   torch::Tensor sample(const SamplerConditioning& cond, std::int64_t batch,
                        at::Generator& g) override {
     torch::NoGradGuard no_grad;
-    torch::Tensor x = initial_noise(batch, g);
-    if (prefix_ > 0) x = prefix_chain_.run(x, cond.teacher, 0, prefix_, g);
+    const torch::Tensor x = run_prefix(prefix_chain_, prefix_, cond, batch, g);
     if (t_s_ < 0) return x;
     if (ode_) return ode_chain_.run(x, cond.teacher, prefix_, ode_chain_.num_inference_steps - prefix_, g);
     const diffusion::StepCoefficients c = denoise_step();
