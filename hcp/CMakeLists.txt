@@ -60,11 +60,14 @@ hcp_add_module(models
     models/ema_settings.cpp
     models/obs_key_spec.cpp
     models/parameter_table.cpp
+    models/skinny_gemm.cpp
   TORCH_SOURCES
     models/conditional_unet1d.cpp
+    models/conv1d_gemm.cpp
     models/crop_randomizer.cpp
     models/ema.cpp
     models/obs_encoder.cpp
+    models/packed_linear.cpp
     models/parameter_count.cpp
     models/resnet18_gn.cpp
     models/spatial_softmax.cpp
@@ -90,6 +93,7 @@ if(HCP_WITH_HDF5)
       policy/diffusion_model.cpp
       policy/diffusion_policy.cpp
       policy/obs_preprocess.cpp
+      policy/network_bench.cpp
       policy/sampler_bench.cpp
       policy/samplers.cpp
     SOURCES

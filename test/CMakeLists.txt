@@ -27,6 +27,7 @@ add_executable(hcp_tests
   eval/test_rollout_metrics.cpp
   eval/test_rollout_runner.cpp
   models/test_conditional_unet1d.cpp
+  models/test_conv1d_gemm.cpp
   models/test_ema.cpp
   models/test_model_settings.cpp
   models/test_obs_encoder.cpp

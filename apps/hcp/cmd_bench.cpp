@@ -17,6 +17,8 @@
 #include "hcp/experiment/experiment_settings.h"
 #include "hcp/export/policy_export.h"
 #include "hcp/export/scripted_policy.h"
+#include "hcp/models/parameter_count.h"
+#include "hcp/policy/network_bench.h"
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/policy/sampler_bench.h"
 #include "hcp/train/policy_loader.h"
@@ -72,6 +74,11 @@ void add_bench_command(CLI::App& root, Commands& commands) {
     const ExperimentSettings& s = experiment.settings;
     const std::vector<policy::BenchEntry> entries =
         policy::resolve_bench_entries(s.bench, experiment.config.source());
+    const std::vector<policy::NetworkEntry> networks =
+        policy::resolve_network_entries(s.bench, experiment.config.source());
+    if (entries.empty() && networks.empty()) {
+      throw ConfigError("bench: nothing to time (bench.samplers and bench.networks are both empty)");
+    }
     const Runtime runtime = apply_runtime(s.runtime);
 
     train::LoadedModels loaded =
@@ -96,8 +103,23 @@ void add_bench_command(CLI::App& root, Commands& commands) {
       const exporting::ExportedPolicy e = exporting::export_policy(eager, {});
       return std::make_unique<exporting::ScriptedPolicy>(e.module, e.metadata_json, runtime.device);
     };
-    const auto rows = policy::run_bench(loaded.models, loaded.normalizer, entries, s.bench,
-                                        runtime.seed, exporter);
+    auto rows = policy::run_bench(loaded.models, loaded.normalizer, entries, s.bench, runtime.seed,
+                                  exporter);
+    // Floors and the network bench use this machine's rates, measured now.
+    const policy::MachineRates rates = policy::measure_machine_rates();
+    const models::ConditionalUnet1D& unet = loaded.models.teacher->unet;
+    const std::int64_t params = models::count_parameters(*unet);
+    for (auto& row : rows) {
+      row.floor_ms_per_nfe = policy::unet_floor_ms(unet->settings(), params, unet->input_dim(),
+                                                   unet->global_cond_dim(), s.policy.horizon,
+                                                   row.batch, rates);
+    }
+    std::vector<policy::NetworkRow> network_rows;
+    if (!networks.empty()) {
+      spdlog::info("bench: {} networks x {} conv_impls", networks.size(), s.bench.conv_impls.size());
+      network_rows = policy::run_network_bench(networks, s.bench, unet->input_dim(),
+                                               unet->global_cond_dim(), rates, runtime.seed);
+    }
 
     const RunDir run = create_run_dir(s.run, s.name);
     write_file_atomic(run.config(), experiment.resolved_yaml());
@@ -111,8 +133,13 @@ void add_bench_command(CLI::App& root, Commands& commands) {
                                                 {"torch", info.torch_version},
                                                 {"weights", weights},
                                                 {"calls", std::to_string(s.bench.calls)},
-                                                {"warmup", std::to_string(s.bench.warmup)}}));
-    std::cout << policy::bench_table(rows) << run.path.string() << "\n";
+                                                {"warmup", std::to_string(s.bench.warmup)},
+                                                {"read_gb_s", detail::format_double(rates.read_gb_s)},
+                                                {"sgemm_gflop_s", detail::format_double(rates.sgemm_gflop_s)}},
+                                        network_rows.empty() ? "" : policy::network_json_rows(network_rows)));
+    if (!rows.empty()) std::cout << policy::bench_table(rows);
+    if (!network_rows.empty()) std::cout << policy::network_table(network_rows, rates);
+    std::cout << run.path.string() << "\n";
     return 0;
   }});
 }

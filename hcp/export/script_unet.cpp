@@ -16,20 +16,37 @@ def forward(self, x: Tensor) -> Tensor:
     return torch.mish(x)
 )JIT";
 
-jit::Module conv1d_block(ScriptBuilder& b, TensorSource t, std::int64_t kernel, std::int64_t groups) {
-  jit::Module m = b.instance("Conv1dBlock");
+// The same with conv_impl: gemm (models/conv1d_gemm.h's BLAS path in aten ops: pad, unfold,
+// addmm), so that the archive runs the kernel the eager policy was configured with. The skinny
+// kernel of auto is not an aten op, so auto exports as aten.
+constexpr const char* kConv1dBlockGemm = R"JIT(
+def forward(self, x: Tensor) -> Tensor:
+    b = x.size(0)
+    t = x.size(2)
+    cols = torch.constant_pad_nd(x, [self.padding, self.padding]).unfold(2, self.kernel, 1)
+    cols = cols.permute(0, 2, 1, 3).reshape(b * t, -1)
+    w = self.conv_weight.reshape(self.conv_weight.size(0), -1)
+    x = torch.addmm(self.conv_bias, cols, w.t()).view(b, t, -1).permute(0, 2, 1)
+    x = torch.group_norm(x, self.groups, self.norm_weight, self.norm_bias, 1e-05, True)
+    return torch.mish(x)
+)JIT";
+
+jit::Module conv1d_block(ScriptBuilder& b, TensorSource t, std::int64_t kernel, std::int64_t groups,
+                         bool gemm) {
+  jit::Module m = b.instance(gemm ? "Conv1dBlockGemm" : "Conv1dBlock");
   add_parameter(m, "conv_weight", t.take("block.0.weight"));
   add_parameter(m, "conv_bias", t.take("block.0.bias"));
   add_parameter(m, "norm_weight", t.take("block.1.weight"));
   add_parameter(m, "norm_bias", t.take("block.1.bias"));
   add_int(m, "padding", kernel / 2);
   add_int(m, "groups", groups);
-  b.define_once(m, kConv1dBlock);
+  if (gemm) add_int(m, "kernel", kernel);
+  b.define_once(m, gemm ? kConv1dBlockGemm : kConv1dBlock);
   return m;
 }
 
 // FiLM residual block (models::ConditionalResidualBlock1D): scale * h + bias, or h + bias.
-std::string residual_block_source(bool projection) {
+std::string residual_block_source(bool projection, bool gemm) {
   std::string s = R"JIT(
 def forward(self, x: Tensor, cond: Tensor) -> Tensor:
     out = self.block0.forward(x)
@@ -42,17 +59,23 @@ def forward(self, x: Tensor, cond: Tensor) -> Tensor:
         out = out + embed
     out = self.block1.forward(out)
 )JIT";
-  s += projection ? "    return out + torch.conv1d(x, self.residual_weight, self.residual_bias)\n"
-                  : "    return out + x\n";
-  return s;
+  if (!projection) return s + "    return out + x\n";
+  if (!gemm) return s + "    return out + torch.conv1d(x, self.residual_weight, self.residual_bias)\n";
+  return s + R"JIT(    cols = x.transpose(1, 2).reshape(-1, x.size(1))
+    y = torch.addmm(self.residual_bias, cols, self.residual_weight.squeeze(2).t())
+    return out + y.view(x.size(0), x.size(2), -1).permute(0, 2, 1)
+)JIT";
 }
 
 jit::Module residual_block(ScriptBuilder& b, TensorSource t, std::int64_t in, std::int64_t out,
                            const models::UnetSettings& s) {
   const bool projection = in != out;
-  jit::Module m = b.instance(projection ? "ConditionalResidualBlock1DProj" : "ConditionalResidualBlock1D");
-  m.register_module("block0", conv1d_block(b, t.under("blocks.0."), s.kernel_size, s.n_groups));
-  m.register_module("block1", conv1d_block(b, t.under("blocks.1."), s.kernel_size, s.n_groups));
+  const bool gemm = s.conv_impl == models::ConvImpl::gemm;
+  const std::string type = std::string(projection ? "ConditionalResidualBlock1DProj" : "ConditionalResidualBlock1D") +
+                           (gemm ? "Gemm" : "");
+  jit::Module m = b.instance(type);
+  m.register_module("block0", conv1d_block(b, t.under("blocks.0."), s.kernel_size, s.n_groups, gemm));
+  m.register_module("block1", conv1d_block(b, t.under("blocks.1."), s.kernel_size, s.n_groups, gemm));
   add_parameter(m, "cond_weight", t.take("cond_encoder.1.weight"));
   add_parameter(m, "cond_bias", t.take("cond_encoder.1.bias"));
   if (projection) {
@@ -61,7 +84,7 @@ jit::Module residual_block(ScriptBuilder& b, TensorSource t, std::int64_t in, st
   }
   add_int(m, "channels", out);
   add_bool(m, "film", s.cond_predict_scale);
-  b.define_once(m, residual_block_source(projection));
+  b.define_once(m, residual_block_source(projection, gemm));
   return m;
 }
 
@@ -132,7 +155,8 @@ def forward(self, sample: Tensor, timestep: Tensor, global_cond: Tensor) -> Tens
     src += "    x = torch.conv_transpose1d(x, self." + name + "_up_weight, self." + name +
            "_up_bias, [2], [1], [0], 1, [1])\n";
   }
-  m.register_module("final_block", conv1d_block(b, t.under("final_conv.0."), s.kernel_size, 8));
+  m.register_module("final_block", conv1d_block(b, t.under("final_conv.0."), s.kernel_size, 8,
+                                                s.conv_impl == models::ConvImpl::gemm));
   add_parameter(m, "final_weight", t.take("final_conv.1.weight"));
   add_parameter(m, "final_bias", t.take("final_conv.1.bias"));
   src += "    x = torch.conv1d(self.final_block.forward(x), self.final_weight, self.final_bias)\n";

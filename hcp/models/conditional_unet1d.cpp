@@ -4,6 +4,7 @@
 #include <string>
 
 #include "hcp/core/error.h"
+#include "hcp/models/conv1d_gemm.h"
 
 namespace hcp::models {
 namespace nn = torch::nn;
@@ -32,25 +33,30 @@ torch::Tensor SinusoidalPosEmbImpl::forward(const torch::Tensor& t) {
 // ---- Conv1dBlock, Downsample1d, Upsample1d (DP conv1d_components.py) ----------------------------
 
 Conv1dBlockImpl::Conv1dBlockImpl(int64_t in_channels, int64_t out_channels, int64_t kernel_size,
-                                 int64_t n_groups) {
+                                 int64_t n_groups, ConvImpl conv_impl)
+    : conv_impl_(conv_impl) {
   HCP_CHECK(out_channels % n_groups == 0, "GroupNorm: " << out_channels
                                                         << " channels are not divisible by "
                                                         << n_groups << " groups");
-  block_ = register_module(
-      "block",
-      nn::Sequential(
-          nn::Conv1d(
-              nn::Conv1dOptions(in_channels, out_channels, kernel_size).padding(kernel_size / 2)),
-          nn::GroupNorm(nn::GroupNormOptions(n_groups, out_channels)), nn::Mish()));
+  conv_ = nn::Conv1d(
+      nn::Conv1dOptions(in_channels, out_channels, kernel_size).padding(kernel_size / 2));
+  norm_ = nn::GroupNorm(nn::GroupNormOptions(n_groups, out_channels));
+  // "block" = Sequential(conv, norm, mish) for DP's parameter names; forward calls the parts.
+  register_module("block", nn::Sequential(conv_, norm_, nn::Mish()));
 }
 
-torch::Tensor Conv1dBlockImpl::forward(const torch::Tensor& x) { return block_->forward(x); }
+torch::Tensor Conv1dBlockImpl::forward(const torch::Tensor& x) {
+  const int64_t padding = conv_->weight.size(2) / 2;
+  return torch::mish(norm_->forward(conv1d(x, conv_->weight, conv_->bias, 1, padding, conv_impl_)));
+}
 
-Downsample1dImpl::Downsample1dImpl(int64_t dim) {
+Downsample1dImpl::Downsample1dImpl(int64_t dim, ConvImpl conv_impl) : conv_impl_(conv_impl) {
   conv_ = register_module("conv", nn::Conv1d(nn::Conv1dOptions(dim, dim, 3).stride(2).padding(1)));
 }
 
-torch::Tensor Downsample1dImpl::forward(const torch::Tensor& x) { return conv_->forward(x); }
+torch::Tensor Downsample1dImpl::forward(const torch::Tensor& x) {
+  return conv1d(x, conv_->weight, conv_->bias, 2, 1, conv_impl_);
+}
 
 Upsample1dImpl::Upsample1dImpl(int64_t dim) {
   conv_ = register_module(
@@ -63,18 +69,18 @@ torch::Tensor Upsample1dImpl::forward(const torch::Tensor& x) { return conv_->fo
 
 ConditionalResidualBlock1DImpl::ConditionalResidualBlock1DImpl(
     int64_t in_channels, int64_t out_channels, int64_t cond_dim, int64_t kernel_size,
-    int64_t n_groups, bool cond_predict_scale)
-    : out_channels_(out_channels), cond_predict_scale_(cond_predict_scale) {
-  block0_ = Conv1dBlock(in_channels, out_channels, kernel_size, n_groups);
-  block1_ = Conv1dBlock(out_channels, out_channels, kernel_size, n_groups);
+    int64_t n_groups, bool cond_predict_scale, ConvImpl conv_impl)
+    : out_channels_(out_channels), cond_predict_scale_(cond_predict_scale), conv_impl_(conv_impl) {
+  block0_ = Conv1dBlock(in_channels, out_channels, kernel_size, n_groups, conv_impl);
+  block1_ = Conv1dBlock(out_channels, out_channels, kernel_size, n_groups, conv_impl);
   nn::ModuleList blocks;
   blocks->push_back(block0_);
   blocks->push_back(block1_);
   register_module("blocks", blocks);
   // FiLM (https://arxiv.org/abs/1709.07871): per-channel scale and bias, or bias only.
   const int64_t cond_channels = cond_predict_scale ? 2 * out_channels : out_channels;
-  cond_encoder_ = register_module("cond_encoder",
-                                  nn::Sequential(nn::Mish(), nn::Linear(cond_dim, cond_channels)));
+  cond_linear_ = nn::Linear(cond_dim, cond_channels);
+  cond_encoder_ = register_module("cond_encoder", nn::Sequential(nn::Mish(), cond_linear_));
   if (in_channels != out_channels) {
     residual_conv_ = register_module("residual_conv",
                                      nn::Conv1d(nn::Conv1dOptions(in_channels, out_channels, 1)));
@@ -83,8 +89,13 @@ ConditionalResidualBlock1DImpl::ConditionalResidualBlock1DImpl(
 
 torch::Tensor ConditionalResidualBlock1DImpl::forward(const torch::Tensor& x,
                                                       const torch::Tensor& cond) {
-  torch::Tensor out = block0_->forward(x);                                 // [B, C, T]
-  const torch::Tensor embed = cond_encoder_->forward(cond).unsqueeze(-1);  // [B, 2C or C, 1]
+  return forward_embedded(x, cond_encoder_->forward(cond));
+}
+
+torch::Tensor ConditionalResidualBlock1DImpl::forward_embedded(const torch::Tensor& x,
+                                                               const torch::Tensor& film) {
+  torch::Tensor out = block0_->forward(x);         // [B, C, T]
+  const torch::Tensor embed = film.unsqueeze(-1);  // [B, 2C or C, 1]
   if (cond_predict_scale_) {
     // DP reshapes to [B, 2, C, 1]: channel block 0 is the scale, block 1 the bias.
     const torch::Tensor scale = embed.narrow(1, 0, out_channels_);
@@ -94,7 +105,8 @@ torch::Tensor ConditionalResidualBlock1DImpl::forward(const torch::Tensor& x,
     out = out + embed;
   }
   out = block1_->forward(out);
-  return out + (residual_conv_ ? residual_conv_->forward(x) : x);
+  if (!residual_conv_) return out + x;
+  return out + conv1d(x, residual_conv_->weight, residual_conv_->bias, 1, 0, conv_impl_);
 }
 
 // ---- ConditionalUnet1D --------------------------------------------------------------------------
@@ -139,7 +151,7 @@ ConditionalUnet1DImpl::ConditionalUnet1DImpl(int64_t input_dim, int64_t global_c
   all_dims.insert(all_dims.end(), settings.down_dims.begin(), settings.down_dims.end());
   const size_t levels = settings.down_dims.size();
   auto res = [&](int64_t in, int64_t out) {
-    return ConditionalResidualBlock1D(in, out, cond_dim, k, g, film);
+    return ConditionalResidualBlock1D(in, out, cond_dim, k, g, film, settings.conv_impl);
   };
 
   nn::ModuleList down_modules;
@@ -152,7 +164,7 @@ ConditionalUnet1DImpl::ConditionalUnet1DImpl(int64_t input_dim, int64_t global_c
     entry->push_back(level.res0);
     entry->push_back(level.res1);
     if (i + 1 < levels) {
-      level.downsample = Downsample1d(dout);
+      level.downsample = Downsample1d(dout, settings.conv_impl);
       entry->push_back(level.downsample);
     }
     down_modules->push_back(entry);
@@ -194,9 +206,20 @@ ConditionalUnet1DImpl::ConditionalUnet1DImpl(int64_t input_dim, int64_t global_c
         "block's GroupNorm), got " +
         std::to_string(start_dim));
   }
-  final_block_ = Conv1dBlock(start_dim, start_dim, k, kFinalGroups);
+  final_block_ = Conv1dBlock(start_dim, start_dim, k, kFinalGroups, settings.conv_impl);
   final_proj_ = nn::Conv1d(nn::Conv1dOptions(start_dim, input_dim, 1));
   register_module("final_conv", nn::Sequential(final_block_, final_proj_));
+
+  // The FiLM encoders in the order forward() visits the blocks.
+  for (const DownLevel& level : down_) {
+    film_.add(level.res0->cond_linear());
+    film_.add(level.res1->cond_linear());
+  }
+  for (const auto& block : mid_) film_.add(block->cond_linear());
+  for (const UpLevel& level : up_) {
+    film_.add(level.res0->cond_linear());
+    film_.add(level.res1->cond_linear());
+  }
 }
 
 torch::Tensor ConditionalUnet1DImpl::forward(const torch::Tensor& sample,
@@ -233,26 +256,36 @@ torch::Tensor ConditionalUnet1DImpl::forward(const torch::Tensor& sample,
                   << global_cond.sizes());
   }
 
-  // 2. U-Net over the horizon, channels first: [B, Da, T].
+  // 2. Every block's FiLM embedding at once: cond_encoder = Linear(Mish(cond)), packed.
+  const torch::Tensor film = film_.forward(torch::mish(cond));  // [B, sum of 2C]
+  std::size_t next_block = 0;
+  auto run = [&](ConditionalResidualBlock1D& block, const torch::Tensor& x) {
+    const std::size_t i = next_block++;
+    const int64_t width = (i + 1 < film_.size() ? film_.offset(i + 1) : film.size(1)) - film_.offset(i);
+    return block->forward_embedded(x, film.narrow(1, film_.offset(i), width));
+  };
+
+  // 3. U-Net over the horizon, channels first: [B, Da, T].
   torch::Tensor x = sample.transpose(1, 2);
   std::vector<torch::Tensor> skips;
   skips.reserve(down_.size());
   for (DownLevel& level : down_) {
-    x = level.res0->forward(x, cond);
-    x = level.res1->forward(x, cond);
+    x = run(level.res0, x);
+    x = run(level.res1, x);
     skips.push_back(x);
     if (level.downsample) x = level.downsample->forward(x);
   }
-  for (ConditionalResidualBlock1D& block : mid_) x = block->forward(x, cond);
+  for (ConditionalResidualBlock1D& block : mid_) x = run(block, x);
   for (UpLevel& level : up_) {
     x = torch::cat({x, skips.back()}, /*dim=*/1);
     skips.pop_back();
-    x = level.res0->forward(x, cond);
-    x = level.res1->forward(x, cond);
+    x = run(level.res0, x);
+    x = run(level.res1, x);
     x = level.upsample->forward(x);
   }
-  x = final_proj_->forward(final_block_->forward(x));  // [B, Da, T]
-  return x.transpose(1, 2);                            // [B, T, Da]
+  x = final_block_->forward(x);
+  x = conv1d(x, final_proj_->weight, final_proj_->bias, 1, 0, settings_.conv_impl);  // [B, Da, T]
+  return x.transpose(1, 2);                                                          // [B, T, Da]
 }
 
 }  // namespace hcp::models

@@ -13,6 +13,7 @@
 
 #include <vector>
 
+#include "hcp/models/packed_linear.h"
 #include "hcp/models/unet_settings.h"
 
 namespace hcp::models {
@@ -34,23 +35,29 @@ TORCH_MODULE(SinusoidalPosEmb);
 
 /// Conv1d(in, out, k, padding k/2) -> GroupNorm(n_groups, out) -> Mish; [B, in, T] -> [B, out, T].
 /// Registered as "block" = Sequential(conv, norm, mish), as DP's.
+/// The convolution runs through conv1d_gemm.h with the given ConvImpl; the parameters stay
+/// torch::nn::Conv1d's (same names, layout and initialisation).
 class Conv1dBlockImpl : public torch::nn::Module {
  public:
-  Conv1dBlockImpl(int64_t in_channels, int64_t out_channels, int64_t kernel_size, int64_t n_groups);
+  Conv1dBlockImpl(int64_t in_channels, int64_t out_channels, int64_t kernel_size, int64_t n_groups,
+                  ConvImpl conv_impl = ConvImpl::automatic);
   torch::Tensor forward(const torch::Tensor& x);
 
  private:
-  torch::nn::Sequential block_{nullptr};
+  ConvImpl conv_impl_;
+  torch::nn::Conv1d conv_{nullptr};
+  torch::nn::GroupNorm norm_{nullptr};
 };
 TORCH_MODULE(Conv1dBlock);
 
 /// Conv1d(d, d, 3, stride 2, padding 1): [B, d, T] -> [B, d, ceil(T / 2)].
 class Downsample1dImpl : public torch::nn::Module {
  public:
-  explicit Downsample1dImpl(int64_t dim);
+  explicit Downsample1dImpl(int64_t dim, ConvImpl conv_impl = ConvImpl::automatic);
   torch::Tensor forward(const torch::Tensor& x);
 
  private:
+  ConvImpl conv_impl_;
   torch::nn::Conv1d conv_{nullptr};
 };
 TORCH_MODULE(Downsample1d);
@@ -75,12 +82,19 @@ TORCH_MODULE(Upsample1d);
 class ConditionalResidualBlock1DImpl : public torch::nn::Module {
  public:
   ConditionalResidualBlock1DImpl(int64_t in_channels, int64_t out_channels, int64_t cond_dim,
-                                 int64_t kernel_size, int64_t n_groups, bool cond_predict_scale);
+                                 int64_t kernel_size, int64_t n_groups, bool cond_predict_scale,
+                                 ConvImpl conv_impl = ConvImpl::automatic);
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& cond);
+  /// The same with the FiLM embedding precomputed: embed = cond_encoder(cond), [B, 2C or C].
+  torch::Tensor forward_embedded(const torch::Tensor& x, const torch::Tensor& embed);
+  /// The Linear of cond_encoder (after its Mish), for packing all blocks' encoders into one.
+  const torch::nn::Linear& cond_linear() const { return cond_linear_; }
 
  private:
   int64_t out_channels_;
   bool cond_predict_scale_;
+  ConvImpl conv_impl_;
+  torch::nn::Linear cond_linear_{nullptr};
   Conv1dBlock block0_{nullptr};
   Conv1dBlock block1_{nullptr};
   torch::nn::Sequential cond_encoder_{nullptr};
@@ -95,6 +109,8 @@ TORCH_MODULE(ConditionalResidualBlock1D);
 ///   up, over reversed(levels[1:]): cat(x, skip) -> Res(2 d_i -> d_{i-1}) -> Res -> Upsample1d;
 ///   final: Conv1dBlock(d_0 -> d_0, k) -> Conv1d(d_0 -> input_dim, 1).
 /// The horizon T must be divisible by 2^(levels - 1) (DP's 16 with 3 levels).
+/// Per call, Mish(cond) is computed once and every block's FiLM Linear runs as one packed matrix
+/// product (packed_linear.h); the result is DP's to float32 rounding.
 class ConditionalUnet1DImpl : public torch::nn::Module {
  public:
   /// input_dim: action dimension Da; global_cond_dim: observation-feature size (0 for none).
@@ -130,6 +146,7 @@ class ConditionalUnet1DImpl : public torch::nn::Module {
   std::vector<UpLevel> up_;
   Conv1dBlock final_block_{nullptr};
   torch::nn::Conv1d final_proj_{nullptr};
+  PackedLinear film_;  // every block's cond_encoder Linear, in forward order
 };
 TORCH_MODULE(ConditionalUnet1D);
 

@@ -10,12 +10,17 @@
 
 namespace hcp::models {
 
+/// How the UNet runs its convolutions (conv1d_gemm.h). `automatic` ("auto") picks per call by a
+/// measured rule; `aten` is LibTorch's conv1d; `gemm` is im2col + a matrix product.
+enum class ConvImpl { automatic, aten, gemm };
+
 struct UnetSettings {
   std::vector<int64_t> down_dims{256, 512, 1024};  ///< channels per U-Net level, coarsest last
   int64_t kernel_size = 5;                         ///< temporal kernel of every Conv1dBlock
   int64_t n_groups = 8;                            ///< GroupNorm groups (divides every down_dim)
   int64_t diffusion_step_embed_dim = 256;          ///< width of the sinusoidal step embedding
   bool cond_predict_scale = true;                  ///< FiLM: predict scale and bias, not bias only
+  ConvImpl conv_impl = ConvImpl::automatic;        ///< convolution kernel; no effect on weights
 };
 
 template <class V>
@@ -25,6 +30,17 @@ void visit_fields(V& v, UnetSettings& s) {
   v.field("n_groups", s.n_groups, Rule().min(1));
   v.field("step_embed_dim", s.diffusion_step_embed_dim, Rule().min(4));
   v.field("cond_predict_scale", s.cond_predict_scale);
+  v.field("conv_impl", s.conv_impl);
 }
 
 }  // namespace hcp::models
+
+namespace hcp {
+template <>
+struct EnumNames<models::ConvImpl> {
+  static constexpr std::pair<models::ConvImpl, const char*> values[] = {
+      {models::ConvImpl::automatic, "auto"},
+      {models::ConvImpl::aten, "aten"},
+      {models::ConvImpl::gemm, "gemm"}};
+};
+}  // namespace hcp

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "hcp/core/settings_io.h"
+#include "hcp/models/unet_settings.h"
 
 namespace hcp::policy {
 
@@ -20,6 +21,17 @@ struct BenchSettings {
   std::int64_t warmup = 5;   ///< untimed calls first
   std::string baseline;      ///< the entry the ratios are relative to; empty = the first ddpm one
   bool torchscript = true;   ///< also time each sampler exported as TorchScript (hcp export)
+
+  // The network bench (network_bench.h): one NFE and one training step per UNet and conv_impl.
+  /// UNets to time, each "FRAGMENT [key=value ...]": a configs/policy/ fragment's `policy.unet`
+  /// with overrides of that section, e.g. "policy/unet_small down_dims=[32,64,128]". Empty: off.
+  std::vector<std::string> networks;
+  std::vector<models::ConvImpl> conv_impls{models::ConvImpl::aten, models::ConvImpl::gemm,
+                                           models::ConvImpl::automatic};
+  std::vector<std::int64_t> network_batch_sizes{1, 8};  ///< forward (one NFE) rows
+  std::vector<std::int64_t> train_batch_sizes{64, 256};  ///< training-step rows; empty: none
+  std::int64_t train_calls = 3;                          ///< timed steps (after one untimed)
+  std::int64_t distill_ode_steps = 8;  ///< teacher NFE per distillation step (distill.ode_steps)
 };
 
 template <class V>
@@ -30,6 +42,12 @@ void visit_fields(V& v, BenchSettings& s) {
   v.field("warmup", s.warmup, Rule().min(0));
   v.field("baseline", s.baseline);
   v.field("torchscript", s.torchscript);
+  v.field("networks", s.networks);
+  v.field("conv_impls", s.conv_impls);
+  v.field("network_batch_sizes", s.network_batch_sizes);
+  v.field("train_batch_sizes", s.train_batch_sizes);
+  v.field("train_calls", s.train_calls, Rule().min(1));
+  v.field("distill_ode_steps", s.distill_ode_steps, Rule().min(0));
 }
 
 }  // namespace hcp::policy

@@ -83,7 +83,7 @@ data::Normalizer identity_normalizer(const PolicyShape& shape) {
 std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normalizer& normalizer,
                                 const std::vector<BenchEntry>& entries, const BenchSettings& settings,
                                 std::uint64_t seed, const BenchExporter& exporter) {
-  if (entries.empty()) throw ConfigError("bench.samplers: no samplers to time");
+  if (entries.empty()) return {};
   if (settings.batch_sizes.empty()) throw ConfigError("bench.batch_sizes: no batch sizes");
   for (const std::int64_t b : settings.batch_sizes) {
     if (b < 1) throw ConfigError("bench.batch_sizes: " + std::to_string(b) + " is not a batch size");
@@ -161,24 +161,31 @@ std::string bench_table(const std::vector<BenchRow>& rows) {
   for (const auto& r : rows) width = std::max(width, r.label.size());
   std::string out;
   char line[512];
-  std::snprintf(line, sizeof line, "%-*s  %-11s  %-11s  %5s  %4s  %10s  %10s  %9s  %8s  %8s  %8s\n",
+  std::snprintf(line, sizeof line, "%-*s  %-11s  %-11s  %5s  %4s  %10s  %10s  %9s  %9s  %9s  %8s  %8s\n",
                 static_cast<int>(width), "sampler", "type", "runtime", "batch", "NFE", "median ms",
-                "p90 ms", "ms/NFE", "time/base", "speed-up", "vs eager");
+                "p90 ms", "ms/NFE", "floor/NFE", "time/base", "speed-up", "vs eager");
   out += line;
   for (const auto& r : rows) {
-    char vs_eager[32] = "";
+    char vs_eager[32] = "", floor[32] = "-", ratio[32] = "-", speedup[32] = "-";
     if (r.vs_eager > 0.0) std::snprintf(vs_eager, sizeof vs_eager, "%.3f", r.vs_eager);
-    std::snprintf(line, sizeof line, "%-*s  %-11s  %-11s  %5lld  %4d  %10.3f  %10.3f  %9.3f  %8.3f  %7.1fx  %8s\n",
+    if (r.floor_ms_per_nfe > 0.0) std::snprintf(floor, sizeof floor, "%.3f", r.floor_ms_per_nfe);
+    if (r.time_ratio > 0.0) {  // without a baseline row there is nothing to divide by
+      std::snprintf(ratio, sizeof ratio, "%.3f", r.time_ratio);
+      std::snprintf(speedup, sizeof speedup, "%.1fx", r.speedup);
+    }
+    std::snprintf(line, sizeof line, "%-*s  %-11s  %-11s  %5lld  %4d  %10.3f  %10.3f  %9.3f  %9s  %9s  %8s  %8s\n",
                   static_cast<int>(width), r.label.c_str(), r.type.c_str(), r.runtime.c_str(),
                   static_cast<long long>(r.batch), r.nfe.total(), r.median_ms, r.p90_ms,
-                  r.ms_per_nfe, r.time_ratio, r.speedup, vs_eager);
+                  r.ms_per_nfe, floor, ratio, speedup, vs_eager);
     out += line;
   }
   return out;
 }
 
 std::string bench_json(const std::vector<BenchRow>& rows,
-                       const std::vector<std::pair<std::string, std::string>>& meta) {
+                       const std::vector<std::pair<std::string, std::string>>& meta,
+                       const std::string& networks_json) {
+  auto or_null = [](double v) { return v > 0.0 ? nlohmann::ordered_json(v) : nlohmann::ordered_json(); };
   nlohmann::ordered_json j;
   for (const auto& [key, value] : meta) j["meta"][key] = value;
   j["rows"] = nlohmann::ordered_json::array();
@@ -193,10 +200,12 @@ std::string bench_json(const std::vector<BenchRow>& rows,
                          {"median_ms", r.median_ms},
                          {"p90_ms", r.p90_ms},
                          {"ms_per_nfe", r.ms_per_nfe},
-                         {"time_ratio", r.time_ratio},
-                         {"speedup", r.speedup},
+                         {"floor_ms_per_nfe", or_null(r.floor_ms_per_nfe)},
+                         {"time_ratio", or_null(r.time_ratio)},
+                         {"speedup", or_null(r.speedup)},
                          {"vs_eager", r.vs_eager}});
   }
+  if (!networks_json.empty()) j["networks"] = nlohmann::ordered_json::parse(networks_json);
   return j.dump(2) + "\n";
 }
 

@@ -37,6 +37,7 @@ struct BenchRow {
   double time_ratio = 0.0;     ///< median_ms / the baseline's median_ms at the same batch size
   double speedup = 0.0;        ///< 1 / time_ratio
   double vs_eager = 0.0;       ///< torchscript rows: median_ms / the eager row's (same sampler, batch)
+  double floor_ms_per_nfe = 0.0;  ///< one UNet forward's floor at this batch (network_bench.h)
 };
 
 /// Turns an eager policy into another runtime's policy of the same sampler (the TorchScript
@@ -61,8 +62,10 @@ std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normali
 std::string bench_table(const std::vector<BenchRow>& rows);
 
 /// The rows and `meta` (name -> value strings: machine, device, threads, ...) as JSON.
+/// `networks_json`: network_json_rows() of the network bench, or empty for none.
 std::string bench_json(const std::vector<BenchRow>& rows,
-                       const std::vector<std::pair<std::string, std::string>>& meta);
+                       const std::vector<std::pair<std::string, std::string>>& meta,
+                       const std::string& networks_json = "");
 
 /// An identity normalizer for every key of `shape` (images [0,1] -> [-1,1]): timing with
 /// untrained weights.

@@ -15,35 +15,65 @@ TrainingLoopResult run_training_loop(const TrainSettings& ts, const TrainingLoop
   TrainingLoopResult result;
   std::filesystem::path last_good = spec.last_good;
   ProgressReporter progress(spec.name, ts.steps - spec.start);
+  // The step losses stay on the device until a metrics row, a checkpoint or the end needs them:
+  // one host transfer per interval instead of one sync per step (on a GPU each .item() waits for
+  // the whole step). A non-finite loss is still found at its exact step, and before any
+  // checkpoint is written, so a diverged update never reaches a checkpoint.
+  std::vector<torch::Tensor> pending;        // [1 + parts] per step, detached
+  std::vector<std::string> part_names;
   double interval_loss = 0.0;
   std::vector<double> interval_parts;
-  std::vector<std::string> part_names;
   std::int64_t interval_steps = 0;
+  std::int64_t pending_first = spec.start;  // the step of pending[0]
+  double shown_loss = 0.0;
   auto last_row_time = std::chrono::steady_clock::now();
+  auto drain = [&] {
+    if (pending.empty()) return;
+    const torch::Tensor values = torch::stack(pending).to(torch::kCPU, torch::kFloat64);  // [n, 1 + parts]
+    const auto acc = values.accessor<double, 2>();
+    for (std::int64_t i = 0; i < acc.size(0); ++i) {
+      if (!std::isfinite(acc[i][0])) {
+        progress.finish();
+        throw_diverged(spec.what, pending_first + i + 1, acc[i][0], spec.lr_key, last_good);
+      }
+      interval_loss += acc[i][0];
+      for (std::int64_t j = 1; j < acc.size(1); ++j) interval_parts[j - 1] += acc[i][j];
+      shown_loss = acc[i][0];
+    }
+    pending.clear();
+  };
   for (std::int64_t step = spec.start; step < ts.steps; ++step) {
     const double lr = ts.lr * lr_factor(ts, step);
     for (auto& group : optimizer.param_groups()) group.options().set_lr(lr);
     at::Generator g = step_generator(spec.seed, spec.name + ".step", step);
     const StepLoss loss = hooks.loss(step, g);
-    const double loss_value = loss.loss.item<double>();
-    if (!std::isfinite(loss_value)) {
-      progress.finish();
-      throw_diverged(spec.what, step + 1, loss_value, spec.lr_key, last_good);
+    if (interval_parts.empty() && part_names.empty()) {
+      interval_parts.assign(loss.parts.size(), 0.0);
+      for (const auto& [name, value] : loss.parts) part_names.push_back(name);
+    }
+    std::vector<torch::Tensor> values{loss.loss.detach().reshape({})};
+    for (const auto& part : loss.parts) values.push_back(part.second.detach().to(loss.loss.dtype()).reshape({}));
+    if (pending.empty()) pending_first = step;
+    pending.push_back(torch::stack(values));
+    // A loss that is already non-finite is not applied (checked here only where it costs
+    // nothing: on the CPU the value is ready).
+    if (!loss.loss.is_cuda()) {
+      const double now = loss.loss.item<double>();
+      if (!std::isfinite(now)) drain();
+      shown_loss = now;
     }
     optimizer_update(optimizer, loss.loss, parameters, ts.grad_clip);
     if (hooks.after_update) hooks.after_update(step);
 
-    interval_loss += loss_value;
-    if (interval_parts.empty()) {
-      interval_parts.assign(loss.parts.size(), 0.0);
-      for (const auto& [name, value] : loss.parts) part_names.push_back(name);
-    }
-    for (size_t i = 0; i < loss.parts.size(); ++i) interval_parts[i] += loss.parts[i].second.item<double>();
     ++interval_steps;
     const std::int64_t done = step + 1;
     const bool last = done == ts.steps;
+    const bool log_row = done % ts.log_every == 0 || last;
+    const bool save = done % ts.checkpoint_every == 0 || last;
+    const bool validate = hooks.validate && (done % ts.val_every == 0 || last);
+    if (log_row || save || validate) drain();
     std::vector<Metric> row;
-    if (done % ts.log_every == 0 || last) {
+    if (log_row) {
       const auto now = std::chrono::steady_clock::now();
       const double seconds = std::chrono::duration<double>(now - last_row_time).count();
       last_row_time = now;
@@ -57,14 +87,14 @@ TrainingLoopResult run_training_loop(const TrainSettings& ts, const TrainingLoop
       std::fill(interval_parts.begin(), interval_parts.end(), 0.0);
       interval_steps = 0;
     }
-    if (hooks.validate && (done % ts.val_every == 0 || last)) {
+    if (validate) {
       const std::vector<Metric> val = hooks.validate(done);
       if (row.empty()) row = {{"step", static_cast<double>(done)}};
       row.insert(row.end(), val.begin(), val.end());
     }
     if (!row.empty()) metrics.append(row);
-    progress.update(done - spec.start, {{"loss", loss_value}, {"lr", lr}});
-    if (done % ts.checkpoint_every == 0 || last) {
+    progress.update(done - spec.start, {{"loss", shown_loss}, {"lr", lr}});
+    if (save) {
       last_good = hooks.save(done);
       result.checkpoint = last_good;
     }

@@ -37,11 +37,13 @@ struct Fixture {
 
   // with_image: an rgb key [3, 24, 24] (center crop 20 x 20, 4 keypoints) beside "state" [3].
   // three_levels: a 3-level UNet; film: cond_predict_scale.
-  explicit Fixture(bool with_image, bool three_levels = true, bool film = true) {
+  explicit Fixture(bool with_image, bool three_levels = true, bool film = true,
+                   models::ConvImpl conv_impl = models::ConvImpl::automatic) {
     const Experiment e = load_experiment_text(test::tiny_teacher_yaml("unused.h5"), "toy.yaml", {});
     models.policy = e.settings.policy;  // horizon 8, To 2, Ta 4, K = 20
     if (three_levels) models.policy.unet.down_dims = {16, 32, 64};
     models.policy.unet.cond_predict_scale = film;
+    models.policy.unet.conv_impl = conv_impl;
     models.policy.encoder.crop_height = 20;
     models.policy.encoder.crop_width = 20;
     models.policy.encoder.num_keypoints = 4;
@@ -130,6 +132,18 @@ TEST_CASE("other UNet shapes export exactly too (two levels, no FiLM scale)", "[
   for (const bool three : {false, true}) {
     const Fixture f(false, three, /*film=*/!three);
     INFO("three levels " << three);
+    policy::HybridPolicy eager(f.models, f.normalizer, sampler("hcp", 0, 5));
+    exporting::ScriptedPolicy loaded = export_and_load(eager, dir.path() / "policy.pt");
+    at::Generator g1 = policy::make_generator(3), g2 = policy::make_generator(3);
+    CHECK(max_diff(eager.predict_action(f.obs, g1).action, loaded.predict_action(f.obs, g2).action) <= 1e-5);
+  }
+}
+
+TEST_CASE("every conv_impl exports to an archive with the eager actions", "[export][conv1d_gemm]") {
+  test::TempDir dir;
+  for (const models::ConvImpl impl : {models::ConvImpl::aten, models::ConvImpl::gemm, models::ConvImpl::automatic}) {
+    const Fixture f(false, true, true, impl);
+    INFO("conv_impl " << enum_name(impl));
     policy::HybridPolicy eager(f.models, f.normalizer, sampler("hcp", 0, 5));
     exporting::ScriptedPolicy loaded = export_and_load(eager, dir.path() / "policy.pt");
     at::Generator g1 = policy::make_generator(3), g2 = policy::make_generator(3);

@@ -1,0 +1,125 @@
+#include "hcp/models/conv1d_gemm.h"
+
+#include <ATen/Parallel.h>
+
+#include "hcp/models/skinny_gemm.h"
+
+namespace hcp::models {
+namespace {
+
+std::int64_t output_length(std::int64_t T, std::int64_t k, std::int64_t stride, std::int64_t padding) {
+  return (T + 2 * padding - k) / stride + 1;
+}
+
+bool needs_grad(const torch::Tensor& x, const torch::Tensor& weight) {
+  return torch::GradMode::is_enabled() && (x.requires_grad() || weight.requires_grad());
+}
+
+std::int64_t columns(const torch::Tensor& x, const torch::Tensor& weight, std::int64_t stride,
+                     std::int64_t padding) {
+  return x.size(0) * output_length(x.size(2), weight.size(2), stride, padding);
+}
+
+bool skinny_eligible(const torch::Tensor& x, const torch::Tensor& weight, std::int64_t stride,
+                     std::int64_t padding) {
+  if (needs_grad(x, weight) || !skinny_gemm_available()) return false;
+  if (!x.device().is_cpu() || x.scalar_type() != torch::kFloat32 ||
+      weight.scalar_type() != torch::kFloat32 || x.dim() != 3) {
+    return false;
+  }
+  const std::int64_t n = columns(x, weight, stride, padding);
+  return n >= 1 && n <= kSkinnyMaxColumns;
+}
+
+// im2col in one pass: cols[b T_out + t, c k + j] = x[b, c, t stride - padding + j] (0 outside).
+torch::Tensor im2col_rows(const torch::Tensor& x, std::int64_t k, std::int64_t stride,
+                          std::int64_t padding, std::int64_t t_out) {
+  const torch::Tensor xc = x.contiguous();
+  const std::int64_t B = xc.size(0), C = xc.size(1), T = xc.size(2);
+  torch::Tensor cols = torch::empty({B * t_out, C * k}, xc.options());
+  const float* src = xc.data_ptr<float>();
+  float* dst = cols.data_ptr<float>();
+  for (std::int64_t b = 0; b < B; ++b) {
+    for (std::int64_t t = 0; t < t_out; ++t) {
+      float* row = dst + (b * t_out + t) * C * k;
+      const std::int64_t start = t * stride - padding;
+      for (std::int64_t c = 0; c < C; ++c) {
+        const float* line = src + (b * C + c) * T;
+        for (std::int64_t j = 0; j < k; ++j) {
+          const std::int64_t s = start + j;
+          row[c * k + j] = (s >= 0 && s < T) ? line[s] : 0.0f;
+        }
+      }
+    }
+  }
+  return cols;
+}
+
+torch::Tensor conv1d_skinny(const torch::Tensor& x, const torch::Tensor& weight,
+                            const torch::Tensor& bias, std::int64_t stride, std::int64_t padding) {
+  const std::int64_t B = x.size(0), c_out = weight.size(0), k = weight.size(2);
+  const std::int64_t t_out = output_length(x.size(2), k, stride, padding);
+  const torch::Tensor cols = im2col_rows(x, k, stride, padding, t_out);  // [N, C_in k]
+  const torch::Tensor w = weight.contiguous();                            // [C_out, C_in k]
+  const torch::Tensor b = bias.defined() ? bias.contiguous() : torch::Tensor();
+  const std::int64_t N = B * t_out, K = cols.size(1);
+  torch::Tensor out = torch::empty({c_out, N}, x.options());
+  const float* A = w.data_ptr<float>();
+  const float* Bt = cols.data_ptr<float>();
+  const float* bias_ptr = b.defined() ? b.data_ptr<float>() : nullptr;
+  float* C = out.data_ptr<float>();
+  // Row blocks of about 1 MB of weights each, spread over LibTorch's intra-op threads.
+  const std::int64_t grain = std::max<std::int64_t>(2, (std::int64_t{1} << 18) / std::max<std::int64_t>(K, 1));
+  at::parallel_for(0, c_out, grain, [&](std::int64_t begin, std::int64_t end) {
+    skinny_gemm(A, Bt, bias_ptr, C, c_out, N, K, begin, end);
+  });
+  if (B == 1) return out.view({1, c_out, t_out});
+  return out.view({c_out, B, t_out}).permute({1, 0, 2}).contiguous();
+}
+
+torch::Tensor conv1d_blas(const torch::Tensor& x, const torch::Tensor& weight,
+                          const torch::Tensor& bias, std::int64_t stride, std::int64_t padding) {
+  const std::int64_t B = x.size(0), c_in = x.size(1), c_out = weight.size(0), k = weight.size(2);
+  const std::int64_t t_out = output_length(x.size(2), k, stride, padding);
+  const torch::Tensor w = weight.reshape({c_out, c_in * k});
+  torch::Tensor cols;  // [B T_out, C_in k]
+  if (k == 1 && stride == 1 && padding == 0) {
+    cols = x.transpose(1, 2).reshape({B * t_out, c_in});
+  } else {
+    const torch::Tensor xp = padding > 0 ? torch::constant_pad_nd(x, {padding, padding}) : x;
+    cols = xp.unfold(2, k, stride).permute({0, 2, 1, 3}).reshape({B * t_out, c_in * k});
+  }
+  const torch::Tensor y = bias.defined() ? torch::addmm(bias, cols, w.t()) : torch::mm(cols, w.t());
+  return y.view({B, t_out, c_out}).permute({0, 2, 1}).contiguous();
+}
+
+}  // namespace
+
+ConvPath conv1d_path(const torch::Tensor& x, const torch::Tensor& weight, std::int64_t stride,
+                     std::int64_t padding, ConvImpl impl) {
+  if (impl == ConvImpl::aten) return ConvPath::aten;
+  const bool skinny = skinny_eligible(x, weight, stride, padding);
+  if (impl == ConvImpl::gemm) return skinny ? ConvPath::gemm_skinny : ConvPath::gemm_blas;
+  // auto: the measured rule of conv1d_gemm.h.
+  if (skinny && weight.numel() >= kSkinnyMinWeights) return ConvPath::gemm_skinny;
+  if (needs_grad(x, weight)) return ConvPath::aten;
+  const bool pointwise = weight.size(2) == 1 && stride == 1 && padding == 0 &&
+                         weight.numel() >= kBlasMinWeights / 4;
+  const bool large_few = weight.numel() >= kBlasMinWeights && columns(x, weight, stride, padding) <= kBlasMaxColumns;
+  return pointwise || large_few ? ConvPath::gemm_blas : ConvPath::aten;
+}
+
+torch::Tensor conv1d(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias,
+                     std::int64_t stride, std::int64_t padding, ConvImpl impl) {
+  switch (conv1d_path(x, weight, stride, padding, impl)) {
+    case ConvPath::gemm_skinny:
+      return conv1d_skinny(x, weight, bias, stride, padding);
+    case ConvPath::gemm_blas:
+      return conv1d_blas(x, weight, bias, stride, padding);
+    case ConvPath::aten:
+      break;
+  }
+  return torch::conv1d(x, weight, bias, stride, padding);
+}
+
+}  // namespace hcp::models

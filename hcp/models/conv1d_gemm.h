@@ -1,0 +1,47 @@
+// The UNet's 1-D convolutions as im2col + one matrix product (issue 18, docs/benchmarks.md).
+//
+// Debian's LibTorch has no mkldnn, so torch::conv1d goes through _slow_conv2d_forward. At batch 1
+// the large layers of Diffusion Policy's UNet (1024 channels, T = 4) are a matrix product with
+// 4 columns, where OpenBLAS reads the weights at ~10 GB/s. Here the weight [C_out, C_in, k] is
+// already the packed GEMM operand [C_out, C_in k] (DP's layout is row-major in exactly that order),
+// so no packed copy exists and none has to be refreshed after an optimizer step: the view is free.
+//   - Skinny path (inference, float32 CPU, B x T_out <= kSkinnyMaxColumns): one pass of im2col
+//     into [B T_out, C_in k] (padding written as zeros, no padded copy), then skinny_gemm.h.
+//   - BLAS path (any case, autograd included): pad + unfold + addmm, differentiable through aten.
+//   - aten: torch::conv1d.
+// `ConvImpl::automatic` follows a rule measured on the 2-core EPYC (docs/benchmarks.md), by shape
+// only, so that a run's numbers never depend on timing noise (conv1d_path). `gemm` never calls
+// torch::conv1d. The result equals aten's to float32 rounding.
+#pragma once
+
+#include <torch/torch.h>
+
+#include "hcp/models/unet_settings.h"
+
+namespace hcp::models {
+
+/// The kernels one call can take.
+enum class ConvPath { aten, gemm_blas, gemm_skinny };
+
+/// Columns (B x T_out) up to which the skinny kernel beats OpenBLAS at batch 1 (measured: 2x at
+/// 4 columns on 1024 x 5120 weights, 1.2x at 8, even at 16).
+constexpr std::int64_t kSkinnyMaxColumns = 8;
+/// Weight elements (C_out C_in k) below which auto keeps aten: small layers are overhead-bound.
+constexpr std::int64_t kSkinnyMinWeights = 32768;
+/// Inference with more columns: auto takes the BLAS path for 1x1 convolutions (3x faster than
+/// aten at 1024 channels, batch 8) and for layers of >= kBlasMinWeights weights with at most
+/// kBlasMaxColumns columns (1.1-1.2x); aten wins on the mid-sized layers (256-512 channels,
+/// 64-128 columns). Under autograd auto keeps aten: its backward beat unfold's at batch 64.
+constexpr std::int64_t kBlasMaxColumns = 32;
+constexpr std::int64_t kBlasMinWeights = std::int64_t{1} << 20;
+
+/// The path conv1d(x, weight, ..., impl) takes for this input.
+ConvPath conv1d_path(const torch::Tensor& x, const torch::Tensor& weight, std::int64_t stride,
+                     std::int64_t padding, ConvImpl impl);
+
+/// y = conv1d(x, weight, bias, stride, padding): x [B, C_in, T], weight [C_out, C_in, k], bias
+/// [C_out] or undefined -> [B, C_out, (T + 2 padding - k) / stride + 1], contiguous.
+torch::Tensor conv1d(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias,
+                     std::int64_t stride, std::int64_t padding, ConvImpl impl);
+
+}  // namespace hcp::models

@@ -1,0 +1,42 @@
+// Several Linear layers that read the same input, run as one matrix product. The UNet's FiLM
+// encoders (one Linear(Mish(cond)) per residual block, 14 in DP's UNet) all read the same
+// conditioning vector; at batch 1 each is a small gemv dominated by its call overhead.
+//
+// Inference keeps one packed copy [sum out_i, in] of the weights. It is rebuilt whenever any
+// layer's weight or bias has changed storage or version (an optimizer step, an EMA update and a
+// checkpoint load all write the parameters in place, which bumps their version counters). Under
+// autograd the weights are concatenated on each call, so gradients reach every layer. A single
+// row runs as a gemv (addmv): OpenBLAS's 1-row sgemm reads the weights several times slower.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <vector>
+
+namespace hcp::models {
+
+class PackedLinear {
+ public:
+  /// Appends a layer; its outputs follow the previous layers' in forward()'s result.
+  void add(const torch::nn::Linear& layer);
+  /// x [B, in] -> [B, sum of out_features], layer i at columns offset(i) .. offset(i) + out_i.
+  torch::Tensor forward(const torch::Tensor& x);
+  std::int64_t offset(std::size_t layer) const { return offsets_.at(layer); }
+  std::size_t size() const { return layers_.size(); }
+
+ private:
+  struct Stamp {
+    const void* data;
+    std::int64_t version;
+    bool operator==(const Stamp& o) const { return data == o.data && version == o.version; }
+  };
+  std::vector<Stamp> stamps() const;
+
+  std::vector<torch::nn::Linear> layers_;
+  std::vector<std::int64_t> offsets_;
+  torch::Tensor weight_, bias_;  // the packed copy, inference only
+  std::vector<Stamp> packed_stamps_;
+};
+
+}  // namespace hcp::models

@@ -1,0 +1,115 @@
+#include "hcp/models/skinny_gemm.h"
+
+#include <algorithm>
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#include <immintrin.h>
+#define HCP_SKINNY_X86 1
+#endif
+
+namespace hcp::models {
+
+#ifdef HCP_SKINNY_X86
+namespace {
+
+constexpr std::int64_t kPrefetchFloats = 512;
+
+__attribute__((target("avx2,fma"))) inline float horizontal_sum(__m256 v) {
+  __m128 s = _mm_add_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps(v, 1));
+  s = _mm_add_ps(s, _mm_movehl_ps(s, s));
+  s = _mm_add_ss(s, _mm_shuffle_ps(s, s, 0x55));
+  return _mm_cvtss_f32(s);
+}
+
+// Rows a0, a1 against up to four columns b[0..3] (duplicates pad a short last group); writes
+// out[0..3] for a0 and out[4..7] for a1.
+__attribute__((target("avx2,fma"))) void tile_2x4(const float* a0, const float* a1,
+                                                  const float* const b[4], std::int64_t K,
+                                                  float out[8]) {
+  __m256 c00 = _mm256_setzero_ps(), c01 = c00, c02 = c00, c03 = c00;
+  __m256 c10 = c00, c11 = c00, c12 = c00, c13 = c00;
+  std::int64_t k = 0;
+  for (; k + 8 <= K; k += 8) {
+    // The weights stream from DRAM once: prefetching 2 KB ahead took a 1024 x 5120 product from
+    // 11 to 17 GB/s on the EPYC (the hardware prefetcher alone does not keep up).
+    if ((k & 15) == 0) {
+      _mm_prefetch(reinterpret_cast<const char*>(a0 + k + kPrefetchFloats), _MM_HINT_T0);
+      _mm_prefetch(reinterpret_cast<const char*>(a1 + k + kPrefetchFloats), _MM_HINT_T0);
+    }
+    const __m256 x0 = _mm256_loadu_ps(a0 + k);
+    const __m256 x1 = _mm256_loadu_ps(a1 + k);
+    __m256 y = _mm256_loadu_ps(b[0] + k);
+    c00 = _mm256_fmadd_ps(x0, y, c00);
+    c10 = _mm256_fmadd_ps(x1, y, c10);
+    y = _mm256_loadu_ps(b[1] + k);
+    c01 = _mm256_fmadd_ps(x0, y, c01);
+    c11 = _mm256_fmadd_ps(x1, y, c11);
+    y = _mm256_loadu_ps(b[2] + k);
+    c02 = _mm256_fmadd_ps(x0, y, c02);
+    c12 = _mm256_fmadd_ps(x1, y, c12);
+    y = _mm256_loadu_ps(b[3] + k);
+    c03 = _mm256_fmadd_ps(x0, y, c03);
+    c13 = _mm256_fmadd_ps(x1, y, c13);
+  }
+  out[0] = horizontal_sum(c00);
+  out[1] = horizontal_sum(c01);
+  out[2] = horizontal_sum(c02);
+  out[3] = horizontal_sum(c03);
+  out[4] = horizontal_sum(c10);
+  out[5] = horizontal_sum(c11);
+  out[6] = horizontal_sum(c12);
+  out[7] = horizontal_sum(c13);
+  for (; k < K; ++k) {
+    for (int j = 0; j < 4; ++j) {
+      out[j] += a0[k] * b[j][k];
+      out[4 + j] += a1[k] * b[j][k];
+    }
+  }
+}
+
+}  // namespace
+
+bool skinny_gemm_available() {
+  static const bool ok = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return ok;
+}
+
+void skinny_gemm(const float* A, const float* Bt, const float* bias, float* C, std::int64_t M,
+                 std::int64_t N, std::int64_t K, std::int64_t row_begin, std::int64_t row_end) {
+  std::int64_t m = row_begin;
+  float tile[8];
+  for (; m + 2 <= row_end; m += 2) {
+    const float* a0 = A + m * K;
+    const float* a1 = a0 + K;
+    for (std::int64_t n = 0; n < N; n += 4) {
+      const std::int64_t width = std::min<std::int64_t>(4, N - n);
+      const float* b[4];
+      for (std::int64_t j = 0; j < 4; ++j) b[j] = Bt + (n + std::min(j, width - 1)) * K;
+      tile_2x4(a0, a1, b, K, tile);
+      const float bias0 = bias ? bias[m] : 0.0f, bias1 = bias ? bias[m + 1] : 0.0f;
+      for (std::int64_t j = 0; j < width; ++j) {
+        C[m * N + n + j] = tile[j] + bias0;
+        C[(m + 1) * N + n + j] = tile[4 + j] + bias1;
+      }
+    }
+  }
+  for (; m < row_end; ++m) {  // an odd last row
+    for (std::int64_t n = 0; n < N; ++n) {
+      float s = 0.0f;
+      for (std::int64_t k = 0; k < K; ++k) s += A[m * K + k] * Bt[n * K + k];
+      C[m * N + n] = s + (bias ? bias[m] : 0.0f);
+    }
+  }
+  (void)M;
+}
+
+#else
+
+bool skinny_gemm_available() { return false; }
+
+void skinny_gemm(const float*, const float*, const float*, float*, std::int64_t, std::int64_t,
+                 std::int64_t, std::int64_t, std::int64_t) {}
+
+#endif
+
+}  // namespace hcp::models

@@ -1,0 +1,267 @@
+#include "hcp/policy/network_bench.h"
+
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "hcp/core/config.h"
+#include "hcp/core/error.h"
+#include "hcp/core/quantile.h"
+#include "hcp/core/seeding.h"
+#include "hcp/models/conditional_unet1d.h"
+#include "hcp/models/parameter_count.h"
+#include "hcp/policy/policy_settings.h"
+
+namespace hcp::policy {
+namespace {
+
+struct PolicySection {
+  DiffusionPolicySettings policy;
+};
+
+template <class V>
+void visit_fields(V& v, PolicySection& s) {
+  v.section("policy", s.policy);
+}
+
+using Clock = std::chrono::steady_clock;
+
+std::vector<double> time_calls(const std::function<void()>& call, std::int64_t warmup,
+                               std::int64_t calls) {
+  for (std::int64_t i = 0; i < warmup; ++i) call();
+  std::vector<double> ms;
+  for (std::int64_t i = 0; i < calls; ++i) {
+    const auto t0 = Clock::now();
+    call();
+    ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+  }
+  return ms;
+}
+
+double conv_flops(std::int64_t batch, std::int64_t c_in, std::int64_t c_out, std::int64_t k,
+                  std::int64_t t_out) {
+  return 2.0 * static_cast<double>(batch * c_in * c_out * k * t_out);
+}
+
+}  // namespace
+
+MachineRates measure_machine_rates() {
+  torch::NoGradGuard no_grad;
+  MachineRates r;
+  const torch::Tensor big = torch::ones({64 * 1024 * 1024});  // 256 MB, far past any cache
+  const auto read = time_calls([&] { (void)big.sum(); }, 1, 5);
+  r.read_gb_s = static_cast<double>(big.numel()) * 4.0 / (quantile(read, 0.5) * 1e6);
+  const torch::Tensor a = torch::randn({512, 512});
+  const auto mm = time_calls([&] { (void)torch::mm(a, a); }, 2, 10);
+  r.sgemm_gflop_s = 2.0 * 512.0 * 512.0 * 512.0 / (quantile(mm, 0.5) * 1e6);
+  return r;
+}
+
+std::vector<NetworkEntry> resolve_network_entries(const BenchSettings& settings,
+                                                  const std::string& base_file) {
+  std::vector<NetworkEntry> out;
+  for (const std::string& entry : settings.networks) {
+    std::istringstream words(entry);
+    std::string fragment;
+    words >> fragment;
+    if (fragment.empty() || is_override(fragment)) {
+      throw ConfigError("bench.networks: '" + entry +
+                        "' should start with a policy fragment, e.g. policy/unet_small");
+    }
+    std::vector<std::string> overrides;
+    for (std::string word; words >> word;) {
+      if (!is_override(word)) {
+        throw ConfigError("bench.networks: '" + entry + "': '" + word + "' is not a key=value override");
+      }
+      overrides.push_back("policy.unet." + word);
+    }
+    try {
+      const Config config = load_config_text("defaults: [" + fragment + "]\n", base_file, overrides);
+      if (!config.root()["policy"] || !config.root()["policy"]["unet"]) {
+        throw ConfigError(fragment + ": no policy.unet section");
+      }
+      const PolicySection parsed = parse_settings<PolicySection>(config);
+      out.push_back({entry, parsed.policy.unet, parsed.policy.horizon});
+    } catch (const ConfigError& e) {
+      throw ConfigError("bench.networks: '" + entry + "': " + e.what());
+    }
+  }
+  return out;
+}
+
+double unet_forward_flops(const models::UnetSettings& unet, std::int64_t input_dim,
+                          std::int64_t global_cond_dim, std::int64_t horizon, std::int64_t batch) {
+  const std::int64_t k = unet.kernel_size, d = unet.diffusion_step_embed_dim;
+  double f = 2.0 * static_cast<double>(batch * (d * 4 * d + 4 * d * d));  // step encoder
+  const std::int64_t cond_dim = d + global_cond_dim;
+  const std::int64_t film = unet.cond_predict_scale ? 2 : 1;
+  auto res = [&](std::int64_t in, std::int64_t out, std::int64_t T) {
+    double r = conv_flops(batch, in, out, k, T) + conv_flops(batch, out, out, k, T);
+    if (in != out) r += conv_flops(batch, in, out, 1, T);
+    r += 2.0 * static_cast<double>(batch * cond_dim * film * out);  // its FiLM Linear
+    return r;
+  };
+  std::vector<std::int64_t> dims{input_dim};
+  dims.insert(dims.end(), unet.down_dims.begin(), unet.down_dims.end());
+  const std::size_t levels = unet.down_dims.size();
+  std::int64_t T = horizon;
+  for (std::size_t i = 0; i < levels; ++i) {
+    f += res(dims[i], dims[i + 1], T) + res(dims[i + 1], dims[i + 1], T);
+    if (i + 1 < levels) {
+      T /= 2;
+      f += conv_flops(batch, dims[i + 1], dims[i + 1], 3, T);  // Downsample1d
+    }
+  }
+  f += 2 * res(dims.back(), dims.back(), T);
+  for (std::size_t i = levels - 1; i >= 1; --i) {
+    f += res(2 * dims[i + 1], dims[i], T) + res(dims[i], dims[i], T);
+    f += conv_flops(batch, dims[i], dims[i], 4, T);  // Upsample1d: each input meets k taps
+    T *= 2;
+  }
+  f += conv_flops(batch, dims[1], dims[1], k, T) + conv_flops(batch, dims[1], input_dim, 1, T);
+  return f;
+}
+
+double unet_floor_ms(const models::UnetSettings& unet, std::int64_t parameters,
+                     std::int64_t input_dim, std::int64_t global_cond_dim, std::int64_t horizon,
+                     std::int64_t batch, const MachineRates& rates) {
+  const double flops = unet_forward_flops(unet, input_dim, global_cond_dim, horizon, batch);
+  return std::max(4.0 * static_cast<double>(parameters) / (rates.read_gb_s * 1e6),
+                  flops / (rates.sgemm_gflop_s * 1e6));
+}
+
+std::vector<NetworkRow> run_network_bench(const std::vector<NetworkEntry>& entries,
+                                          const BenchSettings& settings, std::int64_t action_dim,
+                                          std::int64_t global_cond_dim, const MachineRates& rates,
+                                          std::uint64_t seed) {
+  std::vector<NetworkRow> rows;
+  auto floor_ms = [&](double bytes, double flops) {
+    return std::max(bytes / (rates.read_gb_s * 1e6), flops / (rates.sgemm_gflop_s * 1e6));
+  };
+  for (const NetworkEntry& entry : entries) {
+    for (const models::ConvImpl impl : settings.conv_impls) {
+      models::UnetSettings unet = entry.unet;
+      unet.conv_impl = impl;
+      seed_torch(derive_seed(seed, "bench.networks." + entry.label));
+      models::ConditionalUnet1D net(action_dim, global_cond_dim, unet);
+      const std::int64_t params = models::count_parameters(*net);
+      const double bytes = 4.0 * static_cast<double>(params);
+      auto row_for = [&](const char* kind, std::int64_t batch, double flops, double floor,
+                         const std::vector<double>& ms) {
+        NetworkRow row;
+        row.label = entry.label;
+        row.conv_impl = enum_name(impl);
+        row.kind = kind;
+        row.batch = batch;
+        row.parameters = params;
+        row.gflop = flops / 1e9;
+        row.median_ms = quantile(ms, 0.5);
+        row.p90_ms = quantile(ms, 0.9);
+        row.floor_ms = floor;
+        rows.push_back(row);
+      };
+      for (const std::int64_t batch : settings.network_batch_sizes) {
+        torch::NoGradGuard no_grad;
+        const torch::Tensor x = torch::randn({batch, entry.horizon, action_dim});
+        const torch::Tensor t = torch::full({batch}, 10.0);
+        const torch::Tensor cond = torch::randn({batch, global_cond_dim});
+        const auto ms = time_calls([&] { (void)net->forward(x, t, cond); }, settings.warmup,
+                                   settings.calls);
+        const double flops = unet_forward_flops(unet, action_dim, global_cond_dim, entry.horizon, batch);
+        row_for("forward", batch, flops,
+                unet_floor_ms(unet, params, action_dim, global_cond_dim, entry.horizon, batch, rates), ms);
+      }
+      for (const std::int64_t batch : settings.train_batch_sizes) {
+        const torch::Tensor x = torch::randn({batch, entry.horizon, action_dim});
+        const torch::Tensor noise = torch::randn_like(x);
+        const torch::Tensor t = torch::randint(0, 100, {batch}, torch::kInt64);
+        const torch::Tensor cond = torch::randn({batch, global_cond_dim});
+        torch::optim::AdamW optimizer(net->parameters(), torch::optim::AdamWOptions(1e-4));
+        auto student_step = [&] {
+          optimizer.zero_grad();
+          torch::mse_loss(net->forward(x, t, cond), noise).backward();
+          optimizer.step();
+        };
+        const double flops = unet_forward_flops(unet, action_dim, global_cond_dim, entry.horizon, batch);
+        // Backward costs two forwards (input and weight gradients); AdamW reads and writes the
+        // weights, their gradients and both moments: ~7 passes over the parameter bytes.
+        const double step_floor = floor_ms(7.0 * bytes, 3.0 * flops);
+        row_for("teacher step", batch, 3.0 * flops, step_floor,
+                time_calls(student_step, 1, settings.train_calls));
+        if (settings.distill_ode_steps > 0) {
+          auto distill_step = [&] {
+            {
+              torch::NoGradGuard no_grad;
+              torch::Tensor y = x;
+              for (std::int64_t s = 0; s < settings.distill_ode_steps; ++s) y = y - 0.01 * net->forward(y, t, cond);
+            }
+            student_step();
+          };
+          const double n = static_cast<double>(settings.distill_ode_steps);
+          row_for("distill step", batch, (3.0 + n) * flops,
+                  step_floor + floor_ms(n * bytes, n * flops),
+                  time_calls(distill_step, 1, settings.train_calls));
+        }
+      }
+    }
+  }
+  // vs_aten: against the aten row of the same network, kind and batch.
+  for (NetworkRow& r : rows) {
+    for (const NetworkRow& a : rows) {
+      if (a.conv_impl == "aten" && a.label == r.label && a.kind == r.kind && a.batch == r.batch) {
+        r.vs_aten = r.median_ms / a.median_ms;
+      }
+    }
+  }
+  return rows;
+}
+
+std::string network_table(const std::vector<NetworkRow>& rows, const MachineRates& rates) {
+  size_t width = 7;
+  for (const auto& r : rows) width = std::max(width, r.label.size());
+  std::string out;
+  char line[512];
+  std::snprintf(line, sizeof line,
+                "machine: %.1f GB/s streaming read, %.1f GFLOP/s sgemm (measured now, 1 call)\n",
+                rates.read_gb_s, rates.sgemm_gflop_s);
+  out += line;
+  std::snprintf(line, sizeof line, "%-*s  %-4s  %-12s  %5s  %10s  %8s  %10s  %10s  %9s  %7s  %7s\n",
+                static_cast<int>(width), "network", "conv", "kind", "batch", "parameters", "GFLOP",
+                "median ms", "p90 ms", "floor ms", "x floor", "vs aten");
+  out += line;
+  for (const auto& r : rows) {
+    char vs[32] = "-";
+    if (r.vs_aten > 0.0) std::snprintf(vs, sizeof vs, "%.3f", r.vs_aten);
+    std::snprintf(line, sizeof line,
+                  "%-*s  %-4s  %-12s  %5lld  %10lld  %8.3f  %10.3f  %10.3f  %9.3f  %7.2f  %7s\n",
+                  static_cast<int>(width), r.label.c_str(), r.conv_impl.c_str(), r.kind.c_str(),
+                  static_cast<long long>(r.batch), static_cast<long long>(r.parameters), r.gflop,
+                  r.median_ms, r.p90_ms, r.floor_ms, r.median_ms / r.floor_ms, vs);
+    out += line;
+  }
+  return out;
+}
+
+std::string network_json_rows(const std::vector<NetworkRow>& rows) {
+  nlohmann::ordered_json j = nlohmann::ordered_json::array();
+  for (const auto& r : rows) {
+    j.push_back({{"network", r.label},
+                 {"conv_impl", r.conv_impl},
+                 {"kind", r.kind},
+                 {"batch", r.batch},
+                 {"parameters", r.parameters},
+                 {"gflop", r.gflop},
+                 {"median_ms", r.median_ms},
+                 {"p90_ms", r.p90_ms},
+                 {"floor_ms", r.floor_ms},
+                 {"vs_aten", r.vs_aten > 0.0 ? nlohmann::ordered_json(r.vs_aten) : nullptr}});
+  }
+  return j.dump();
+}
+
+}  // namespace hcp::policy
