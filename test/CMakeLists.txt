@@ -97,7 +97,9 @@ target_precompile_headers(hcp_tests REUSE_FROM hcp_test_pch)
 set_source_files_properties(test_main.cpp TARGET_DIRECTORY hcp_tests PROPERTIES
                             SKIP_PRECOMPILE_HEADERS ON)
 
-catch_discover_tests(hcp_tests WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+# -w NoTests: a name that matches no test case (a ";" in it splits the ctest name) fails
+# instead of passing with nothing run.
+catch_discover_tests(hcp_tests WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} EXTRA_ARGS -w NoTests)
 
 # An exported archive in Python's torch.jit.load (skipped, exit 77, where python3 has no torch).
 if(HCP_WITH_HDF5)

@@ -256,11 +256,21 @@ torch::Tensor ConditionalUnet1DImpl::forward(const torch::Tensor& sample,
                   << global_cond.sizes());
   }
 
-  // 2. Every block's FiLM embedding at once: cond_encoder = Linear(Mish(cond)), packed.
-  const torch::Tensor film = film_.forward(torch::mish(cond));  // [B, sum of 2C]
+  // 2. The FiLM embeddings, cond_encoder = Linear(Mish(cond)) per block, with Mish once. Without
+  // autograd every block's Linear runs as one packed product; under autograd each block keeps
+  // its own Linear (the slices of one packed product cost a full-width zero-fill each in the
+  // backward pass, measured slower at batch 64).
+  const torch::Tensor mish_cond = torch::mish(cond);
+  const bool autograd = torch::GradMode::is_enabled() &&
+                        (mish_cond.requires_grad() || diffusion_step_encoder_->parameters().front().requires_grad());
+  const torch::Tensor film = autograd ? torch::Tensor() : film_.forward(mish_cond);  // [B, sum 2C]
   std::size_t next_block = 0;
   auto run = [&](ConditionalResidualBlock1D& block, const torch::Tensor& x) {
     const std::size_t i = next_block++;
+    if (autograd) {
+      torch::nn::Linear linear = block->cond_linear();
+      return block->forward_embedded(x, linear->forward(mish_cond));
+    }
     const int64_t width = (i + 1 < film_.size() ? film_.offset(i + 1) : film.size(1)) - film_.offset(i);
     return block->forward_embedded(x, film.narrow(1, film_.offset(i), width));
   };

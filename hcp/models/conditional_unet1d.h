@@ -109,8 +109,8 @@ TORCH_MODULE(ConditionalResidualBlock1D);
 ///   up, over reversed(levels[1:]): cat(x, skip) -> Res(2 d_i -> d_{i-1}) -> Res -> Upsample1d;
 ///   final: Conv1dBlock(d_0 -> d_0, k) -> Conv1d(d_0 -> input_dim, 1).
 /// The horizon T must be divisible by 2^(levels - 1) (DP's 16 with 3 levels).
-/// Per call, Mish(cond) is computed once and every block's FiLM Linear runs as one packed matrix
-/// product (packed_linear.h); the result is DP's to float32 rounding.
+/// Per call, Mish(cond) is computed once; without autograd every block's FiLM Linear runs as one
+/// packed matrix product (packed_linear.h). The result is DP's to float32 rounding.
 class ConditionalUnet1DImpl : public torch::nn::Module {
  public:
   /// input_dim: action dimension Da; global_cond_dim: observation-feature size (0 for none).

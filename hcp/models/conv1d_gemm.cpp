@@ -39,21 +39,94 @@ torch::Tensor im2col_rows(const torch::Tensor& x, std::int64_t k, std::int64_t s
   torch::Tensor cols = torch::empty({B * t_out, C * k}, xc.options());
   const float* src = xc.data_ptr<float>();
   float* dst = cols.data_ptr<float>();
-  for (std::int64_t b = 0; b < B; ++b) {
-    for (std::int64_t t = 0; t < t_out; ++t) {
-      float* row = dst + (b * t_out + t) * C * k;
-      const std::int64_t start = t * stride - padding;
-      for (std::int64_t c = 0; c < C; ++c) {
-        const float* line = src + (b * C + c) * T;
-        for (std::int64_t j = 0; j < k; ++j) {
-          const std::int64_t s = start + j;
-          row[c * k + j] = (s >= 0 && s < T) ? line[s] : 0.0f;
+  at::parallel_for(0, B, 1, [&](std::int64_t b0, std::int64_t b1) {
+    for (std::int64_t b = b0; b < b1; ++b) {
+      for (std::int64_t t = 0; t < t_out; ++t) {
+        float* row = dst + (b * t_out + t) * C * k;
+        const std::int64_t start = t * stride - padding;
+        for (std::int64_t c = 0; c < C; ++c) {
+          const float* line = src + (b * C + c) * T;
+          for (std::int64_t j = 0; j < k; ++j) {
+            const std::int64_t s = start + j;
+            row[c * k + j] = (s >= 0 && s < T) ? line[s] : 0.0f;
+          }
         }
       }
     }
-  }
+  });
   return cols;
 }
+
+// The adjoint of im2col_rows: grad_x[b, c, t stride - padding + j] += cols[b T_out + t, c k + j].
+torch::Tensor col2im_rows(const torch::Tensor& cols_in, std::int64_t B, std::int64_t C, std::int64_t T,
+                          std::int64_t k, std::int64_t stride, std::int64_t padding,
+                          std::int64_t t_out) {
+  const torch::Tensor cols = cols_in.contiguous();
+  torch::Tensor x = torch::zeros({B, C, T}, cols.options());
+  const float* src = cols.data_ptr<float>();
+  float* dst = x.data_ptr<float>();
+  at::parallel_for(0, B, 1, [&](std::int64_t b0, std::int64_t b1) {
+    for (std::int64_t b = b0; b < b1; ++b) {
+      for (std::int64_t t = 0; t < t_out; ++t) {
+        const float* row = src + (b * t_out + t) * C * k;
+        const std::int64_t start = t * stride - padding;
+        for (std::int64_t c = 0; c < C; ++c) {
+          float* line = dst + (b * C + c) * T;
+          for (std::int64_t j = 0; j < k; ++j) {
+            const std::int64_t s = start + j;
+            if (s >= 0 && s < T) line[s] += row[c * k + j];
+          }
+        }
+      }
+    }
+  });
+  return x;
+}
+
+// The BLAS path with its own backward: three large matrix products per convolution (output,
+// weight gradient, input gradient) and the im2col / col2im loops. LibTorch's slow_conv2d instead
+// runs one small product per batch element, and unfold's generic backward is slower still.
+class Conv1dGemmFunction : public torch::autograd::Function<Conv1dGemmFunction> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x,
+                               const torch::Tensor& weight, const torch::Tensor& bias,
+                               std::int64_t stride, std::int64_t padding) {
+    const std::int64_t B = x.size(0), C = x.size(1), T = x.size(2);
+    const std::int64_t c_out = weight.size(0), k = weight.size(2);
+    const std::int64_t t_out = output_length(T, k, stride, padding);
+    const torch::Tensor cols = im2col_rows(x, k, stride, padding, t_out);  // [N, C k]
+    const torch::Tensor w = weight.reshape({c_out, C * k});
+    const bool has_bias = bias.numel() > 0;  // an empty tensor stands for "no bias"
+    const torch::Tensor rows = has_bias ? torch::addmm(bias, cols, w.t()) : torch::mm(cols, w.t());
+    ctx->save_for_backward({cols, weight});
+    ctx->saved_data["B"] = B;
+    ctx->saved_data["T"] = T;
+    ctx->saved_data["stride"] = stride;
+    ctx->saved_data["padding"] = padding;
+    ctx->saved_data["bias"] = has_bias;
+    return rows.view({B, t_out, c_out}).permute({0, 2, 1}).contiguous();
+  }
+
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
+                                               torch::autograd::tensor_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const torch::Tensor& cols = saved[0];
+    const torch::Tensor& weight = saved[1];
+    const std::int64_t B = ctx->saved_data["B"].toInt(), T = ctx->saved_data["T"].toInt();
+    const std::int64_t stride = ctx->saved_data["stride"].toInt();
+    const std::int64_t padding = ctx->saved_data["padding"].toInt();
+    const std::int64_t c_out = weight.size(0), C = weight.size(1), k = weight.size(2);
+    const std::int64_t t_out = grads[0].size(2);
+    const torch::Tensor g = grads[0].permute({0, 2, 1}).reshape({B * t_out, c_out});  // [N, C_out]
+    torch::Tensor grad_x, grad_w, grad_b;
+    if (ctx->needs_input_grad(0)) {
+      grad_x = col2im_rows(torch::mm(g, weight.reshape({c_out, C * k})), B, C, T, k, stride, padding, t_out);
+    }
+    if (ctx->needs_input_grad(1)) grad_w = torch::mm(g.t(), cols).view_as(weight);
+    if (ctx->saved_data["bias"].toBool() && ctx->needs_input_grad(2)) grad_b = g.sum(0);
+    return {grad_x, grad_w, grad_b, torch::Tensor(), torch::Tensor()};
+  }
+};
 
 torch::Tensor conv1d_skinny(const torch::Tensor& x, const torch::Tensor& weight,
                             const torch::Tensor& bias, std::int64_t stride, std::int64_t padding) {
@@ -79,6 +152,15 @@ torch::Tensor conv1d_skinny(const torch::Tensor& x, const torch::Tensor& weight,
 
 torch::Tensor conv1d_blas(const torch::Tensor& x, const torch::Tensor& weight,
                           const torch::Tensor& bias, std::int64_t stride, std::int64_t padding) {
+  const bool cpu_float = x.device().is_cpu() && x.scalar_type() == torch::kFloat32 &&
+                         weight.scalar_type() == torch::kFloat32 &&
+                         (!bias.defined() || bias.scalar_type() == torch::kFloat32);
+  if (cpu_float) {
+    // Function::apply takes defined tensors only: no bias travels as an empty one.
+    const torch::Tensor b = bias.defined() ? bias : torch::empty({0}, weight.options());
+    return Conv1dGemmFunction::apply(x, weight, b, stride, padding);
+  }
+  // Elsewhere (CUDA, float64) the same product through aten's differentiable ops.
   const std::int64_t B = x.size(0), c_in = x.size(1), c_out = weight.size(0), k = weight.size(2);
   const std::int64_t t_out = output_length(x.size(2), k, stride, padding);
   const torch::Tensor w = weight.reshape({c_out, c_in * k});

@@ -17,7 +17,8 @@
 
 namespace hcp::policy {
 
-/// What this machine sustains on one call: streaming reads (a 256 MB sum) and a 512^3 sgemm.
+/// What this machine can do on one thread set: streaming reads (a 256 MB sum) and a 1024^3
+/// sgemm, each the best of several calls.
 struct MachineRates {
   double read_gb_s = 0.0;
   double sgemm_gflop_s = 0.0;

@@ -99,4 +99,46 @@ TEST_CASE("hcp bench times every sampler and writes bench.json", "[cli][bench]")
   const auto bad_type = run_hcp("bench experiments/bench.yaml" + small + " \"bench.samplers=['sampler/hcp type=fast']\"", kRepo);
   CHECK(bad_type.exit_code == 2);
   check_one_line_error(bad_type, "unknown sampler 'fast'");
+
+  // Without a DDPM row there is no baseline: time/base and speed-up print "-", not 0.
+  const auto no_base = run_hcp("bench experiments/bench.yaml" + small +
+                                   " bench.samplers=[sampler/hcp] bench.torchscript=false",
+                               kRepo);
+  INFO(no_base.err);
+  REQUIRE(no_base.exit_code == 0);
+  const std::string hcp_line = no_base.out.substr(no_base.out.find("\nsampler/hcp") + 1);
+  CHECK_THAT(hcp_line.substr(0, hcp_line.find('\n')), Catch::Contains("  -  ") && !Catch::Contains("0.0x"));
+}
+
+TEST_CASE("hcp bench times each network under every conv_impl beside its floor", "[cli][bench]") {
+  TempDir dir;
+  const std::string args =
+      " \"bench.networks=['policy/unet_small down_dims=[16,32] kernel_size=3 n_groups=4 step_embed_dim=16']\""
+      " bench.network_batch_sizes=[1,2] bench.train_batch_sizes=[4] bench.calls=2 bench.warmup=0"
+      " bench.train_calls=1 bench.distill_ode_steps=2 runtime.threads=1"
+      " run.root='" + (dir.path() / "runs").string() + "'";
+  const auto r = run_hcp("bench experiments/bench_networks.yaml" + args, kRepo);
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK_THAT(r.out, Catch::Contains("GB/s streaming read") && Catch::Contains("GFLOP/s sgemm"));
+  CHECK_THAT(r.out, Catch::Contains("floor ms") && Catch::Contains("vs aten"));
+  for (const char* impl : {"  aten  ", "  gemm  ", "  auto  "}) {
+    INFO(impl);
+    CHECK_THAT(r.out, Catch::Contains(std::string(impl) + "forward") &&
+                          Catch::Contains(std::string(impl) + "teacher step") &&
+                          Catch::Contains(std::string(impl) + "distill step"));
+  }
+  const std::string last = r.out.substr(r.out.rfind('\n', r.out.size() - 2) + 1);
+  const std::string json = read_text(fs::path(last.substr(0, last.size() - 1)) / "bench.json");
+  CHECK_THAT(json, Catch::Contains("\"networks\"") && Catch::Contains("\"conv_impl\": \"gemm\"") &&
+                       Catch::Contains("\"kind\": \"distill step\"") && Catch::Contains("\"read_gb_s\""));
+
+  const auto bad = run_hcp("bench experiments/bench_networks.yaml bench.networks=[policy/nope] run.root='" +
+                               (dir.path() / "runs").string() + "'",
+                           kRepo);
+  CHECK(bad.exit_code == 2);
+  check_one_line_error(bad, "policy/nope");
+  const auto bad_impl = run_hcp("bench experiments/bench_networks.yaml bench.conv_impls=[fast]", kRepo);
+  CHECK(bad_impl.exit_code == 2);
+  check_one_line_error(bad_impl, "one of auto, aten, gemm");
 }

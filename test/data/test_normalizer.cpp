@@ -69,7 +69,7 @@ TEST_CASE("fit covers actions and every observation key across episodes", "[norm
   CHECK_THROWS_WITH(n.at("missing"), Catch::Contains("no key 'missing'"));
 }
 
-TEST_CASE("a saved normalizer loads back identical; a bad file is one clear error", "[normalizer]") {
+TEST_CASE("a saved normalizer loads back identical, a bad file is one clear error", "[normalizer]") {
   hcp::test::TempDir dir;
   Normalizer n;
   n.set("action", FieldNormalizer::fit_limits(torch::rand({10, 2})));

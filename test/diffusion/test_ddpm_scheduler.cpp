@@ -118,7 +118,7 @@ TEST_CASE("add_noise applies sqrt(ac_t) and sqrt(1 - ac_t) per sample", "[diffus
   CHECK_THROWS_AS(ddpm.add_noise(x0, noise, torch::tensor({0, 1})), hcp::Error);
 }
 
-TEST_CASE("the posterior variance is beta tilde; with N = K it uses the table's beta_t",
+TEST_CASE("the posterior variance is beta tilde, with N = K it uses the table's beta_t",
           "[diffusion][ddpm]") {
   const DdpmScheduler ddpm(cosine(100));
   for (int64_t t : {1, 30, 99}) {

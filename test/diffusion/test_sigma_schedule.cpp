@@ -65,7 +65,7 @@ TEST_CASE("alpha and sigma match the reference for K = 80 and 100", "[diffusion]
   }
 }
 
-TEST_CASE("sigma is sqrt((1 - ac) / ac) and increases with t; Eq. 4 keeps its eps", "[diffusion][sigma]") {
+TEST_CASE("sigma is sqrt((1 - ac) / ac) and increases with t, Eq. 4 keeps its eps", "[diffusion][sigma]") {
   const DdpmScheduler ddpm = scheduler("squaredcos_cap_v2", 100);
   const SigmaSchedule sigma(ddpm);
   CHECK(SigmaSchedule::kSigmaEps == 1e-8);
@@ -90,7 +90,7 @@ TEST_CASE("sigma is sqrt((1 - ac) / ac) and increases with t; Eq. 4 keeps its ep
   CHECK_THROWS_AS(SigmaSchedule(std::vector<double>{0.5, 0.0}), hcp::Error);
 }
 
-TEST_CASE("to_ve and to_vp are inverse; the VE variable is x0 + sigma eps", "[diffusion][sigma]") {
+TEST_CASE("to_ve and to_vp are inverse, the VE variable is x0 + sigma eps", "[diffusion][sigma]") {
   torch::manual_seed(11);
   const DdpmScheduler ddpm = scheduler("squaredcos_cap_v2", 80);
   const SigmaSchedule sigma(ddpm);

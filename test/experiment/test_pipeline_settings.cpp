@@ -41,7 +41,7 @@ TEST_CASE("pipeline settings: a method's set flattens nested mappings into key p
   CHECK(e.eval.video_episodes == std::vector<int>{0, 1});
 }
 
-TEST_CASE("pipeline settings: a sweep has one list; an override replaces its values", "[experiment]") {
+TEST_CASE("pipeline settings: a sweep has one list, an override replaces its values", "[experiment]") {
   auto s = parse("name: e\nsweep: {method: HCP, sampler.prefix_steps: [0, 5, 10]}\n");
   CHECK(s.sweep.method == "HCP");
   CHECK(s.sweep.key == "sampler.prefix_steps");
@@ -77,7 +77,7 @@ TEST_CASE("pipeline settings: malformed methods and sweeps are refused with the 
   refuses("name: e\ncollect: {episodes: 0}\n", "collect.episodes");
 }
 
-TEST_CASE("stage cache: records round-trip; a damaged one reads as absent", "[experiment]") {
+TEST_CASE("stage cache: records round-trip, a damaged one reads as absent", "[experiment]") {
   TempDir dir;
   hcp::StageRecord r;
   r.stage = "teacher";

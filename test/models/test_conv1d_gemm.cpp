@@ -63,7 +63,7 @@ TEST_CASE("gemm conv1d equals aten's on every path and shape", "[conv1d_gemm]") 
   }
 }
 
-TEST_CASE("conv1d_path: skinny only without autograd and at <= 8 columns; auto's rule", "[conv1d_gemm]") {
+TEST_CASE("conv1d_path: skinny only without autograd and at <= 8 columns, auto's rule", "[conv1d_gemm]") {
   const torch::Tensor w_big = torch::randn({256, 256, 5});  // 327,680 weights
   const torch::Tensor w_small = torch::randn({8, 8, 5});
   const torch::Tensor x4 = torch::randn({1, 256, 4});

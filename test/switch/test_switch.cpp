@@ -345,7 +345,7 @@ TEST_CASE("the same input gives an identical result", "[switch]") {
   CHECK(s1.bic == s2.bic);
 }
 
-TEST_CASE("seed 0 of the selection is switch.seed itself; the others derive from it", "[switch]") {
+TEST_CASE("seed 0 of the selection is switch.seed itself, the others derive from it", "[switch]") {
   CHECK(sw::selection_seed(7, 0) == 7);  // switch.seeds: 1 draws the chains of before
   CHECK(sw::selection_seed(0, 0) == 0);
   CHECK(sw::selection_seed(7, 1) == hcp::derive_seed(7, "switch.seed.1"));

@@ -216,7 +216,7 @@ TEST_CASE("no gradient reaches the target branch", "[train][distill][loss]") {
   }
 }
 
-TEST_CASE("L_DSM applies only below dsm_below K; the distances and weights", "[train][distill][loss]") {
+TEST_CASE("L_DSM applies only below dsm_below K, the distances and weights", "[train][distill][loss]") {
   Nets n = tiny_nets();
   train::ConsistencyBatch b;
   b.x0 = torch::rand({6, 8, 1}) - 0.5;
@@ -225,14 +225,15 @@ TEST_CASE("L_DSM applies only below dsm_below K; the distances and weights", "[t
   b.teacher_cond = n.cond;
   b.student_cond = n.cond;
   torch::NoGradGuard no_grad;
-  // K = 20, dsm_below 0.1: only t = 1 (t < 2) contributes, 1/6 of the batch mean.
-  const auto d = settings({"distill.alpha=0"});
+  // K = 20, dsm_below 0.1: only t = 1 (t < 2) contributes, 1/6 of the batch mean (unweighted
+  // here: the default c_out weight is checked below).
+  const auto d = settings({"distill.alpha=0", "distill.weighting=none"});
   const train::ConsistencyLossTerms terms = train::ConsistencyLoss(d, n.teacher, n.ddim, n.sigmas)(n.student, nullptr, b);
   const torch::Tensor x1 = n.ddpm.add_noise(b.x0.slice(0, 4, 5), b.noise.slice(0, 4, 5), torch::ones({1}, kLong));
   const torch::Tensor j1 = n.student->forward(n.sigmas.to_ve(x1, 1), torch::ones({1}, kLong), n.cond.slice(0, 4, 5));
   CHECK(terms.dsm.item<double>() == Approx((j1 - b.x0.slice(0, 4, 5)).pow(2).mean().item<double>() / 6).epsilon(1e-5));
   CHECK(terms.ctm.item<double>() == 0.0);
-  CHECK(train::ConsistencyLoss(settings({"distill.alpha=0", "distill.dsm_below=1"}), n.teacher, n.ddim,
+  CHECK(train::ConsistencyLoss(settings({"distill.alpha=0", "distill.dsm_below=1", "distill.weighting=none"}), n.teacher, n.ddim,
                                n.sigmas)(n.student, nullptr, b).dsm.item<double>() > terms.dsm.item<double>());
   // Distances: mean squared error, and pseudo-Huber sqrt(||a - b||^2 + c^2) - c.
   const torch::Tensor a = torch::zeros({2, 4, 1}), c = torch::full({2, 4, 1}, 0.5);
@@ -247,7 +248,10 @@ TEST_CASE("L_DSM applies only below dsm_below K; the distances and weights", "[t
                                              torch::tensor({0, 19}, kLong), a);
   CHECK(w[0].item<double>() == Approx(1.0));
   CHECK(w[1].item<double>() < 0.01);
-  CHECK(train::loss_weight(settings(), n.sigmas, torch::tensor({0, 19}, kLong), a).sum().item<double>() == 2.0);
+  CHECK(train::loss_weight(settings({"distill.weighting=none"}), n.sigmas, torch::tensor({0, 19}, kLong), a)
+            .sum()
+            .item<double>() == 2.0);
+  CHECK(settings().weighting == train::LossWeighting::cout);  // the default
 }
 
 TEST_CASE("bad distillation settings name the key", "[train][distill][loss]") {

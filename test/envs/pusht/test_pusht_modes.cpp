@@ -86,7 +86,7 @@ TEST_CASE("pusht labeller: a block that never moves uses the whole episode", "[p
   CHECK(labeller.label(arc(kPi - 0.3, kPi + 0.3, 6)).mode == 0);
 }
 
-TEST_CASE("pusht labeller: no sweep is no mode; a malformed observation throws", "[pusht]") {
+TEST_CASE("pusht labeller: no sweep is no mode, a malformed observation throws", "[pusht]") {
   const pt::PushTModeLabeller labeller;
   std::vector<hcp::env::Observation> still(5, obs_at(100, 100));
   CHECK(labeller.label(still).mode == -1);
