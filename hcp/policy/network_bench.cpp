@@ -144,70 +144,100 @@ std::vector<NetworkRow> run_network_bench(const std::vector<NetworkEntry>& entri
   auto floor_ms = [&](double bytes, double flops) {
     return std::max(bytes / (rates.read_gb_s * 1e6), flops / (rates.sgemm_gflop_s * 1e6));
   };
+  const std::size_t n_impl = settings.conv_impls.size();
   for (const NetworkEntry& entry : entries) {
+    // One network per conv_impl, equal initial weights. Their calls are interleaved (one call of
+    // each in turn), so drift in the machine's speed and allocator warm-up hit every impl alike.
+    std::vector<models::ConditionalUnet1D> nets;
     for (const models::ConvImpl impl : settings.conv_impls) {
       models::UnetSettings unet = entry.unet;
       unet.conv_impl = impl;
       seed_torch(derive_seed(seed, "bench.networks." + entry.label));
-      models::ConditionalUnet1D net(action_dim, global_cond_dim, unet);
-      const std::int64_t params = models::count_parameters(*net);
-      const double bytes = 4.0 * static_cast<double>(params);
-      auto row_for = [&](const char* kind, std::int64_t batch, double flops, double floor,
-                         const std::vector<double>& ms) {
+      nets.emplace_back(action_dim, global_cond_dim, unet);
+    }
+    const std::int64_t params = models::count_parameters(*nets.front());
+    const double bytes = 4.0 * static_cast<double>(params);
+    auto interleaved = [&](const std::vector<std::function<void()>>& calls, std::int64_t warmup,
+                           std::int64_t timed) {
+      std::vector<std::vector<double>> ms(calls.size());
+      for (std::int64_t w = 0; w < warmup; ++w) {
+        for (const auto& call : calls) call();
+      }
+      for (std::int64_t c = 0; c < timed; ++c) {
+        for (std::size_t i = 0; i < calls.size(); ++i) {
+          const auto t0 = Clock::now();
+          calls[i]();
+          ms[i].push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+        }
+      }
+      return ms;
+    };
+    auto add_rows = [&](const char* kind, std::int64_t batch, double flops, double floor,
+                        const std::vector<std::vector<double>>& ms) {
+      for (std::size_t i = 0; i < n_impl; ++i) {
         NetworkRow row;
         row.label = entry.label;
-        row.conv_impl = enum_name(impl);
+        row.conv_impl = enum_name(settings.conv_impls[i]);
         row.kind = kind;
         row.batch = batch;
         row.parameters = params;
         row.gflop = flops / 1e9;
-        row.median_ms = quantile(ms, 0.5);
-        row.p90_ms = quantile(ms, 0.9);
+        row.median_ms = quantile(ms[i], 0.5);
+        row.p90_ms = quantile(ms[i], 0.9);
         row.floor_ms = floor;
         rows.push_back(row);
-      };
-      for (const std::int64_t batch : settings.network_batch_sizes) {
-        torch::NoGradGuard no_grad;
-        const torch::Tensor x = torch::randn({batch, entry.horizon, action_dim});
-        const torch::Tensor t = torch::full({batch}, 10.0);
-        const torch::Tensor cond = torch::randn({batch, global_cond_dim});
-        const auto ms = time_calls([&] { (void)net->forward(x, t, cond); }, settings.warmup,
-                                   settings.calls);
-        const double flops = unet_forward_flops(unet, action_dim, global_cond_dim, entry.horizon, batch);
-        row_for("forward", batch, flops,
-                unet_floor_ms(unet, params, action_dim, global_cond_dim, entry.horizon, batch, rates), ms);
       }
-      for (const std::int64_t batch : settings.train_batch_sizes) {
-        const torch::Tensor x = torch::randn({batch, entry.horizon, action_dim});
-        const torch::Tensor noise = torch::randn_like(x);
-        const torch::Tensor t = torch::randint(0, 100, {batch}, torch::kInt64);
-        const torch::Tensor cond = torch::randn({batch, global_cond_dim});
-        torch::optim::AdamW optimizer(net->parameters(), torch::optim::AdamWOptions(1e-4));
-        auto student_step = [&] {
-          optimizer.zero_grad();
-          torch::mse_loss(net->forward(x, t, cond), noise).backward();
-          optimizer.step();
-        };
-        const double flops = unet_forward_flops(unet, action_dim, global_cond_dim, entry.horizon, batch);
-        // Backward costs two forwards (input and weight gradients); AdamW reads and writes the
-        // weights, their gradients and both moments: ~7 passes over the parameter bytes.
-        const double step_floor = floor_ms(7.0 * bytes, 3.0 * flops);
-        row_for("teacher step", batch, 3.0 * flops, step_floor,
-                time_calls(student_step, 1, settings.train_calls));
-        if (settings.distill_ode_steps > 0) {
-          auto distill_step = [&] {
-            {
-              torch::NoGradGuard no_grad;
-              torch::Tensor y = x;
-              for (std::int64_t s = 0; s < settings.distill_ode_steps; ++s) y = y - 0.01 * net->forward(y, t, cond);
-            }
-            student_step();
-          };
-          const double n = static_cast<double>(settings.distill_ode_steps);
-          row_for("distill step", batch, (3.0 + n) * flops,
-                  step_floor + floor_ms(n * bytes, n * flops),
-                  time_calls(distill_step, 1, settings.train_calls));
+    };
+    for (const std::int64_t batch : settings.network_batch_sizes) {
+      torch::NoGradGuard no_grad;
+      const torch::Tensor x = torch::randn({batch, entry.horizon, action_dim});
+      const torch::Tensor t = torch::full({batch}, 10.0);
+      const torch::Tensor cond = torch::randn({batch, global_cond_dim});
+      std::vector<std::function<void()>> calls;
+      for (auto& net : nets) calls.push_back([&, net]() mutable { (void)net->forward(x, t, cond); });
+      const double flops = unet_forward_flops(entry.unet, action_dim, global_cond_dim, entry.horizon, batch);
+      add_rows("forward", batch, flops,
+               unet_floor_ms(entry.unet, params, action_dim, global_cond_dim, entry.horizon, batch, rates),
+               interleaved(calls, settings.warmup, settings.calls));
+    }
+    for (const std::int64_t batch : settings.train_batch_sizes) {
+      const torch::Tensor x = torch::randn({batch, entry.horizon, action_dim});
+      const torch::Tensor noise = torch::randn_like(x);
+      const torch::Tensor t = torch::randint(0, 100, {batch}, torch::kInt64);
+      const torch::Tensor cond = torch::randn({batch, global_cond_dim});
+      std::vector<std::unique_ptr<torch::optim::AdamW>> optimizers;
+      for (auto& net : nets) {
+        optimizers.push_back(std::make_unique<torch::optim::AdamW>(net->parameters(), torch::optim::AdamWOptions(1e-4)));
+      }
+      auto student_step = [&](std::size_t i) {
+        optimizers[i]->zero_grad();
+        torch::mse_loss(nets[i]->forward(x, t, cond), noise).backward();
+        optimizers[i]->step();
+      };
+      auto distill_step = [&](std::size_t i) {
+        {
+          torch::NoGradGuard no_grad;
+          torch::Tensor y = x;
+          for (std::int64_t s = 0; s < settings.distill_ode_steps; ++s) y = y - 0.01 * nets[i]->forward(y, t, cond);
         }
+        student_step(i);
+      };
+      std::vector<std::function<void()>> teacher_calls, distill_calls;
+      for (std::size_t i = 0; i < n_impl; ++i) {
+        teacher_calls.push_back([&, i] { student_step(i); });
+        distill_calls.push_back([&, i] { distill_step(i); });
+      }
+      const double flops = unet_forward_flops(entry.unet, action_dim, global_cond_dim, entry.horizon, batch);
+      // Backward costs two forwards (input and weight gradients); AdamW reads and writes the
+      // weights, their gradients and both moments: ~7 passes over the parameter bytes.
+      const double step_floor = floor_ms(7.0 * bytes, 3.0 * flops);
+      const std::int64_t warmup = 2;  // the allocator's first large blocks come and go
+      add_rows("teacher step", batch, 3.0 * flops, step_floor,
+               interleaved(teacher_calls, warmup, settings.train_calls));
+      if (settings.distill_ode_steps > 0) {
+        const double n = static_cast<double>(settings.distill_ode_steps);
+        add_rows("distill step", batch, (3.0 + n) * flops, step_floor + floor_ms(n * bytes, n * flops),
+                 interleaved(distill_calls, warmup, settings.train_calls));
       }
     }
   }

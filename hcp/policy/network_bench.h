@@ -5,7 +5,8 @@
 //   - distill-step rows: the same student step after distill_ode_steps teacher forwards without
 //     autograd (the cost of the u = 0 consistency target, hcp/train/consistency_loss.h).
 // Each row carries its floor: max(weight bytes / read bandwidth, FLOPs / sgemm rate), both
-// measured here on this machine (MachineRates), and its time relative to the aten row.
+// measured here on this machine (MachineRates), and its time relative to the aten row. The
+// conv_impls' calls are interleaved, one of each in turn, so that they share the machine's state.
 #pragma once
 
 #include <cstdint>
