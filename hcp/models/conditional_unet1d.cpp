@@ -262,7 +262,7 @@ torch::Tensor ConditionalUnet1DImpl::forward(const torch::Tensor& sample,
   // backward pass, measured slower at batch 64).
   const torch::Tensor mish_cond = torch::mish(cond);
   const bool autograd = torch::GradMode::is_enabled() &&
-                        (mish_cond.requires_grad() || diffusion_step_encoder_->parameters().front().requires_grad());
+                        (mish_cond.requires_grad() || final_proj_->weight.requires_grad());
   const torch::Tensor film = autograd ? torch::Tensor() : film_.forward(mish_cond);  // [B, sum 2C]
   std::size_t next_block = 0;
   auto run = [&](ConditionalResidualBlock1D& block, const torch::Tensor& x) {

@@ -12,14 +12,15 @@ void PackedLinear::add(const torch::nn::Linear& layer) {
   packed_stamps_.clear();
 }
 
-std::vector<PackedLinear::Stamp> PackedLinear::stamps() const {
-  std::vector<Stamp> out;
-  out.reserve(2 * layers_.size());
+bool PackedLinear::packed_is_current(const torch::Tensor& x) const {
+  if (packed_stamps_.size() != 2 * layers_.size() || weight_.device() != x.device()) return false;
+  std::size_t i = 0;
   for (const auto& l : layers_) {
-    out.push_back({l->weight.data_ptr(), static_cast<std::int64_t>(l->weight._version())});
-    out.push_back({l->bias.data_ptr(), static_cast<std::int64_t>(l->bias._version())});
+    for (const torch::Tensor* p : {&l->weight, &l->bias}) {
+      if (!(packed_stamps_[i++] == Stamp{p->data_ptr(), static_cast<std::int64_t>(p->_version())})) return false;
+    }
   }
-  return out;
+  return true;
 }
 
 torch::Tensor PackedLinear::forward(const torch::Tensor& x) {
@@ -34,16 +35,17 @@ torch::Tensor PackedLinear::forward(const torch::Tensor& x) {
     }
     return torch::addmm(torch::cat(biases), x, torch::cat(weights).t());
   }
-  std::vector<Stamp> now = stamps();
-  if (now != packed_stamps_ || weight_.device() != x.device()) {
+  if (!packed_is_current(x)) {
     torch::NoGradGuard no_grad;
+    packed_stamps_.clear();
     for (const auto& l : layers_) {
       weights.push_back(l->weight);
       biases.push_back(l->bias);
+      packed_stamps_.push_back({l->weight.data_ptr(), static_cast<std::int64_t>(l->weight._version())});
+      packed_stamps_.push_back({l->bias.data_ptr(), static_cast<std::int64_t>(l->bias._version())});
     }
     weight_ = torch::cat(weights);  // [sum out, in]
     bias_ = torch::cat(biases);
-    packed_stamps_ = std::move(now);
   }
   // One row: a gemv, which OpenBLAS runs ~6x faster than the equivalent 1-row sgemm.
   if (x.size(0) == 1) return torch::addmv(bias_, weight_, x[0]).unsqueeze(0);

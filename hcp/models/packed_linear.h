@@ -31,7 +31,9 @@ class PackedLinear {
     std::int64_t version;
     bool operator==(const Stamp& o) const { return data == o.data && version == o.version; }
   };
-  std::vector<Stamp> stamps() const;
+  /// The packed copy matches every layer's storage and version, on x's device (no allocation:
+  /// this runs on every inference call).
+  bool packed_is_current(const torch::Tensor& x) const;
 
   std::vector<torch::nn::Linear> layers_;
   std::vector<std::int64_t> offsets_;
