@@ -17,6 +17,16 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
+# ccache when present and no launcher is set: a clean rebuild of unchanged sources is a cache hit.
+# The torch PCH needs the sloppiness below for ccache to cache the translation units that use it.
+find_program(HCP_CCACHE ccache)
+if(HCP_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env
+      CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime
+      ${HCP_CCACHE})
+  set(CMAKE_C_COMPILER_LAUNCHER ${CMAKE_CXX_COMPILER_LAUNCHER})
+endif()
+
 # ---- Dependencies (Debian bookworm packages, installed by scripts/setup.sh) ----------------------
 include(cmake/HcpDependencies.cmake)
 

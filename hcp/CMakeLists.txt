@@ -78,6 +78,7 @@ hcp_add_module(diffusion
   SOURCES
     diffusion/noise_schedule_settings.cpp
   TORCH_SOURCES
+    diffusion/apply_step.cpp
     diffusion/beta_schedule.cpp
     diffusion/ddim_scheduler.cpp
     diffusion/ddpm_scheduler.cpp
@@ -85,21 +86,38 @@ hcp_add_module(diffusion
     diffusion/sigma_schedule.cpp
   DEPS hcp::core)
 
-# ---- policy and train need datasets (HDF5) -----------------------------------------------------------
+# ---- policy: the sampler family (one file per type under policy/samplers/), HybridPolicy -------
+file(GLOB HCP_SAMPLER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/policy/samplers/*.cpp)
+hcp_add_module(policy
+  TORCH_SOURCES
+    policy/consistency_model.cpp
+    policy/diffusion_model.cpp
+    policy/hybrid_policy.cpp
+    policy/obs_preprocess.cpp
+    policy/network_bench.cpp
+    policy/policy.cpp
+    policy/sampler.cpp
+    policy/sampler_bench.cpp
+    policy/teacher_chain.cpp
+    ${HCP_SAMPLER_SOURCES}
+  SOURCES
+    policy/sampler_fragment.cpp
+  DEPS hcp::models hcp::diffusion hcp::data hcp::core
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)
+
+# ---- export: TorchScript archives of trained policies
+hcp_add_module(export
+  TORCH_SOURCES
+    export/policy_export.cpp
+    export/script_builder.cpp
+    export/script_encoder.cpp
+    export/script_unet.cpp
+    export/scripted_policy.cpp
+  DEPS hcp::policy hcp::models hcp::diffusion hcp::data hcp::core
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)
+
+# ---- train needs datasets (HDF5) --------------------------------------------------------------------
 if(HCP_WITH_HDF5)
-  hcp_add_module(policy
-    TORCH_SOURCES
-      policy/consistency_model.cpp
-      policy/diffusion_model.cpp
-      policy/diffusion_policy.cpp
-      policy/obs_preprocess.cpp
-      policy/network_bench.cpp
-      policy/sampler_bench.cpp
-      policy/samplers.cpp
-    SOURCES
-      policy/sampler_fragment.cpp
-    DEPS hcp::models hcp::diffusion hcp::data hcp::core
-    PRIVATE_DEPS nlohmann_json::nlohmann_json)
   hcp_add_module(train
     SOURCES
       train/distill_settings.cpp
@@ -114,16 +132,6 @@ if(HCP_WITH_HDF5)
       train/training_data.cpp
       train/training_loop.cpp
     DEPS hcp::policy hcp::models hcp::diffusion hcp::data hcp::core)
-  # ---- export: TorchScript archives of trained policies (DESIGN §10) ---------------------------
-  hcp_add_module(export
-    TORCH_SOURCES
-      export/policy_export.cpp
-      export/script_builder.cpp
-      export/script_encoder.cpp
-      export/script_unet.cpp
-      export/scripted_policy.cpp
-    DEPS hcp::policy hcp::models hcp::diffusion hcp::data hcp::core
-    PRIVATE_DEPS nlohmann_json::nlohmann_json)
 endif()
 
 # ---- switch: the switch time t_s* (DESIGN §7): mixtures, densities, the rule; the teacher's chains --
@@ -167,13 +175,14 @@ hcp_add_module(eval
 # The pipeline trains, so it needs HDF5 (the train module); a core-only build has the settings.
 set(HCP_EXPERIMENT_SOURCES experiment/experiment_settings.cpp experiment/pipeline_settings.cpp)
 set(HCP_EXPERIMENT_TORCH_SOURCES)
-set(HCP_EXPERIMENT_DEPS hcp::envs hcp::switch hcp::data hcp::models hcp::diffusion hcp::core)
+set(HCP_EXPERIMENT_DEPS hcp::envs hcp::switch hcp::policy hcp::data hcp::models hcp::diffusion
+                        hcp::core)
 if(HCP_WITH_HDF5)
   list(APPEND HCP_EXPERIMENT_SOURCES experiment/report.cpp experiment/stage_cache.cpp
        experiment/training_inputs.cpp)
   list(APPEND HCP_EXPERIMENT_TORCH_SOURCES experiment/collect_demos.cpp
        experiment/evaluate_policy.cpp experiment/pipeline.cpp experiment/switch_time.cpp)
-  list(APPEND HCP_EXPERIMENT_DEPS hcp::train hcp::policy hcp::eval nlohmann_json::nlohmann_json)
+  list(APPEND HCP_EXPERIMENT_DEPS hcp::train hcp::eval nlohmann_json::nlohmann_json)
 endif()
 hcp_add_module(experiment
   SOURCES ${HCP_EXPERIMENT_SOURCES}

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Installs what is missing, builds, and runs the quickstart experiment.
+# Installs what is missing, builds build/hcp only (no tests), and runs the quickstart experiment.
 #   scripts/run.sh [key=value ...]     e.g. scripts/run.sh runtime.seed=3
 set -euo pipefail
 cd "$(dirname "$0")/.."

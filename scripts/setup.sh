@@ -2,9 +2,11 @@
 # Installs the Debian packages HCP needs (only those missing), then configures and builds
 # Release into build/. Idempotent: a second run installs nothing and rebuilds only what changed.
 #
-#   scripts/setup.sh                 # everything (MuJoCo, Box2D, OpenCV, tests)
+#   scripts/setup.sh                 # build/hcp (MuJoCo, Box2D, OpenCV), no tests
+#   HCP_CMAKE_ARGS="-DHCP_BUILD_TESTS=ON" HCP_BUILD_TARGETS=all scripts/setup.sh  # scripts/test.sh
 #   HCP_CMAKE_ARGS="-DHCP_WITH_MUJOCO=OFF" scripts/setup.sh
 #   HCP_SKIP_INSTALL=1 scripts/setup.sh   # build only
+# ccache, when installed (setup installs it), caches compiles across clean builds.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -16,7 +18,7 @@ packages=(
   libyaml-cpp-dev libspdlog-dev libfmt-dev libcli11-dev nlohmann-json3-dev
   libhdf5-dev libeigen3-dev
   libmujoco-dev libqhull-dev libbox2d-dev libopencv-dev
-  catch2
+  catch2 ccache clang-format
 )
 
 if [ "${HCP_SKIP_INSTALL:-0}" != 1 ]; then
@@ -41,6 +43,12 @@ fi
 
 jobs="${HCP_BUILD_JOBS:-$(nproc)}"
 # shellcheck disable=SC2086
+targets="${HCP_BUILD_TARGETS:-hcp}"
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release ${HCP_CMAKE_ARGS:-} >/dev/null
-cmake --build build --parallel "$jobs"
-echo "setup: built build/hcp"
+if [ "$targets" = all ]; then
+  cmake --build build --parallel "$jobs"
+  echo "setup: built everything in build/"
+else
+  cmake --build build --parallel "$jobs" --target $targets
+  echo "setup: built $targets (build/hcp)"
+fi

@@ -5,6 +5,7 @@
 
 #include <fstream>
 #include <iostream>
+#include <optional>
 
 #include "command.h"
 #include "hcp/core/atomic_file.h"
@@ -41,10 +42,10 @@ std::string cpu_model() {
 // Untrained networks from the policy section (timing only): the student is initialised from
 // the teacher, as distillation starts.
 train::LoadedModels untrained_models(const ExperimentSettings& s, const Runtime& runtime) {
-  std::unique_ptr<data::DatasetFile> file;
-  if (!s.dataset.path.empty()) file = std::make_unique<data::DatasetFile>(data::DatasetFile::open(s.dataset.path));
-  const policy::PolicyShape shape =
-      policy::resolve_policy_shape(s.policy.shape_meta, file.get(), s.dataset.obs_keys);
+  std::optional<data::DatasetLayout> layout;
+  if (!s.dataset.path.empty()) layout = data::DatasetFile::open(s.dataset.path).layout();
+  const policy::PolicyShape shape = policy::resolve_policy_shape(
+      s.policy.shape_meta, layout ? &*layout : nullptr, s.dataset.obs_keys);
   seed_torch(derive_seed(runtime.seed, "bench.init"));
   train::LoadedModels out;
   out.models.policy = s.policy;

@@ -2,10 +2,10 @@
 // trained policy with that sampler (hcp/export/policy_export.h), loadable by torch::jit::load in
 // C++ and torch.jit.load in Python without hcp. CKPT is a student checkpoint (hcp distill, holds
 // its teacher: any sampler) or a teacher checkpoint (hcp train: ddpm, ddim, hcp_ode, hcp_denoise).
-// The sampler is a configs/sampler/ fragment (ddpm, ddim, hcp, hcp_no_ts, consistency, hcp_chain,
-// hcp_ode, hcp_denoise) with overrides
-// of its section, e.g. `--sampler hcp prefix_steps=30`. After writing, the archive is loaded back
-// and checked against the eager policy on a random observation batch with the same noise.
+// The sampler is a configs/sampler/ fragment (the help lists them, and the registry's types) with
+// overrides of its section, e.g. `--sampler hcp prefix_steps=30`. After writing, the archive is
+// loaded back and checked against the eager policy on a random observation batch with the same
+// noise.
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
@@ -18,7 +18,8 @@
 #include "hcp/core/text.h"
 #include "hcp/export/policy_export.h"
 #include "hcp/export/scripted_policy.h"
-#include "hcp/policy/diffusion_policy.h"
+#include "hcp/policy/obs_preprocess.h"
+#include "hcp/policy/sampler.h"
 #include "hcp/policy/sampler_fragment.h"
 #include "hcp/train/checkpoint.h"
 #include "hcp/train/policy_loader.h"
@@ -63,9 +64,9 @@ void add_export_command(CLI::App& root, Commands& commands) {
       ->required();
   app->add_option("overrides", args->overrides, "key=value overrides of the sampler section");
   app->add_option("--sampler", args->sampler,
-                  "configs/sampler/ fragment: ddpm, ddim, hcp, hcp_no_ts, consistency, hcp_chain, "
-                  "hcp_ode, hcp_denoise "
-                  "(default: hcp for a student checkpoint, ddpm for a teacher's)");
+                  "configs/sampler/ fragment: " + join(policy::sampler_fragments(), ", ") +
+                      " (default: hcp for a student checkpoint, ddpm for a teacher's)");
+  app->footer("Sampler types (sampler.type):\n" + policy::sampler_registry().help());
   app->add_option("--out", args->out, "the archive to write, e.g. policy.pt")->required();
   commands.push_back({app, [args] {
     for (const auto& o : args->overrides) {

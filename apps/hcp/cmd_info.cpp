@@ -1,6 +1,7 @@
 // hcp info dataset FILE.h5 | info model FILE.yaml | info schedule FILE.yaml
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "command.h"
 #include "hcp/data/dataset_file.h"
@@ -38,14 +39,14 @@ void add_info_command(CLI::App& root, Commands& commands) {
   commands.push_back({model, [model_args] {
     resolve_experiment_args(*model_args, /*file_optional=*/false);
     const Experiment e = load_experiment(model_args->file, model_args->overrides);
-    std::unique_ptr<data::DatasetFile> dataset;
+    std::optional<data::DatasetLayout> layout;
     if (e.settings.policy.shape_meta.obs.empty() || e.settings.policy.shape_meta.action_dim == 0) {
       if (!e.settings.dataset.path.empty()) {
-        dataset = std::make_unique<data::DatasetFile>(data::DatasetFile::open(e.settings.dataset.path));
+        layout = data::DatasetFile::open(e.settings.dataset.path).layout();
       }
     }
     const policy::PolicyShape shape = policy::resolve_policy_shape(
-        e.settings.policy.shape_meta, dataset.get(), e.settings.dataset.obs_keys);
+        e.settings.policy.shape_meta, layout ? &*layout : nullptr, e.settings.dataset.obs_keys);
     const policy::DiffusionModel net(shape, e.settings.policy);
     std::cout << "model of '" << e.settings.name << "': " << policy::policy_shape_json(shape)
               << "\n"

@@ -578,12 +578,6 @@ const char* element_type_name(ElementType type) {
   return type == ElementType::kUInt8 ? "uint8" : "float32";
 }
 
-std::int64_t ArrayInfo::step_numel() const {
-  std::int64_t numel = 1;
-  for (const std::int64_t d : step_shape) numel *= d;
-  return numel;
-}
-
 void validate_episodes(const std::vector<Episode>& episodes, const std::string& source) {
   if (episodes.empty()) throw Error(source + ": no episodes to write");
   std::vector<EpisodeLayout> layouts;
@@ -874,6 +868,8 @@ std::vector<std::string> DatasetFile::obs_keys() const {
   for (const ArrayInfo& info : impl_->obs) keys.push_back(info.name);
   return keys;
 }
+
+DatasetLayout DatasetFile::layout() const { return {impl_->path, impl_->actions, impl_->obs}; }
 
 namespace {
 void check_index(const std::string& source, std::size_t index, std::size_t count) {

@@ -24,27 +24,13 @@
 #include <string>
 #include <vector>
 
+#include "hcp/data/dataset_layout.h"
 #include "hcp/data/episode.h"
 
 namespace hcp::data {
 
-/// Element type of a stored array. Only these two exist in the layout.
-enum class ElementType { kFloat32, kUInt8 };
-
 /// numpy's name: "float32" or "uint8".
 const char* element_type_name(ElementType type);
-
-/// Layout of one array of every episode: the same in all episodes except for the row count n.
-struct ArrayInfo {
-  std::string name;  ///< "actions", or the obs key, e.g. "agent_pos"
-  ElementType type = ElementType::kFloat32;
-  std::vector<std::int64_t> step_shape;  ///< shape of one step: [Da], [D...] or [H, W, C]
-
-  /// uint8 arrays are images [H, W, C]; float32 arrays are low-dim.
-  bool is_image() const { return type == ElementType::kUInt8; }
-  /// Number of values per step (product of step_shape).
-  std::int64_t step_numel() const;
-};
 
 /// How write_dataset stores the arrays (every dataset is chunked).
 struct WriteOptions {
@@ -101,6 +87,8 @@ class DatasetFile {
   const std::vector<ArrayInfo>& obs_info() const;
   /// The obs keys, sorted.
   std::vector<std::string> obs_keys() const;
+  /// The arrays' layout as plain values (path, actions, obs).
+  DatasetLayout layout() const;
 
   /// Reads one episode: actions [n, Da] float32, obs per key [n, ...], and the string attrs of
   /// its group. CPU, contiguous tensors. Throws hcp::Error for an index out of range, a read

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "hcp/core/error.h"
+#include "hcp/diffusion/apply_step.h"
 
 namespace hcp::diffusion {
 namespace {
@@ -136,18 +137,7 @@ StepCoefficients DdpmScheduler::step_coefficients(int64_t t, int64_t num_inferen
 
 at::Tensor DdpmScheduler::step(const at::Tensor& eps, int64_t t, const at::Tensor& x_t,
                                int64_t num_inference_steps, const at::Tensor& noise) const {
-  HCP_CHECK(eps.sizes() == x_t.sizes(),
-            "DDPM step: eps " << eps.sizes() << " and x_t " << x_t.sizes() << " differ in shape");
-  const StepCoefficients c = step_coefficients(t, num_inference_steps);
-  at::Tensor x0_hat = (x_t - c.eps_scale * eps) / c.x0_divisor;
-  if (c.clip) x0_hat = x0_hat.clamp(-1.0, 1.0);
-  at::Tensor x_prev = c.x0_weight * x0_hat + c.carry_weight * x_t;
-  if (c.add_noise) {
-    HCP_CHECK(noise.defined() && noise.sizes() == x_t.sizes(),
-              "DDPM step at t = " << t << " needs noise shaped like x_t " << x_t.sizes());
-    x_prev = x_prev + c.noise_scale * noise;
-  }
-  return x_prev;
+  return apply_step(step_coefficients(t, num_inference_steps), x_t, eps, noise);
 }
 
 }  // namespace hcp::diffusion

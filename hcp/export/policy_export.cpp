@@ -284,8 +284,11 @@ nlohmann::ordered_json metadata(const policy::HybridPolicy& policy, const policy
   sm["teacher_steps"] = plan.teacher_steps.size();
   sm["jump_timestep"] = plan.jump_timestep;
   sm["chain_times"] = plan.chain_times;
-  sm["eta"] = sampler.eta;
-  sm["gamma"] = sampler.gamma;
+  SettingsWriter options;  // the type's own keys (ddim: eta; hcp_chain: chain_times, gamma)
+  policy::sampler_registry().write_options(options, sampler);
+  for (const auto& [key, value] : yaml_to_json(options.node()).items()) {
+    if (!sm.contains(key)) sm[key] = value;
+  }
   j["sampler"] = sm;
   j["nfe"] = {{"teacher", nfe.teacher}, {"student", nfe.student}, {"total", nfe.total()}};
   j["noise_shape"] = {plan.noise_draws(), -1, s.horizon, shape.action_dim};

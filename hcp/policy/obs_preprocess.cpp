@@ -67,7 +67,7 @@ void check_obs(const ObsBatch& obs, const PolicyShape& shape, std::int64_t n_obs
 }
 
 PolicyShape resolve_policy_shape(const ShapeMetaSettings& shape_meta,
-                                 const data::DatasetFile* dataset,
+                                 const data::DatasetLayout* dataset,
                                  const std::vector<std::string>& obs_keys) {
   PolicyShape shape;
   if (!shape_meta.obs.empty()) {
@@ -88,7 +88,7 @@ PolicyShape resolve_policy_shape(const ShapeMetaSettings& shape_meta,
   }
   shape.action_dim = shape_meta.action_dim;
   if (dataset) {
-    const auto& infos = dataset->obs_info();
+    const auto& infos = dataset->obs;
     if (shape.obs.empty()) {
       for (const auto& info : infos) {
         if (!obs_keys.empty() &&
@@ -112,12 +112,12 @@ PolicyShape resolve_policy_shape(const ShapeMetaSettings& shape_meta,
         const bool found = std::any_of(shape.obs.begin(), shape.obs.end(),
                                        [&](const models::ObsKeySpec& s) { return s.name == key; });
         if (!found) {
-          throw ConfigError("dataset.obs_keys: '" + key + "' is not in " + dataset->path().string() +
+          throw ConfigError("dataset.obs_keys: '" + key + "' is not in " + dataset->path.string() +
                             " (it has: " + join(dataset->obs_keys(), ", ") + ")");
         }
       }
     }
-    const std::int64_t data_action_dim = dataset->actions_info().step_shape.at(0);
+    const std::int64_t data_action_dim = dataset->actions.step_shape.at(0);
     if (shape.action_dim == 0) shape.action_dim = data_action_dim;
     if (shape.action_dim != data_action_dim) {
       throw ConfigError("policy.shape_meta.action_dim is " + std::to_string(shape.action_dim) +
@@ -161,6 +161,33 @@ PolicyShape policy_shape_from_json(const std::string& text) {
   } catch (const nlohmann::json::exception& e) {
     throw Error(std::string("invalid policy shape record: ") + e.what());
   }
+}
+
+namespace {
+
+ObsBatch to_device(const ObsBatch& obs, c10::Device device) {
+  ObsBatch out;
+  for (const auto& [key, x] : obs) out[key] = x.to(device);
+  return out;
+}
+
+}  // namespace
+
+ObsBatch prepare_obs(const ObsBatch& obs, const PolicyShape& shape,
+                     const DiffusionPolicySettings& settings, const data::Normalizer& normalizer,
+                     c10::Device device) {
+  check_obs(obs, shape, settings.n_obs_steps);
+  return normalize_obs(to_device(to_policy_obs(obs, shape), device), normalizer);
+}
+
+PolicyOutput make_policy_output(const torch::Tensor& x0, const data::Normalizer& normalizer,
+                                const DiffusionPolicySettings& settings, int nfe) {
+  PolicyOutput out;
+  out.action_pred = normalizer.unnormalize(data::Normalizer::kActionKey, x0);
+  const std::int64_t start = settings.n_obs_steps - 1;
+  out.action = out.action_pred.slice(1, start, start + settings.n_action_steps);
+  out.nfe = nfe;
+  return out;
 }
 
 }  // namespace hcp::policy

@@ -1,12 +1,14 @@
-// From stored / environment observations to what the model consumes.
+// From stored / environment observations to what the model consumes, and from the sampler's
+// clean trajectory back to the Policy's output.
 #pragma once
 
 #include <ATen/core/Tensor.h>
+#include <c10/core/Device.h>
 
 #include <string>
 #include <vector>
 
-#include "hcp/data/dataset_file.h"
+#include "hcp/data/dataset_layout.h"
 #include "hcp/data/normalizer.h"
 #include "hcp/policy/diffusion_model.h"
 #include "hcp/policy/policy.h"
@@ -25,10 +27,22 @@ ObsBatch normalize_obs(const ObsBatch& obs, const data::Normalizer& normalizer);
 /// Throws hcp::Error naming the key and the expected shape.
 void check_obs(const ObsBatch& obs, const PolicyShape& shape, std::int64_t n_obs_steps);
 
+/// A Policy-contract batch checked against `shape`, moved to `device` and normalized (what the
+/// encoders consume). Throws hcp::Error naming a missing or misshapen key.
+ObsBatch prepare_obs(const ObsBatch& obs, const PolicyShape& shape,
+                     const DiffusionPolicySettings& settings, const data::Normalizer& normalizer,
+                     c10::Device device);
+
+/// A clean normalized trajectory x0 [B, T, Da] as the Policy's output: unnormalized, with the
+/// executed chunk action_pred[:, To-1 : To-1+Ta].
+PolicyOutput make_policy_output(const at::Tensor& x0, const data::Normalizer& normalizer,
+                                const DiffusionPolicySettings& settings, int nfe);
+
 /// The shape the model is built for: shape_meta when given (checked against the dataset when one
-/// is given), else the dataset's keys (all, or `obs_keys`) and action dimension.
+/// is given), else the dataset's keys (all, or `obs_keys`) and action dimension. `dataset` is a
+/// file's layout (data::DatasetFile::layout()), or null.
 PolicyShape resolve_policy_shape(const ShapeMetaSettings& shape_meta,
-                                 const data::DatasetFile* dataset,
+                                 const data::DatasetLayout* dataset,
                                  const std::vector<std::string>& obs_keys);
 
 /// For checkpoints: the shape as JSON, and back.

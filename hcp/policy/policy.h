@@ -10,6 +10,7 @@
 #include <ATen/core/Generator.h>
 #include <ATen/core/Tensor.h>
 
+#include <cstdint>
 #include <map>
 #include <string>
 
@@ -31,5 +32,8 @@ class Policy {
   /// depend on the device's RNG).
   virtual PolicyOutput predict_action(const ObsBatch& obs, at::Generator& generator) = 0;
 };
+
+/// A CPU generator seeded with `seed`: the noise of every sampler, identical on every device.
+at::Generator make_generator(std::uint64_t seed);
 
 }  // namespace hcp::policy

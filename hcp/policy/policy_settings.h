@@ -1,9 +1,11 @@
 // The `policy:` and `sampler:` sections of an experiment.
 #pragma once
 
+#include <any>
 #include <cstdint>
 #include <map>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "hcp/core/error.h"
@@ -64,25 +66,46 @@ struct PrefixSteps {
   }
 };
 
-/// How actions are sampled: the teacher's chains and the HCP family (DESIGN §5-6). The type is
-/// looked up in the sampler registry (hcp/policy/sampler.h), which rejects unknown names.
-struct SamplerSettings {
-  std::string type = "ddpm";  ///< ddpm | ddim | hcp | consistency | hcp_chain
-  std::int64_t num_inference_steps = 0;  ///< N <= K steps of the teacher's chain; 0 = K
-  double eta = 0.0;                      ///< ddim only: 0 = deterministic, 1 = DDPM-like noise
-  PrefixSteps prefix_steps;  ///< hcp, hcp_chain: N_s ancestral teacher steps before the jump, or auto
-  std::vector<std::int64_t> chain_times;  ///< hcp_chain: grid timesteps below t_s, descending, re-noised to and jumped from after the first jump
-  double gamma = 1.0;  ///< hcp_chain: CTM's gamma, the share of fresh noise in each re-noising (1 = CM multistep, 0 = deterministic)
+/// The settings a sampler type reads beside the common keys (its own section, flat in
+/// `sampler:`), held for the type's file under hcp/policy/samplers/, which alone knows the struct.
+class SamplerOptions {
+ public:
+  SamplerOptions() = default;
+  template <class T, class = std::enable_if_t<!std::is_same_v<std::decay_t<T>, SamplerOptions>>>
+  SamplerOptions(T options) : value_(std::move(options)) {}  // NOLINT: implicit on purpose
+  /// The options as T, or T's defaults when they hold another type's (or none).
+  template <class T>
+  T get() const {
+    const T* held = std::any_cast<T>(&value_);
+    return held ? *held : T{};
+  }
+  std::any& value() { return value_; }
+  const std::any& value() const { return value_; }
+
+ private:
+  std::any value_;
 };
+
+/// How actions are sampled: the teacher's chains and the HCP family (docs/method.md). The type
+/// is looked up in the sampler registry (hcp/policy/sampler.h): it rejects unknown names, and
+/// reads and writes the type's own keys (`options`), e.g. ddim's eta, hcp_chain's chain_times.
+struct SamplerSettings {
+  std::string type = "ddpm";             ///< a registered sampler type (`hcp export --help`)
+  std::int64_t num_inference_steps = 0;  ///< N <= K steps of the teacher's chain; 0 = K
+  PrefixSteps prefix_steps;              ///< N_s ancestral teacher steps before the switch, or auto
+  SamplerOptions options;                ///< the keys of `type`'s own section
+};
+
+/// The registry's read_options / write_options (hcp/policy/sampler.h).
+void visit_sampler_options(SettingsReader& reader, SamplerSettings& settings);
+void visit_sampler_options(SettingsWriter& writer, SamplerSettings& settings);
 
 template <class V>
 void visit_fields(V& v, SamplerSettings& s) {
   v.field("type", s.type);
   v.field("num_inference_steps", s.num_inference_steps, Rule().min(0));
-  v.field("eta", s.eta, Rule().min(0).max(1));
   v.field("prefix_steps", s.prefix_steps);
-  v.field("chain_times", s.chain_times);
-  v.field("gamma", s.gamma, Rule().min(0).max(1));
+  visit_sampler_options(v, s);  // after type: the keys depend on it
 }
 
 }  // namespace hcp::policy

@@ -1,5 +1,11 @@
-// The sampler family (DESIGN §5-6): one interface, chosen by `sampler.type` through a registry
-// keyed by that string and filled by an explicit register_builtin_samplers() (STYLE.md §3).
+// The sampler family (docs/method.md, "Sampling"): every way of turning noise into an action
+// trajectory, chosen by `sampler.type`. A sampler type is a plan builder: from the models and
+// its settings it writes a SamplerPlan (the teacher's chain steps it runs, the student's jump at
+// t_s, CTM re-noisings), and one executor runs every plan, eagerly here (Sampler::sample) and as
+// TorchScript in the exported archive (hcp/export/policy_export.cpp), so the export is the only
+// twin of this loop. Each type lives in its own file under hcp/policy/samplers/ with its own
+// settings section, registered by one line in samplers/builtin_samplers.cpp
+// (docs/architecture.md, "How to add a sampler").
 //
 //   ddpm         N <= K ancestral teacher steps                                  NFE = N
 //   ddim         N teacher steps with eta                                        NFE = N
@@ -8,26 +14,28 @@
 //   hcp_chain    hcp, then for each of `chain_times` a CTM gamma re-noising and
 //                another jump                                                    NFE = N_s + 1 + m
 //   hcp_ode      hcp's N_s ancestral steps, then the teacher's own deterministic
-//                DDIM (eta = 0) from t_s down to 0: what a perfect student
-//                returns (the ceiling)                                           NFE = N
+//                DDIM (eta = 0) from t_s down to 0: the ceiling                  NFE = N
 //   hcp_denoise  hcp's N_s ancestral steps, then the teacher's x0_hat (Tweedie)
-//                at t_s: what a pure denoiser returns (the floor)                NFE = N_s + 1
+//                at t_s: the floor                                               NFE = N_s + 1
 //
 // A sampler works on normalized actions: it draws x_T ~ N(0, I) and every later noise from a CPU
 // generator (so results do not depend on the device), runs without autograd, and returns the
-// clean trajectory [B, T, Da]: a student jump's output is clipped to [-1, 1] (DESIGN §6); the
-// teacher's chains clip x0_hat inside each step when the schedule's clip_sample is on (DP). The conditioning is computed once per action
-// sequence by the caller (HybridPolicy): one vector for the teacher, one for the student.
+// clean trajectory [B, T, Da]. A student jump's output is clipped to [-1, 1]; the teacher's steps
+// clip x0_hat inside each step when the schedule's clip_sample is on (as Diffusion Policy does).
+// The conditioning is computed once per action sequence by the caller (HybridPolicy): one vector
+// for the teacher, one for the student.
 #pragma once
 
 #include <torch/torch.h>
 
+#include <any>
 #include <functional>
 #include <map>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "hcp/core/error.h"
 #include "hcp/diffusion/ddim_scheduler.h"
 #include "hcp/diffusion/ddpm_scheduler.h"
 #include "hcp/policy/consistency_model.h"
@@ -51,9 +59,9 @@ struct SamplerModels {
   c10::Device device{c10::kCPU};       ///< where the networks live
 };
 
-/// What a sampler runs, scalar by scalar, for the TorchScript export that replays it
-/// (hcp/export/). Every call draws noise_draws() N(0, I) tensors of [B, T, Da], in this order:
-/// x_T, one per teacher step (used or not, as DiffusionPolicy draws them), one per chain time.
+/// What a sampler runs, scalar by scalar: the one description of the loop that Sampler::sample
+/// executes and the TorchScript export replays. Every call draws noise_draws() N(0, I) tensors of
+/// [B, T, Da], in this order: x_T, one per teacher step (used or not), one per chain time.
 struct SamplerPlan {
   std::vector<diffusion::StepCoefficients> teacher_steps;  ///< the chain steps run, in order
   std::int64_t jump_timestep = -1;        ///< grid index t_s of the student's jump; -1: none
@@ -61,8 +69,14 @@ struct SamplerPlan {
   std::vector<double> chain_det_scale;    ///< per tau: sqrt(1 - gamma^2) sigma_tau
   std::vector<double> chain_noise_scale;  ///< per tau: gamma sigma_tau
   bool clamp_output = false;              ///< the result is clipped to [-1, 1]
+
   std::int64_t noise_draws() const {
     return 1 + static_cast<std::int64_t>(teacher_steps.size() + chain_times.size());
+  }
+  /// Teacher steps, and student jumps (the first one plus one per chain time).
+  SamplerNfe nfe() const {
+    return {static_cast<int>(teacher_steps.size()),
+            jump_timestep < 0 ? 0 : 1 + static_cast<int>(chain_times.size())};
   }
 };
 
@@ -72,33 +86,109 @@ struct SamplerConditioning {
   torch::Tensor student;  ///< [B, G] from the student's encoder (undefined when unused)
 };
 
+/// One sampler: the models and the plan its type wrote. Built by SamplerRegistry::create.
 class Sampler {
  public:
-  virtual ~Sampler() = default;
+  Sampler(SamplerModels models, SamplerPlan plan);
   /// Evaluations per action sequence (independent of the batch size).
-  virtual SamplerNfe nfe() const = 0;
-  /// The steps and scalars of one call (see SamplerPlan).
-  virtual SamplerPlan plan() const = 0;
-  /// The clean normalized trajectory x0 [B, T, Da]; `batch` = B. No autograd.
-  virtual torch::Tensor sample(const SamplerConditioning& cond, std::int64_t batch,
-                               at::Generator& generator) = 0;
+  SamplerNfe nfe() const { return plan_.nfe(); }
+  /// The steps and scalars of one call.
+  const SamplerPlan& plan() const { return plan_; }
+  /// Runs the plan: x_T, the teacher steps (diffusion::apply_step), the jump and the chain.
+  /// Returns the clean normalized trajectory x0 [B, T, Da]; `batch` = B. No autograd.
+  torch::Tensor sample(const SamplerConditioning& cond, std::int64_t batch,
+                       at::Generator& generator) const;
+
+ private:
+  SamplerModels models_;
+  SamplerPlan plan_;
 };
 
-/// Builds a sampler; throws ConfigError ("sampler.<key>: ...") for settings it cannot honour.
-using SamplerFactory =
-    std::function<std::unique_ptr<Sampler>(const SamplerModels&, const SamplerSettings&)>;
+/// What a sampler type's plan builder has to hand: the models, the common settings, the
+/// teacher's schedulers and the checked chain length N.
+class SamplerContext {
+ public:
+  /// ConfigError "sampler.num_inference_steps: ..." for N > K.
+  SamplerContext(const SamplerModels& models, const SamplerSettings& settings);
+
+  const SamplerModels& models() const { return models_; }
+  const SamplerSettings& settings() const { return settings_; }
+  const diffusion::DdpmScheduler& ddpm() const { return ddpm_; }
+  std::int64_t train_timesteps() const { return ddpm_.num_train_timesteps(); }  ///< K
+  std::int64_t chain_length() const { return chain_length_; }                   ///< N
+
+  /// The scalars of steps [first, first + count) of the N-step chain: DDPM ancestral steps, or
+  /// DDIM steps with `eta` when `ddim`.
+  std::vector<diffusion::StepCoefficients> chain_steps(std::int64_t first, std::int64_t count,
+                                                       bool ddim = false, double eta = 0.0) const;
+  /// N_s (sampler.prefix_steps; ConfigError for `auto`, which only `hcp run` resolves).
+  std::int64_t prefix() const { return settings_.prefix_steps.resolved("sampler"); }
+  /// switch_timestep() of these settings.
+  std::int64_t switch_timestep() const;
+  /// x0_hat at grid index t as a chain step: x_prev = 1 * x0_hat + 0 * eps, no noise.
+  diffusion::StepCoefficients denoise_step(std::int64_t t) const;
+  /// ConfigError "sampler.type: 'x' needs a consistency student ..." when there is none.
+  void require_student() const;
+  /// ConfigError "sampler.<key>: <message>".
+  ConfigError error(const std::string& key, const std::string& message) const;
+
+ private:
+  const SamplerModels& models_;
+  const SamplerSettings& settings_;
+  diffusion::DdpmScheduler ddpm_;
+  diffusion::DdimScheduler ddim_;
+  std::int64_t chain_length_ = 0;
+};
+
+/// Where a type leaves the teacher's ancestral chain (see switch_timestep()).
+enum class SwitchPoint {
+  none,          ///< it runs a whole teacher chain (ddpm, ddim)
+  after_prefix,  ///< after sampler.prefix_steps steps (hcp, hcp_chain, hcp_ode, hcp_denoise)
+  top,           ///< at t = T, before any step (consistency)
+};
 
 /// What other code needs to know of a sampler type without building it.
 struct SamplerTraits {
+  std::string summary;         ///< one line for help texts: what it runs and its NFE
   bool needs_student = false;  ///< it runs the consistency student
-  bool has_switch = false;     ///< it leaves the teacher's chain at a t_s (switch_timestep())
+  SwitchPoint switch_point = SwitchPoint::none;
+  bool has_switch() const { return switch_point != SwitchPoint::none; }
 };
+
+/// The settings a sampler type reads beside the common keys, for types that read none.
+struct NoSamplerOptions {};
+template <class V>
+void visit_fields(V&, NoSamplerOptions&) {}
+
+/// A type's plan builder: throws ConfigError ("sampler.<key>: ...") for settings it cannot honour.
+template <class Options>
+using PlanBuilder = std::function<SamplerPlan(const SamplerContext&, const Options&)>;
 
 class SamplerRegistry {
  public:
-  /// Registers `type`; a second registration of the same type is a bug (hcp::Error).
-  void add(const std::string& type, SamplerFactory factory, SamplerTraits traits);
-  /// Throws ConfigError "sampler.type: unknown sampler 'x' (known: ...)".
+  /// Registers `type` with its own settings struct `Options` (a visit_fields struct whose keys sit
+  /// in the `sampler:` section beside type, num_inference_steps and prefix_steps). A second
+  /// registration of the same type is a bug (hcp::Error).
+  template <class Options>
+  void add(const std::string& type, SamplerTraits traits, PlanBuilder<Options> build) {
+    Entry e;
+    e.traits = std::move(traits);
+    e.defaults = [] { return std::any(Options{}); };
+    e.holds = [](const std::any& o) { return std::any_cast<Options>(&o) != nullptr; };
+    e.read = [](SettingsReader& r, std::any& o) { visit_fields(r, std::any_cast<Options&>(o)); };
+    e.write = [](SettingsWriter& w, const std::any& o) {
+      const Options* held = std::any_cast<Options>(&o);
+      Options copy = held ? *held : Options{};
+      visit_fields(w, copy);
+    };
+    e.build = [build = std::move(build)](const SamplerContext& c, const std::any& o) {
+      const Options* held = std::any_cast<Options>(&o);
+      return build(c, held ? *held : Options{});
+    };
+    add_entry(type, std::move(e));
+  }
+
+  /// Throws ConfigError "sampler.type: unknown sampler 'x' (known: ...)", or the type's own.
   std::unique_ptr<Sampler> create(const SamplerModels& models, const SamplerSettings& settings) const;
   bool has(const std::string& type) const { return entries_.count(type) > 0; }
   /// Whether `type` needs a student checkpoint (ConfigError for an unknown type).
@@ -106,43 +196,34 @@ class SamplerRegistry {
   /// The type's traits (ConfigError for an unknown type).
   const SamplerTraits& traits(const std::string& type) const { return entry(type).traits; }
   std::vector<std::string> types() const;
+  /// "  ddpm         N <= K ancestral teacher steps ...": one line per type, for help texts.
+  std::string help() const;
+
+  /// The options of settings.type, read beside the common keys (visit_fields(SamplerSettings)).
+  /// A key of another type is refused unless it holds that type's default (resolved configs of
+  /// older versions list every key of every type).
+  void read_options(SettingsReader& reader, SamplerSettings& settings) const;
+  void write_options(SettingsWriter& writer, const SamplerSettings& settings) const;
 
  private:
   struct Entry {
-    SamplerFactory factory;
     SamplerTraits traits;
+    std::function<std::any()> defaults;
+    std::function<bool(const std::any&)> holds;
+    std::function<void(SettingsReader&, std::any&)> read;
+    std::function<void(SettingsWriter&, const std::any&)> write;
+    std::function<SamplerPlan(const SamplerContext&, const std::any&)> build;
   };
+  void add_entry(const std::string& type, Entry entry);
   const Entry& entry(const std::string& type) const;
   std::map<std::string, Entry> entries_;
 };
 
-/// Adds ddpm, ddim, hcp, consistency, hcp_chain, hcp_ode and hcp_denoise.
+/// Adds every sampler under hcp/policy/samplers/ (one line each, samplers/builtin_samplers.cpp).
 void register_builtin_samplers(SamplerRegistry& registry);
 
-/// The process-wide registry, filled with the builtin samplers on first use.
+/// The process-wide registry, filled with the builtin samplers on first use. Tests may add types.
 SamplerRegistry& sampler_registry();
-
-/// The teacher's N-step inference chain shared by the samplers and DiffusionPolicy: runs chain
-/// steps [first, first + count) of the N-step schedule (noise_scheduler.timestep_spacing) on x_t
-/// [B, T, Da], each a DDPM ancestral step (or a DDIM step with `eta` when `ddim`), drawing one
-/// N(0, I) per step from `generator` as DiffusionPolicy always has. Returns x at the timestep
-/// after the last step run. No autograd.
-struct TeacherChain {
-  DiffusionModel teacher{nullptr};
-  const diffusion::DdpmScheduler* ddpm = nullptr;
-  const diffusion::DdimScheduler* ddim = nullptr;  ///< needed only with use_ddim
-  std::int64_t num_inference_steps = 0;            ///< N (resolved, >= 1)
-  bool use_ddim = false;
-  double eta = 0.0;
-
-  torch::Tensor run(torch::Tensor x, const torch::Tensor& cond, std::int64_t first,
-                    std::int64_t count, at::Generator& generator);
-  /// The scheduler's scalars of chain steps [first, first + count), as run() applies them.
-  std::vector<diffusion::StepCoefficients> coefficients(std::int64_t first, std::int64_t count) const;
-  /// The grid timestep x is at after `steps` chain steps (t_s of the hybrid sampler); -1 once
-  /// the whole chain has run.
-  std::int64_t timestep_after(std::int64_t steps) const;
-};
 
 /// N of a sampler: num_inference_steps, or K when it is 0.
 std::int64_t resolved_inference_steps(const SamplerSettings& sampler,

@@ -12,11 +12,11 @@
 #include "hcp/core/config.h"
 #include "hcp/core/error.h"
 #include "hcp/core/quantile.h"
+#include "hcp/core/seeding.h"
 #include "hcp/core/settings_io.h"
 #include "hcp/core/text.h"
-#include "hcp/core/seeding.h"
-#include "hcp/policy/diffusion_policy.h"
 #include "hcp/policy/hybrid_policy.h"
+#include "hcp/policy/obs_preprocess.h"
 #include "hcp/policy/sampler_fragment.h"
 
 namespace hcp::policy {

@@ -16,4 +16,12 @@ SamplerSettings sampler_from_fragment(const std::string& fragment,
                                       const std::vector<std::string>& overrides,
                                       const std::string& base_file = "");
 
+/// The `sampler:` section of a YAML text (e.g. "sampler: {type: ddim, eta: 0.5}") with
+/// `overrides` ("sampler.eta=1") applied. Throws ConfigError naming `source`, the line and key.
+SamplerSettings parse_sampler_settings(const std::string& yaml_text, const std::string& source,
+                                       const std::vector<std::string>& overrides = {});
+
+/// The names of the built-in fragments, configs/sampler/<name>.yaml (embedded), sorted.
+std::vector<std::string> sampler_fragments();
+
 }  // namespace hcp::policy

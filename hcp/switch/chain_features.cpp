@@ -4,7 +4,9 @@
 
 #include "hcp/core/error.h"
 #include "hcp/diffusion/ddpm_scheduler.h"
-#include "hcp/policy/diffusion_policy.h"
+#include "hcp/policy/obs_preprocess.h"
+#include "hcp/policy/sampler.h"
+#include "hcp/policy/teacher_chain.h"
 #include "hcp/switch/principal_component.h"
 
 namespace hcp::switching {

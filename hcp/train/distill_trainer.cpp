@@ -14,7 +14,6 @@
 #include "hcp/diffusion/sigma_schedule.h"
 #include "hcp/models/ema.h"
 #include "hcp/policy/consistency_model.h"
-#include "hcp/policy/diffusion_policy.h"
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/policy/sampler.h"
 #include "hcp/train/checkpoint.h"

@@ -1,7 +1,6 @@
 #include "hcp/train/distill_validation.h"
 
 #include "hcp/diffusion/ddpm_scheduler.h"
-#include "hcp/policy/diffusion_policy.h"
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/policy/sampler.h"
 #include "hcp/train/consistency_loss.h"

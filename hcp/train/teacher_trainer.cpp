@@ -16,8 +16,8 @@
 #include "hcp/diffusion/ddpm_scheduler.h"
 #include "hcp/models/ema.h"
 #include "hcp/policy/diffusion_model.h"
-#include "hcp/policy/diffusion_policy.h"
 #include "hcp/policy/obs_preprocess.h"
+#include "hcp/policy/sampler.h"
 #include "hcp/train/checkpoint.h"
 #include "hcp/train/training_data.h"
 #include "hcp/train/training_loop.h"
@@ -25,6 +25,31 @@
 namespace fs = std::filesystem;
 
 namespace hcp::train {
+namespace {
+
+// Diffusion Policy's training loss (Ho et al. 2020, Eq. 14): normalize, draw noise and timesteps
+// t ~ U{0..K-1} from `generator`, x_t = add_noise(x0, noise, t), mean((eps_theta(x_t, t, c) -
+// noise)^2). obs: the Policy contract; action [B, T, Da] unnormalized. A scalar on `device`.
+torch::Tensor diffusion_loss(policy::DiffusionModel& model,
+                             const diffusion::DdpmScheduler& scheduler,
+                             const data::Normalizer& normalizer, const policy::ObsBatch& obs,
+                             const torch::Tensor& action, at::Generator& generator,
+                             c10::Device device) {
+  policy::ObsBatch on_device;
+  for (const auto& [key, x] : obs) on_device[key] = x.to(device);
+  const policy::ObsBatch normalized = policy::normalize_obs(on_device, normalizer);
+  const torch::Tensor x0 = normalizer.normalize(data::Normalizer::kActionKey, action.to(device));
+  const std::int64_t B = x0.size(0);
+  const torch::Tensor noise = policy::cpu_randn(x0.sizes(), generator, device);
+  const torch::Tensor t =
+      torch::randint(scheduler.num_train_timesteps(), {B}, generator, torch::kInt64).to(device);
+  const torch::Tensor x_t = scheduler.add_noise(x0, noise, t);
+  const torch::Tensor cond = model->encode(normalized);
+  const torch::Tensor eps = model->predict_eps(x_t, t, cond);
+  return torch::mse_loss(eps, noise);
+}
+
+}  // namespace
 
 fs::path checkpoint_path(const RunDir& run, std::int64_t step) {
   char name[32];
@@ -129,9 +154,8 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
     for (std::int64_t b = 0; b < ts.val_batches; ++b) {
       at::Generator g = step_generator(in.seed, "train.val", b);  // the same batches every time
       const auto batch = draw_batch(*val_windows, ts.batch_size, g);
-      total += policy::diffusion_loss(model, scheduler, normalizer,
-                                      policy::to_policy_obs(batch.obs, shape), batch.action, g,
-                                      in.device)
+      total += diffusion_loss(model, scheduler, normalizer, policy::to_policy_obs(batch.obs, shape),
+                              batch.action, g, in.device)
                    .item<double>();
     }
     model->train();
@@ -146,10 +170,10 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
   TrainingLoopHooks hooks;
   hooks.loss = [&](std::int64_t, at::Generator& g) {
     const auto batch = draw_batch(train_windows, ts.batch_size, g);
-    return StepLoss{policy::diffusion_loss(model, scheduler, normalizer,
-                                           policy::to_policy_obs(batch.obs, shape), batch.action, g,
-                                           in.device),
-                    {}};
+    return StepLoss{
+        diffusion_loss(model, scheduler, normalizer, policy::to_policy_obs(batch.obs, shape),
+                       batch.action, g, in.device),
+        {}};
   };
   hooks.after_update = [&](std::int64_t step) {
     if (ts.use_ema) models::ema_update(*ema, *model, models::ema_decay(ts.ema, step));

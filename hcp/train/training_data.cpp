@@ -9,7 +9,6 @@
 #include "hcp/core/error.h"
 #include "hcp/core/seeding.h"
 #include "hcp/data/dataset_file.h"
-#include "hcp/policy/diffusion_policy.h"
 #include "hcp/policy/obs_preprocess.h"
 
 namespace fs = std::filesystem;
@@ -31,7 +30,8 @@ TrainingData load_training_data(const data::DatasetSettings& dataset,
   if (dataset.path.empty()) throw ConfigError("dataset.path: required for training");
   const data::DatasetFile file = data::DatasetFile::open(dataset.path);
   TrainingData out;
-  out.shape = policy::resolve_policy_shape(policy.shape_meta, &file, dataset.obs_keys);
+  const data::DatasetLayout layout = file.layout();
+  out.shape = policy::resolve_policy_shape(policy.shape_meta, &layout, dataset.obs_keys);
   out.episodes = file.read_all();
   for (auto& e : out.episodes) {  // keep only the keys the policy sees
     std::map<std::string, at::Tensor> kept;

@@ -1,10 +1,9 @@
 // The image observation path end to end on the real Push-T env: frames rendered by the env are
 // stored as uint8 images, a teacher with DP's ResNet18-GN encoder trains on them for a few steps
 // (tiny UNet, small frames) and its policy drives Push-T envs through the rollout runner.
-#include <catch2/catch.hpp>
-
 #include <torch/torch.h>
 
+#include <catch2/catch.hpp>
 #include <cmath>
 
 #include "envs/pusht/pusht_env.h"
@@ -13,8 +12,8 @@
 #include "hcp/data/dataset_file.h"
 #include "hcp/eval/rollout_runner.h"
 #include "hcp/experiment/experiment_settings.h"
-#include "hcp/policy/diffusion_policy.h"
 #include "hcp/policy/hybrid_policy.h"
+#include "hcp/policy/obs_preprocess.h"
 #include "hcp/train/policy_loader.h"
 #include "test/support/temp_dir.h"
 #include "test/support/toy_training.h"

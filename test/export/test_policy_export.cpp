@@ -3,23 +3,23 @@
 // tensor is in it; uint8 camera frames work; bad input at call time names the key and the shape;
 // metadata.json and config.json travel in the archive; the LibTorch-only deployment example
 // loads it in a process without hcp code and reproduces the eager actions.
-#include <catch2/catch.hpp>
-
 #include <torch/torch.h>
 
-#include <nlohmann/json.hpp>
-
+#include <catch2/catch.hpp>
 #include <cstdlib>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "hcp/core/error.h"
 #include "hcp/experiment/experiment_settings.h"
 #include "hcp/export/policy_export.h"
 #include "hcp/export/scripted_policy.h"
-#include "hcp/policy/diffusion_policy.h"
 #include "hcp/policy/hybrid_policy.h"
+#include "hcp/policy/obs_preprocess.h"
 #include "hcp/policy/sampler_bench.h"
+#include "hcp/policy/samplers/ddim.h"
+#include "hcp/policy/samplers/hcp_chain.h"
 #include "test/support/run_process.h"
 #include "test/support/temp_dir.h"
 #include "test/support/toy_dataset.h"
@@ -77,10 +77,9 @@ policy::SamplerSettings sampler(const std::string& type, std::int64_t steps = 0,
 // The samplers of the family with the settings that take each code path.
 std::vector<std::pair<std::string, policy::SamplerSettings>> all_samplers() {
   auto ddim_noisy = sampler("ddim", 5);
-  ddim_noisy.eta = 0.5;
+  ddim_noisy.options = policy::DdimOptions{0.5};
   auto chain = sampler("hcp_chain", 10, 4);
-  chain.chain_times = {8, 3};
-  chain.gamma = 0.6;
+  chain.options = policy::HcpChainOptions{{8, 3}, 0.6};
   return {{"ddpm K", sampler("ddpm")},
           {"ddpm N=10", sampler("ddpm", 10)},
           {"ddim eta 0", sampler("ddim", 5)},

@@ -1,58 +1,25 @@
 // The sampler family on tiny untrained networks: NFE of every sampler, the identities that tie
 // the family together (HCP with the whole prefix is the DDPM teacher, an empty chain is one jump,
 // the consistency sampler is one jump from T), determinism, devices, and bad settings.
-#include <catch2/catch.hpp>
-
 #include <torch/torch.h>
+
+#include <catch2/catch.hpp>
 
 #include "hcp/core/error.h"
 #include "hcp/experiment/experiment_settings.h"
-#include "hcp/policy/diffusion_policy.h"
 #include "hcp/policy/hybrid_policy.h"
+#include "hcp/policy/obs_preprocess.h"
 #include "hcp/policy/sampler_bench.h"
+#include "hcp/policy/samplers/ddim.h"
+#include "hcp/policy/samplers/hcp_chain.h"
+#include "hcp/policy/teacher_chain.h"
+#include "test/support/sampler_fixture.h"
 #include "test/support/tensor_checks.h"
 #include "test/support/toy_dataset.h"
 
 using namespace hcp;
 
-namespace {
-
-struct Fixture {
-  policy::SamplerModels models;
-  data::Normalizer normalizer;
-  policy::ObsBatch obs;
-
-  Fixture() {
-    const Experiment e = load_experiment_text(test::tiny_teacher_yaml("unused.h5"), "toy.yaml", {});
-    const policy::PolicyShape shape{{{"state", models::ObsKeyType::LowDim, {1}}}, 1};
-    torch::manual_seed(3);
-    models.policy = e.settings.policy;  // horizon 8, To 2, Ta 4, K = 20
-    models.teacher = policy::DiffusionModel(shape, models.policy);
-    models.student = policy::ConsistencyModel(shape, models.policy);
-    models.student->init_from_teacher(models.teacher);
-    torch::NoGradGuard no_grad;
-    for (auto& p : models.student->parameters()) p.add_(0.01 * torch::randn_like(p));  // != teacher
-    normalizer = policy::identity_normalizer(shape);
-    normalizer.set(data::Normalizer::kActionKey, data::FieldNormalizer{torch::full({1}, 2.0f), torch::full({1}, 0.5f)});
-    obs = {{"state", torch::randn({5, 2, 1})}};
-  }
-
-  policy::SamplerSettings sampler(const std::string& type, std::int64_t steps = 0,
-                                  std::int64_t prefix = 0) const {
-    policy::SamplerSettings s;
-    s.type = type;
-    s.num_inference_steps = steps;
-    s.prefix_steps.steps = prefix;
-    return s;
-  }
-  policy::PolicyOutput run(const policy::SamplerSettings& s, std::uint64_t seed) const {
-    policy::HybridPolicy p(models, normalizer, s);
-    at::Generator g = policy::make_generator(seed);
-    return p.predict_action(obs, g);
-  }
-};
-
-}  // namespace
+using Fixture = test::SamplerFixture;
 
 TEST_CASE("every sampler reports its NFE and the family's identities hold", "[policy][sampler]") {
   const Fixture f;
@@ -62,7 +29,7 @@ TEST_CASE("every sampler reports its NFE and the family's identities hold", "[po
       int teacher, student;
     };
     auto chain = f.sampler("hcp_chain", 10, 4);
-    chain.chain_times = {8, 3};
+    chain.options = policy::HcpChainOptions{{8, 3}};
     const std::vector<Case> cases{{f.sampler("ddpm"), 20, 0},          {f.sampler("ddpm", 10), 10, 0},
                                   {f.sampler("ddim", 5), 5, 0},        {f.sampler("hcp", 0, 7), 7, 1},
                                   {f.sampler("hcp", 10, 3), 3, 1},     {f.sampler("consistency"), 0, 1},
@@ -80,11 +47,22 @@ TEST_CASE("every sampler reports its NFE and the family's identities hold", "[po
       CHECK(torch::isfinite(out.action_pred).all().item<bool>());
     }
   }
-  SECTION("ddpm / ddim through HybridPolicy are DiffusionPolicy's chains") {
-    for (const auto& s : {f.sampler("ddpm"), f.sampler("ddim", 5)}) {
-      policy::DiffusionPolicy teacher(f.models.teacher, f.normalizer, f.models.policy, s, torch::kCPU);
+  SECTION("ddpm / ddim are the teacher's whole chain, step by step") {
+    torch::NoGradGuard no_grad;
+    const policy::ObsBatch normalized = policy::prepare_obs(
+        f.obs, f.models.teacher->shape(), f.models.policy, f.normalizer, torch::kCPU);
+    policy::DiffusionModel teacher = f.models.teacher;
+    const torch::Tensor cond = teacher->encode(normalized);
+    const diffusion::DdpmScheduler ddpm(f.models.policy.noise_scheduler);
+    const diffusion::DdimScheduler ddim(f.models.policy.noise_scheduler);
+    for (const bool use_ddim : {false, true}) {
+      const std::int64_t n = use_ddim ? 5 : 20;
       at::Generator g = policy::make_generator(9);
-      CHECK(torch::equal(teacher.predict_action(f.obs, g).action_pred, f.run(s, 9).action_pred));
+      policy::TeacherChain chain{teacher, &ddpm, &ddim, n, use_ddim, 0.0};
+      const torch::Tensor x0 =
+          chain.run(policy::cpu_randn({5, 8, 1}, g, torch::kCPU), cond, 0, n, g);
+      const auto s = use_ddim ? f.sampler("ddim", 5) : f.sampler("ddpm");
+      CHECK(torch::equal(f.run(s, 9).action_pred, f.normalizer.unnormalize("action", x0)));
     }
   }
   SECTION("hcp with the whole chain as prefix is the DDPM teacher; with N_s < N it is not") {
@@ -95,18 +73,14 @@ TEST_CASE("every sampler reports its NFE and the family's identities hold", "[po
   SECTION("hcp_chain without re-noising steps is the single jump; with them it is not") {
     auto chain = f.sampler("hcp_chain", 0, 6);
     CHECK(torch::equal(f.run(chain, 5).action_pred, f.run(f.sampler("hcp", 0, 6), 5).action_pred));
-    chain.chain_times = {9};
+    chain = f.chain_sampler(6, {9});
     CHECK(test::max_abs_diff(f.run(chain, 5).action_pred, f.run(f.sampler("hcp", 0, 6), 5).action_pred) > 1e-5);
   }
   SECTION("hcp_chain with gamma = 0 adds no noise after the prefix") {
     // With gamma = 0 the re-noising is the deterministic DDIM-like move, so the result cannot
     // depend on the noise drawn after the prefix: compare against gamma = 1, which does.
-    auto chain = f.sampler("hcp_chain", 0, 6);
-    chain.chain_times = {9, 4};
-    chain.gamma = 0.0;
-    const auto a = f.run(chain, 5).action_pred;
-    chain.gamma = 1.0;
-    CHECK(test::max_abs_diff(a, f.run(chain, 5).action_pred) > 1e-5);
+    const auto a = f.run(f.chain_sampler(6, {9, 4}, 0.0), 5).action_pred;
+    CHECK(test::max_abs_diff(a, f.run(f.chain_sampler(6, {9, 4}, 1.0), 5).action_pred) > 1e-5);
     // By hand for gamma = 0: prefix, jump, move to tau = 9 along eps_det, jump, move to 4, jump.
     torch::NoGradGuard no_grad;
     policy::ConsistencyModel student = f.models.student;
@@ -145,8 +119,8 @@ TEST_CASE("every sampler reports its NFE and the family's identities hold", "[po
   SECTION("the same seed gives the same actions, another seed others") {
     for (const std::string type : {"ddpm", "ddim", "hcp", "consistency", "hcp_chain"}) {
       auto s = f.sampler(type, 0, 5);
-      s.eta = 1.0;
-      if (type == "hcp_chain") s.chain_times = {6, 2};
+      if (type == "ddim") s.options = policy::DdimOptions{1.0};
+      if (type == "hcp_chain") s = f.chain_sampler(5, {6, 2});
       INFO(type);
       CHECK(torch::equal(f.run(s, 21).action, f.run(s, 21).action));
       CHECK(test::max_abs_diff(f.run(s, 21).action, f.run(s, 22).action) > 1e-6);
@@ -209,8 +183,8 @@ TEST_CASE("hcp_ode and hcp_denoise bracket the student at the same t_s and seeds
     teacher_only.student = nullptr;
     CHECK_NOTHROW(policy::HybridPolicy(teacher_only, f.normalizer, f.sampler("hcp_ode", 0, 5)));
     CHECK_FALSE(policy::sampler_registry().needs_student("hcp_denoise"));
-    CHECK(policy::sampler_registry().traits("hcp_ode").has_switch);
-    CHECK_FALSE(policy::sampler_registry().traits("ddim").has_switch);
+    CHECK(policy::sampler_registry().traits("hcp_ode").has_switch());
+    CHECK_FALSE(policy::sampler_registry().traits("ddim").has_switch());
     const auto plan = policy::sampler_registry().create(f.models, f.sampler("hcp_denoise", 0, 5))->plan();
     CHECK(plan.jump_timestep == -1);
     REQUIRE(plan.teacher_steps.size() == 6);
@@ -265,17 +239,9 @@ TEST_CASE("sampler settings the samplers cannot honour are refused", "[policy][s
   refused(f.sampler("consistency"), "needs a consistency student", false);
   refused(f.sampler("ddpm", 21), "sampler.num_inference_steps: 21 exceeds the 20 training steps");
   refused(f.sampler("hcp", 10, 11), "sampler.prefix_steps: 11 exceeds the 10 steps");
-  auto chain = f.sampler("hcp_chain", 0, 5);
-  chain.chain_times = {4, 6};
-  refused(chain, "sampler.chain_times");
-  chain.chain_times = {14};  // t_s = 14 after 5 of 20 steps: not below it
-  refused(chain, "sampler.chain_times: expected grid timesteps in [0, 14)");
-  auto hcp = f.sampler("hcp", 0, 5);
-  hcp.chain_times = {3};
-  refused(hcp, "sampler.chain_times: only used by type hcp_chain");
-  CHECK_THROWS_WITH(policy::DiffusionPolicy(f.models.teacher, f.normalizer, f.models.policy,
-                                            f.sampler("hcp"), torch::kCPU),
-                    Catch::Contains("HybridPolicy runs the HCP samplers"));
+  refused(f.chain_sampler(5, {4, 6}), "sampler.chain_times");
+  // t_s = 14 after 5 of 20 steps: not below it
+  refused(f.chain_sampler(5, {14}), "sampler.chain_times: expected grid timesteps in [0, 14)");
   // A well-formed observation is required, as for the teacher.
   policy::HybridPolicy p(f.models, f.normalizer, f.sampler("hcp", 0, 5));
   at::Generator g = policy::make_generator(0);

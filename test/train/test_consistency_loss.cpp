@@ -1,13 +1,13 @@
 // The pieces of the distillation loss (hcp/train/consistency_loss.h) on tiny untrained networks:
 // the multi-step teacher ODE equals chained single DDIM steps, the (t, u) pairs follow the
 // settings, no gradient reaches the target branch, and the distances are what they say.
-#include <catch2/catch.hpp>
-
 #include <torch/torch.h>
+
+#include <catch2/catch.hpp>
 
 #include "hcp/core/error.h"
 #include "hcp/experiment/experiment_settings.h"
-#include "hcp/policy/diffusion_policy.h"
+#include "hcp/policy/obs_preprocess.h"
 #include "hcp/train/consistency_loss.h"
 #include "test/support/tensor_checks.h"
 #include "test/support/tiny_configs.h"

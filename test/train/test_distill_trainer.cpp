@@ -2,17 +2,16 @@
 // modes (between the teacher's ODE ceiling and its denoiser floor), the jump approaches the
 // teacher's ODE endpoint, exact resume, NaN handling and bad input (mismatched teacher, wrong
 // kind of checkpoint, wrong key, no jump time).
-#include <catch2/catch.hpp>
-
 #include <torch/torch.h>
 
+#include <catch2/catch.hpp>
 #include <map>
 #include <sstream>
 
 #include "hcp/core/error.h"
 #include "hcp/core/runtime.h"
 #include "hcp/experiment/experiment_settings.h"
-#include "hcp/policy/diffusion_policy.h"
+#include "hcp/policy/obs_preprocess.h"
 #include "hcp/train/distill_trainer.h"
 #include "hcp/train/policy_loader.h"
 #include "hcp/train/teacher_trainer.h"

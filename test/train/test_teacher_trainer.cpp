@@ -1,15 +1,14 @@
 // Teacher training end to end on a toy two-mode task: both modes generated, exact resume,
 // NaN handling, bad checkpoints.
-#include <catch2/catch.hpp>
-
 #include <torch/torch.h>
 
+#include <catch2/catch.hpp>
 #include <fstream>
 
 #include "hcp/core/error.h"
 #include "hcp/core/runtime.h"
 #include "hcp/experiment/experiment_settings.h"
-#include "hcp/policy/diffusion_policy.h"
+#include "hcp/policy/hybrid_policy.h"
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/train/checkpoint.h"
 #include "hcp/train/teacher_trainer.h"
@@ -66,8 +65,10 @@ TEST_CASE("a tiny teacher learns both modes of a two-mode toy task", "[train][sl
   const policy::PolicyShape shape = policy::policy_shape_from_json(checkpoint.info().shape_json);
   policy::DiffusionModel model(shape, e.settings.policy);
   checkpoint.load_ema(*model);
-  policy::DiffusionPolicy teacher(model, checkpoint.normalizer(), e.settings.policy,
-                                  e.settings.sampler, torch::kCPU);
+  policy::SamplerModels models;
+  models.teacher = model;
+  models.policy = e.settings.policy;
+  policy::HybridPolicy teacher(models, checkpoint.normalizer(), e.settings.sampler);
   at::Generator g = policy::make_generator(123);
   const auto out = teacher.predict_action({{"state", torch::zeros({512, 2, 1})}}, g);
   CHECK(out.nfe == 20);

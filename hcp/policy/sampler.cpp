@@ -1,0 +1,254 @@
+// The sampler registry, the plan executor and the shared definitions of sampler.h. The sampler
+// types themselves live under hcp/policy/samplers/.
+#include "hcp/policy/sampler.h"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+#include "hcp/core/text.h"
+#include "hcp/diffusion/apply_step.h"
+
+namespace hcp::policy {
+
+torch::Tensor cpu_randn(at::IntArrayRef shape, at::Generator& generator, c10::Device device) {
+  return torch::randn(shape, generator, torch::kFloat32).to(device);
+}
+
+std::int64_t resolved_inference_steps(const SamplerSettings& sampler,
+                                      const diffusion::NoiseScheduleSettings& schedule) {
+  return sampler.num_inference_steps > 0 ? sampler.num_inference_steps
+                                         : schedule.num_train_timesteps;
+}
+
+std::int64_t switch_timestep(const SamplerSettings& s,
+                             const diffusion::NoiseScheduleSettings& schedule) {
+  const std::int64_t K = schedule.num_train_timesteps;
+  const SwitchPoint point = sampler_registry().traits(s.type).switch_point;
+  if (point == SwitchPoint::top) return K - 1;  // t = T: the top of the training grid
+  if (point == SwitchPoint::none) return -1;
+  const std::int64_t N = resolved_inference_steps(s, schedule);
+  const std::int64_t prefix = s.prefix_steps.resolved("sampler");
+  if (prefix > N) {
+    throw ConfigError("sampler.prefix_steps: " + std::to_string(prefix) + " exceeds the " +
+                      std::to_string(N) + " steps of the teacher's chain");
+  }
+  if (prefix == 0) return K - 1;
+  if (prefix == N) return -1;
+  return diffusion::DdpmScheduler(schedule).inference_timesteps(N)[static_cast<size_t>(prefix)];
+}
+
+// ---- the plan executor ------------------------------------------------------------------------
+Sampler::Sampler(SamplerModels models, SamplerPlan plan)
+    : models_(std::move(models)), plan_(std::move(plan)) {
+  HCP_CHECK(models_.teacher, "a sampler needs the teacher model");
+  HCP_CHECK(plan_.jump_timestep < 0 || models_.student, "a plan that jumps needs the student");
+  HCP_CHECK(plan_.chain_times.size() == plan_.chain_det_scale.size() &&
+                plan_.chain_times.size() == plan_.chain_noise_scale.size(),
+            "a sampler plan needs one det and one noise scale per chain time");
+}
+
+// x_T; each teacher step eps = eps_theta(x_t, t, c), x = apply_step(...); then, when the plan
+// jumps, x0 = g(x_{t_s}, t_s, c) (Eq. 1) and for each chain time tau CTM's gamma-sampling (Kim et
+// al. 2024, Alg. 2, with the student's x0 as the jump to 0), in the VE domain:
+//   x_tau = x0 + sqrt(1 - gamma^2) sigma_tau eps_det + gamma sigma_tau z,
+//   eps_det = (x_prev - x0) / sigma_prev,  then x0 = g(x_tau, tau, c).
+// The noise draws follow SamplerPlan's order; the export's sample() runs the same loop.
+torch::Tensor Sampler::sample(const SamplerConditioning& cond, std::int64_t batch,
+                              at::Generator& g) const {
+  torch::NoGradGuard no_grad;
+  const auto index_options = torch::TensorOptions().dtype(torch::kInt64).device(models_.device);
+  torch::Tensor x = cpu_randn({batch, models_.policy.horizon, models_.teacher->shape().action_dim},
+                              g, models_.device);
+  for (const diffusion::StepCoefficients& c : plan_.teacher_steps) {
+    const torch::Tensor timestep = torch::full({batch}, c.timestep, index_options);
+    const torch::Tensor eps = models_.teacher->predict_eps(x, timestep, cond.teacher);
+    const torch::Tensor noise = cpu_randn(x.sizes(), g, x.device());
+    x = diffusion::apply_step(c, x, eps, noise);
+  }
+  if (plan_.jump_timestep < 0) return plan_.clamp_output ? x.clamp(-1.0, 1.0) : x;
+
+  const ConsistencyModel& student = models_.student;
+  const diffusion::SigmaSchedule& sigmas = student->sigmas();
+  const std::int64_t t_s = plan_.jump_timestep;
+  torch::Tensor x0 = student->jump_from_vp(x, t_s, cond.student).clamp(-1.0, 1.0);
+  torch::Tensor x_ve = sigmas.to_ve(x, t_s);
+  std::int64_t previous = t_s;
+  for (size_t j = 0; j < plan_.chain_times.size(); ++j) {
+    const std::int64_t tau = plan_.chain_times[j];
+    const torch::Tensor eps_det = (x_ve - x0) / sigmas.sigma(previous);
+    const torch::Tensor z = cpu_randn(x0.sizes(), g, x0.device());
+    x_ve = x0 + plan_.chain_det_scale[j] * eps_det + plan_.chain_noise_scale[j] * z;
+    x0 = student->forward(x_ve, torch::full({batch}, tau, index_options), cond.student)
+             .clamp(-1.0, 1.0);
+    previous = tau;
+  }
+  return x0;
+}
+
+// ---- what a plan builder has to hand
+// -------------------------------------------------------------
+SamplerContext::SamplerContext(const SamplerModels& models, const SamplerSettings& settings)
+    : models_(models),
+      settings_(settings),
+      ddpm_(models.policy.noise_scheduler),
+      ddim_(models.policy.noise_scheduler) {
+  HCP_CHECK(models_.teacher, "a sampler needs the teacher model");
+  const std::int64_t K = train_timesteps();
+  chain_length_ = resolved_inference_steps(settings_, models_.policy.noise_scheduler);
+  if (chain_length_ > K) {
+    throw error("num_inference_steps", std::to_string(chain_length_) + " exceeds the " +
+                                           std::to_string(K) +
+                                           " training steps of the noise scheduler");
+  }
+}
+
+std::vector<diffusion::StepCoefficients> SamplerContext::chain_steps(std::int64_t first,
+                                                                     std::int64_t count, bool ddim,
+                                                                     double eta) const {
+  const std::vector<std::int64_t> timesteps = ddpm_.inference_timesteps(chain_length_);
+  const std::int64_t last =
+      std::min<std::int64_t>(first + count, static_cast<std::int64_t>(timesteps.size()));
+  std::vector<diffusion::StepCoefficients> out;
+  for (std::int64_t i = first; i < last; ++i) {
+    const std::int64_t t = timesteps[static_cast<size_t>(i)];
+    out.push_back(ddim ? ddim_.step_coefficients(t, chain_length_, eta)
+                       : ddpm_.step_coefficients(t, chain_length_));
+  }
+  return out;
+}
+
+std::int64_t SamplerContext::switch_timestep() const {
+  return policy::switch_timestep(settings_, models_.policy.noise_scheduler);
+}
+
+diffusion::StepCoefficients SamplerContext::denoise_step(std::int64_t t) const {
+  const double ac = ddpm_.alpha_cumprod(t);
+  diffusion::StepCoefficients c;
+  c.timestep = t;
+  c.eps_scale = std::sqrt(1.0 - ac);
+  c.x0_divisor = std::sqrt(ac);
+  c.clip = ddpm_.settings().clip_sample;
+  c.x0_weight = 1.0;
+  c.carry_weight = 0.0;
+  c.carry_eps = true;
+  c.add_noise = false;
+  return c;
+}
+
+void SamplerContext::require_student() const {
+  if (!models_.student) {
+    throw error("type", "'" + settings_.type +
+                            "' needs a consistency student (give a student checkpoint, e.g. "
+                            "--student)");
+  }
+}
+
+ConfigError SamplerContext::error(const std::string& key, const std::string& message) const {
+  return ConfigError("sampler." + key + ": " + message);
+}
+
+// ---- the registry ------------------------------------------------------------------------------
+void SamplerRegistry::add_entry(const std::string& type, Entry entry) {
+  HCP_CHECK(!entries_.count(type), "sampler type '" << type << "' registered twice");
+  entries_[type] = std::move(entry);
+}
+
+const SamplerRegistry::Entry& SamplerRegistry::entry(const std::string& type) const {
+  const auto it = entries_.find(type);
+  if (it == entries_.end()) {
+    throw ConfigError("sampler.type: unknown sampler '" + type +
+                      "' (known: " + join(types(), ", ") + ")");
+  }
+  return it->second;
+}
+
+std::unique_ptr<Sampler> SamplerRegistry::create(const SamplerModels& models,
+                                                 const SamplerSettings& settings) const {
+  const Entry& e = entry(settings.type);
+  const SamplerContext context(models, settings);
+  if (e.traits.needs_student) context.require_student();
+  return std::make_unique<Sampler>(models, e.build(context, settings.options.value()));
+}
+
+std::vector<std::string> SamplerRegistry::types() const {
+  std::vector<std::string> out;
+  for (const auto& [type, e] : entries_) out.push_back(type);
+  return out;
+}
+
+std::string SamplerRegistry::help() const {
+  std::size_t width = 0;
+  for (const auto& [type, e] : entries_) width = std::max(width, type.size());
+  std::string out;
+  for (const auto& [type, e] : entries_) {
+    out += "  " + type + std::string(width + 2 - type.size(), ' ') + e.traits.summary + "\n";
+  }
+  return out;
+}
+
+namespace {
+
+// The keys an options struct writes (its field names), in order.
+std::vector<std::string> keys_of(const YAML::Node& node) {
+  std::vector<std::string> out;
+  for (const auto& kv : node) out.push_back(kv.first.as<std::string>());
+  return out;
+}
+
+}  // namespace
+
+void SamplerRegistry::read_options(SettingsReader& reader, SamplerSettings& s) const {
+  const auto it = entries_.find(s.type);
+  if (it == entries_.end()) {
+    reader.fail("type", "unknown sampler '" + s.type + "' (known: " + join(types(), ", ") + ")");
+  }
+  const Entry& own = it->second;
+  if (!own.holds(s.options.value())) s.options.value() = own.defaults();
+  own.read(reader, s.options.value());
+
+  SettingsWriter own_writer;
+  own.write(own_writer, s.options.value());
+  std::set<std::string> own_keys;
+  for (const std::string& k : keys_of(own_writer.node())) own_keys.insert(k);
+  // Another type's keys: accepted at their defaults, refused with a value.
+  for (const auto& [type, other] : entries_) {
+    if (type == s.type) continue;
+    std::any value = other.defaults();
+    SettingsWriter defaults_writer;
+    other.write(defaults_writer, value);
+    other.read(reader, value);
+    SettingsWriter value_writer;
+    other.write(value_writer, value);
+    for (const std::string& key : keys_of(value_writer.node())) {
+      if (own_keys.count(key)) continue;
+      if (yaml_text(value_writer.node()[key]) != yaml_text(defaults_writer.node()[key])) {
+        reader.fail(key, "used by sampler type " + type + ", not by type " + s.type);
+      }
+    }
+  }
+}
+
+void SamplerRegistry::write_options(SettingsWriter& writer, const SamplerSettings& s) const {
+  const auto it = entries_.find(s.type);
+  if (it != entries_.end()) it->second.write(writer, s.options.value());
+}
+
+SamplerRegistry& sampler_registry() {
+  static SamplerRegistry registry = [] {
+    SamplerRegistry r;
+    register_builtin_samplers(r);
+    return r;
+  }();
+  return registry;
+}
+
+void visit_sampler_options(SettingsReader& reader, SamplerSettings& settings) {
+  sampler_registry().read_options(reader, settings);
+}
+
+void visit_sampler_options(SettingsWriter& writer, SamplerSettings& settings) {
+  sampler_registry().write_options(writer, settings);
+}
+
+}  // namespace hcp::policy

@@ -1,0 +1,185 @@
+// The open sampler seam: each type's own keys in the `sampler:` section (read, refused on other
+// types, written back), the registry's traits and help, and a new sampler added the documented
+// way (docs/architecture.md, "How to add a sampler"): an options struct, a plan builder and one
+// registration call, which then samples, reports its NFE and exports like the built-in ones.
+#include <torch/torch.h>
+
+#include <catch2/catch.hpp>
+
+#include "hcp/core/error.h"
+#include "hcp/export/policy_export.h"
+#include "hcp/export/scripted_policy.h"
+#include "hcp/policy/sampler.h"
+#include "hcp/policy/sampler_fragment.h"
+#include "hcp/policy/samplers/ddim.h"
+#include "hcp/policy/samplers/hcp_chain.h"
+#include "hcp/policy/teacher_chain.h"
+#include "test/support/sampler_fixture.h"
+#include "test/support/temp_dir.h"
+#include "test/support/tensor_checks.h"
+
+using namespace hcp;
+
+namespace {
+
+policy::SamplerSettings parse(const std::string& section) {
+  return policy::parse_sampler_settings("sampler: " + section + "\n", "s.yaml");
+}
+
+// ---- a new sampler, as a contributor adds one
+// ---------------------------------------------------- In the repository this would be
+// hcp/policy/samplers/ddim_denoise.cpp plus X(ddim_denoise) in samplers/builtin_samplers.cpp: N_s
+// DDIM steps with its own `eta`, then the teacher's x0_hat.
+struct DdimDenoiseOptions {
+  double eta = 0.0;
+  bool clip_output = true;
+};
+
+template <class V>
+void visit_fields(V& v, DdimDenoiseOptions& s) {
+  v.field("eta", s.eta, Rule().min(0).max(1));
+  v.field("clip_output", s.clip_output);
+}
+
+void register_ddim_denoise(policy::SamplerRegistry& registry) {
+  registry.add<DdimDenoiseOptions>(
+      "test_ddim_denoise",
+      {"N_s DDIM steps with eta, then the teacher's x0_hat   NFE = N_s + 1", false,
+       policy::SwitchPoint::after_prefix},
+      [](const policy::SamplerContext& c, const DdimDenoiseOptions& o) {
+        policy::SamplerPlan plan;
+        plan.teacher_steps = c.chain_steps(0, c.prefix(), /*ddim=*/true, o.eta);
+        const std::int64_t t_s = c.switch_timestep();
+        if (t_s >= 0) plan.teacher_steps.push_back(c.denoise_step(t_s));
+        plan.clamp_output = o.clip_output;
+        return plan;
+      });
+}
+
+// The process-wide registry holds it from the first call on (test cases share the process).
+void ensure_registered() {
+  if (!policy::sampler_registry().has("test_ddim_denoise")) {
+    register_ddim_denoise(policy::sampler_registry());
+  }
+}
+
+}  // namespace
+
+TEST_CASE("each sampler type reads its own keys of the sampler section", "[policy][sampler]") {
+  const policy::SamplerSettings chain =
+      parse("{type: hcp_chain, prefix_steps: 6, chain_times: [9, 4], gamma: 0.5}");
+  CHECK(chain.prefix_steps.steps == 6);
+  CHECK(chain.options.get<policy::HcpChainOptions>().chain_times ==
+        std::vector<std::int64_t>{9, 4});
+  CHECK(chain.options.get<policy::HcpChainOptions>().gamma == 0.5);
+  CHECK(parse("{type: ddim, eta: 0.25}").options.get<policy::DdimOptions>().eta == 0.25);
+  // Options of another type read as that type's defaults.
+  CHECK(chain.options.get<policy::DdimOptions>().eta == 0.0);
+
+  SECTION("another type's key with a value is refused, naming the type that reads it") {
+    CHECK_THROWS_WITH(parse("{type: hcp, chain_times: [3]}"),
+                      Catch::Contains("s.yaml:1") &&
+                          Catch::Contains("sampler.chain_times: used by sampler type hcp_chain, "
+                                          "not by type hcp"));
+    CHECK_THROWS_WITH(parse("{type: ddpm, eta: 1.0}"),
+                      Catch::Contains("sampler.eta: used by sampler type ddim"));
+  }
+  SECTION("at its default it is accepted (resolved configs of older versions list every key)") {
+    const auto legacy = parse(
+        "{type: hcp, num_inference_steps: 0, eta: 0.0, prefix_steps: 25, "
+        "chain_times: [], gamma: 1.0}");
+    CHECK(legacy.type == "hcp");
+    CHECK(legacy.prefix_steps.steps == 25);
+  }
+  SECTION("unknown keys and types are one error with the line") {
+    CHECK_THROWS_WITH(parse("{type: ddim, etta: 1.0}"),
+                      Catch::Contains("sampler.etta") && Catch::Contains("eta"));
+    CHECK_THROWS_WITH(parse("{type: dpm}"),
+                      Catch::Contains("s.yaml:1") &&
+                          Catch::Contains("sampler.type: unknown sampler 'dpm' (known: "));
+    CHECK_THROWS_AS(parse("{type: ddim, eta: 2.0}"), ConfigError);  // the type's own rule
+  }
+  SECTION("the resolved settings list the common keys and the type's own, nothing else") {
+    const YAML::Node written = settings_to_yaml(chain);
+    CHECK(written["chain_times"].size() == 2);
+    CHECK(written["gamma"].as<double>() == 0.5);
+    CHECK_FALSE(written["eta"]);
+    const YAML::Node ddpm = settings_to_yaml(parse("{type: ddpm}"));
+    CHECK(ddpm.size() == 3);  // type, num_inference_steps, prefix_steps
+    // and they read back to the same settings
+    YAML::Node root;
+    root["sampler"] = written;
+    const auto back = policy::parse_sampler_settings(yaml_text(root), "back.yaml");
+    CHECK(back.options.get<policy::HcpChainOptions>().chain_times ==
+          std::vector<std::int64_t>{9, 4});
+  }
+}
+
+TEST_CASE("the registry knows each type's traits and lists them for help texts",
+          "[policy][sampler]") {
+  const policy::SamplerRegistry& r = policy::sampler_registry();
+  for (const std::string type :
+       {"ddpm", "ddim", "hcp", "consistency", "hcp_chain", "hcp_ode", "hcp_denoise"}) {
+    INFO(type);
+    REQUIRE(r.has(type));
+    CHECK_FALSE(r.traits(type).summary.empty());
+    CHECK(r.help().find("  " + type + " ") != std::string::npos);
+  }
+  CHECK(r.traits("consistency").switch_point == policy::SwitchPoint::top);
+  CHECK(r.needs_student("hcp_chain"));
+  CHECK_FALSE(r.needs_student("ddim"));
+  CHECK_THROWS_WITH(r.traits("dpm"), Catch::Contains("sampler.type: unknown sampler 'dpm'"));
+  // The built-in fragments are found for `hcp export --sampler`.
+  const auto fragments = policy::sampler_fragments();
+  for (const std::string name : {"ddpm", "hcp", "hcp_chain", "hcp_no_ts"}) {
+    CHECK(std::find(fragments.begin(), fragments.end(), name) != fragments.end());
+  }
+}
+
+TEST_CASE("a sampler added the documented way samples, counts its NFE and exports",
+          "[policy][sampler][export]") {
+  ensure_registered();
+  const test::SamplerFixture f;
+  const policy::SamplerSettings s =
+      parse("{type: test_ddim_denoise, num_inference_steps: 10, prefix_steps: 4, eta: 0.5}");
+  CHECK(s.options.get<DdimDenoiseOptions>().eta == 0.5);
+  CHECK(policy::sampler_registry().help().find("test_ddim_denoise") != std::string::npos);
+  const std::int64_t t_s = policy::switch_timestep(s, f.models.policy.noise_scheduler);
+  REQUIRE(t_s > 0);  // after 4 of the 10 steps on the 20-step grid
+  REQUIRE(t_s < 19);
+
+  policy::HybridPolicy eager(f.models, f.normalizer, s);
+  CHECK(eager.nfe().teacher == 5);
+  CHECK(eager.nfe().student == 0);
+
+  SECTION("it runs its plan: 4 DDIM steps with eta 0.5, then x0_hat at t_s") {
+    torch::NoGradGuard no_grad;
+    const policy::ObsBatch normalized = policy::prepare_obs(
+        f.obs, f.models.teacher->shape(), f.models.policy, f.normalizer, torch::kCPU);
+    policy::DiffusionModel teacher = f.models.teacher;
+    const torch::Tensor cond = teacher->encode(normalized);
+    const diffusion::DdpmScheduler ddpm(f.models.policy.noise_scheduler);
+    const diffusion::DdimScheduler ddim(f.models.policy.noise_scheduler);
+    at::Generator g = policy::make_generator(7);
+    policy::TeacherChain chain{teacher, &ddpm, &ddim, 10, true, 0.5};
+    const torch::Tensor x = chain.run(policy::cpu_randn({5, 8, 1}, g, torch::kCPU), cond, 0, 4, g);
+    const torch::Tensor eps = teacher->predict_eps(x, torch::full({5}, t_s, torch::kLong), cond);
+    const torch::Tensor x0 = ddpm.predict_x0(eps, t_s, x).clamp(-1.0, 1.0);
+    CHECK(test::max_abs_diff(f.run(s, 7).action_pred, f.normalizer.unnormalize("action", x0)) <
+          1e-6);
+    // Its own keys matter: another eta, other actions.
+    auto other = s;
+    other.options = DdimDenoiseOptions{0.0, true};
+    CHECK(test::max_abs_diff(f.run(other, 7).action_pred, f.run(s, 7).action_pred) > 1e-5);
+  }
+  SECTION("the exported archive replays the same plan, with no export code for it") {
+    test::TempDir dir;
+    exporting::save_exported_policy(exporting::export_policy(eager, {}), dir.path() / "p.pt");
+    exporting::ScriptedPolicy loaded = exporting::ScriptedPolicy::load(dir.path() / "p.pt");
+    at::Generator g1 = policy::make_generator(3), g2 = policy::make_generator(3);
+    const auto a = eager.predict_action(f.obs, g1);
+    const auto b = loaded.predict_action(f.obs, g2);
+    CHECK(test::max_abs_diff(a.action_pred, b.action_pred) <= 1e-5);
+    CHECK(b.nfe == 5);
+  }
+}
