@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.18)
-# C is needed by FindHDF5's C component (DESIGN §2).
+# C is needed by FindHDF5's C component.
 project(hcp VERSION 0.1.0 DESCRIPTION "Hybrid Consistency Policy research framework" LANGUAGES C CXX)
 
 # ---- Options (top level only) --------------------------------------------------------------------

@@ -1,5 +1,6 @@
-# `hcp bench experiments/bench.yaml`: NFE and latency of the paper's samplers (DESIGN §6):
-# DDPM 80 steps, DDIM 50, HCP 25-step prefix + jump, HCP w/o t_s* (5 + 1), consistency (1).
+# `hcp bench experiments/bench.yaml`: NFE and latency of the samplers of the paper's Table I
+# (docs/benchmarks.md): DDPM 80 steps, DDIM 50, HCP 25-step prefix + jump, HCP w/o t_s* (5 + 1),
+# and the one-step consistency baseline (1).
 # Untrained weights unless --teacher / --student are given (timing does not depend on them);
 # the shapes are Avoiding's (obs 4-d, action 2-d) with the small CPU UNet.
 name: bench

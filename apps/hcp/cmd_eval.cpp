@@ -1,7 +1,7 @@
 // hcp eval FILE.yaml (--teacher CKPT | --student CKPT) [key=value ...]: rolls the policy of
 // `sampler:` out in the env of `env:` with the vectorized runner (the `eval:` section) and writes
-// the metrics of DESIGN §9, the figure of all rollouts coloured by mode and the chosen videos.
-// The work is hcp/experiment/evaluate_policy.h.
+// the metrics of docs/evaluation.md, the figure of all rollouts coloured by mode and the chosen
+// videos. The work is hcp/experiment/evaluate_policy.h.
 #include <spdlog/spdlog.h>
 
 #include <cstdio>

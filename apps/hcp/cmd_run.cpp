@@ -11,8 +11,8 @@
 namespace hcp::cli {
 namespace {
 
-// DESIGN §1's `hcp run experiments/ablation_prefix.yaml sampler.prefix_steps=[0,5,10]`: a list
-// given for the key the experiment sweeps replaces the sweep's values.
+// docs/experiments.md's `hcp run experiments/ablation_prefix.yaml sampler.prefix_steps=[0,5,10]`:
+// a list given for the key the experiment sweeps replaces the sweep's values.
 std::vector<std::string> sweep_overrides(const std::string& file,
                                          const std::vector<std::string>& overrides) {
   std::vector<std::string> out = overrides;

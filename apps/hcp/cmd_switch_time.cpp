@@ -1,7 +1,7 @@
 // hcp switch-time FILE.yaml --teacher CKPT [key=value ...]: selects the switch time t_s* of a
-// trained teacher with the rule of DESIGN §7 (the `switch:` section), and writes the curves, the
-// phase figure and the result (switch_time.json: the median N_s over switch.seeds, and each
-// seed's) to a run folder. The work is hcp/experiment/switch_time.h.
+// trained teacher with the rule of docs/switch_time.md (the `switch:` section), and writes the
+// curves, the phase figure and the result (switch_time.json: the median N_s over switch.seeds,
+// and each seed's) to a run folder. The work is hcp/experiment/switch_time.h.
 #include <spdlog/spdlog.h>
 
 #include <cstdio>

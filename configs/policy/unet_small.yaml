@@ -1,4 +1,5 @@
-# A small ConditionalUnet1D for CPU experiments (DESIGN §11: ~2.25 ms forward at batch 1 here).
+# A small ConditionalUnet1D for CPU experiments (docs/benchmarks.md, "The UNet alone": ~1.8 ms
+# per forward at batch 1 on a 2-core CPU).
 policy:
   horizon: 16
   n_obs_steps: 2

@@ -1,5 +1,6 @@
-# Teacher training as Diffusion Policy (DESIGN §4): AdamW 1e-4, betas (0.95, 0.999), weight decay
-# 1e-6, cosine schedule with 500 warm-up steps, EMA (power 0.75, max 0.9999), batch 256.
+# Teacher training as Diffusion Policy (docs/teacher.md, "Training"): AdamW 1e-4, betas
+# (0.95, 0.999), weight decay 1e-6, cosine schedule with 500 warm-up steps, EMA (power 0.75,
+# max 0.9999), batch 256.
 train:
   steps: 20000
   batch_size: 256

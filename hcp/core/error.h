@@ -1,4 +1,4 @@
-// Errors in two tiers (STYLE.md §6).
+// Errors in two tiers: exceptions at the boundaries, HCP_CHECK for internal invariants.
 //
 // Exceptions derived from hcp::Error are thrown at the boundaries (files, YAML, HDF5, MJCF,
 // checkpoints, user input) and carry a message that is already one complete line for the user.

@@ -1,4 +1,4 @@
-// Import of D3IL's Avoiding human demonstrations (one pickle per demo, DESIGN §8).
+// Import of D3IL's Avoiding human demonstrations (one pickle per demo, docs/data.md).
 //
 // Each file holds {'robot': {'des_c_pos': (n, 3) float64, 'c_pos': (n, 3) float64, ...}}:
 // the commanded and the measured end-effector position. Our layout (4-d state, 2-d action):

@@ -1,5 +1,5 @@
 // One demonstration (episode) in memory, and the dataset-level metadata of the HDF5 layout
-// (robomimic layout, DESIGN §10).
+// (robomimic layout, docs/data.md).
 //
 // Tensor contracts (CPU tensors, contiguous):
 //   actions   [n, Da] float32

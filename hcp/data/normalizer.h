@@ -1,5 +1,5 @@
 // Per-key linear normalization to [-1, 1], as Diffusion Policy's LinearNormalizer in `limits`
-// mode (DESIGN §4). Saved with the policy in every checkpoint.
+// mode (docs/data.md, "Normalizer"). Saved with the policy in every checkpoint.
 //
 // For each dimension d of a key: scale = 2 / (max - min), offset = -1 - scale * min, so that
 // normalize(x) = x * scale + offset maps [min, max] onto [-1, 1]. A (near-)constant dimension,

@@ -6,7 +6,7 @@
 // (-pad_before <= s <= n - T + pad_after), step j reads frame clamp(s + j, 0, n - 1).
 // Each sample yields the first To steps of every observation key and all T actions:
 //   obs[key] [To, D...]    action [T, Da]       (batched: [B, To, D...], [B, T, Da])
-// The executed actions of a prediction are action[To-1 : To-1+Ta] (DESIGN §3).
+// The executed actions of a prediction are action[To-1 : To-1+Ta] (docs/teacher.md, "Sampling").
 #pragma once
 
 #include <ATen/core/Tensor.h>

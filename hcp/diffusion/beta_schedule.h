@@ -1,4 +1,4 @@
-// Beta schedules and cumulative alphas of the DDPM teacher (DESIGN §5, the paper's Eq. 2).
+// Beta schedules and cumulative alphas of the DDPM teacher (docs/teacher.md, the paper's Eq. 2).
 //
 // Index t = 0..K-1, t = 0 the least noisy step. Everything is computed in float64 with plain
 // doubles, in the order of the independent reference (shared/reference/ddpm_schedules.json), which

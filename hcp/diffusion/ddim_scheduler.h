@@ -1,6 +1,7 @@
 // DDIM sampling (Song et al. 2021, Eq. 12) on the DDPM teacher's schedule, with diffusers'
-// DDIMScheduler semantics (DESIGN §5), and the deterministic DDIM update between any two grid
-// timesteps that the distillation uses as the teacher's probability-flow ODE solver.
+// DDIMScheduler semantics (docs/method.md, "Timestep spacing"), and the deterministic DDIM update
+// between any two grid timesteps that the distillation uses as the teacher's probability-flow ODE
+// solver.
 //
 // Tensor contracts as in ddpm_scheduler.h: x, eps [B, T, Da] (batch first), tables [K] float64;
 // coefficients are computed in float64 and applied in the sample's dtype and device.
@@ -55,7 +56,7 @@ class DdimScheduler {
 
   /// The deterministic (eta = 0) DDIM update from timestep t to any s <= t on the training grid,
   /// 0 <= s <= t < K: the exact solution of the probability-flow ODE when eps is constant along
-  /// the path (DESIGN §5: distillation targets never use an ancestral step):
+  /// the path (docs/method.md: distillation targets never use an ancestral step):
   ///   x_s = sqrt(ac_s) x0_hat + sqrt(1 - ac_s) eps,
   ///   x0_hat = (x_t - sqrt(1 - ac_t) eps) / sqrt(ac_t).
   /// x0_hat is not clipped (clipping would leave the ODE trajectory). s == t returns x_t.

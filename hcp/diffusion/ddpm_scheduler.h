@@ -1,5 +1,5 @@
 // The DDPM teacher's noise schedule and reverse step, with diffusers' DDPMScheduler semantics
-// (DESIGN §5, the paper's Sec. IV-A; Ho et al. 2020, Eqs. 6-7 and 15).
+// (docs/teacher.md, the paper's Sec. IV-A; Ho et al. 2020, Eqs. 6-7 and 15).
 //
 // Tensor contracts: samples x are action trajectories [B, T, Da] (any shape with the batch first
 // works); eps is the model's noise prediction, same shape as x; tables are [K] float64 on the CPU.

@@ -1,4 +1,4 @@
-// The `noise_schedule:` settings of a DDPM / DDIM teacher (DESIGN §5, the paper's Sec. IV-A).
+// The `noise_schedule:` settings of a DDPM / DDIM teacher (docs/teacher.md, the paper's Sec. IV-A).
 //
 // Defaults follow Diffusion Policy's DDPMScheduler config (K = 100, squaredcos_cap_v2, epsilon
 // prediction, clip_sample); the paper's teacher uses K = 80. Torch-free.

@@ -1,5 +1,5 @@
 // Alignment of the DDPM teacher's discrete steps with the student's continuous (alpha, sigma)
-// domain (DESIGN §5, the paper's Eqs. 3-5):
+// domain (docs/method.md, the paper's Eqs. 3-5):
 //   alpha(t_k) = sqrt(ac(t_k))                              (Eq. 3)
 //   sigma(t_k) = sqrt((1 - ac(t_k)) / ac(t_k))              (Eq. 4 without its eps, see below)
 //   x_ve = x_vp / alpha(t): the variance-exploding variable,
@@ -7,16 +7,17 @@
 //   Eq. 5, "x_{t-1} = x_t - sigma(t) eps_hat", read as the eps -> x0 conversion in that domain:
 //   x0_hat = x_ve - sigma(t) * eps_hat.
 // Grid index t = 0..K-1 (t = 0 the least noisy); sigma(t) is strictly increasing in t.
-// Equation numbers as DESIGN §5 counts them (Sec. IV-A's Eqs. 2-5: alpha_cum, alpha, sigma,
+// Equation numbers as docs/method.md counts them (Sec. IV-A's Eqs. 2-5: alpha_cum, alpha, sigma,
 // eps -> x0); the paper's LaTeX numbers all equations in sequence, which makes them (5)-(8).
 //
-// One sigma everywhere (DESIGN §6). Eq. 4 as printed adds eps = 1e-8 to the denominator; with that
-// sigma and x_ve = x_vp / alpha the conversion is off by (sqrt((1 - ac) / ac) - sigma) noise, which
-// at the last cosine step of K = 80 (ac ~ 3.8e-7) is 21 noise: a perfect eps then gave the student's
-// jump from t = K - 1 as x0 + 21 eps, and 97% of its elements clipped to +-1. The schedule's sigma is
-// therefore the one that makes the VE variable exact; Eq. 4's value (sigma_from_alphas_cumprod, the
-// reference file's) is kept for `hcp info schedule` and the reference test. They differ by less than
-// 1e-6 relative wherever ac > 0.01.
+// One sigma everywhere (docs/method.md, "One sigma everywhere"). Eq. 4 as printed adds
+// eps = 1e-8 to the denominator; with that sigma and x_ve = x_vp / alpha the conversion is off by
+// (sqrt((1 - ac) / ac) - sigma) noise, which at the last cosine step of K = 80 (ac ~ 3.8e-7) is
+// 21 noise: a perfect eps then gave the student's jump from t = K - 1 as x0 + 21 eps, and 97% of
+// its elements clipped to +-1. The schedule's sigma is therefore the one that makes the VE
+// variable exact; Eq. 4's value (sigma_from_alphas_cumprod, the reference file's) is kept for
+// `hcp info schedule` and the reference test. They differ by less than 1e-6 relative wherever
+// ac > 0.01.
 //
 // Tensor contracts: samples [B, ...] (batch first; [B, T, Da] action trajectories), in any
 // floating dtype and on any device; the tables are [K] float64 on the CPU.

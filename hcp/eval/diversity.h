@@ -1,5 +1,5 @@
-// Diversity of the behaviour of successful rollouts (DESIGN §9): how the episodes spread over
-// the env's solution families (modes).
+// Diversity of the behaviour of successful rollouts (docs/evaluation.md): how the episodes spread
+// over the env's solution families (modes).
 #pragma once
 
 #include <vector>

@@ -1,4 +1,5 @@
-// What one evaluation episode leaves behind (named results, STYLE.md §5), and the whole run.
+// What one evaluation episode leaves behind (named fields, not positional vectors), and the whole
+// run.
 #pragma once
 
 #include <cstdint>

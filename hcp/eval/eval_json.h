@@ -1,5 +1,5 @@
 // eval.json of an evaluation (`hcp eval`, the evaluation stages of `hcp run`): the metrics of
-// DESIGN §9 and every episode, and the metrics read back (the pipeline's cache).
+// docs/evaluation.md and every episode, and the metrics read back (the pipeline's cache).
 #pragma once
 
 #include <nlohmann/json.hpp>

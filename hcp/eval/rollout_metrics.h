@@ -1,6 +1,6 @@
-// The metrics of one evaluation (DESIGN §9, the paper's Sec. V) from the records of a rollout
-// run: success rate, diversity over the solution families of the successful rollouts, NFE and the
-// wall time of the policy calls and of whole episodes.
+// The metrics of one evaluation (docs/evaluation.md, the paper's Sec. V-A) from the records of a
+// rollout run: success rate, diversity over the solution families of the successful rollouts, NFE
+// and the wall time of the policy calls and of whole episodes.
 #pragma once
 
 #include "hcp/core/quantile.h"

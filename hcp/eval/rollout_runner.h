@@ -1,6 +1,7 @@
-// The vectorized rollout runner shared by every env (DESIGN §2 eval/, §9): B envs stepped side
-// by side by worker threads, one batched Policy call per decision on the To-step observation
-// history, execution of the first Ta actions of each chunk, and one record per episode.
+// The vectorized rollout runner shared by every env (docs/evaluation.md; the eval/ layer of
+// docs/architecture.md): B envs stepped side by side by worker threads, one batched Policy call
+// per decision on the To-step observation history, execution of the first Ta actions of each
+// chunk, and one record per episode.
 //
 // Scheduling: B slots; a slot whose episode ends starts the next pending episode at once, so
 // the batch stays full until the last episodes. Episode i always resets its env with

@@ -1,7 +1,7 @@
 // One evaluation of a trained policy in its env (`hcp eval` and the evaluation stages of
-// `hcp run`): the vectorized rollouts of the `eval:` section, the metrics of DESIGN §9, the time
-// per action sequence at batch 1, and the files: eval.json, rollouts.png (every rollout coloured
-// by mode), videos/episode_<i>.mp4.
+// `hcp run`): the vectorized rollouts of the `eval:` section, the metrics of docs/evaluation.md,
+// the time per action sequence at batch 1, and the files: eval.json, rollouts.png (every rollout
+// coloured by mode), videos/episode_<i>.mp4.
 //
 // Two phases, so that bad input is refused before any folder is written: the constructor loads
 // the policy, the env and the labeller (throwing on a missing checkpoint, a sampler that needs a

@@ -1,5 +1,5 @@
-// The stage pipeline behind `hcp run` (DESIGN §1, §3): for every task of the experiment and every
-// method evaluated on it,
+// The stage pipeline behind `hcp run` (docs/experiments.md; the data flow in
+// docs/architecture.md): for every task of the experiment and every method evaluated on it,
 //
 //   dataset (expert demos, or a file)  ->  teacher  ->  switch time (for prefix_steps: auto)
 //     ->  student (when a method needs one)

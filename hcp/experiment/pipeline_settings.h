@@ -1,5 +1,5 @@
-// What `hcp run` evaluates (DESIGN §1, the paper's Sec. V): the sections of an experiment file
-// that describe the pipeline rather than one component.
+// What `hcp run` evaluates (docs/experiments.md, the paper's Sec. V): the sections of an
+// experiment file that describe the pipeline rather than one component.
 //
 //   collect:                    # the dataset stage, when dataset.path is empty: expert demos
 //     episodes: 96

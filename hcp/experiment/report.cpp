@@ -33,8 +33,8 @@ eval::MethodResult cell_of(const EvaluatedMethod& m) {
   c.entropy_bits = r.diversity.entropy_bits;
   c.entropy_d3il = r.diversity.entropy_d3il;
   c.modes = r.diversity.distinct_modes;
-  // The time to generate one action sequence (DESIGN §9): batch 1 where it was measured, else
-  // the batched call.
+  // The time to generate one action sequence (ms/seq in docs/experiments.md, "Metrics"): batch 1
+  // where it was measured, else the batched call.
   if (m.outcome.latency.calls > 0) {
     c.ms_median = m.outcome.latency.median_ms;
     c.ms_p90 = m.outcome.latency.p90_ms;
@@ -196,7 +196,7 @@ ReportText write_report(const PipelineResult& r, const Experiment& experiment) {
     }
   }
 
-  // ---- the switch times of prefix_steps: auto (DESIGN §7) -----------------------------------------
+  // ---- the switch times of prefix_steps: auto (docs/switch_time.md) -----------------------------
   // Under the table: the N_s the methods with auto ran with and its range over the seeds, then one
   // line per selection with its values and every seed's N_s.
   std::string switch_lines, switch_ranges;

@@ -1,8 +1,8 @@
 // The switch time t_s* of a trained teacher (`hcp switch-time` and the switch_time stage of
-// `hcp run`; DESIGN §7, the paper's Sec. IV-C): the teacher's reverse DDPM chains for a set of
-// observations, the per-step curves of hcp/switch averaged over the observations, the earliest-t
-// rule, and the files: switch_time.json, curves.csv, phases.png (the paper's Fig. "areas"),
-// curves_seed<i>.csv.
+// `hcp run`; docs/switch_time.md, the paper's Sec. IV-C): the teacher's reverse DDPM chains for a
+// set of observations, the per-step curves of hcp/switch averaged over the observations, the
+// earliest-t rule, and the files: switch_time.json, curves.csv, phases.png (the paper's Fig.
+// "areas"), curves_seed<i>.csv.
 // The whole selection runs once per seed (`switch.seeds`, the same observations, other chain
 // noise) and the median N_s is the result (hcp/switch/selection_seeds.h).
 //

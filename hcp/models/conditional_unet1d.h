@@ -1,4 +1,4 @@
-// ConditionalUnet1D: the noise-prediction network of Diffusion Policy (DESIGN §4; DP's
+// ConditionalUnet1D: the noise-prediction network of Diffusion Policy (docs/teacher.md; DP's
 // `diffusion_policy/model/diffusion/conditional_unet1d.py`, `conv1d_components.py`,
 // `positional_embedding.py`), reproduced layer for layer so that the parameter counts match DP
 // exactly (low-dim Push-T 65,783,298; image Push-T 251,511,938).
@@ -102,7 +102,7 @@ class ConditionalResidualBlock1DImpl : public torch::nn::Module {
 };
 TORCH_MODULE(ConditionalResidualBlock1D);
 
-/// The U-Net over the action horizon (DESIGN §4):
+/// The U-Net over the action horizon (Diffusion Policy's ConditionalUnet1D):
 ///   down, per level i (d_in -> d_i): Res(d_in -> d_i), Res(d_i -> d_i), keep skip,
 ///        Downsample1d except on the last level;
 ///   mid: 2 x Res(d_last -> d_last);

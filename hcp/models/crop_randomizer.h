@@ -1,6 +1,6 @@
 // Image cropping of DP's CropRandomizer with one crop (`diffusion_policy/model/vision/
-// crop_randomizer.py`; DESIGN §4): a random crop per image in train() mode, the center crop in
-// eval() mode. No parameters.
+// crop_randomizer.py`; docs/teacher.md): a random crop per image in train() mode, the center crop
+// in eval() mode. No parameters.
 #pragma once
 
 #include <torch/torch.h>

@@ -1,5 +1,5 @@
 // Exponential moving average of a model's weights, as DP's EMAModel.step
-// (`diffusion_policy/model/diffusion/ema_model.py`; DESIGN §4). The decay schedule is
+// (`diffusion_policy/model/diffusion/ema_model.py`; docs/teacher.md). The decay schedule is
 // ema_decay() in ema_settings.h. Torch-free header.
 #pragma once
 

@@ -10,7 +10,8 @@ namespace hcp::models {
 //   value = 1 - (1 + step / self.inv_gamma) ** -self.power
 //   if step <= 0: return 0.0
 //   return max(self.min_value, min(value, self.max_value))
-// Note the "- 1": DESIGN §4 writes the formula without it; DP's code has it.
+// Note the "- 1" (DP's code has it, docs/teacher.md): with update_after_step = 0 the first two
+// updates copy the model; without it only the first would.
 double ema_decay(const EmaSettings& settings, int64_t optimization_step) {
   const int64_t step = std::max<int64_t>(0, optimization_step - settings.update_after_step - 1);
   if (step <= 0) return 0.0;

@@ -1,4 +1,4 @@
-// Settings of the exponential moving average of the weights (DP's EMAModel; DESIGN §4).
+// Settings of the exponential moving average of the weights (DP's EMAModel; docs/teacher.md).
 // Torch-free. DP's config uses power 0.75 (its class default is 2/3).
 #pragma once
 

@@ -1,5 +1,5 @@
-// Observation encoders of Diffusion Policy (DESIGN §4): the global conditioning of the UNet from
-// the (already normalized) observations of the last To steps.
+// Observation encoders of Diffusion Policy (docs/teacher.md): the global conditioning of the UNet
+// from the (already normalized) observations of the last To steps.
 //
 //   low-dim key  [B, To, D...]       -> flattened per step, no parameters
 //   rgb key      [B, To, C, H, W]    -> per camera (own weights): crop (random in train(), center

@@ -1,4 +1,4 @@
-// Settings of the image observation encoder (DESIGN §4; DP's hybrid image policy with
+// Settings of the image observation encoder (docs/teacher.md; DP's hybrid image policy with
 // `crop_shape: [84, 84]`, `obs_encoder_group_norm: true`, `eval_fixed_crop: true`). Torch-free.
 #pragma once
 

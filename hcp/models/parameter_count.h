@@ -1,5 +1,5 @@
-// Parameter counts of a module, per child, for `hcp info model` (DESIGN §4 lists the counts our
-// models must reproduce: 65,783,298 / 251,511,938 / 11,197,088). Torch-free header.
+// Parameter counts of a module, per child, for `hcp info model` (docs/teacher.md lists the counts
+// our models must reproduce: 65,783,298 / 251,511,938 / 11,197,088). Torch-free header.
 #pragma once
 
 #include <cstdint>

@@ -1,6 +1,6 @@
 // The ResNet-18 convolutional trunk of DP's image encoders (torchvision resnet18 without avgpool
 // and fc, as robomimic's ResNet18Conv), with every BatchNorm replaced by GroupNorm(C / 16, C) as
-// DP's `obs_encoder_group_norm: true` does (DESIGN §4). 11,176,512 parameters for 3 input
+// DP's `obs_encoder_group_norm: true` does (docs/teacher.md). 11,176,512 parameters for 3 input
 // channels. Randomly initialised as torchvision: convs kaiming_normal(fan_out, relu), norms 1 / 0.
 #pragma once
 

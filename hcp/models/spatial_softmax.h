@@ -1,5 +1,6 @@
 // Spatial soft-argmax keypoints (robomimic's SpatialSoftmax, as DP's hybrid image policy uses it
-// with num_kp = 32, temperature 1, no noise; DESIGN §4; Finn et al., Deep Spatial Autoencoders).
+// with num_kp = 32, temperature 1, no noise; docs/teacher.md; Finn et al., Deep Spatial
+// Autoencoders).
 #pragma once
 
 #include <torch/torch.h>

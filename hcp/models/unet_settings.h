@@ -1,4 +1,4 @@
-// Settings of the ConditionalUnet1D noise-prediction network (DESIGN §4, DP's
+// Settings of the ConditionalUnet1D noise-prediction network (docs/teacher.md, DP's
 // `diffusion_policy/model/diffusion/conditional_unet1d.py`). Torch-free: parsed with the rest of
 // the config. The defaults are DP's low-dim Push-T configuration.
 #pragma once

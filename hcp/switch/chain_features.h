@@ -1,5 +1,5 @@
 // The teacher's reverse DDPM chain, kept at every step, reduced to the scalar feature that the
-// switch-time curves are computed on (DESIGN §7, the paper's Sec. IV-C).
+// switch-time curves are computed on (docs/switch_time.md, the paper's Sec. IV-C).
 #pragma once
 
 #include <cstdint>

@@ -1,7 +1,7 @@
-// The density-change curve c(t) of the switch-time rule (DESIGN §7 / paper Sec. IV-C): a
-// Gaussian KDE of the scalar feature of x_t at every step, evaluated on one grid shared by all
-// steps and normalised by its maximum, and c(t) = integral |p_t - p_{t-1}| dx by the trapezoid
-// rule.
+// The density-change curve c(t) of the switch-time rule (docs/switch_time.md, the paper's
+// Sec. IV-C): a Gaussian KDE of the scalar feature of x_t at every step, evaluated on one grid
+// shared by all steps and normalised by its maximum, and c(t) = integral |p_t - p_{t-1}| dx by the
+// trapezoid rule.
 //
 // The bandwidth is Scott's rule for d = 1 as scipy.stats.gaussian_kde computes it:
 // h = n^(-1/5) * std, std the sample standard deviation (n - 1). The KDE's constant factors

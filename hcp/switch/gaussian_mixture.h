@@ -1,6 +1,6 @@
 // One-dimensional Gaussian mixtures fitted by EM, and the choice of the number of components by
-// BIC: the mode count K(t) and the mode gap(t) of the switch-time rule (DESIGN §7 / paper
-// Sec. IV-C).
+// BIC: the mode count K(t) and the mode gap(t) of the switch-time rule (docs/switch_time.md, the
+// paper's Sec. IV-C).
 //
 // Everything is deterministic (no random initialisation): the same samples give bit-identical
 // mixtures. Initialisation: the k means at the (i + 0.5)/k quantiles of the sorted samples

@@ -1,6 +1,6 @@
-// The scalar feature of the switch-time rule (DESIGN §7 / paper Sec. IV-C): the projection of a
-// flattened action chunk on the first principal component of the FINAL samples' flattened chunks,
-// centred on their mean.
+// The scalar feature of the switch-time rule (docs/switch_time.md, the paper's Sec. IV-C): the
+// projection of a flattened action chunk on the first principal component of the FINAL samples'
+// flattened chunks, centred on their mean.
 //
 // The direction comes from power iteration on the sample covariance (n - 1), started
 // deterministically from the centred row of largest norm (the first on ties); its sign is fixed so

@@ -1,7 +1,7 @@
-// The switch-time rule t_s* (DESIGN §7 / paper Sec. IV-C): per step of the teacher's reverse DDPM
-// chain, the mode gap of a BIC-selected 1-D Gaussian mixture (smoothed), the noise share
-// 1 - alphas_cumprod(t) and the KDE density change c(t); t_s* is the earliest step, in sampling
-// order, where all three criteria hold:
+// The switch-time rule t_s* (docs/switch_time.md, the paper's Sec. IV-C): per step of the
+// teacher's reverse DDPM chain, the mode gap of a BIC-selected 1-D Gaussian mixture (smoothed),
+// the noise share 1 - alphas_cumprod(t) and the KDE density change c(t); t_s* is the earliest
+// step, in sampling order, where all three criteria hold:
 //   gap_smoothed >= tau  AND  1 - alphas_cumprod(t) <= eta  AND  c >= (1 - gamma) * max c.
 // Everything is in sampling order: index 0 is the first step of the reverse chain (t = K - 1),
 // the last index t = 0. Torch-free; the caller draws the samples and computes the features

@@ -1,8 +1,8 @@
-// The `switch:` section: how t_s* is selected from the teacher's reverse chain (DESIGN §7, the
-// paper's Sec. IV-C). Torch-free.
+// The `switch:` section: how t_s* is selected from the teacher's reverse chain
+// (docs/switch_time.md, the paper's Sec. IV-C). Torch-free.
 //
 // The paper gives no values for tau, eta and gamma; the defaults here are ours and are reported
-// with the curves they were checked on (docs/method.md, "Switch time").
+// with the curves they were checked on (docs/switch_time.md, "Measured").
 #pragma once
 
 #include <cstdint>

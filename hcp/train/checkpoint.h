@@ -1,6 +1,7 @@
-// Checkpoints (DESIGN §10): model, EMA model, optimizer, normalizer, resolved config, policy shape,
-// step — one LibTorch archive, written atomically. Loading is strict: every parameter and buffer
-// must be present with the model's shape, or the checkpoint is refused with what differs.
+// Checkpoints (docs/teacher.md, "Training"): model, EMA model, optimizer, normalizer, resolved
+// config, policy shape, step — one LibTorch archive, written atomically. Loading is strict: every
+// parameter and buffer must be present with the model's shape, or the checkpoint is refused with
+// what differs.
 #pragma once
 
 #include <torch/torch.h>

@@ -22,11 +22,11 @@ namespace hcp::train {
 
 /// Which branch of L_CTM = d(f(x_t, t), f(x_u, u)) gets the gradient.
 enum class CtmGradient {
-  noisier,     ///< f(x_t, t) online, sg f(x_u, u) the target: CM, CTM and CP (DESIGN §6)
+  noisier,     ///< f(x_t, t) online, sg f(x_u, u) the target: CM, CTM and CP (docs/method.md)
   less_noisy,  ///< f(x_u, u) online, sg f(x_t, t) the target: this code's old default
   both,        ///< no stop-gradient: Eq. 8 as printed
 };
-/// The teacher's probability-flow ODE solver (never an ancestral step, DESIGN §5).
+/// The teacher's probability-flow ODE solver (never an ancestral step, docs/method.md).
 enum class OdeSolver { ddim, heun };
 /// Where t comes from.
 enum class TimeSampling {

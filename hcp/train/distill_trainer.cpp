@@ -96,7 +96,7 @@ DistillResult distill_student(const DistillInputs& in) {
   } else {
     Checkpoint teacher_file = Checkpoint::open(in.teacher);
     teacher = load_teacher_model(teacher_file, shape, in.policy);
-    student->init_from_teacher(teacher);  // phi <- the teacher's EMA weights (DESIGN §6)
+    student->init_from_teacher(teacher);  // phi <- the teacher's EMA weights (docs/method.md)
     normalizer = teacher_file.normalizer();
   }
   teacher->eval();

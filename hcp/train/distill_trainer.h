@@ -1,5 +1,5 @@
 // Consistency distillation (`hcp distill`; the paper's Sec. IV-B, Eqs. 6-10 as docs/method.md
-// reads them, DESIGN §6): the student g_phi (ConsistencyModel, initialised from the teacher's EMA
+// reads them): the student g_phi (ConsistencyModel, initialised from the teacher's EMA
 // weights) learns to jump from x_t at the times it will be used from (windows around the
 // experiment's jump times) to the end of the frozen teacher's probability-flow ODE from the same
 // x_t; the loss is ConsistencyLoss (consistency_loss.h): L = alpha L_CTM + beta L_DSM.

@@ -1,6 +1,6 @@
 // Training the diffusion teacher (`hcp train`): dataset + SequenceSampler + normalizer fit +
-// epsilon-MSE loss + AdamW + cosine schedule with warm-up + EMA (DESIGN §4), with validation,
-// progress, metrics.csv, atomic checkpoints, exact resume and NaN handling.
+// epsilon-MSE loss + AdamW + cosine schedule with warm-up + EMA (docs/teacher.md, "Training"),
+// with validation, progress, metrics.csv, atomic checkpoints, exact resume and NaN handling.
 //
 // Randomness is keyed on (seed, step): the batch, the noise, the timesteps and any augmentation
 // of step k depend only on runtime.seed and k, so a resumed run continues with exactly the losses

@@ -1,4 +1,5 @@
-// The `train:` section: optimizer, schedule, EMA, logging, validation and checkpoints (DESIGN §4).
+// The `train:` section: optimizer, schedule, EMA, logging, validation and checkpoints
+// (docs/teacher.md, "Training").
 #pragma once
 
 #include <cstdint>

@@ -180,7 +180,7 @@ TEST_CASE("hcp run: every stage of a tiny experiment, then a rerun reuses all of
     CHECK_THAT(r.err, Catch::Contains("Avoiding-Sim: teacher: running"));
     CHECK_THAT(r.out, Catch::Contains("1 stage(s) ran, 7 cached"));
   }
-  SECTION("a list for the swept key replaces the sweep (DESIGN §1's form)") {
+  SECTION("a list for the swept key replaces the sweep (docs/experiments.md's form)") {
     const auto r = run_hcp("run e.yaml sampler.prefix_steps=[3] --dry-run", dir.path());
     REQUIRE(r.exit_code == 0);
     CHECK_THAT(r.out, Catch::Contains("eval HCP sampler.prefix_steps=3"));

@@ -1,5 +1,6 @@
-// Beta schedules and alphas_cumprod (DESIGN §5, Eq. 2): the independent reference to 1e-12, the
-// defining formulas at chosen points, validation and YAML parsing of the settings. Torch-free.
+// Beta schedules and alphas_cumprod (docs/teacher.md, the paper's Eq. 2): the independent
+// reference to 1e-12, the defining formulas at chosen points, validation and YAML parsing of the
+// settings. Torch-free.
 #include <catch2/catch.hpp>
 #include <cmath>
 

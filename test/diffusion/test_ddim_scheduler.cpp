@@ -1,6 +1,6 @@
-// The DDIM scheduler (DESIGN §5, Song et al. Eq. 12): one step for eta = 0 and eta = 1 against the
-// hand computation, set_alpha_to_one at the last step, clip_sample, and the deterministic
-// ddim_step_between that the distillation uses as the teacher's ODE solver.
+// The DDIM scheduler (docs/teacher.md, Song et al. Eq. 12): one step for eta = 0 and eta = 1
+// against the hand computation, set_alpha_to_one at the last step, clip_sample, and the
+// deterministic ddim_step_between that the distillation uses as the teacher's ODE solver.
 #include <torch/torch.h>
 
 #include <cmath>

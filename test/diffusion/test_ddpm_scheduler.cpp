@@ -1,4 +1,4 @@
-// The DDPM scheduler (DESIGN §5): inference timesteps, the float64 tables, add_noise, and one
+// The DDPM scheduler (docs/teacher.md): inference timesteps, the float64 tables, add_noise, and one
 // reverse step against hand computations from the formulas (K = 100, N = 100 and N = 10),
 // clip_sample, and no noise at t = 0.
 #include <torch/torch.h>

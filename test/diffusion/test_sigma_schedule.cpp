@@ -1,5 +1,6 @@
-// The alpha/sigma alignment of Eqs. 3-5 (DESIGN §5): the reference's alpha and sigma to 1e-12,
-// VP <-> VE round trips, the eps -> x0 conversion in the VE domain, monotonicity, nearest index.
+// The alpha/sigma alignment of the paper's Eqs. 3-5 (docs/method.md): the reference's alpha and
+// sigma to 1e-12, VP <-> VE round trips, the eps -> x0 conversion in the VE domain, monotonicity,
+// nearest index.
 #include <torch/torch.h>
 
 #include <algorithm>

@@ -1,4 +1,4 @@
-// The metrics of an evaluation from its records (DESIGN §9).
+// The metrics of an evaluation from its records (docs/evaluation.md, "Metrics").
 #include <catch2/catch.hpp>
 
 #include <cmath>

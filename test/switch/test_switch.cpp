@@ -1,7 +1,8 @@
-// The switch-time rule's numerical core (DESIGN §7 / paper Sec. IV-C): 1-D Gaussian mixtures by
-// EM with the BIC choice, Scott's KDE and the density change, the first principal component, the
-// moving average, the rule itself and the median over several seeds. Samples come from std::mt19937_64 with a Box-Muller of our
-// own (std::normal_distribution is implementation-defined).
+// The switch-time rule's numerical core (docs/switch_time.md, the paper's Sec. IV-C): 1-D
+// Gaussian mixtures by EM with the BIC choice, Scott's KDE and the density change, the first
+// principal component, the moving average, the rule itself and the median over several seeds.
+// Samples come from std::mt19937_64 with a Box-Muller of our own (std::normal_distribution is
+// implementation-defined).
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdint>
