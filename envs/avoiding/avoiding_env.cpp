@@ -50,6 +50,16 @@ env::ArraySpec AvoidingEnv::action_spec() const {
   return {"action", {2}, {-d, -d}, {d, d}};
 }
 
+std::map<std::string, env::ObsDescription> AvoidingEnv::describe_observations() const {
+  env::ObsDescription state;
+  state.elements = {"des_x", "des_y", "c_x", "c_y"};
+  return {{kStateKey, state}};
+}
+
+std::string AvoidingEnv::describe_action() const {
+  return "the change of the commanded position applied at each step; 0 at the last row";
+}
+
 env::Point2 AvoidingEnv::measured() const { return {data_->qpos[0], data_->qpos[1]}; }
 
 env::Observation AvoidingEnv::observation() const {

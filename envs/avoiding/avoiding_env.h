@@ -19,7 +19,9 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "envs/avoiding/avoiding_scene.h"
@@ -37,6 +39,9 @@ class AvoidingEnv : public env::Env {
   std::vector<env::ArraySpec> observation_spec() const override;
   env::ArraySpec action_spec() const override;
   int max_steps() const override { return settings_.max_steps; }
+  /// "state": des_x, des_y, c_x, c_y.
+  std::map<std::string, env::ObsDescription> describe_observations() const override;
+  std::string describe_action() const override;
 
   env::Observation reset(std::uint64_t seed) override;
   /// Starts from the "state" of `initial` (des and c as given, at rest), e.g. the first

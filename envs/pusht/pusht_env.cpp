@@ -87,6 +87,20 @@ env::ArraySpec PushTEnv::action_spec() const {
   return {"action", {2}, {0.0, 0.0}, {kWorkspaceSize, kWorkspaceSize}};
 }
 
+std::map<std::string, env::ObsDescription> PushTEnv::describe_observations() const {
+  std::map<std::string, env::ObsDescription> d;
+  d["state"].elements = {"agent_x", "agent_y", "block_x", "block_y", "block_angle"};
+  d["keypoints"].text = "9 block keypoints (x, y), then agent x, y (px)";
+  d["image"].text = "RGB, uint8 [H, W, 3]";
+  d["agent_pos"].elements = {"agent_x", "agent_y"};
+  return d;
+}
+
+std::string PushTEnv::describe_action() const {
+  return "the target of the agent's PD controller (px); the last row's is the agent's own "
+         "position";
+}
+
 double PushTEnv::coverage() const { return pusht::coverage(sim_.state().block, goal_pose()); }
 
 env::Observation PushTEnv::observation() const {

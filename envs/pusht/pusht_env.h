@@ -21,7 +21,9 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "envs/pusht/pusht_settings.h"
@@ -43,6 +45,10 @@ class PushTEnv : public env::Env {
   std::vector<env::ArraySpec> observation_spec() const override;
   env::ArraySpec action_spec() const override;
   int max_steps() const override { return settings_.max_steps; }
+  /// All four keys, whichever env.pusht.obs switches on: "state" and "agent_pos" by element,
+  /// "keypoints" and "image" in words.
+  std::map<std::string, env::ObsDescription> describe_observations() const override;
+  std::string describe_action() const override;
 
   env::Observation reset(std::uint64_t seed) override;
   /// Starts from the "state" of `initial` (agent and block pose, at rest). Throws hcp::Error

@@ -35,6 +35,14 @@ struct ArraySpec {
   std::vector<double> high;  ///< per element; empty when unbounded
 };
 
+/// What the values of one observation key mean, as a data set records it (`hcp collect` writes
+/// these into env_args "obs"): the name of every element in order, or one line of text where
+/// names per element would not help (images, keypoint lists). Exactly one of the two is set.
+struct ObsDescription {
+  std::vector<std::string> elements;  ///< one name per value of the key, e.g. des_x, des_y
+  std::string text;                   ///< e.g. "RGB, uint8 [H, W, 3]" (the stored layout)
+};
+
 struct StepResult {
   Observation obs;
   double reward = 0.0;
@@ -66,6 +74,13 @@ class Env {
   virtual ArraySpec action_spec() const = 0;
   /// Step limit of one episode.
   virtual int max_steps() const = 0;
+  /// What each observation key means: every key observation_spec() can hold, also those the
+  /// settings switch off (so that a data set's record does not depend on them). The default
+  /// describes nothing.
+  virtual std::map<std::string, ObsDescription> describe_observations() const { return {}; }
+  /// What an action means, in one line, for the same record, the last row's (idle_action())
+  /// included. Empty (the default): not described.
+  virtual std::string describe_action() const { return {}; }
 
   /// Starts a new episode. The same seed and the same actions give the identical trajectory.
   virtual Observation reset(std::uint64_t seed) = 0;

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <map>
 #include <numeric>
 #include <optional>
 #include <random>
@@ -213,16 +214,22 @@ CollectSummary collect_demonstrations(const CollectRequest& request) {
       {"episodes", episodes.size()},
       {"modes", c.mode},
       {"settings", nlohmann::json::parse(envs::env_settings_json(settings))},
-      {"action", "the change of the commanded position applied at each step; 0 at the last row"},
       {"rows", "observations before every step and the final one"}};
-  if (settings.type == "avoiding") env_args["obs"] = {{"state", {"des_x", "des_y", "c_x", "c_y"}}};
-  if (settings.type == "pusht") {
-    env_args["obs"] = {{"state", {"agent_x", "agent_y", "block_x", "block_y", "block_angle"}},
-                       {"keypoints", "9 block keypoints (x, y), then agent x, y (px)"},
-                       {"image", "RGB, uint8 [H, W, 3]"},
-                       {"agent_pos", {"agent_x", "agent_y"}}};
-    env_args["action"] = "the target of the agent's PD controller (px); the last row's is the "
-                         "agent's own position";
+  // What the arrays mean, in the env's own words (hcp/env/env.h).
+  if (const std::string action = e->describe_action(); !action.empty()) {
+    env_args["action"] = action;
+  }
+  const std::map<std::string, env::ObsDescription> described = e->describe_observations();
+  if (!described.empty()) {
+    nlohmann::json obs = nlohmann::json::object();
+    for (const auto& [key, d] : described) {
+      if (d.elements.empty()) {
+        obs[key] = d.text;
+      } else {
+        obs[key] = d.elements;
+      }
+    }
+    env_args["obs"] = obs;
   }
   data::DatasetMeta meta;
   meta.env = settings.type;
