@@ -2,27 +2,25 @@
 
 #include <map>
 #include <mutex>
+#include <utility>
 
+#include "envs/avoiding/register_avoiding.h"
+#include "envs/pusht/register_pusht.h"
 #include "hcp/core/error.h"
 #include "hcp/core/text.h"
-
-#ifdef HCP_WITH_MUJOCO
-#include "envs/avoiding/avoiding_env.h"
-#include "envs/avoiding/avoiding_expert.h"
-#include "envs/avoiding/avoiding_modes.h"
-#endif
-#ifdef HCP_WITH_BOX2D
-#include "envs/pusht/pusht_env.h"
-#include "envs/pusht/pusht_expert.h"
-#include "envs/pusht/pusht_modes.h"
-#endif
 
 namespace hcp::envs {
 namespace {
 
+struct Registered {
+  EnvFactory factory;  ///< empty functions where the build lacks the env
+  std::string description;
+  std::string needs;   ///< "" when the build has the env
+};
+
 struct Registry {
   std::mutex mutex;
-  std::map<std::string, EnvFactory> factories;
+  std::map<std::string, Registered> envs;
 };
 
 Registry& registry() {
@@ -34,56 +32,41 @@ EnvFactory find(const std::string& type) {
   register_builtin_envs();
   Registry& r = registry();
   std::lock_guard<std::mutex> lock(r.mutex);
-  const auto it = r.factories.find(type);
-  if (it != r.factories.end()) return it->second;
+  const auto it = r.envs.find(type);
+  if (it != r.envs.end() && it->second.needs.empty()) return it->second.factory;
   std::vector<std::string> known;
-  for (const auto& [name, factory] : r.factories) known.push_back(name);
+  for (const auto& [name, entry] : r.envs) {
+    if (entry.needs.empty()) known.push_back(name);
+  }
   std::string message = "env.type: unknown env '" + type + "' (this build has: " +
                         (known.empty() ? std::string("none") : join(known, ", ")) + ")";
-#ifndef HCP_WITH_MUJOCO
-  if (type == "avoiding") message += "; avoiding needs MuJoCo (HCP_WITH_MUJOCO=ON)";
-#endif
-#ifndef HCP_WITH_BOX2D
-  if (type == "pusht") message += "; pusht needs Box2D (HCP_WITH_BOX2D=ON)";
-#endif
+  if (it != r.envs.end()) message += "; " + type + " needs " + it->second.needs;
   throw ConfigError(message);
+}
+
+void add(const std::string& type, Registered entry) {
+  Registry& r = registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  r.envs[type] = std::move(entry);
 }
 
 }  // namespace
 
-void register_env(const std::string& type, EnvFactory factory) {
-  Registry& r = registry();
-  std::lock_guard<std::mutex> lock(r.mutex);
-  r.factories[type] = std::move(factory);
+void register_env(const std::string& type, EnvFactory factory, const std::string& description) {
+  add(type, {std::move(factory), description, ""});
+}
+
+void register_unavailable_env(const std::string& type, const std::string& description,
+                              const std::string& needs) {
+  HCP_CHECK(!needs.empty(), "register_unavailable_env: '" << type << "' names nothing it needs");
+  add(type, {EnvFactory{}, description, needs});
 }
 
 void register_builtin_envs() {
   static std::once_flag once;
   std::call_once(once, [] {
-#ifdef HCP_WITH_MUJOCO
-    register_env("avoiding",
-                 {[](const EnvSettings& s) -> std::unique_ptr<env::Env> {
-                    return std::make_unique<avoiding::AvoidingEnv>(s.avoiding);
-                  },
-                  [](const EnvSettings& s) -> std::unique_ptr<env::Expert> {
-                    return std::make_unique<avoiding::AvoidingExpert>(s.avoiding);
-                  },
-                  [](const EnvSettings&) -> std::unique_ptr<env::ModeLabeller> {
-                    return std::make_unique<avoiding::AvoidingModeLabeller>();
-                  }});
-#endif
-#ifdef HCP_WITH_BOX2D
-    register_env("pusht",
-                 {[](const EnvSettings& s) -> std::unique_ptr<env::Env> {
-                    return std::make_unique<pusht::PushTEnv>(s.pusht);
-                  },
-                  [](const EnvSettings& s) -> std::unique_ptr<env::Expert> {
-                    return std::make_unique<pusht::PushTExpert>(s.pusht);
-                  },
-                  [](const EnvSettings&) -> std::unique_ptr<env::ModeLabeller> {
-                    return std::make_unique<pusht::PushTModeLabeller>();
-                  }});
-#endif
+    avoiding::register_avoiding();  // one line per env folder (envs/<name>/register_<name>.h)
+    pusht::register_pusht();
   });
 }
 
@@ -100,12 +83,41 @@ std::unique_ptr<env::ModeLabeller> make_labeller(const EnvSettings& settings) {
 }
 
 std::vector<std::string> env_types() {
+  std::vector<std::string> types;
+  for (const EnvEntry& entry : env_entries()) {
+    if (entry.needs.empty()) types.push_back(entry.type);
+  }
+  return types;
+}
+
+std::vector<EnvEntry> env_entries() {
   register_builtin_envs();
   Registry& r = registry();
   std::lock_guard<std::mutex> lock(r.mutex);
-  std::vector<std::string> types;
-  for (const auto& [name, factory] : r.factories) types.push_back(name);
-  return types;
+  std::vector<EnvEntry> entries;
+  for (const auto& [name, entry] : r.envs) {
+    entries.push_back({name, entry.description, entry.needs});
+  }
+  return entries;
+}
+
+std::string env_types_help() {
+  std::vector<std::string> available;
+  std::string missing;
+  for (const EnvEntry& entry : env_entries()) {
+    if (!entry.needs.empty()) {
+      missing += "; " + entry.type + " needs " + entry.needs;
+    } else {
+      available.push_back(entry.description.empty() ? entry.type
+                                                    : entry.type + " (" + entry.description + ")");
+    }
+  }
+  std::string text;
+  for (size_t i = 0; i < available.size(); ++i) {
+    if (i > 0) text += i + 1 == available.size() ? " or " : ", ";
+    text += available[i];
+  }
+  return (text.empty() ? std::string("none in this build") : text) + missing;
 }
 
 }  // namespace hcp::envs

@@ -1,8 +1,10 @@
 // The registry of environments, keyed by the `env.type` string (STYLE.md §3).
 //
 // register_builtin_envs() fills it explicitly (static self-registration inside a static library
-// is dropped by the linker); the make_* functions call it themselves, so it is idempotent and
-// thread-safe. Avoiding is registered only in builds with MuJoCo (HCP_WITH_MUJOCO).
+// is dropped by the linker) with one call per env folder, envs/<name>/register_<name>.cpp. An env
+// this build lacks (Avoiding without MuJoCo, Push-T without Box2D) is registered as unavailable,
+// naming what it needs, so that the unknown-env error and the help texts can say so. The other
+// functions call register_builtin_envs() themselves; it is idempotent and thread-safe.
 #pragma once
 
 #include <functional>
@@ -22,19 +24,40 @@ struct EnvFactory {
   std::function<std::unique_ptr<env::ModeLabeller>(const EnvSettings&)> make_labeller;
 };
 
-/// Adds (or replaces) `type`.
-void register_env(const std::string& type, EnvFactory factory);
+/// What the registry knows of one env type.
+struct EnvEntry {
+  std::string type;         ///< the `env.type` string, e.g. "avoiding"
+  std::string description;  ///< one line for help texts, e.g. "D3IL's obstacle avoidance"
+  std::string needs;        ///< what this build lacks for it ("MuJoCo (HCP_WITH_MUJOCO=ON)"), or ""
+};
 
-/// Registers every env this build has. Safe to call any number of times.
+/// Adds (or replaces) `type`, which this build can make; `description` is its line in help texts.
+void register_env(const std::string& type, EnvFactory factory,
+                  const std::string& description = "");
+
+/// Adds (or replaces) `type` as one this build lacks: make_* throw ConfigError saying that it
+/// needs `needs` (e.g. "MuJoCo (HCP_WITH_MUJOCO=ON)"); env_types() leaves it out.
+void register_unavailable_env(const std::string& type, const std::string& description,
+                              const std::string& needs);
+
+/// Registers every env this build has, and the others as unavailable. Safe to call any number of
+/// times.
 void register_builtin_envs();
 
 /// Throw hcp::ConfigError "env.type: unknown env 'x' (this build has: avoiding)" for a type
-/// that is not registered.
+/// that is not registered, with "; x needs ..." for one this build lacks.
 std::unique_ptr<env::Env> make_env(const EnvSettings& settings);
 std::unique_ptr<env::Expert> make_expert(const EnvSettings& settings);
 std::unique_ptr<env::ModeLabeller> make_labeller(const EnvSettings& settings);
 
-/// The registered types, sorted.
+/// The types this build can make, sorted.
 std::vector<std::string> env_types();
+
+/// Every registered type, those this build lacks included, sorted by type.
+std::vector<EnvEntry> env_entries();
+
+/// The env types for a help text: "avoiding (D3IL's obstacle avoidance) or pusht (...)", then
+/// "; x needs ..." for each type this build lacks.
+std::string env_types_help();
 
 }  // namespace hcp::envs

@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "command.h"
+#include "envs/env_registry.h"
 #include "hcp/core/error.h"
 #include "hcp/experiment/collect_demos.h"
 
@@ -37,7 +38,7 @@ void add_collect_command(CLI::App& root, Commands& commands) {
   auto args = std::make_shared<Args>();
   CLI::App* app = root.add_subcommand(
       "collect", "Collect scripted-expert demonstrations of an env (successful episodes only)");
-  app->add_option("ENV", args->env, "env type: avoiding or pusht")->required();
+  app->add_option("ENV", args->env, "env type: " + envs::env_types_help())->required();
   app->add_option("overrides", args->overrides,
                   "env settings as key.path=value, e.g. avoiding.expert.margin=0.015 or "
                   "pusht.obs=state");

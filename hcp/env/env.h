@@ -4,8 +4,8 @@
 // data collection commands connect the two sides.
 //
 // No torch and no OpenCV here: observations are flat float arrays with a shape, images are
-// plain RGB buffers. Every concrete env lives in envs/<name>/ and is registered in
-// envs/env_registry.cpp.
+// plain RGB buffers. Every concrete env lives in envs/<name>/ with its registration function
+// (envs/<name>/register_<name>.cpp), which envs/env_registry.cpp calls.
 #pragma once
 
 #include <cstdint>
