@@ -21,6 +21,7 @@ add_executable(hcp_tests
   diffusion/test_schedule_csv.cpp
   diffusion/test_sigma_schedule.cpp
   envs/test_env_registry.cpp
+  envs/test_registered_envs.cpp
   eval/test_diversity.cpp
   eval/test_metrics_csv.cpp
   eval/test_results_table.cpp

@@ -1,39 +1,49 @@
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <string>
+#include <vector>
+
 #include "envs/env_registry.h"
 #include "hcp/core/error.h"
 
-TEST_CASE("the registry builds avoiding and names the valid types", "[envs]") {
-  const std::vector<std::string> types = hcp::envs::env_types();
+// What each env does through the registry is test_registered_envs.cpp; this is the registry.
+TEST_CASE("an unknown env type names what this build has", "[envs]") {
   hcp::envs::EnvSettings settings;
-#ifdef HCP_WITH_MUJOCO
-  CHECK(std::find(types.begin(), types.end(), "avoiding") != types.end());
-  auto env = hcp::envs::make_env(settings);
-  CHECK(env->name() == "avoiding");
-  CHECK(hcp::envs::make_labeller(settings)->num_modes() == 24);
-  auto expert = hcp::envs::make_expert(settings);
-  expert->reset(0, 3);
-  CHECK(expert->mode() == 3);
-#endif
-#ifdef HCP_WITH_BOX2D
-  CHECK(std::find(types.begin(), types.end(), "pusht") != types.end());
-  hcp::envs::EnvSettings pusht;
-  pusht.type = "pusht";
-  pusht.pusht.obs = "state";
-  CHECK(hcp::envs::make_env(pusht)->name() == "pusht");
-  CHECK(hcp::envs::make_labeller(pusht)->num_modes() == 2);
-  auto pusher = hcp::envs::make_expert(pusht);
-  pusher->reset(0, 1);
-  CHECK(pusher->mode() == 1);
-#endif
   settings.type = "cartpole";
   try {
     hcp::envs::make_env(settings);
     FAIL("no error for an unknown type");
   } catch (const hcp::ConfigError& e) {
-    CHECK(std::string(e.what()).find("cartpole") != std::string::npos);
-    CHECK(std::string(e.what()).find("avoiding") != std::string::npos);
+    const std::string message = e.what();
+    CHECK_THAT(message, Catch::StartsWith("env.type: unknown env 'cartpole' (this build has: "));
+    for (const std::string& type : hcp::envs::env_types()) {
+      CHECK_THAT(message, Catch::Contains(type));
+    }
   }
+  CHECK_THROWS_AS(hcp::envs::make_expert(settings), hcp::ConfigError);
+  CHECK_THROWS_AS(hcp::envs::make_labeller(settings), hcp::ConfigError);
+}
+
+TEST_CASE("an env registered as unavailable is listed with what it needs, not built", "[envs]") {
+  hcp::envs::register_unavailable_env("test_unavailable", "a test entry", "Nothing (HCP_TEST=ON)");
+  const std::vector<std::string> types = hcp::envs::env_types();
+  CHECK(std::find(types.begin(), types.end(), "test_unavailable") == types.end());
+  bool listed = false;
+  for (const hcp::envs::EnvEntry& entry : hcp::envs::env_entries()) {
+    if (entry.type != "test_unavailable") continue;
+    listed = true;
+    CHECK(entry.description == "a test entry");
+    CHECK(entry.needs == "Nothing (HCP_TEST=ON)");
+  }
+  CHECK(listed);
+  hcp::envs::EnvSettings settings;
+  settings.type = "test_unavailable";
+  CHECK_THROWS_WITH(hcp::envs::make_env(settings),
+                    Catch::EndsWith("; test_unavailable needs Nothing (HCP_TEST=ON)"));
+  const std::string help = hcp::envs::env_types_help();
+  CHECK_THAT(help, Catch::Contains("; test_unavailable needs Nothing (HCP_TEST=ON)"));
+  for (const std::string& type : types) CHECK_THAT(help, Catch::Contains(type + " ("));
 }
 
 TEST_CASE("env settings parse with overrides and round-trip through JSON", "[envs]") {
