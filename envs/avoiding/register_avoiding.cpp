@@ -4,6 +4,7 @@
 #include <utility>
 
 #include "envs/env_registry.h"
+#include "envs/avoiding/avoiding_settings.h"
 #ifdef HCP_WITH_MUJOCO
 #include "envs/avoiding/avoiding_env.h"
 #include "envs/avoiding/avoiding_expert.h"
@@ -13,14 +14,15 @@
 namespace hcp::envs::avoiding {
 
 void register_avoiding() {
+  register_env_section<AvoidingSettings>("avoiding");  // env.avoiding, in every build
   const char* description = "D3IL's obstacle avoidance in MuJoCo, 24 modes";
 #ifdef HCP_WITH_MUJOCO
   EnvFactory factory;
   factory.make_env = [](const EnvSettings& s) -> std::unique_ptr<env::Env> {
-    return std::make_unique<AvoidingEnv>(s.avoiding);
+    return std::make_unique<AvoidingEnv>(s.section<AvoidingSettings>("avoiding"));
   };
   factory.make_expert = [](const EnvSettings& s) -> std::unique_ptr<env::Expert> {
-    return std::make_unique<AvoidingExpert>(s.avoiding);
+    return std::make_unique<AvoidingExpert>(s.section<AvoidingSettings>("avoiding"));
   };
   factory.make_labeller = [](const EnvSettings&) -> std::unique_ptr<env::ModeLabeller> {
     return std::make_unique<AvoidingModeLabeller>();

@@ -4,6 +4,7 @@
 #include <utility>
 
 #include "envs/env_registry.h"
+#include "envs/pusht/pusht_settings.h"
 #ifdef HCP_WITH_BOX2D
 #include "envs/pusht/pusht_env.h"
 #include "envs/pusht/pusht_expert.h"
@@ -13,14 +14,15 @@
 namespace hcp::envs::pusht {
 
 void register_pusht() {
+  register_env_section<PushTSettings>("pusht");  // env.pusht, in every build
   const char* description = "Diffusion Policy's Push-T in Box2D, 2 modes";
 #ifdef HCP_WITH_BOX2D
   EnvFactory factory;
   factory.make_env = [](const EnvSettings& s) -> std::unique_ptr<env::Env> {
-    return std::make_unique<PushTEnv>(s.pusht);
+    return std::make_unique<PushTEnv>(s.section<PushTSettings>("pusht"));
   };
   factory.make_expert = [](const EnvSettings& s) -> std::unique_ptr<env::Expert> {
-    return std::make_unique<PushTExpert>(s.pusht);
+    return std::make_unique<PushTExpert>(s.section<PushTSettings>("pusht"));
   };
   factory.make_labeller = [](const EnvSettings&) -> std::unique_ptr<env::ModeLabeller> {
     return std::make_unique<PushTModeLabeller>();

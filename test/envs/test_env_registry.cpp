@@ -4,7 +4,9 @@
 #include <string>
 #include <vector>
 
+#include "envs/avoiding/avoiding_settings.h"
 #include "envs/env_registry.h"
+#include "envs/pusht/pusht_settings.h"
 #include "hcp/core/error.h"
 
 // What each env does through the registry is test_registered_envs.cpp; this is the registry.
@@ -50,14 +52,14 @@ TEST_CASE("env settings parse with overrides and round-trip through JSON", "[env
   const hcp::envs::EnvSettings s = hcp::envs::parse_env_settings(
       "env:\n  type: avoiding\n  avoiding:\n    max_steps: 300\n", "test.yaml",
       {"env.avoiding.controller.damping_ratio=0.5"});
-  CHECK(s.avoiding.max_steps == 300);
-  CHECK(s.avoiding.controller.damping_ratio == 0.5);
-  CHECK(s.avoiding.substeps == 35);
+  CHECK(s.section<hcp::envs::avoiding::AvoidingSettings>("avoiding").max_steps == 300);
+  CHECK(s.section<hcp::envs::avoiding::AvoidingSettings>("avoiding").controller.damping_ratio == 0.5);
+  CHECK(s.section<hcp::envs::avoiding::AvoidingSettings>("avoiding").substeps == 35);
   const hcp::envs::EnvSettings back = hcp::envs::parse_env_settings(
       "{\"env\": " + hcp::envs::env_settings_json(s) + "}", "json");
-  CHECK(back.avoiding.max_steps == 300);
-  CHECK(back.avoiding.controller.damping_ratio == 0.5);
-  CHECK(back.avoiding.expert.margin == s.avoiding.expert.margin);
+  CHECK(back.section<hcp::envs::avoiding::AvoidingSettings>("avoiding").max_steps == 300);
+  CHECK(back.section<hcp::envs::avoiding::AvoidingSettings>("avoiding").controller.damping_ratio == 0.5);
+  CHECK(back.section<hcp::envs::avoiding::AvoidingSettings>("avoiding").expert.margin == s.section<hcp::envs::avoiding::AvoidingSettings>("avoiding").expert.margin);
   CHECK(back.type == "avoiding");
   CHECK_THROWS_AS(hcp::envs::parse_env_settings("env:\n  avoiding:\n    max_step: 3\n", "t.yaml"),
                   hcp::ConfigError);
@@ -65,10 +67,38 @@ TEST_CASE("env settings parse with overrides and round-trip through JSON", "[env
                   hcp::ConfigError);
   const hcp::envs::EnvSettings p = hcp::envs::parse_env_settings(
       "env:\n  type: pusht\n  pusht:\n    obs: keypoints\n", "t.yaml", {"env.pusht.max_steps=200"});
-  CHECK(p.pusht.obs == "keypoints");
-  CHECK(p.pusht.max_steps == 200);
-  CHECK(p.pusht.k_p == 100.0);
+  CHECK(p.section<hcp::envs::pusht::PushTSettings>("pusht").obs == "keypoints");
+  CHECK(p.section<hcp::envs::pusht::PushTSettings>("pusht").max_steps == 200);
+  CHECK(p.section<hcp::envs::pusht::PushTSettings>("pusht").k_p == 100.0);
   CHECK(hcp::envs::parse_env_settings("{\"env\": " + hcp::envs::env_settings_json(p) + "}", "json")
-            .pusht.obs == "keypoints");
+            .section<hcp::envs::pusht::PushTSettings>("pusht")
+            .obs == "keypoints");
   CHECK_THROWS_AS(hcp::envs::parse_env_settings("", "t", {"env.pusht.obs=depth"}), hcp::ConfigError);
+}
+
+namespace {
+
+struct ToySectionSettings {
+  std::int64_t size = 4;
+};
+
+template <class V>
+void visit_fields(V& v, ToySectionSettings& s) {
+  v.field("size", s.size, hcp::Rule().min(1));
+}
+
+}  // namespace
+
+TEST_CASE("an env's settings section is its own folder's struct, registered with the env", "[envs]") {
+  hcp::envs::register_env_section<ToySectionSettings>("test_toy");
+  const hcp::envs::EnvSettings s = hcp::envs::parse_env_settings(
+      "env:\n  type: avoiding\n  test_toy:\n    size: 9\n", "toy.yaml");
+  CHECK(s.section<ToySectionSettings>("test_toy").size == 9);
+  CHECK(hcp::envs::env_settings_json(s).find("\"test_toy\":{\"size\":9}") != std::string::npos);
+  CHECK_THROWS_WITH(hcp::envs::parse_env_settings("env:\n  test_toy:\n    size: 0\n", "toy.yaml"),
+                    Catch::Contains("env.test_toy.size"));
+  CHECK_THROWS_WITH(hcp::envs::parse_env_settings("env:\n  test_toyy: {}\n", "toy.yaml"),
+                    Catch::Contains("env.test_toyy"));
+  // The built-in sections are there whatever the build has (configs list them side by side).
+  CHECK(hcp::envs::env_settings_json(hcp::envs::EnvSettings{}).find("\"pusht\":{") != std::string::npos);
 }

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "envs/env_registry.h"
+#include "envs/pusht/pusht_settings.h"
 #include "hcp/core/error.h"
 
 namespace {
@@ -23,7 +24,7 @@ hcp::envs::EnvSettings default_settings(const std::string& type) {
   hcp::envs::EnvSettings s;
   s.type = type;
 #ifndef HCP_WITH_OPENCV
-  s.pusht.obs = "keypoints";
+  s.section<hcp::envs::pusht::PushTSettings>("pusht").obs = "keypoints";
 #endif
   return s;
 }
