@@ -43,7 +43,8 @@ set(HCP_DATA_SOURCES data/pickle_reader.cpp data/pickle_value.cpp)
 set(HCP_DATA_TORCH_SOURCES data/normalizer.cpp data/sequence_sampler.cpp)
 if(HCP_WITH_HDF5)
   list(APPEND HCP_DATA_SOURCES data/dataset_summary.cpp)
-  list(APPEND HCP_DATA_TORCH_SOURCES data/dataset_file.cpp data/d3il_import.cpp)
+  list(APPEND HCP_DATA_TORCH_SOURCES data/dataset_file.cpp data/detail/hdf5_io.cpp
+       data/d3il_import.cpp)
 endif()
 hcp_add_module(data
   SOURCES ${HCP_DATA_SOURCES}
