@@ -77,6 +77,7 @@ struct Node {
   fs::path folder;             ///< empty for a dataset given as a file
   std::string task;
   std::string label;
+  std::string method;          ///< eval: the method's display name (the label is "eval " + it)
   Experiment experiment;       ///< the first method's experiment that needed it
   int dataset = -1, teacher = -1, student = -1;  ///< upstream nodes
   int switch_time = -1;        ///< upstream switch_time stage: resolves sampler.prefix_steps: auto
@@ -288,6 +289,7 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder,
   // name: another experiment evaluating the same config (an ablation's point) finds it.
   evaluation.folder =
       task_folder / ("eval-" + slug(s.sampler.type) + "-" + evaluation.key.substr(0, 12));
+  evaluation.method = method;
   evaluation.label = "eval " + method;
   return add(evaluation);
 }
@@ -569,7 +571,7 @@ void Pipeline::run_eval(Node& node) {
   if (node.student >= 0) checkpoints.student = nodes_[static_cast<size_t>(node.student)].output;
   if (node.teacher >= 0) checkpoints.teacher = nodes_[static_cast<size_t>(node.teacher)].output;
   PolicyEvaluation evaluation(s, checkpoints, runtime_.device);
-  const std::string method = node.label.substr(5);  // "eval NAME"
+  const std::string method = node.method;
   spdlog::info("{} on {}: sampler '{}', NFE {}, {} episodes, {} envs per call", method, node.task,
                s.sampler.type, evaluation.nfe(), s.eval.episodes, s.eval.num_envs);
   const EvaluationOutcome out =
