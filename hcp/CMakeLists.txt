@@ -173,7 +173,8 @@ if(HCP_WITH_HDF5)
   list(APPEND HCP_EXPERIMENT_SOURCES experiment/report.cpp experiment/stage_cache.cpp
        experiment/training_inputs.cpp)
   list(APPEND HCP_EXPERIMENT_TORCH_SOURCES experiment/collect_demos.cpp
-       experiment/evaluate_policy.cpp experiment/pipeline.cpp experiment/switch_time.cpp)
+       experiment/evaluate_policy.cpp experiment/pipeline.cpp experiment/replay_demos.cpp
+       experiment/switch_time.cpp)
   list(APPEND HCP_EXPERIMENT_DEPS hcp::train hcp::policy hcp::eval nlohmann_json::nlohmann_json)
 endif()
 hcp_add_module(experiment

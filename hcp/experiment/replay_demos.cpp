@@ -1,0 +1,121 @@
+#include "hcp/experiment/replay_demos.h"
+
+#include <torch/torch.h>
+
+#include <nlohmann/json.hpp>
+
+#include <numeric>
+#include <optional>
+#include <utility>
+
+#include "envs/env_registry.h"
+#include "hcp/core/config.h"
+#include "hcp/core/error.h"
+#include "hcp/core/quantile.h"
+#include "hcp/data/dataset_file.h"
+
+namespace hcp {
+namespace {
+
+// Row `t` of every obs key as an env observation (float keys only).
+env::Observation observation_at(const data::Episode& episode, std::int64_t t) {
+  env::Observation obs;
+  for (const auto& [key, tensor] : episode.obs) {
+    if (tensor.scalar_type() != torch::kFloat32) continue;  // images are not replayed
+    const torch::Tensor row = tensor[t].contiguous();
+    env::ObsArray array;
+    array.shape.assign(row.sizes().begin(), row.sizes().end());
+    array.data.assign(row.data_ptr<float>(), row.data_ptr<float>() + row.numel());
+    obs[key] = std::move(array);
+  }
+  return obs;
+}
+
+}  // namespace
+
+ReplayResult replay_demonstrations(const ReplayRequest& request) {
+  const std::string source = request.dataset.string();
+  const data::DatasetFile file = data::DatasetFile::open(request.dataset);
+  const data::DatasetMeta& meta = file.meta();
+  if (meta.env.empty()) throw Error(source + ": the dataset names no env (/data attr env)");
+  std::vector<std::string> overrides;
+  for (const auto& a : request.overrides) {
+    if (!is_override(a)) throw UsageError("'" + a + "' is not a key.path=value override");
+    overrides.push_back(a.rfind("env.", 0) == 0 ? a : "env." + a);
+  }
+  std::string text = "env:\n  type: " + meta.env + "\n";
+  const nlohmann::json env_args = nlohmann::json::parse(meta.env_args, nullptr, false);
+  bool stored = false;
+  if (env_args.is_object() && env_args.contains("settings") && env_args["settings"].is_object()) {
+    text = "{\"env\": " + env_args["settings"].dump() + "}";  // JSON is YAML
+    stored = true;
+  }
+  const envs::EnvSettings settings =
+      envs::parse_env_settings(text, source + " (env_args)", overrides);
+  auto e = envs::make_env(settings);
+  auto labeller = envs::make_labeller(settings);
+  if (request.on_start) request.on_start({file.num_episodes(), settings.type, stored});
+
+  ReplayResult result;
+  result.episodes = static_cast<int>(file.num_episodes());
+  std::vector<int> success_modes, groups;
+  std::vector<env::Path2> traces;
+  std::vector<double> lags;
+  for (size_t i = 0; i < file.num_episodes(); ++i) {
+    const data::Episode episode = file.read_episode(i);
+    const std::int64_t n = episode.length();
+    std::vector<env::Observation> recorded;
+    for (std::int64_t t = 0; t < n; ++t) recorded.push_back(observation_at(episode, t));
+    const env::ModeLabel recorded_label = labeller->label(recorded);
+
+    std::optional<env::Observation> first = e->reset_to(0, recorded.front());
+    if (!first) first = e->reset(0);  // envs without reset_to start from their own reset
+    std::vector<env::Observation> replayed{*first};
+    const torch::Tensor actions = episode.actions.contiguous();
+    env::StepResult r;
+    std::int64_t t = 0;
+    for (; t < n && !r.done; ++t) {
+      const float* a = actions[t].data_ptr<float>();
+      r = e->step(std::vector<float>(a, a + actions.size(1)));
+      replayed.push_back(r.obs);
+      if (const auto it = r.info.find("lag"); it != r.info.end()) lags.push_back(it->second);
+    }
+    const bool collision = r.info.count("collision") && r.info.at("collision") > 0;
+    ReplayedEpisode out;
+    out.label = labeller->label(replayed);
+    if (r.success) {
+      ++result.successes;
+      success_modes.push_back(out.label.mode);
+      out.outcome = ReplayOutcome::kSuccess;
+    } else if (collision) {
+      ++result.collisions;
+      out.outcome = ReplayOutcome::kCollision;
+    } else if (r.done) {
+      ++result.step_limits;
+      out.outcome = ReplayOutcome::kStepLimit;
+    } else {
+      ++result.actions_ran_out;
+      out.outcome = ReplayOutcome::kActionsRanOut;
+    }
+    result.same_mode += out.label.mode == recorded_label.mode;
+    traces.push_back(e->trace());
+    groups.push_back(r.success ? out.label.mode : -1);
+    out.name = file.episode_name(i);
+    const auto source_file = episode.attrs.find("source_file");
+    if (source_file != episode.attrs.end()) out.source_file = source_file->second;
+    out.rows = n;
+    out.replayed = t;
+    out.recorded_mode = recorded_label.mode;
+    if (request.on_episode) request.on_episode(out);
+  }
+  if (!lags.empty()) {
+    result.lag_steps = lags.size();
+    result.lag_mean = std::accumulate(lags.begin(), lags.end(), 0.0) / lags.size();
+    result.lag_p95 = quantile(lags, 0.95);
+  }
+  result.diversity = eval::mode_diversity(success_modes, labeller->num_modes());
+  if (request.draw_figure) result.figure = e->render_paths(traces, groups, 768);
+  return result;
+}
+
+}  // namespace hcp
