@@ -26,7 +26,7 @@ endif()
 
 hcp_add_module(envs
   SOURCES ${HCP_ENVS_SOURCES}
-  DEPS hcp::core
+  DEPS hcp::core $<$<BOOL:${HCP_WITH_OPENCV}>:hcp::env>
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 if(HCP_WITH_MUJOCO)
   target_link_libraries(hcp_envs PUBLIC mujoco::mujoco)

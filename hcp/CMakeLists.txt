@@ -135,7 +135,7 @@ set(HCP_SWITCH_TORCH_SOURCES)
 set(HCP_SWITCH_DEPS hcp::core)
 if(HCP_WITH_HDF5)
   list(APPEND HCP_SWITCH_TORCH_SOURCES switch/chain_features.cpp)
-  list(APPEND HCP_SWITCH_DEPS hcp::policy hcp::diffusion)
+  list(APPEND HCP_SWITCH_DEPS hcp::policy hcp::diffusion hcp::data)
 endif()
 hcp_add_module(switch
   SOURCES ${HCP_SWITCH_SOURCES}
@@ -157,25 +157,33 @@ set(HCP_EVAL_SOURCES eval/diversity.cpp eval/eval_json.cpp eval/metrics_csv.cpp 
 if(HCP_WITH_OPENCV)
   list(APPEND HCP_EVAL_SOURCES eval/line_plot.cpp eval/rollout_figures.cpp)
 endif()
+# The runner calls the Policy interface (hcp/policy/policy.h, header-only): the policy module where
+# it exists (HDF5 builds).
+set(HCP_EVAL_DEPS hcp::core nlohmann_json::nlohmann_json $<$<BOOL:${HCP_WITH_OPENCV}>:hcp::env>)
+if(HCP_WITH_HDF5)
+  list(APPEND HCP_EVAL_DEPS hcp::policy)
+endif()
 hcp_add_module(eval
   SOURCES ${HCP_EVAL_SOURCES}
   TORCH_SOURCES
     eval/rollout_runner.cpp
-  DEPS hcp::core nlohmann_json::nlohmann_json $<$<BOOL:${HCP_WITH_OPENCV}>:hcp::env>
+  DEPS ${HCP_EVAL_DEPS}
   PRIVATE_DEPS $<$<BOOL:${HCP_WITH_OPENCV}>:opencv_core> $<$<BOOL:${HCP_WITH_OPENCV}>:opencv_imgproc>)
 
 # ---- experiment: top-level settings and the stage pipeline behind `hcp run` -----------------------
 # The pipeline trains, so it needs HDF5 (the train module); a core-only build has the settings.
 set(HCP_EXPERIMENT_SOURCES experiment/experiment_settings.cpp experiment/pipeline_settings.cpp)
 set(HCP_EXPERIMENT_TORCH_SOURCES)
-set(HCP_EXPERIMENT_DEPS hcp::envs hcp::switch hcp::data hcp::models hcp::diffusion hcp::core)
+set(HCP_EXPERIMENT_DEPS hcp::envs hcp::switch hcp::eval hcp::data hcp::models hcp::diffusion
+                        hcp::core)
 if(HCP_WITH_HDF5)
   list(APPEND HCP_EXPERIMENT_SOURCES experiment/report.cpp experiment/stage_cache.cpp
        experiment/training_inputs.cpp)
   list(APPEND HCP_EXPERIMENT_TORCH_SOURCES experiment/collect_demos.cpp
        experiment/evaluate_policy.cpp experiment/pipeline.cpp experiment/replay_demos.cpp
        experiment/switch_time.cpp)
-  list(APPEND HCP_EXPERIMENT_DEPS hcp::train hcp::policy hcp::eval nlohmann_json::nlohmann_json)
+  list(APPEND HCP_EXPERIMENT_DEPS hcp::train hcp::policy $<$<BOOL:${HCP_WITH_OPENCV}>:hcp::env>
+       nlohmann_json::nlohmann_json)
 endif()
 hcp_add_module(experiment
   SOURCES ${HCP_EXPERIMENT_SOURCES}
