@@ -8,7 +8,7 @@ hcp_add_module(envs
     env_registry.cpp
     avoiding/register_avoiding.cpp
     pusht/register_pusht.cpp
-  DEPS hcp::core
+  DEPS hcp::core $<$<BOOL:${HCP_WITH_OPENCV}>:hcp::env>
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 if(HCP_WITH_OPENCV)
   target_link_libraries(hcp_envs PRIVATE opencv_core opencv_imgproc)
