@@ -1,7 +1,8 @@
-# The simulated tasks (DESIGN §8): one folder per env with its expert, mode labeller, renderer
-# and registration, all behind the interfaces of hcp/env/env.h. No torch here. An env's
-# register_<name>.cpp is compiled in every build: without the env's library it registers what the
-# env needs (env_registry.h). The rest of its folder is one block below, with that library.
+# The simulated tasks (docs/envs_avoiding.md, docs/envs_pusht.md): one folder per env with its
+# expert, mode labeller, renderer and registration, all behind the interfaces of hcp/env/env.h.
+# No torch here. An env's register_<name>.cpp is compiled in every build: without the env's
+# library it registers what the env needs (env_registry.h). The rest of its folder is one block
+# below, with that library.
 hcp_add_module(envs
   SOURCES
     env_settings.cpp

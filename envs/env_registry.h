@@ -1,4 +1,5 @@
-// The registry of environments, keyed by the `env.type` string (STYLE.md §3).
+// The registry of environments, keyed by the `env.type` string (registries:
+// docs/architecture.md).
 //
 // register_builtin_envs() fills it explicitly (static self-registration inside a static library
 // is dropped by the linker) with one call per env folder, envs/<name>/register_<name>.cpp. An env

@@ -1,4 +1,5 @@
-# The library: one target per subsystem (DESIGN §2). Later subsystems add a folder and a line here.
+# The library: one target per subsystem (docs/architecture.md). Later subsystems add a folder and
+# a line here.
 
 # ---- core: config, settings, errors, device, seeding, run folders, logging, progress, files -----
 set(HCP_GENERATED ${PROJECT_BINARY_DIR}/generated)
@@ -55,7 +56,7 @@ if(HCP_WITH_HDF5)
   target_compile_definitions(hcp_data PUBLIC HCP_WITH_HDF5=1)
 endif()
 
-# ---- models: ConditionalUnet1D, observation encoders, EMA (DESIGN §4) ------------------------------
+# ---- models: ConditionalUnet1D, observation encoders, EMA (docs/teacher.md) ----------------------
 hcp_add_module(models
   SOURCES
     models/ema_settings.cpp
@@ -74,7 +75,7 @@ hcp_add_module(models
     models/spatial_softmax.cpp
   DEPS hcp::core)
 
-# ---- diffusion: DDPM / DDIM schedulers, alpha/sigma alignment (DESIGN §5) --------------------------
+# ---- diffusion: DDPM / DDIM schedulers, alpha/sigma alignment (docs/teacher.md, docs/method.md) --
 hcp_add_module(diffusion
   SOURCES
     diffusion/noise_schedule_settings.cpp
@@ -135,7 +136,7 @@ if(HCP_WITH_HDF5)
     DEPS hcp::policy hcp::models hcp::diffusion hcp::data hcp::core)
 endif()
 
-# ---- switch: the switch time t_s* (DESIGN §7): mixtures, densities, the rule; the teacher's chains --
+# ---- switch: t_s* (docs/switch_time.md): mixtures, densities, the rule; the teacher's chains -----
 set(HCP_SWITCH_SOURCES switch/density_change.cpp switch/gaussian_mixture.cpp
                        switch/principal_component.cpp switch/selection_seeds.cpp
                        switch/switch_rule.cpp)
@@ -159,7 +160,7 @@ if(HCP_WITH_OPENCV)
   target_compile_definitions(hcp_env PUBLIC HCP_WITH_OPENCV=1)
 endif()
 
-# ---- eval: the vectorized rollout runner, metrics and figures (DESIGN §9) ----------------------------
+# ---- eval: the vectorized rollout runner, metrics and figures (docs/evaluation.md) ---------------
 set(HCP_EVAL_SOURCES eval/diversity.cpp eval/eval_json.cpp eval/metrics_csv.cpp eval/results_table.cpp
                      eval/rollout_metrics.cpp eval/wilson_interval.cpp eval/worker_pool.cpp)
 if(HCP_WITH_OPENCV)

@@ -10,8 +10,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# DESIGN.md §2. libopenblas0-openmp switches the libblas.so.3 alternative that Debian's LibTorch
-# links to OpenBLAS (measured 7.5x faster UNet forward than the reference BLAS).
+# The dependencies of README.md's "Building by hand". libopenblas0-openmp switches the
+# libblas.so.3 alternative that Debian's LibTorch links to OpenBLAS (measured 7.5x faster UNet
+# forward than the reference BLAS).
 packages=(
   build-essential cmake pkg-config
   libtorch-dev libopenblas0-openmp

@@ -1,4 +1,4 @@
-// Avoiding-Sim (D3IL's obstacle avoidance, DESIGN §8) in MuJoCo 2.2.
+// Avoiding-Sim (D3IL's obstacle avoidance, docs/envs_avoiding.md) in MuJoCo 2.2.
 //
 // A rod end effector moves in the plane from (0.525, -0.28) through three rows of cylinders to
 // the finish line y = 0.35 (avoiding_geometry.h).

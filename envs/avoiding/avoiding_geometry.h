@@ -1,5 +1,6 @@
-// The Avoiding scene of D3IL (gym_avoiding/envs/objects/avoiding_objects.py and avoiding.py,
-// DESIGN §8): every number here is D3IL's, in metres, in the world frame seen from above (x, y).
+// The Avoiding scene of D3IL (gym_avoiding/envs/objects/avoiding_objects.py and avoiding.py;
+// docs/envs_avoiding.md, "Scene"): every number here is D3IL's, in metres, in the world frame
+// seen from above (x, y).
 //
 //   start (0.525, -0.28)                                finish line y = 0.35
 //   row 1, y = -0.10:  one cylinder   x = 0.500            radius 0.030

@@ -1,5 +1,5 @@
 // The 24 solution families of Avoiding and D3IL's rule for labelling an episode with one
-// (D3IL's ObstacleAvoidanceEnv.check_mode, DESIGN §8).
+// (D3IL's ObstacleAvoidanceEnv.check_mode; docs/envs_avoiding.md, "Modes").
 //
 // The rule reads the measured positions c in time order:
 //   row 1 (y = -0.10): at the first position with |y - (-0.10)| <= 0.03: 0 if x < 0.5, 1 if x > 0.5

@@ -1,4 +1,4 @@
-// Push-T-Sim (Diffusion Policy's Push-T, DESIGN §8) on the Box2D scene of pusht_sim.h.
+// Push-T-Sim (Diffusion Policy's Push-T, docs/envs_pusht.md) on the Box2D scene of pusht_sim.h.
 //
 // The agent must push the T block onto the goal pose (256, 256, pi/4).
 //   observations (env.pusht.obs chooses the keys; "state" is always there):

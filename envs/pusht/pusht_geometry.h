@@ -1,6 +1,7 @@
-// Push-T's geometry (DESIGN §8, Diffusion Policy's env/pusht/pusht_env.py): the workspace, the T
-// block in its local frame, poses, and the exact area of overlap that the coverage metric needs.
-// Plain doubles, no Box2D and no OpenCV, so the metric and the mode labeller are testable alone.
+// Push-T's geometry (docs/envs_pusht.md, "Scene"; Diffusion Policy's env/pusht/pusht_env.py): the
+// workspace, the T block in its local frame, poses, and the exact area of overlap that the
+// coverage metric needs. Plain doubles, no Box2D and no OpenCV, so the metric and the mode
+// labeller are testable alone.
 //
 // World coordinates are pixels of the 512 x 512 workspace, x to the right and y downwards (the
 // rendered image's axes, as in DP, whose pygame canvas has positive_y_is_up = False). A pose

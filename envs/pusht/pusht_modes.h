@@ -1,5 +1,5 @@
-// Push-T's two solution families (the paper counts 2 for Push-T, DESIGN §8): which way the agent
-// goes around the block before it first pushes it.
+// Push-T's two solution families (the paper counts 2 for Push-T; docs/envs_pusht.md, "Modes"):
+// which way the agent goes around the block before it first pushes it.
 //
 // The rule reads "state" [agent x, y, block x, y, angle] of every observation in time order:
 //  1. the approach ends at the first observation whose block pose differs from the first one by

@@ -1,6 +1,6 @@
 // The `env.pusht:` section: Push-T's simulation, observations and scripted expert. Every default
-// is Diffusion Policy's (env/pusht/pusht_env.py, DESIGN §8). No Box2D needed: this header is
-// compiled in every build.
+// is Diffusion Policy's (env/pusht/pusht_env.py; docs/envs_pusht.md). No Box2D needed: this
+// header is compiled in every build.
 #pragma once
 
 #include <string>

@@ -1,4 +1,5 @@
-// Push-T's physics in Box2D 2.4, mirroring Diffusion Policy's pymunk scene (DESIGN §8):
+// Push-T's physics in Box2D 2.4, mirroring Diffusion Policy's pymunk scene
+// (docs/envs_pusht.md, "Scene"):
 //  * a kinematic circular agent (radius 15) whose velocity a PD law drives towards the commanded
 //    target at every physics step: v += (k_p (target - p) + k_v (0 - v)) dt (DP's step());
 //  * the T block, dynamic, mass 1, centre of mass local (0, 45), inertia 2550 (DP's add_tee);

@@ -1,4 +1,4 @@
-// Demonstration datasets on disk: HDF5 files in the robomimic layout (DESIGN §10).
+// Demonstration datasets on disk: HDF5 files in the robomimic layout (docs/data.md).
 //
 //   /data                       attrs: total (int64, sum of num_samples), env (string, optional
 //                               when reading: robomimic files keep it inside env_args),

@@ -1,7 +1,7 @@
-// The task side's interfaces (STYLE.md §2): an Env simulates one episode at a time, an Expert
-// drives it to produce demonstrations, a ModeLabeller names the solution family of an episode.
-// Methods (policies, samplers, trainers) never see these; the rollout runner (hcp/eval) and the
-// data collection commands connect the two sides.
+// The task side's interfaces (docs/architecture.md, docs/evaluation.md): an Env simulates one
+// episode at a time, an Expert drives it to produce demonstrations, a ModeLabeller names the
+// solution family of an episode. Methods (policies, samplers, trainers) never see these; the
+// rollout runner (hcp/eval) and the data collection commands connect the two sides.
 //
 // No torch and no OpenCV here: observations are flat float arrays with a shape, images are
 // plain RGB buffers. Every concrete env lives in envs/<name>/ with its registration function
@@ -18,7 +18,7 @@
 namespace hcp::env {
 
 /// One observation key: row-major values of `shape`. Low-dim keys have shape [D]; images have
-/// shape [C, H, W] with values in [0, 1] (the Policy contract, DESIGN §3).
+/// shape [C, H, W] with values in [0, 1] (the Policy contract, hcp/policy/policy.h).
 struct ObsArray {
   std::vector<std::int64_t> shape;
   std::vector<float> data;

@@ -230,8 +230,8 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder,
   teacher.label = "teacher";
   const int t = add(teacher);
 
-  // sampler.prefix_steps: auto -> the teacher's switch time (DESIGN §7), selected once per teacher
-  // and switch section; the methods and students that use it depend on it.
+  // sampler.prefix_steps: auto -> the teacher's switch time (docs/switch_time.md), selected once
+  // per teacher and switch section; the methods and students that use it depend on it.
   const int switch_node = s.sampler.prefix_steps.automatic ? plan_switch(task, task_folder, e, t) : -1;
 
   int model = t;

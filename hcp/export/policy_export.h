@@ -1,4 +1,4 @@
-// `hcp export` (DESIGN §10): a trained HybridPolicy with any sampler of the family as one
+// `hcp export` (docs/export.md): a trained HybridPolicy with any sampler of the family as one
 // TorchScript archive that torch::jit::load (C++) and torch.jit.load (Python) open without hcp.
 //
 // The archive's module, class __torch__.hcp.HcpPolicy:

@@ -1,7 +1,8 @@
-// Building TorchScript modules from the C++ frontend's trained modules (DESIGN §10). C++
-// frontend modules cannot be scripted, so each exported module is a torch::jit::Module whose
-// tensors are registered from the eager module's parameters and whose methods are defined from
-// TorchScript source. ScriptBuilder owns the compilation unit of one export:
+// Building TorchScript modules from the C++ frontend's trained modules (docs/export.md, "How it
+// is built"). C++ frontend modules cannot be scripted, so each exported module is a
+// torch::jit::Module whose tensors are registered from the eager module's parameters and whose
+// methods are defined from TorchScript source. ScriptBuilder owns the compilation unit of one
+// export:
 //   - instance(type) gives a new object of a named class; the class is created on first use and
 //     its methods are compiled once (define_once), after the first instance has its attributes,
 //     so the teacher's and the student's networks share one set of classes;

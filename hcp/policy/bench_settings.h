@@ -1,5 +1,5 @@
-// The `bench:` section of `hcp bench`: which samplers to time and how (DESIGN §9: NFE and the
-// wall-clock time to generate one action sequence, median and p90 after warm-up).
+// The `bench:` section of `hcp bench`: which samplers to time and how (docs/benchmarks.md: NFE
+// and the wall-clock time to generate one action sequence, median and p90 after warm-up).
 #pragma once
 
 #include <cstdint>

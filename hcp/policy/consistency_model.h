@@ -1,6 +1,7 @@
-// The consistency student g_phi (the paper's Sec. IV-B, DESIGN §6): the teacher's architecture
-// (a DiffusionModel: observation encoder + ConditionalUnet1D), initialised from the teacher's EMA
-// weights, wrapped in a boundary-condition parameterization in sigma:
+// The consistency student g_phi (the paper's Sec. IV-B; docs/method.md, "The student g_phi"):
+// the teacher's architecture (a DiffusionModel: observation encoder + ConditionalUnet1D),
+// initialised from the teacher's EMA weights, wrapped in a boundary-condition parameterization
+// in sigma:
 //
 //   g(x, sigma_k, c) = x - (sigma_k - sigma_min) * F(alpha_k x, k, c)            (docs/method.md)
 //

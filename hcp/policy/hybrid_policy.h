@@ -1,8 +1,9 @@
-// The HCP policy (DESIGN §6): any sampler of the family (sampler.h) behind the Policy interface,
-// so that rollouts, evaluation and benchmarks run every method the same way. Observations are
-// checked and normalized once, each network's encoder runs once per action sequence (the teacher's
-// only when the sampler takes teacher steps, the student's only when it jumps), the loop runs
-// under no-grad on the models' device, and all noise comes from the caller's CPU generator.
+// The HCP policy (docs/method.md, "Samplers"; the paper's Eq. 1): any sampler of the family
+// (sampler.h) behind the Policy interface, so that rollouts, evaluation and benchmarks run every
+// method the same way. Observations are checked and normalized once, each network's encoder runs
+// once per action sequence (the teacher's only when the sampler takes teacher steps, the
+// student's only when it jumps), the loop runs under no-grad on the models' device, and all noise
+// comes from the caller's CPU generator.
 #pragma once
 
 #include <memory>

@@ -1,7 +1,7 @@
-// The method side's interface (STYLE.md §2): a Policy maps an observation history to an action
-// chunk. Tasks (envs, runners) only see this.
+// The method side's interface (docs/architecture.md): a Policy maps an observation history to an
+// action chunk. Tasks (envs, runners) only see this.
 //
-// Tensor contracts (DESIGN §3):
+// Tensor contracts:
 //   obs[key]     [B, To, D] float (low-dim), [B, To, C, H, W] float in [0, 1] (images); unnormalized
 //   action       [B, Ta, Da]  the executed chunk, action_pred[:, To-1 : To-1+Ta], unnormalized
 //   action_pred  [B, T, Da]   the whole predicted trajectory, unnormalized

@@ -33,9 +33,9 @@ struct DiffusionPolicySettings {
   std::int64_t n_obs_steps = 2;     ///< To: observation steps in
   std::int64_t n_action_steps = 8;  ///< Ta: executed action steps out
   ShapeMetaSettings shape_meta;     ///< observation / action shapes (default: from the dataset)
-  models::UnetSettings unet;        ///< the denoiser (DESIGN §4)
+  models::UnetSettings unet;        ///< the denoiser (docs/teacher.md)
   models::ObsEncoderSettings encoder;               ///< image encoders (unused for low-dim)
-  diffusion::NoiseScheduleSettings noise_scheduler; ///< the teacher's DDPM (DESIGN §5)
+  diffusion::NoiseScheduleSettings noise_scheduler; ///< the teacher's DDPM (docs/teacher.md)
 };
 
 template <class V>
@@ -50,7 +50,8 @@ void visit_fields(V& v, DiffusionPolicySettings& s) {
 }
 
 /// sampler.prefix_steps: N_s ancestral teacher steps before the jump, or `auto`: the prefix of the
-/// switch time t_s* that the switch_time stage of `hcp run` selects (hcp/switch, DESIGN §7).
+/// switch time t_s* that the switch_time stage of `hcp run` selects (hcp/switch,
+/// docs/switch_time.md).
 struct PrefixSteps {
   std::int64_t steps = 25;  ///< N_s when not automatic
   bool automatic = false;   ///< `auto`: to be replaced by the selected N_s before sampling

@@ -1,4 +1,4 @@
-// The sampler family (docs/method.md, "Sampling"): every way of turning noise into an action
+// The sampler family (docs/method.md, "Samplers"): every way of turning noise into an action
 // trajectory, chosen by `sampler.type`. A sampler type is a plan builder: from the models and
 // its settings it writes a SamplerPlan (the teacher's chain steps it runs, the student's jump at
 // t_s, CTM re-noisings), and one executor runs every plan, eagerly here (Sampler::sample) and as

@@ -1,8 +1,9 @@
-// `hcp bench`: the latency of every sampler of the family on the same networks (DESIGN §9): NFE,
-// the wall-clock time of one predict_action call (observation normalization, encoders, sampler
-// loop, unnormalization) as median and p90 over `calls` calls after `warmup`, at each batch size,
-// CUDA synchronised after every call; the time per NFE; and the ratio to a baseline (the DDPM
-// teacher). Timing only: untrained weights give the same figures.
+// `hcp bench`: the latency of every sampler of the family on the same networks
+// (docs/benchmarks.md): NFE, the wall-clock time of one predict_action call (observation
+// normalization, encoders, sampler loop, unnormalization) as median and p90 over `calls` calls
+// after `warmup`, at each batch size, CUDA synchronised after every call; the time per NFE; and
+// the ratio to a baseline (the DDPM teacher). Timing only: untrained weights give the same
+// figures.
 #pragma once
 
 #include <cstdint>

@@ -1,6 +1,6 @@
-// Every env of the registry, through the registry alone (STYLE.md: mujoco_mpc's smoke test of
-// every registered task, Box2D v3's determinism hash). A new env gets these checks by
-// registering; its own tests (test/envs/<name>/) check what is particular to it.
+// Every env of the registry, through the registry alone (after mujoco_mpc's smoke test of every
+// registered task and Box2D v3's determinism hash). A new env gets these checks by registering;
+// its own tests (test/envs/<name>/) check what is particular to it.
 #include <catch2/catch.hpp>
 
 #include <cstdint>
