@@ -286,7 +286,8 @@ nlohmann::ordered_json metadata(const policy::HybridPolicy& policy, const policy
   sm["chain_times"] = plan.chain_times;
   SettingsWriter options;  // the type's own keys (ddim: eta; hcp_chain: chain_times, gamma)
   policy::sampler_registry().write_options(options, sampler);
-  for (const auto& [key, value] : yaml_to_json(options.node()).items()) {
+  const nlohmann::json own = yaml_to_json(options.node());
+  for (const auto& [key, value] : own.items()) {
     if (!sm.contains(key)) sm[key] = value;
   }
   j["sampler"] = sm;

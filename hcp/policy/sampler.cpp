@@ -57,18 +57,19 @@ Sampler::Sampler(SamplerModels models, SamplerPlan plan)
 torch::Tensor Sampler::sample(const SamplerConditioning& cond, std::int64_t batch,
                               at::Generator& g) const {
   torch::NoGradGuard no_grad;
+  DiffusionModel teacher = models_.teacher;  // handles: the networks' forward is not const
+  ConsistencyModel student = models_.student;
   const auto index_options = torch::TensorOptions().dtype(torch::kInt64).device(models_.device);
-  torch::Tensor x = cpu_randn({batch, models_.policy.horizon, models_.teacher->shape().action_dim},
-                              g, models_.device);
+  torch::Tensor x = cpu_randn({batch, models_.policy.horizon, teacher->shape().action_dim}, g,
+                              models_.device);
   for (const diffusion::StepCoefficients& c : plan_.teacher_steps) {
     const torch::Tensor timestep = torch::full({batch}, c.timestep, index_options);
-    const torch::Tensor eps = models_.teacher->predict_eps(x, timestep, cond.teacher);
+    const torch::Tensor eps = teacher->predict_eps(x, timestep, cond.teacher);
     const torch::Tensor noise = cpu_randn(x.sizes(), g, x.device());
     x = diffusion::apply_step(c, x, eps, noise);
   }
   if (plan_.jump_timestep < 0) return plan_.clamp_output ? x.clamp(-1.0, 1.0) : x;
 
-  const ConsistencyModel& student = models_.student;
   const diffusion::SigmaSchedule& sigmas = student->sigmas();
   const std::int64_t t_s = plan_.jump_timestep;
   torch::Tensor x0 = student->jump_from_vp(x, t_s, cond.student).clamp(-1.0, 1.0);

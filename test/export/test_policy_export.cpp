@@ -154,7 +154,7 @@ TEST_CASE("an image policy exports its ResNet encoders, and uint8 HWC frames wor
   test::TempDir dir;
   const Fixture f(/*with_image=*/true);
   auto chain = sampler("hcp_chain", 10, 4);
-  chain.chain_times = {5};
+  chain.options = policy::HcpChainOptions{{5}};
   for (const auto& s : {sampler("ddpm", 5), sampler("hcp", 10, 3), chain}) {
     INFO(s.type);
     policy::HybridPolicy eager(f.models, f.normalizer, s);
@@ -220,7 +220,7 @@ TEST_CASE("the archive carries metadata.json and config.json and is written atom
   test::TempDir dir;
   const Fixture f(/*with_image=*/true, false);
   auto chain = sampler("hcp_chain", 10, 4);
-  chain.chain_times = {5};
+  chain.options = policy::HcpChainOptions{{5}};
   policy::HybridPolicy eager(f.models, f.normalizer, chain);
   const fs::path file = dir.path() / "policy.pt";
   exporting::save_exported_policy(
@@ -242,6 +242,8 @@ TEST_CASE("the archive carries metadata.json and config.json and is written atom
   CHECK(meta["sampler"]["type"] == "hcp_chain");
   CHECK(meta["sampler"]["teacher_steps"] == 4);
   CHECK(meta["sampler"]["chain_times"] == std::vector<int>{5});
+  CHECK(meta["sampler"]["gamma"] == 1.0);  // the type's own keys
+  CHECK_FALSE(meta["sampler"].contains("eta"));
   CHECK(meta["nfe"]["total"] == 6);
   CHECK(meta["noise_shape"] == std::vector<int>{6, -1, 8, 2});
   CHECK(meta["source"]["checkpoint"] == "/x/student.ckpt");
