@@ -1,5 +1,5 @@
 # The simulated tasks (docs/envs_avoiding.md, docs/envs_pusht.md): one folder per env with its
-# expert, mode labeller, renderer and registration, all behind the interfaces of hcp/env/env.h.
+# expert, mode labeller, renderer and registration, all behind the interfaces of hcp/task/env.h.
 # No torch here. An env's register_<name>.cpp is compiled in every build: without the env's
 # library it registers what the env needs (env_registry.h). The rest of its folder is one block
 # below, with that library.
@@ -9,7 +9,7 @@ hcp_add_module(envs
     env_registry.cpp
     avoiding/register_avoiding.cpp
     pusht/register_pusht.cpp
-  DEPS hcp::core $<$<BOOL:${HCP_WITH_OPENCV}>:hcp::env>
+  DEPS hcp::core $<$<BOOL:${HCP_WITH_OPENCV}>:hcp::task>
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 if(HCP_WITH_OPENCV)
   target_link_libraries(hcp_envs PRIVATE opencv_core opencv_imgproc)

@@ -70,15 +70,15 @@ void register_builtin_envs() {
   });
 }
 
-std::unique_ptr<env::Env> make_env(const EnvSettings& settings) {
+std::unique_ptr<task::Env> make_env(const EnvSettings& settings) {
   return find(settings.type).make_env(settings);
 }
 
-std::unique_ptr<env::Expert> make_expert(const EnvSettings& settings) {
+std::unique_ptr<task::Expert> make_expert(const EnvSettings& settings) {
   return find(settings.type).make_expert(settings);
 }
 
-std::unique_ptr<env::ModeLabeller> make_labeller(const EnvSettings& settings) {
+std::unique_ptr<task::ModeLabeller> make_labeller(const EnvSettings& settings) {
   return find(settings.type).make_labeller(settings);
 }
 

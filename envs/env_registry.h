@@ -14,15 +14,15 @@
 #include <vector>
 
 #include "envs/env_settings.h"
-#include "hcp/env/env.h"
+#include "hcp/task/env.h"
 
 namespace hcp::envs {
 
 /// How to build the three task-side objects of one env type.
 struct EnvFactory {
-  std::function<std::unique_ptr<env::Env>(const EnvSettings&)> make_env;
-  std::function<std::unique_ptr<env::Expert>(const EnvSettings&)> make_expert;
-  std::function<std::unique_ptr<env::ModeLabeller>(const EnvSettings&)> make_labeller;
+  std::function<std::unique_ptr<task::Env>(const EnvSettings&)> make_env;
+  std::function<std::unique_ptr<task::Expert>(const EnvSettings&)> make_expert;
+  std::function<std::unique_ptr<task::ModeLabeller>(const EnvSettings&)> make_labeller;
 };
 
 /// What the registry knows of one env type.
@@ -47,9 +47,9 @@ void register_builtin_envs();
 
 /// Throw hcp::ConfigError "env.type: unknown env 'x' (this build has: avoiding)" for a type
 /// that is not registered, with "; x needs ..." for one this build lacks.
-std::unique_ptr<env::Env> make_env(const EnvSettings& settings);
-std::unique_ptr<env::Expert> make_expert(const EnvSettings& settings);
-std::unique_ptr<env::ModeLabeller> make_labeller(const EnvSettings& settings);
+std::unique_ptr<task::Env> make_env(const EnvSettings& settings);
+std::unique_ptr<task::Expert> make_expert(const EnvSettings& settings);
+std::unique_ptr<task::ModeLabeller> make_labeller(const EnvSettings& settings);
 
 /// The types this build can make, sorted.
 std::vector<std::string> env_types();

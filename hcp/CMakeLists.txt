@@ -107,18 +107,18 @@ hcp_add_module(policy
   DEPS hcp::models hcp::diffusion hcp::data hcp::core
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 
-# ---- export: TorchScript archives of trained policies
-hcp_add_module(export
+# ---- exporting: TorchScript archives of trained policies (docs/export.md) -----------------------
+hcp_add_module(exporting
   TORCH_SOURCES
-    export/policy_export.cpp
-    export/script_builder.cpp
-    export/script_encoder.cpp
-    export/script_unet.cpp
-    export/scripted_policy.cpp
+    exporting/policy_export.cpp
+    exporting/script_builder.cpp
+    exporting/script_encoder.cpp
+    exporting/script_unet.cpp
+    exporting/scripted_policy.cpp
   DEPS hcp::policy hcp::models hcp::diffusion hcp::data hcp::core
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 
-# ---- train needs datasets (HDF5) --------------------------------------------------------------------
+# ---- train needs datasets (HDF5) ---------------------------------------------------------------
 if(HCP_WITH_HDF5)
   hcp_add_module(train
     SOURCES
@@ -136,28 +136,28 @@ if(HCP_WITH_HDF5)
     DEPS hcp::policy hcp::models hcp::diffusion hcp::data hcp::core)
 endif()
 
-# ---- switch: t_s* (docs/switch_time.md): mixtures, densities, the rule; the teacher's chains -----
-set(HCP_SWITCH_SOURCES switch/density_change.cpp switch/gaussian_mixture.cpp
-                       switch/principal_component.cpp switch/selection_seeds.cpp
-                       switch/switch_rule.cpp)
+# ---- switching: t_s* (docs/switch_time.md): mixtures, densities, the rule; the teacher's chains --
+set(HCP_SWITCH_SOURCES switching/density_change.cpp switching/gaussian_mixture.cpp
+                       switching/principal_component.cpp switching/selection_seeds.cpp
+                       switching/switch_rule.cpp)
 set(HCP_SWITCH_TORCH_SOURCES)
 set(HCP_SWITCH_DEPS hcp::core)
 if(HCP_WITH_HDF5)
-  list(APPEND HCP_SWITCH_TORCH_SOURCES switch/chain_features.cpp)
+  list(APPEND HCP_SWITCH_TORCH_SOURCES switching/chain_features.cpp)
   list(APPEND HCP_SWITCH_DEPS hcp::policy hcp::diffusion hcp::data)
 endif()
-hcp_add_module(switch
+hcp_add_module(switching
   SOURCES ${HCP_SWITCH_SOURCES}
   TORCH_SOURCES ${HCP_SWITCH_TORCH_SOURCES}
   DEPS ${HCP_SWITCH_DEPS})
 
-# ---- env: images and videos of envs (the Env interface itself, env/env.h, is header-only) ---------
+# ---- task: the task side's interfaces (task/env.h, header-only); images and videos of envs -----
 if(HCP_WITH_OPENCV)
-  hcp_add_module(env
-    SOURCES env/image_io.cpp
+  hcp_add_module(task
+    SOURCES task/image_io.cpp
     DEPS hcp::core
     PRIVATE_DEPS opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
-  target_compile_definitions(hcp_env PUBLIC HCP_WITH_OPENCV=1)
+  target_compile_definitions(hcp_task PUBLIC HCP_WITH_OPENCV=1)
 endif()
 
 # ---- eval: the vectorized rollout runner, metrics and figures (docs/evaluation.md) ---------------
@@ -168,7 +168,7 @@ if(HCP_WITH_OPENCV)
 endif()
 # The runner calls the Policy interface (hcp/policy/policy.h).
 set(HCP_EVAL_DEPS hcp::policy hcp::core nlohmann_json::nlohmann_json
-                  $<$<BOOL:${HCP_WITH_OPENCV}>:hcp::env>)
+                  $<$<BOOL:${HCP_WITH_OPENCV}>:hcp::task>)
 hcp_add_module(eval
   SOURCES ${HCP_EVAL_SOURCES}
   TORCH_SOURCES
@@ -180,7 +180,7 @@ hcp_add_module(eval
 # The pipeline trains, so it needs HDF5 (the train module); a core-only build has the settings.
 set(HCP_EXPERIMENT_SOURCES experiment/experiment_settings.cpp experiment/pipeline_settings.cpp)
 set(HCP_EXPERIMENT_TORCH_SOURCES)
-set(HCP_EXPERIMENT_DEPS hcp::envs hcp::switch hcp::policy hcp::eval hcp::data hcp::models
+set(HCP_EXPERIMENT_DEPS hcp::envs hcp::switching hcp::policy hcp::eval hcp::data hcp::models
                         hcp::diffusion hcp::core)
 if(HCP_WITH_HDF5)
   list(APPEND HCP_EXPERIMENT_SOURCES experiment/report.cpp experiment/stage_cache.cpp
@@ -188,7 +188,7 @@ if(HCP_WITH_HDF5)
   list(APPEND HCP_EXPERIMENT_TORCH_SOURCES experiment/collect_demos.cpp
        experiment/evaluate_policy.cpp experiment/pipeline.cpp experiment/replay_demos.cpp
        experiment/switch_time.cpp)
-  list(APPEND HCP_EXPERIMENT_DEPS hcp::train $<$<BOOL:${HCP_WITH_OPENCV}>:hcp::env>
+  list(APPEND HCP_EXPERIMENT_DEPS hcp::train $<$<BOOL:${HCP_WITH_OPENCV}>:hcp::task>
        nlohmann_json::nlohmann_json)
 endif()
 hcp_add_module(experiment

@@ -33,7 +33,7 @@ add_executable(hcp_tests
   models/test_model_settings.cpp
   models/test_obs_encoder.cpp
   models/test_parameter_table.cpp
-  switch/test_switch.cpp)
+  switching/test_switch.cpp)
 if(HCP_WITH_HDF5)
   target_sources(hcp_tests PRIVATE
     data/test_dataset_file.cpp
@@ -50,8 +50,8 @@ if(HCP_WITH_HDF5)
     train/test_consistency_loss.cpp
     train/test_distill_trainer.cpp
     train/test_teacher_trainer.cpp
-    export/test_policy_export.cpp)
-  target_link_libraries(hcp_tests PRIVATE hdf5::hdf5 hcp::export hcp::train hcp::policy)
+    exporting/test_policy_export.cpp)
+  target_link_libraries(hcp_tests PRIVATE hdf5::hdf5 hcp::exporting hcp::train hcp::policy)
   target_compile_definitions(hcp_tests PRIVATE HCP_DEPLOY_POLICY_PATH="$<TARGET_FILE:deploy_policy>")
   add_dependencies(hcp_tests deploy_policy)
 endif()
@@ -73,10 +73,10 @@ if(HCP_WITH_BOX2D)
   endif()
 endif()
 if(HCP_WITH_OPENCV)
-  target_sources(hcp_tests PRIVATE env/test_image_io.cpp eval/test_line_plot.cpp)
-  target_link_libraries(hcp_tests PRIVATE hcp::env opencv_core opencv_imgcodecs opencv_videoio)
+  target_sources(hcp_tests PRIVATE task/test_image_io.cpp eval/test_line_plot.cpp)
+  target_link_libraries(hcp_tests PRIVATE hcp::task opencv_core opencv_imgcodecs opencv_videoio)
 endif()
-target_link_libraries(hcp_tests PRIVATE hcp::envs hcp::switch hcp::experiment hcp::eval hcp::models hcp::diffusion hcp::data hcp::core
+target_link_libraries(hcp_tests PRIVATE hcp::envs hcp::switching hcp::experiment hcp::eval hcp::models hcp::diffusion hcp::data hcp::core
                                         Catch2::Catch2 nlohmann_json::nlohmann_json)
 target_include_directories(hcp_tests PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_options(hcp_tests PRIVATE ${HCP_WARNINGS})

@@ -1,5 +1,5 @@
 // hcp export CKPT [--sampler NAME] [key=value ...] --out policy.pt: one TorchScript archive of the
-// trained policy with that sampler (hcp/export/policy_export.h), loadable by torch::jit::load in
+// trained policy with that sampler (hcp/exporting/policy_export.h), loadable by torch::jit::load in
 // C++ and torch.jit.load in Python without hcp. CKPT is a student checkpoint (hcp distill, holds
 // its teacher: any sampler) or a teacher checkpoint (hcp train: ddpm, ddim, hcp_ode, hcp_denoise).
 // The sampler is a configs/sampler/ fragment (the help lists them, and the registry's types) with
@@ -16,8 +16,8 @@
 #include "hcp/core/config.h"
 #include "hcp/core/error.h"
 #include "hcp/core/text.h"
-#include "hcp/export/policy_export.h"
-#include "hcp/export/scripted_policy.h"
+#include "hcp/exporting/policy_export.h"
+#include "hcp/exporting/scripted_policy.h"
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/policy/sampler.h"
 #include "hcp/policy/sampler_fragment.h"

@@ -12,7 +12,7 @@
 #include "hcp/core/error.h"
 #include "hcp/experiment/replay_demos.h"
 #ifdef HCP_WITH_OPENCV
-#include "hcp/env/image_io.h"
+#include "hcp/task/image_io.h"
 #endif
 
 namespace hcp::cli {
@@ -82,7 +82,7 @@ void add_replay_command(CLI::App& root, Commands& commands) {
                 d.distinct_modes, d.entropy_bits, d.entropy_d3il);
 #ifdef HCP_WITH_OPENCV
     if (!args->figure.empty()) {
-      env::write_png(args->figure, result.figure);
+      task::write_png(args->figure, result.figure);
       std::printf("figure -> %s\n", args->figure.c_str());
     }
 #else

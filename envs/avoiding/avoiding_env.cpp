@@ -38,20 +38,20 @@ AvoidingEnv::AvoidingEnv(const AvoidingSettings& settings)
             "unexpected Avoiding model: nq " << model_->nq << " nu " << model_->nu);
 }
 
-std::vector<env::ArraySpec> AvoidingEnv::observation_spec() const {
+std::vector<task::ArraySpec> AvoidingEnv::observation_spec() const {
   return {{kStateKey,
            {4},
            {kWorkspaceMin.x, kWorkspaceMin.y, kWorkspaceMin.x, kWorkspaceMin.y},
            {kWorkspaceMax.x, kWorkspaceMax.y, kWorkspaceMax.x, kWorkspaceMax.y}}};
 }
 
-env::ArraySpec AvoidingEnv::action_spec() const {
+task::ArraySpec AvoidingEnv::action_spec() const {
   const double d = settings_.max_delta;
   return {"action", {2}, {-d, -d}, {d, d}};
 }
 
-std::map<std::string, env::ObsDescription> AvoidingEnv::describe_observations() const {
-  env::ObsDescription state;
+std::map<std::string, task::ObsDescription> AvoidingEnv::describe_observations() const {
+  task::ObsDescription state;
   state.elements = {"des_x", "des_y", "c_x", "c_y"};
   return {{kStateKey, state}};
 }
@@ -60,18 +60,18 @@ std::string AvoidingEnv::describe_action() const {
   return "the change of the commanded position applied at each step; 0 at the last row";
 }
 
-env::Point2 AvoidingEnv::measured() const { return {data_->qpos[0], data_->qpos[1]}; }
+task::Point2 AvoidingEnv::measured() const { return {data_->qpos[0], data_->qpos[1]}; }
 
-env::Observation AvoidingEnv::observation() const {
-  const env::Point2 c = measured();
-  env::ObsArray state;
+task::Observation AvoidingEnv::observation() const {
+  const task::Point2 c = measured();
+  task::ObsArray state;
   state.shape = {4};
   state.data = {static_cast<float>(des_.x), static_cast<float>(des_.y), static_cast<float>(c.x),
                 static_cast<float>(c.y)};
   return {{kStateKey, std::move(state)}};
 }
 
-env::Observation AvoidingEnv::start_episode(env::Point2 des, env::Point2 c) {
+task::Observation AvoidingEnv::start_episode(task::Point2 des, task::Point2 c) {
   mj_resetData(model_.get(), data_.get());
   data_->qpos[0] = c.x;
   data_->qpos[1] = c.y;
@@ -87,8 +87,8 @@ env::Observation AvoidingEnv::start_episode(env::Point2 des, env::Point2 c) {
   return observation();
 }
 
-env::Observation AvoidingEnv::reset(std::uint64_t seed) {
-  env::Point2 start = kStart;
+task::Observation AvoidingEnv::reset(std::uint64_t seed) {
+  task::Point2 start = kStart;
   if (settings_.start_noise > 0) {
     std::mt19937_64 rng = make_rng(seed, "avoiding/start");
     start.x += settings_.start_noise * symmetric_unit(rng);
@@ -97,8 +97,8 @@ env::Observation AvoidingEnv::reset(std::uint64_t seed) {
   return start_episode(start, start);
 }
 
-std::optional<env::Observation> AvoidingEnv::reset_to(std::uint64_t /*seed*/,
-                                                      const env::Observation& initial) {
+std::optional<task::Observation> AvoidingEnv::reset_to(std::uint64_t /*seed*/,
+                                                      const task::Observation& initial) {
   const auto it = initial.find(kStateKey);
   if (it == initial.end()) throw Error("avoiding: the initial observation has no 'state' key");
   const std::vector<float>& s = it->second.data;
@@ -126,7 +126,7 @@ bool AvoidingEnv::rod_touches_cylinder(const mjData& data) const {
   return false;
 }
 
-env::StepResult AvoidingEnv::step(const std::vector<float>& action) {
+task::StepResult AvoidingEnv::step(const std::vector<float>& action) {
   if (!started_) throw Error("avoiding: step() before reset()");
   if (done_) throw Error("avoiding: step() after the episode ended; call reset()");
   if (action.size() != 2) {
@@ -136,7 +136,7 @@ env::StepResult AvoidingEnv::step(const std::vector<float>& action) {
     throw Error("avoiding: the action holds a NaN or Inf");
   }
   const double d = settings_.max_delta;
-  const env::Point2 next{
+  const task::Point2 next{
       std::clamp(des_.x + std::clamp<double>(action[0], -d, d), kWorkspaceMin.x, kWorkspaceMax.x),
       std::clamp(des_.y + std::clamp<double>(action[1], -d, d), kWorkspaceMin.y, kWorkspaceMax.y)};
   // Without delay the actuators track the new command during this step (D3IL's gym env); with
@@ -157,10 +157,10 @@ env::StepResult AvoidingEnv::step(const std::vector<float>& action) {
   des_ = next;
   target_ = next;
   ++steps_;
-  const env::Point2 c = measured();
+  const task::Point2 c = measured();
   trace_.push_back(c);
 
-  env::StepResult result;
+  task::StepResult result;
   result.success = !collision && c.y > kFinishY;
   const bool timeout = !collision && !result.success && steps_ >= settings_.max_steps;
   result.done = collision || result.success || timeout;
@@ -173,7 +173,7 @@ env::StepResult AvoidingEnv::step(const std::vector<float>& action) {
   return result;
 }
 
-bool AvoidingEnv::collides_at(env::Point2 c) const {
+bool AvoidingEnv::collides_at(task::Point2 c) const {
   if (!probe_) probe_ = make_data(*model_);
   mj_resetData(model_.get(), probe_.get());
   probe_->qpos[0] = c.x;
@@ -183,7 +183,7 @@ bool AvoidingEnv::collides_at(env::Point2 c) const {
 }
 
 #ifdef HCP_WITH_OPENCV
-env::Image AvoidingEnv::render() const {
+task::Image AvoidingEnv::render() const {
   SceneDrawing drawing;
   drawing.trace = trace_;
   drawing.commanded = des_;
@@ -191,16 +191,16 @@ env::Image AvoidingEnv::render() const {
   return render_scene(drawing, settings_.render_size);
 }
 
-env::Image AvoidingEnv::render_paths(const std::vector<env::Path2>& paths,
+task::Image AvoidingEnv::render_paths(const std::vector<task::Path2>& paths,
                                      const std::vector<int>& groups, int size_px) const {
   return render_avoiding_paths(paths, groups, size_px);
 }
 #else
-env::Image AvoidingEnv::render() const {
+task::Image AvoidingEnv::render() const {
   throw Error("avoiding: rendering needs OpenCV (this build has HCP_WITH_OPENCV=OFF)");
 }
 
-env::Image AvoidingEnv::render_paths(const std::vector<env::Path2>&, const std::vector<int>&,
+task::Image AvoidingEnv::render_paths(const std::vector<task::Path2>&, const std::vector<int>&,
                                      int) const {
   throw Error("avoiding: rendering needs OpenCV (this build has HCP_WITH_OPENCV=OFF)");
 }

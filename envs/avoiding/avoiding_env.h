@@ -26,49 +26,49 @@
 
 #include "envs/avoiding/avoiding_scene.h"
 #include "envs/avoiding/avoiding_settings.h"
-#include "hcp/env/env.h"
+#include "hcp/task/env.h"
 
 namespace hcp::envs::avoiding {
 
-class AvoidingEnv : public env::Env {
+class AvoidingEnv : public task::Env {
  public:
   /// Compiles the scene; throws hcp::Error when MuJoCo rejects it.
   explicit AvoidingEnv(const AvoidingSettings& settings = {});
 
   std::string name() const override { return "avoiding"; }
-  std::vector<env::ArraySpec> observation_spec() const override;
-  env::ArraySpec action_spec() const override;
+  std::vector<task::ArraySpec> observation_spec() const override;
+  task::ArraySpec action_spec() const override;
   int max_steps() const override { return settings_.max_steps; }
   /// "state": des_x, des_y, c_x, c_y.
-  std::map<std::string, env::ObsDescription> describe_observations() const override;
+  std::map<std::string, task::ObsDescription> describe_observations() const override;
   std::string describe_action() const override;
 
-  env::Observation reset(std::uint64_t seed) override;
+  task::Observation reset(std::uint64_t seed) override;
   /// Starts from the "state" of `initial` (des and c as given, at rest), e.g. the first
   /// observation of a recorded episode. Throws hcp::Error for a missing or malformed key.
-  std::optional<env::Observation> reset_to(std::uint64_t seed,
-                                           const env::Observation& initial) override;
-  env::StepResult step(const std::vector<float>& action) override;
+  std::optional<task::Observation> reset_to(std::uint64_t seed,
+                                           const task::Observation& initial) override;
+  task::StepResult step(const std::vector<float>& action) override;
 
-  env::Image render() const override;
-  env::Path2 trace() const override { return trace_; }
-  env::Image render_paths(const std::vector<env::Path2>& paths, const std::vector<int>& groups,
+  task::Image render() const override;
+  task::Path2 trace() const override { return trace_; }
+  task::Image render_paths(const std::vector<task::Path2>& paths, const std::vector<int>& groups,
                           int size_px) const override;
 
   const AvoidingSettings& settings() const { return settings_; }
   /// The commanded position (m).
-  env::Point2 commanded() const { return des_; }
+  task::Point2 commanded() const { return des_; }
   /// The measured position (m).
-  env::Point2 measured() const;
+  task::Point2 measured() const;
   /// Steps taken in this episode.
   int steps() const { return steps_; }
   /// True when a rod at rest at `c` touches a cylinder (MuJoCo's collision detection on a
   /// scratch copy of the state; the episode is not changed).
-  bool collides_at(env::Point2 c) const;
+  bool collides_at(task::Point2 c) const;
 
  private:
-  env::Observation observation() const;
-  env::Observation start_episode(env::Point2 des, env::Point2 c);
+  task::Observation observation() const;
+  task::Observation start_episode(task::Point2 des, task::Point2 c);
   bool rod_touches_cylinder(const mjData& data) const;
 
   AvoidingSettings settings_;
@@ -77,12 +77,12 @@ class AvoidingEnv : public env::Env {
   mutable MjDataPtr probe_;  ///< scratch state for collides_at()
   int rod_geom_ = -1;
   std::vector<int> cylinder_geoms_;
-  env::Point2 des_;     ///< commanded position (m)
-  env::Point2 target_;  ///< what the actuators track during the next step (m)
+  task::Point2 des_;     ///< commanded position (m)
+  task::Point2 target_;  ///< what the actuators track during the next step (m)
   int steps_ = 0;
   bool started_ = false;
   bool done_ = false;
-  env::Path2 trace_;    ///< measured positions, one per observation
+  task::Path2 trace_;    ///< measured positions, one per observation
 };
 
 }  // namespace hcp::envs::avoiding

@@ -52,14 +52,14 @@ Interval gap_interval(int row, int gap, const ExpertSettings& e) {
   return {lo, hi};
 }
 
-env::Point2 lerp(env::Point2 a, env::Point2 b, double t) {
+task::Point2 lerp(task::Point2 a, task::Point2 b, double t) {
   return {a.x + (b.x - a.x) * t, a.y + (b.y - a.y) * t};
 }
 
 // Chaikin corner cutting of an open polyline, end points kept.
-env::Path2 chaikin(env::Path2 poly, int iterations) {
+task::Path2 chaikin(task::Path2 poly, int iterations) {
   for (int it = 0; it < iterations; ++it) {
-    env::Path2 next{poly.front()};
+    task::Path2 next{poly.front()};
     for (size_t i = 0; i + 1 < poly.size(); ++i) {
       next.push_back(lerp(poly[i], poly[i + 1], 0.25));
       next.push_back(lerp(poly[i], poly[i + 1], 0.75));
@@ -71,7 +71,7 @@ env::Path2 chaikin(env::Path2 poly, int iterations) {
 }
 
 // Points every `spacing` m along `poly` (and its last point), with their arclength.
-void resample(const env::Path2& poly, double spacing, env::Path2& out, std::vector<double>& arc) {
+void resample(const task::Path2& poly, double spacing, task::Path2& out, std::vector<double>& arc) {
   out.assign(1, poly.front());
   arc.assign(1, 0.0);
   double total = 0.0, next = spacing;
@@ -92,7 +92,7 @@ void resample(const env::Path2& poly, double spacing, env::Path2& out, std::vect
 
 // Turning rate (1/m) at each point: the angle between the directions over kCurvatureWindow
 // before and after it, per metre.
-std::vector<double> curvature(const env::Path2& path) {
+std::vector<double> curvature(const task::Path2& path) {
   const int w = std::max(1, static_cast<int>(std::lround(kCurvatureWindow / kSpacing)));
   const int n = static_cast<int>(path.size());
   std::vector<double> k(path.size(), 0.0);
@@ -106,16 +106,16 @@ std::vector<double> curvature(const env::Path2& path) {
   return k;
 }
 
-double path_clearance(const env::Path2& path) {
+double path_clearance(const task::Path2& path) {
   double best = 1e9;
   for (const auto& p : path) best = std::min(best, clearance(p));
   return best;
 }
 
 // start -> a straight run through each row's gap at x = xs[r] (y_row +- runs[r]) -> finish.
-env::Path2 waypoints(env::Point2 start, const double xs[3], const double runs[3],
-                     env::Point2 finish) {
-  env::Path2 poly{start};
+task::Path2 waypoints(task::Point2 start, const double xs[3], const double runs[3],
+                     task::Point2 finish) {
+  task::Path2 poly{start};
   for (int r = 0; r < 3; ++r) {
     poly.push_back({xs[r], kRows[r].y - runs[r]});
     poly.push_back({xs[r], kRows[r].y + runs[r]});
@@ -127,7 +127,7 @@ env::Path2 waypoints(env::Point2 start, const double xs[3], const double runs[3]
 }  // namespace
 
 ExpertPlan plan_episode(const AvoidingSettings& settings, std::uint64_t seed, int mode,
-                        env::Point2 start) {
+                        task::Point2 start) {
   const ExpertSettings& e = settings.expert;
   const RowChoices rows = rows_of(mode);
   std::mt19937_64 rng = make_rng(seed, "avoiding/expert/plan");
@@ -140,7 +140,7 @@ ExpertPlan plan_episode(const AvoidingSettings& settings, std::uint64_t seed, in
   plan.wobble_period = uniform(rng, 25.0, 60.0);
   plan.wobble_phase = uniform(rng, 0.0, 2 * M_PI);
 
-  auto accept = [&](const env::Path2& poly) {
+  auto accept = [&](const task::Path2& poly) {
     resample(chaikin(poly, kChaikinIterations), kSpacing, plan.path, plan.arc);
     plan.curvature = curvature(plan.path);
     plan.min_clearance = path_clearance(plan.path);
@@ -153,7 +153,7 @@ ExpertPlan plan_episode(const AvoidingSettings& settings, std::uint64_t seed, in
       xs[r] = gap.lo + (gap.hi - gap.lo) * triangular(rng);
       runs[r] = uniform(rng, 0.025, 0.06);  // m, half the straight run through the gap
     }
-    const env::Point2 finish{xs[2] + uniform(rng, -0.04, 0.04), uniform(rng, 0.40, 0.46)};
+    const task::Point2 finish{xs[2] + uniform(rng, -0.04, 0.04), uniform(rng, 0.40, 0.46)};
     if (accept(waypoints(start, xs, runs, finish))) {
       plan.arc.shrink_to_fit();
       return plan;
@@ -194,14 +194,14 @@ void AvoidingExpert::reset(std::uint64_t seed, std::optional<int> mode) {
   cursor_ = 0;
 }
 
-std::vector<float> AvoidingExpert::act(const env::Observation& obs) {
+std::vector<float> AvoidingExpert::act(const task::Observation& obs) {
   const auto it = obs.find("state");
   if (it == obs.end() || it->second.data.size() != 4) {
     throw Error("avoiding expert: the observation has no 4-value 'state'");
   }
   const std::vector<float>& state = it->second.data;
-  const env::Point2 des{state[0], state[1]};
-  const env::Point2 c{state[2], state[3]};
+  const task::Point2 des{state[0], state[1]};
+  const task::Point2 c{state[2], state[3]};
   if (!planned_) {
     plan_ = plan_episode(settings_, seed_, mode_, des);
     planned_ = true;
@@ -215,7 +215,7 @@ std::vector<float> AvoidingExpert::act(const env::Observation& obs) {
   while (cursor_ + 1 < plan_.arc.size() && plan_.arc[cursor_ + 1] <= s_) ++cursor_;
   if (std::hypot(des.x - c.x, des.y - c.y) > settings_.expert.max_lag) v *= kLagSlowdown;
 
-  env::Point2 target;
+  task::Point2 target;
   double s_target = s_;
   const double length = plan_.arc.back();
   if (s_ >= length) {

@@ -25,14 +25,14 @@
 #include <vector>
 
 #include "envs/avoiding/avoiding_settings.h"
-#include "hcp/env/env.h"
+#include "hcp/task/env.h"
 
 namespace hcp::envs::avoiding {
 
 /// The variation drawn for one episode.
 struct ExpertPlan {
   int mode = 0;
-  env::Path2 path;            ///< the commanded path, densely sampled (m)
+  task::Path2 path;            ///< the commanded path, densely sampled (m)
   std::vector<double> arc;    ///< arclength at each path point (m)
   std::vector<double> curvature;  ///< turning rate at each path point (1/m)
   double min_clearance = 0;   ///< m, of the path to the cylinders (rod radius included)
@@ -47,15 +47,15 @@ struct ExpertPlan {
 /// Draws the plan of an episode from `start` (the first commanded position). Deterministic in
 /// (seed, mode, start). Falls back to the gaps' centres if no draw passes in 200 attempts.
 ExpertPlan plan_episode(const AvoidingSettings& settings, std::uint64_t seed, int mode,
-                        env::Point2 start);
+                        task::Point2 start);
 
-class AvoidingExpert : public env::Expert {
+class AvoidingExpert : public task::Expert {
  public:
   /// Throws hcp::ConfigError for inconsistent expert settings (speed_min above speed_max, ...).
   explicit AvoidingExpert(const AvoidingSettings& settings = {});
 
   void reset(std::uint64_t seed, std::optional<int> mode) override;
-  std::vector<float> act(const env::Observation& obs) override;
+  std::vector<float> act(const task::Observation& obs) override;
   int mode() const override { return mode_; }
 
   /// The plan of the current episode (made at the first act() after reset()).

@@ -15,14 +15,14 @@
 #include <cmath>
 #include <limits>
 
-#include "hcp/env/env.h"
+#include "hcp/task/env.h"
 
 namespace hcp::envs::avoiding {
 
 /// Radius of the vertical rod that is the end effector (m).
 inline constexpr double kRodRadius = 0.01;
 /// Where every episode starts (m); D3IL's init_end_eff_pos[:2].
-inline constexpr env::Point2 kStart{0.525, -0.28};
+inline constexpr task::Point2 kStart{0.525, -0.28};
 /// An episode succeeds once the measured position's y exceeds this (m); D3IL's goal_ypos.
 inline constexpr double kFinishY = 0.35;
 
@@ -64,8 +64,8 @@ inline constexpr double kRowWindow = 0.03;
 
 /// The commanded position is kept inside this box (m), so that no action sequence can send the
 /// rod away from the scene (D3IL's arm is bounded by its reach instead).
-inline constexpr env::Point2 kWorkspaceMin{0.10, -0.40};
-inline constexpr env::Point2 kWorkspaceMax{0.90, 0.60};
+inline constexpr task::Point2 kWorkspaceMin{0.10, -0.40};
+inline constexpr task::Point2 kWorkspaceMax{0.90, 0.60};
 
 /// 2 x 3 x 4 solution families.
 inline constexpr int kNumModes = 24;
@@ -73,7 +73,7 @@ inline constexpr int kNumModes = 24;
 /// Distance from a rod at `p` to the surface of the nearest cylinder, minus the rod radius (m):
 /// negative when the rod overlaps a cylinder. Analytic (the MuJoCo contacts are the authority in
 /// the env; this is for planning and tests).
-inline double clearance(env::Point2 p) {
+inline double clearance(task::Point2 p) {
   double best = std::numeric_limits<double>::infinity();
   for (const Cylinder& c : kCylinders) {
     best = std::min(best, std::hypot(p.x - c.x, p.y - c.y) - c.radius - kRodRadius);

@@ -19,10 +19,10 @@ int gap_of(const Row& row, double x) {
 
 }  // namespace
 
-RowChoices row_choices(const env::Path2& measured) {
+RowChoices row_choices(const task::Path2& measured) {
   RowChoices rows{-1, -1, -1};
   std::array<bool, 3> decided{false, false, false};
-  for (const env::Point2& c : measured) {
+  for (const task::Point2& c : measured) {
     for (int r = 0; r < 3; ++r) {
       if (decided[r]) continue;
       const Row& row = kRows[r];
@@ -63,8 +63,8 @@ std::string mode_name(int mode) {
 
 int AvoidingModeLabeller::num_modes() const { return kNumModes; }
 
-env::ModeLabel AvoidingModeLabeller::label(const std::vector<env::Observation>& observations) const {
-  env::Path2 measured;
+task::ModeLabel AvoidingModeLabeller::label(const std::vector<task::Observation>& observations) const {
+  task::Path2 measured;
   measured.reserve(observations.size());
   for (size_t k = 0; k < observations.size(); ++k) {
     const auto it = observations[k].find("state");
@@ -75,7 +75,7 @@ env::ModeLabel AvoidingModeLabeller::label(const std::vector<env::Observation>& 
     measured.push_back({it->second.data[2], it->second.data[3]});
   }
   const RowChoices rows = row_choices(measured);
-  env::ModeLabel label;
+  task::ModeLabel label;
   label.mode = mode_of(rows);
   label.choices.assign(rows.begin(), rows.end());
   label.name = mode_name(label.mode);

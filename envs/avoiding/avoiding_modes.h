@@ -19,7 +19,7 @@
 #include <string>
 #include <vector>
 
-#include "hcp/env/env.h"
+#include "hcp/task/env.h"
 
 namespace hcp::envs::avoiding {
 
@@ -27,7 +27,7 @@ namespace hcp::envs::avoiding {
 using RowChoices = std::array<int, 3>;
 
 /// D3IL's rule over the measured positions of one episode, in time order.
-RowChoices row_choices(const env::Path2& measured);
+RowChoices row_choices(const task::Path2& measured);
 
 /// (row1 * 3 + row2) * 4 + row3, or -1 when a row is undecided.
 int mode_of(const RowChoices& rows);
@@ -39,11 +39,11 @@ RowChoices rows_of(int mode);
 std::string mode_name(int mode);
 
 /// The labeller of the Avoiding env: D3IL's rule on c (state[2:4]) of every observation.
-class AvoidingModeLabeller : public env::ModeLabeller {
+class AvoidingModeLabeller : public task::ModeLabeller {
  public:
   int num_modes() const override;
   /// Throws hcp::Error when an observation has no 4-value "state".
-  env::ModeLabel label(const std::vector<env::Observation>& observations) const override;
+  task::ModeLabel label(const std::vector<task::Observation>& observations) const override;
 };
 
 }  // namespace hcp::envs::avoiding

@@ -7,7 +7,7 @@
 
 #include "envs/avoiding/avoiding_geometry.h"
 #include "hcp/core/error.h"
-#include "hcp/env/image_rows.h"
+#include "hcp/task/image_rows.h"
 
 namespace hcp::envs::avoiding {
 namespace {
@@ -17,7 +17,7 @@ constexpr double kViewXMin = 0.10, kViewYMin = -0.34, kViewSpan = 0.80;
 constexpr int kShift = 4;  // 1/16 px
 constexpr double kSub = 1 << kShift;
 
-// Colours are given in RGB order: the Mat is RGB throughout (env::Image is RGB).
+// Colours are given in RGB order: the Mat is RGB throughout (task::Image is RGB).
 const cv::Scalar kBackground(246, 246, 242);
 const cv::Scalar kCylinderFill(214, 62, 54);
 const cv::Scalar kCylinderEdge(120, 24, 20);
@@ -34,7 +34,7 @@ struct Canvas {
   explicit Canvas(int size) : mat(size, size, CV_8UC3, kBackground), scale(size / kViewSpan) {}
 
   // World (m) to fixed-point pixel coordinates; y grows upwards in the picture.
-  cv::Point px(env::Point2 p) const {
+  cv::Point px(task::Point2 p) const {
     return {static_cast<int>(std::lround((p.x - kViewXMin) * scale * kSub)),
             static_cast<int>(std::lround((mat.rows - (p.y - kViewYMin) * scale) * kSub))};
   }
@@ -43,7 +43,7 @@ struct Canvas {
     return std::max(1, static_cast<int>(std::lround(fraction * mat.rows)));
   }
 
-  void polyline(const env::Path2& path, const cv::Scalar& colour, int thick) {
+  void polyline(const task::Path2& path, const cv::Scalar& colour, int thick) {
     if (path.size() < 2) return;
     std::vector<cv::Point> points;
     points.reserve(path.size());
@@ -51,7 +51,7 @@ struct Canvas {
     cv::polylines(mat, points, false, colour, thick, cv::LINE_AA, kShift);
   }
 
-  env::Image image() const { return env::image_from_rows(mat.cols, mat.rows, mat.data, mat.step); }
+  task::Image image() const { return task::image_from_rows(mat.cols, mat.rows, mat.data, mat.step); }
 };
 
 void check_size(int size_px) {
@@ -113,7 +113,7 @@ std::array<std::uint8_t, 3> mode_colour(int group) {
   return {byte(r), byte(g), byte(b)};
 }
 
-env::Image render_scene(const SceneDrawing& drawing, int size_px) {
+task::Image render_scene(const SceneDrawing& drawing, int size_px) {
   check_size(size_px);
   Canvas canvas(size_px);
   draw_scene(canvas);
@@ -133,7 +133,7 @@ env::Image render_scene(const SceneDrawing& drawing, int size_px) {
   return canvas.image();
 }
 
-env::Image render_avoiding_paths(const std::vector<env::Path2>& paths,
+task::Image render_avoiding_paths(const std::vector<task::Path2>& paths,
                                  const std::vector<int>& groups, int size_px) {
   check_size(size_px);
   if (!groups.empty() && groups.size() != paths.size()) {

@@ -9,23 +9,23 @@
 #include <optional>
 #include <vector>
 
-#include "hcp/env/env.h"
+#include "hcp/task/env.h"
 
 namespace hcp::envs::avoiding {
 
 /// What render_scene() draws over the scene.
 struct SceneDrawing {
-  env::Path2 trace;                     ///< measured positions so far (blue line)
-  std::optional<env::Point2> commanded; ///< des (orange cross)
-  std::optional<env::Point2> measured;  ///< c: the rod, drawn to scale
+  task::Path2 trace;                     ///< measured positions so far (blue line)
+  std::optional<task::Point2> commanded; ///< des (orange cross)
+  std::optional<task::Point2> measured;  ///< c: the rod, drawn to scale
 };
 
 /// The scene with `drawing` on it, size_px x size_px.
-env::Image render_scene(const SceneDrawing& drawing, int size_px);
+task::Image render_scene(const SceneDrawing& drawing, int size_px);
 
 /// The empty scene with path i drawn in the colour of groups[i] (mode_colour); groups may be
 /// empty (all grey) or have one entry per path. Throws hcp::Error on a size mismatch.
-env::Image render_avoiding_paths(const std::vector<env::Path2>& paths,
+task::Image render_avoiding_paths(const std::vector<task::Path2>& paths,
                                  const std::vector<int>& groups, int size_px);
 
 /// A 24-colour palette for the modes (RGB); any group outside 0..23 is grey.

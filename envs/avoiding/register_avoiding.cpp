@@ -18,13 +18,13 @@ void register_avoiding() {
   const char* description = "D3IL's obstacle avoidance in MuJoCo, 24 modes";
 #ifdef HCP_WITH_MUJOCO
   EnvFactory factory;
-  factory.make_env = [](const EnvSettings& s) -> std::unique_ptr<env::Env> {
+  factory.make_env = [](const EnvSettings& s) -> std::unique_ptr<task::Env> {
     return std::make_unique<AvoidingEnv>(s.section<AvoidingSettings>("avoiding"));
   };
-  factory.make_expert = [](const EnvSettings& s) -> std::unique_ptr<env::Expert> {
+  factory.make_expert = [](const EnvSettings& s) -> std::unique_ptr<task::Expert> {
     return std::make_unique<AvoidingExpert>(s.section<AvoidingSettings>("avoiding"));
   };
-  factory.make_labeller = [](const EnvSettings&) -> std::unique_ptr<env::ModeLabeller> {
+  factory.make_labeller = [](const EnvSettings&) -> std::unique_ptr<task::ModeLabeller> {
     return std::make_unique<AvoidingModeLabeller>();
   };
   register_env("avoiding", std::move(factory), description);

@@ -26,14 +26,14 @@ double normal(std::mt19937_64& rng) {
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
 }
 
-env::ObsArray array(std::vector<std::int64_t> shape, std::vector<float> data) {
-  env::ObsArray a;
+task::ObsArray array(std::vector<std::int64_t> shape, std::vector<float> data) {
+  task::ObsArray a;
   a.shape = std::move(shape);
   a.data = std::move(data);
   return a;
 }
 
-const env::ObsArray& state_of(const env::Observation& obs) {
+const task::ObsArray& state_of(const task::Observation& obs) {
   const auto it = obs.find("state");
   if (it == obs.end()) throw Error("pusht: the observation has no 'state'");
   if (it->second.data.size() != 5) {
@@ -71,9 +71,9 @@ PushTEnv::PushTEnv(const PushTSettings& settings) : settings_(settings), sim_(se
 #endif
 }
 
-std::vector<env::ArraySpec> PushTEnv::observation_spec() const {
+std::vector<task::ArraySpec> PushTEnv::observation_spec() const {
   const double w = kWorkspaceSize;
-  std::vector<env::ArraySpec> spec{{"state", {5}, {0, 0, 0, 0, 0}, {w, w, w, w, 2 * kPi}}};
+  std::vector<task::ArraySpec> spec{{"state", {5}, {0, 0, 0, 0, 0}, {w, w, w, w, 2 * kPi}}};
   if (with_keypoints_) spec.push_back({"keypoints", {20}, {}, {}});
   if (with_image_) {
     const std::int64_t s = settings_.image_size;
@@ -83,12 +83,12 @@ std::vector<env::ArraySpec> PushTEnv::observation_spec() const {
   return spec;
 }
 
-env::ArraySpec PushTEnv::action_spec() const {
+task::ArraySpec PushTEnv::action_spec() const {
   return {"action", {2}, {0.0, 0.0}, {kWorkspaceSize, kWorkspaceSize}};
 }
 
-std::map<std::string, env::ObsDescription> PushTEnv::describe_observations() const {
-  std::map<std::string, env::ObsDescription> d;
+std::map<std::string, task::ObsDescription> PushTEnv::describe_observations() const {
+  std::map<std::string, task::ObsDescription> d;
   d["state"].elements = {"agent_x", "agent_y", "block_x", "block_y", "block_angle"};
   d["keypoints"].text = "9 block keypoints (x, y), then agent x, y (px)";
   d["image"].text = "RGB, uint8 [H, W, 3]";
@@ -103,10 +103,10 @@ std::string PushTEnv::describe_action() const {
 
 double PushTEnv::coverage() const { return pusht::coverage(sim_.state().block, goal_pose()); }
 
-env::Observation PushTEnv::observation() const {
+task::Observation PushTEnv::observation() const {
   const SimState s = sim_.state();
   const auto f = [](double v) { return static_cast<float>(v); };
-  env::Observation obs;
+  task::Observation obs;
   obs["state"] = array({5}, {f(s.agent.x), f(s.agent.y), f(s.block.x), f(s.block.y),
                              f(wrap_angle_positive(s.block.angle))});
   if (with_keypoints_) {
@@ -124,7 +124,7 @@ env::Observation PushTEnv::observation() const {
 #ifdef HCP_WITH_OPENCV
   if (with_image_) {
     const std::int64_t size = settings_.image_size;
-    env::ObsArray image;
+    task::ObsArray image;
     image.shape = {3, size, size};
     render_observation({s.block, s.agent, goal_pose(), {}}, settings_.image_size, image.data);
     obs["image"] = std::move(image);
@@ -134,7 +134,7 @@ env::Observation PushTEnv::observation() const {
   return obs;
 }
 
-env::Observation PushTEnv::start_episode(const SimState& state) {
+task::Observation PushTEnv::start_episode(const SimState& state) {
   sim_.set_state(state);
   sim_.physics_step(state.agent);  // DP's _set_state: one step to let the state take effect
   steps_ = 0;
@@ -145,11 +145,11 @@ env::Observation PushTEnv::start_episode(const SimState& state) {
   return observation();
 }
 
-env::Observation PushTEnv::reset(std::uint64_t seed) {
+task::Observation PushTEnv::reset(std::uint64_t seed) {
   return start_episode(draw_initial_state(seed));
 }
 
-std::optional<env::Observation> PushTEnv::reset_to(std::uint64_t, const env::Observation& initial) {
+std::optional<task::Observation> PushTEnv::reset_to(std::uint64_t, const task::Observation& initial) {
   const std::vector<float>& v = state_of(initial).data;
   for (float x : v) {
     if (!std::isfinite(x)) throw Error("pusht: 'state' of the initial observation is not finite");
@@ -160,7 +160,7 @@ std::optional<env::Observation> PushTEnv::reset_to(std::uint64_t, const env::Obs
   return start_episode(s);
 }
 
-env::StepResult PushTEnv::step(const std::vector<float>& action) {
+task::StepResult PushTEnv::step(const std::vector<float>& action) {
   if (!started_) throw Error("pusht: step() before reset()");
   if (done_) throw Error("pusht: step() after the episode ended");
   if (action.size() != 2) {
@@ -175,7 +175,7 @@ env::StepResult PushTEnv::step(const std::vector<float>& action) {
   ++steps_;
   trace_.push_back(sim_.state().agent);
 
-  env::StepResult result;
+  task::StepResult result;
   const double cov = coverage();
   result.obs = observation();
   result.reward = std::clamp(cov / settings_.success_threshold, 0.0, 1.0);
@@ -188,27 +188,27 @@ env::StepResult PushTEnv::step(const std::vector<float>& action) {
   return result;
 }
 
-std::vector<float> PushTEnv::idle_action(const env::Observation& obs) const {
+std::vector<float> PushTEnv::idle_action(const task::Observation& obs) const {
   const std::vector<float>& s = state_of(obs).data;
   return {s[0], s[1]};
 }
 
 #ifdef HCP_WITH_OPENCV
-env::Image PushTEnv::render() const {
+task::Image PushTEnv::render() const {
   const SimState s = sim_.state();
   return render_scene({s.block, s.agent, goal_pose(), trace_}, settings_.render_size);
 }
 
-env::Image PushTEnv::render_paths(const std::vector<env::Path2>& paths,
+task::Image PushTEnv::render_paths(const std::vector<task::Path2>& paths,
                                   const std::vector<int>& groups, int size_px) const {
   return render_pusht_paths(paths, groups, size_px);
 }
 #else
-env::Image PushTEnv::render() const {
+task::Image PushTEnv::render() const {
   throw Error("pusht: rendering needs OpenCV (this build has HCP_WITH_OPENCV=OFF)");
 }
 
-env::Image PushTEnv::render_paths(const std::vector<env::Path2>&, const std::vector<int>&,
+task::Image PushTEnv::render_paths(const std::vector<task::Path2>&, const std::vector<int>&,
                                   int) const {
   throw Error("pusht: rendering needs OpenCV (this build has HCP_WITH_OPENCV=OFF)");
 }

@@ -28,40 +28,40 @@
 
 #include "envs/pusht/pusht_settings.h"
 #include "envs/pusht/pusht_sim.h"
-#include "hcp/env/env.h"
+#include "hcp/task/env.h"
 
 namespace hcp::envs::pusht {
 
 /// DP's reset distribution for `seed`.
 SimState draw_initial_state(std::uint64_t seed);
 
-class PushTEnv : public env::Env {
+class PushTEnv : public task::Env {
  public:
   /// Throws hcp::ConfigError for inconsistent settings, or image observations in a build
   /// without OpenCV.
   explicit PushTEnv(const PushTSettings& settings = {});
 
   std::string name() const override { return "pusht"; }
-  std::vector<env::ArraySpec> observation_spec() const override;
-  env::ArraySpec action_spec() const override;
+  std::vector<task::ArraySpec> observation_spec() const override;
+  task::ArraySpec action_spec() const override;
   int max_steps() const override { return settings_.max_steps; }
   /// All four keys, whichever env.pusht.obs switches on: "state" and "agent_pos" by element,
   /// "keypoints" and "image" in words.
-  std::map<std::string, env::ObsDescription> describe_observations() const override;
+  std::map<std::string, task::ObsDescription> describe_observations() const override;
   std::string describe_action() const override;
 
-  env::Observation reset(std::uint64_t seed) override;
+  task::Observation reset(std::uint64_t seed) override;
   /// Starts from the "state" of `initial` (agent and block pose, at rest). Throws hcp::Error
   /// for a missing or malformed key.
-  std::optional<env::Observation> reset_to(std::uint64_t seed,
-                                           const env::Observation& initial) override;
-  env::StepResult step(const std::vector<float>& action) override;
+  std::optional<task::Observation> reset_to(std::uint64_t seed,
+                                           const task::Observation& initial) override;
+  task::StepResult step(const std::vector<float>& action) override;
   /// The agent's position in `obs` ("state"): a target that keeps it where it is.
-  std::vector<float> idle_action(const env::Observation& obs) const override;
+  std::vector<float> idle_action(const task::Observation& obs) const override;
 
-  env::Image render() const override;
-  env::Path2 trace() const override { return trace_; }
-  env::Image render_paths(const std::vector<env::Path2>& paths, const std::vector<int>& groups,
+  task::Image render() const override;
+  task::Path2 trace() const override { return trace_; }
+  task::Image render_paths(const std::vector<task::Path2>& paths, const std::vector<int>& groups,
                           int size_px) const override;
 
   const PushTSettings& settings() const { return settings_; }
@@ -72,8 +72,8 @@ class PushTEnv : public env::Env {
   int steps() const { return steps_; }
 
  private:
-  env::Observation start_episode(const SimState& state);
-  env::Observation observation() const;
+  task::Observation start_episode(const SimState& state);
+  task::Observation observation() const;
 
   PushTSettings settings_;
   PushTSim sim_;
@@ -82,7 +82,7 @@ class PushTEnv : public env::Env {
   int steps_ = 0;
   bool started_ = false;
   bool done_ = false;
-  env::Path2 trace_;  ///< agent positions, one per observation
+  task::Path2 trace_;  ///< agent positions, one per observation
 };
 
 }  // namespace hcp::envs::pusht

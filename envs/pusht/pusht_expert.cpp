@@ -225,7 +225,7 @@ Point2 PushTExpert::travel_target(Point2 agent, Point2 velocity, const Pose2& bl
                              agent.y + (agent.y - com.y) / r * kBackOff});
 }
 
-std::vector<float> PushTExpert::act(const env::Observation& obs) {
+std::vector<float> PushTExpert::act(const task::Observation& obs) {
   const auto it = obs.find("state");
   if (it == obs.end() || it->second.data.size() != 5) {
     throw Error("pusht expert: the observation has no 5-value 'state'");

@@ -41,16 +41,16 @@
 #include "envs/pusht/pusht_geometry.h"
 #include "envs/pusht/pusht_settings.h"
 #include "envs/pusht/pusht_sim.h"
-#include "hcp/env/env.h"
+#include "hcp/task/env.h"
 
 namespace hcp::envs::pusht {
 
-class PushTExpert : public env::Expert {
+class PushTExpert : public task::Expert {
  public:
   explicit PushTExpert(const PushTSettings& settings = {});
 
   void reset(std::uint64_t seed, std::optional<int> mode) override;
-  std::vector<float> act(const env::Observation& obs) override;
+  std::vector<float> act(const task::Observation& obs) override;
   int mode() const override { return mode_; }
 
  private:

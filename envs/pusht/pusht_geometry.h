@@ -11,11 +11,11 @@
 #include <array>
 #include <vector>
 
-#include "hcp/env/env.h"
+#include "hcp/task/env.h"
 
 namespace hcp::envs::pusht {
 
-using env::Point2;
+using task::Point2;
 
 constexpr double kWorkspaceSize = 512.0;  ///< px, side of the square workspace
 constexpr double kAgentRadius = 15.0;     ///< px, the circular agent

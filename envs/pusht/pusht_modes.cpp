@@ -44,7 +44,7 @@ std::string mode_name(int mode) {
   return "none";
 }
 
-env::ModeLabel PushTModeLabeller::label(const std::vector<env::Observation>& observations) const {
+task::ModeLabel PushTModeLabeller::label(const std::vector<task::Observation>& observations) const {
   std::vector<std::vector<float>> states;
   states.reserve(observations.size());
   for (size_t k = 0; k < observations.size(); ++k) {
@@ -56,7 +56,7 @@ env::ModeLabel PushTModeLabeller::label(const std::vector<env::Observation>& obs
     states.push_back(it->second.data);
   }
   const ApproachSweep sweep = approach_sweep(states);
-  env::ModeLabel label;
+  task::ModeLabel label;
   if (sweep.angle > kNoSweep) label.mode = 0;
   if (sweep.angle < -kNoSweep) label.mode = 1;
   label.choices = {label.mode};

@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "hcp/env/env.h"
+#include "hcp/task/env.h"
 
 namespace hcp::envs::pusht {
 
@@ -32,11 +32,11 @@ ApproachSweep approach_sweep(const std::vector<std::vector<float>>& states);
 /// "cw", "ccw" or "none".
 std::string mode_name(int mode);
 
-class PushTModeLabeller : public env::ModeLabeller {
+class PushTModeLabeller : public task::ModeLabeller {
  public:
   int num_modes() const override { return 2; }
   /// Throws hcp::Error when an observation has no 5-value "state".
-  env::ModeLabel label(const std::vector<env::Observation>& observations) const override;
+  task::ModeLabel label(const std::vector<task::Observation>& observations) const override;
 };
 
 }  // namespace hcp::envs::pusht

@@ -6,7 +6,7 @@
 #include <cmath>
 
 #include "hcp/core/error.h"
-#include "hcp/env/image_rows.h"
+#include "hcp/task/image_rows.h"
 
 namespace hcp::envs::pusht {
 namespace {
@@ -16,7 +16,7 @@ constexpr double kSub = 1 << kShift;
 constexpr int kSupersample = 4;
 constexpr int kDirectSize = 256;  // from this size up, draw directly
 
-// Colours in RGB order (the Mat is RGB, env::Image is RGB): pygame's named colours DP uses.
+// Colours in RGB order (the Mat is RGB, task::Image is RGB): pygame's named colours DP uses.
 const cv::Scalar kBackground(255, 255, 255);
 const cv::Scalar kWall(211, 211, 211);        // LightGray
 const cv::Scalar kGoal(144, 238, 144);        // LightGreen
@@ -58,7 +58,7 @@ struct Canvas {
     }
   }
 
-  void polyline(const env::Path2& path, const cv::Scalar& colour, int thick) {
+  void polyline(const task::Path2& path, const cv::Scalar& colour, int thick) {
     if (path.size() < 2) return;
     std::vector<cv::Point> points;
     points.reserve(path.size());
@@ -82,13 +82,13 @@ cv::Mat draw(const SceneDrawing& d, int size_px) {
   return small;
 }
 
-env::Image to_image(const cv::Mat& mat) {
-  return env::image_from_rows(mat.cols, mat.rows, mat.data, mat.step);
+task::Image to_image(const cv::Mat& mat) {
+  return task::image_from_rows(mat.cols, mat.rows, mat.data, mat.step);
 }
 
 }  // namespace
 
-env::Image render_scene(const SceneDrawing& drawing, int size_px) {
+task::Image render_scene(const SceneDrawing& drawing, int size_px) {
   return to_image(draw(drawing, size_px));
 }
 
@@ -111,7 +111,7 @@ std::array<std::uint8_t, 3> mode_colour(int group) {
   return {150, 150, 150};
 }
 
-env::Image render_pusht_paths(const std::vector<env::Path2>& paths, const std::vector<int>& groups,
+task::Image render_pusht_paths(const std::vector<task::Path2>& paths, const std::vector<int>& groups,
                               int size_px) {
   HCP_CHECK(groups.empty() || groups.size() == paths.size(),
             "pusht: " << groups.size() << " groups for " << paths.size() << " paths");

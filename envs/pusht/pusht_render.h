@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "envs/pusht/pusht_geometry.h"
-#include "hcp/env/env.h"
+#include "hcp/task/env.h"
 
 namespace hcp::envs::pusht {
 
@@ -19,18 +19,18 @@ struct SceneDrawing {
   Pose2 block;
   Point2 agent;
   Pose2 goal;
-  env::Path2 trace;  ///< the agent's path so far (drawn when it has 2 or more points)
+  task::Path2 trace;  ///< the agent's path so far (drawn when it has 2 or more points)
 };
 
 /// The scene, size_px x size_px.
-env::Image render_scene(const SceneDrawing& drawing, int size_px);
+task::Image render_scene(const SceneDrawing& drawing, int size_px);
 
 /// The scene into `out` as [3, size, size] floats in [0, 1] (the image observation).
 void render_observation(const SceneDrawing& drawing, int size_px, std::vector<float>& out);
 
 /// The goal T alone with path i drawn in the colour of groups[i] (mode_colour); groups may be
 /// empty (all grey) or have one entry per path. Throws hcp::Error on a size mismatch.
-env::Image render_pusht_paths(const std::vector<env::Path2>& paths, const std::vector<int>& groups,
+task::Image render_pusht_paths(const std::vector<task::Path2>& paths, const std::vector<int>& groups,
                               int size_px);
 
 /// The colours of Push-T's two modes (RGB); any other group is grey.

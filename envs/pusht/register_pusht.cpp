@@ -18,13 +18,13 @@ void register_pusht() {
   const char* description = "Diffusion Policy's Push-T in Box2D, 2 modes";
 #ifdef HCP_WITH_BOX2D
   EnvFactory factory;
-  factory.make_env = [](const EnvSettings& s) -> std::unique_ptr<env::Env> {
+  factory.make_env = [](const EnvSettings& s) -> std::unique_ptr<task::Env> {
     return std::make_unique<PushTEnv>(s.section<PushTSettings>("pusht"));
   };
-  factory.make_expert = [](const EnvSettings& s) -> std::unique_ptr<env::Expert> {
+  factory.make_expert = [](const EnvSettings& s) -> std::unique_ptr<task::Expert> {
     return std::make_unique<PushTExpert>(s.section<PushTSettings>("pusht"));
   };
-  factory.make_labeller = [](const EnvSettings&) -> std::unique_ptr<env::ModeLabeller> {
+  factory.make_labeller = [](const EnvSettings&) -> std::unique_ptr<task::ModeLabeller> {
     return std::make_unique<PushTModeLabeller>();
   };
   register_env("pusht", std::move(factory), description);

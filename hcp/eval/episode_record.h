@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "hcp/env/env.h"
+#include "hcp/task/env.h"
 
 namespace hcp::eval {
 
@@ -20,13 +20,13 @@ struct EpisodeRecord {
   double reward = 0.0;         ///< sum over the episode
   int policy_calls = 0;        ///< action sequences generated
   int nfe = 0;                 ///< network evaluations over the episode
-  env::ModeLabel mode;         ///< from the task's labeller (mode -1 without one)
-  env::Path2 trace;            ///< the env's trace at the end (e.g. the end-effector path)
-  std::vector<env::Observation> observations;  ///< before each step, and the final one
+  task::ModeLabel mode;         ///< from the task's labeller (mode -1 without one)
+  task::Path2 trace;            ///< the env's trace at the end (e.g. the end-effector path)
+  std::vector<task::Observation> observations;  ///< before each step, and the final one
   std::vector<std::vector<float>> actions;     ///< executed, one per step
   std::vector<double> call_latency_ms;  ///< wall time of each batched policy call it took part in
   std::map<std::string, double> last_info;  ///< the env's info of the last step
-  std::vector<env::Image> frames;       ///< env.render() after reset and each step (video only)
+  std::vector<task::Image> frames;       ///< env.render() after reset and each step (video only)
   double wall_s = 0.0;                  ///< from reset to done
 };
 

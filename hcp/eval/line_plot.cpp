@@ -267,7 +267,7 @@ std::array<std::uint8_t, 3> series_colour(std::size_t index) {
   return kPalette[index % kPalette.size()];
 }
 
-env::Image render_line_plot(const LinePlot& plot) {
+task::Image render_line_plot(const LinePlot& plot) {
   if (plot.width < 160 || plot.height < 120) {
     throw Error("line plot '" + plot.title + "': size " + std::to_string(plot.width) + " x " +
                 std::to_string(plot.height) + " is too small (at least 160 x 120)");
@@ -468,17 +468,17 @@ env::Image render_line_plot(const LinePlot& plot) {
                       (top + bottom) / 2, kLabelScale);
   }
 
-  env::Image out;
+  task::Image out;
   out.width = plot.width;
   out.height = plot.height;
   out.rgb.assign(image.data, image.data + image.total() * image.elemSize());
   return out;
 }
 
-env::Image hstack(const std::vector<env::Image>& images) {
-  env::Image out;
+task::Image hstack(const std::vector<task::Image>& images) {
+  task::Image out;
   for (size_t i = 0; i < images.size(); ++i) {
-    const env::Image& image = images[i];
+    const task::Image& image = images[i];
     if (image.width < 0 || image.height < 0 ||
         image.rgb.size() != static_cast<size_t>(image.width) * image.height * 3) {
       throw Error("hstack: image " + std::to_string(i) + " (" + std::to_string(image.width) +
@@ -490,7 +490,7 @@ env::Image hstack(const std::vector<env::Image>& images) {
   }
   out.rgb.assign(static_cast<size_t>(out.width) * out.height * 3, 255);
   int x0 = 0;
-  for (const env::Image& image : images) {
+  for (const task::Image& image : images) {
     for (int y = 0; y < image.height; ++y) {
       const auto row = image.rgb.begin() + static_cast<std::ptrdiff_t>(y) * image.width * 3;
       std::copy(row, row + image.width * 3,

@@ -1,6 +1,6 @@
 // A small line-chart renderer for the figures of an experiment: sweep plots (success and entropy
 // vs NFE, on two y axes) and training curves (loss vs step, log scale). OpenCV draws inside only;
-// the result is a plain RGB env::Image, written with env::write_png.
+// the result is a plain RGB task::Image, written with task::write_png.
 #pragma once
 
 #include <array>
@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "hcp/env/env.h"
+#include "hcp/task/env.h"
 
 namespace hcp::eval {
 
@@ -37,12 +37,12 @@ struct LinePlot {
 /// by index, a legend box in the corner with the fewest data points, the title and the axis labels.
 /// An axis without data spans 0..1; constant data get a padded range. Throws hcp::Error for a size
 /// below 160 x 120 or a series whose x and y differ in length or whose axis is not 0 or 1.
-env::Image render_line_plot(const LinePlot& plot);
+task::Image render_line_plot(const LinePlot& plot);
 
 /// Images side by side, left to right, e.g. the teacher's and the student's loss curves. Images
 /// of different heights are top-aligned on white. No image: an empty Image. Throws hcp::Error
 /// for a malformed image (rgb size not width * height * 3).
-env::Image hstack(const std::vector<env::Image>& images);
+task::Image hstack(const std::vector<task::Image>& images);
 
 /// The RGB colour of series `index` (a tab10-like palette of 10 colours, repeating).
 std::array<std::uint8_t, 3> series_colour(std::size_t index);

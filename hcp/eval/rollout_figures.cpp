@@ -2,12 +2,12 @@
 
 #include <string>
 
-#include "hcp/env/image_io.h"
+#include "hcp/task/image_io.h"
 
 namespace hcp::eval {
 
-env::Image rollout_figure(const env::Env& env, const RolloutResult& result, int size_px) {
-  std::vector<env::Path2> paths;
+task::Image rollout_figure(const task::Env& env, const RolloutResult& result, int size_px) {
+  std::vector<task::Path2> paths;
   std::vector<int> groups;
   // Failures first, so that the coloured successes are drawn on top of them.
   for (const bool success : {false, true}) {
@@ -20,9 +20,9 @@ env::Image rollout_figure(const env::Env& env, const RolloutResult& result, int 
   return env.render_paths(paths, groups, size_px);
 }
 
-void write_rollout_figure(const std::filesystem::path& path, const env::Env& env,
+void write_rollout_figure(const std::filesystem::path& path, const task::Env& env,
                           const RolloutResult& result, int size_px) {
-  env::write_png(path, rollout_figure(env, result, size_px));
+  task::write_png(path, rollout_figure(env, result, size_px));
 }
 
 std::vector<std::filesystem::path> write_rollout_videos(const std::filesystem::path& folder,
@@ -32,8 +32,8 @@ std::vector<std::filesystem::path> write_rollout_videos(const std::filesystem::p
     if (e.frames.empty()) continue;
     std::filesystem::create_directories(folder);
     const auto path = folder / ("episode_" + std::to_string(e.index) + ".mp4");
-    env::Mp4Writer video(path, fps);
-    for (const env::Image& frame : e.frames) video.write(frame);
+    task::Mp4Writer video(path, fps);
+    for (const task::Image& frame : e.frames) video.write(frame);
     video.close();
     written.push_back(path);
   }

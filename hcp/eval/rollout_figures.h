@@ -5,16 +5,16 @@
 #include <filesystem>
 #include <vector>
 
-#include "hcp/env/env.h"
+#include "hcp/task/env.h"
 #include "hcp/eval/episode_record.h"
 
 namespace hcp::eval {
 
 /// The traces of all episodes drawn by `env` (any env of the task), size_px wide.
-env::Image rollout_figure(const env::Env& env, const RolloutResult& result, int size_px = 512);
+task::Image rollout_figure(const task::Env& env, const RolloutResult& result, int size_px = 512);
 
 /// Writes rollout_figure() as PNG (atomically).
-void write_rollout_figure(const std::filesystem::path& path, const env::Env& env,
+void write_rollout_figure(const std::filesystem::path& path, const task::Env& env,
                           const RolloutResult& result, int size_px = 512);
 
 /// Writes <folder>/episode_<index>.mp4 for every episode that kept frames; returns the files.

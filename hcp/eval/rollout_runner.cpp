@@ -25,7 +25,7 @@ double seconds_since(Clock::time_point start) {
 
 // One env and the episode it is running.
 struct Slot {
-  std::unique_ptr<env::Env> env;
+  std::unique_ptr<task::Env> env;
   ObsHistory history;
   EpisodeRecord record;
   bool active = false;  ///< running an episode
@@ -35,8 +35,8 @@ struct Slot {
 };
 
 // The low-dim keys of an observation (what records keep).
-env::Observation low_dim(const env::Observation& obs) {
-  env::Observation kept;
+task::Observation low_dim(const task::Observation& obs) {
+  task::Observation kept;
   for (const auto& [key, array] : obs) {
     if (array.shape.size() == 1) kept.emplace(key, array);
   }
@@ -52,7 +52,7 @@ std::int64_t element_count(const std::vector<std::int64_t>& shape) {
 // obs[key] [B, To, shape...] float from the histories of the active slots (in slot order).
 policy::ObsBatch stack_history(const std::vector<Slot*>& slots, int n_obs_steps) {
   policy::ObsBatch batch;
-  const env::Observation& reference = slots.front()->history.at(0);
+  const task::Observation& reference = slots.front()->history.at(0);
   const auto B = static_cast<std::int64_t>(slots.size());
   for (const auto& [key, array] : reference) {
     std::vector<std::int64_t> sizes{B, n_obs_steps};
@@ -62,7 +62,7 @@ policy::ObsBatch stack_history(const std::vector<Slot*>& slots, int n_obs_steps)
     float* out = tensor.data_ptr<float>();
     for (std::int64_t b = 0; b < B; ++b) {
       for (int k = 0; k < n_obs_steps; ++k) {
-        const env::ObsArray& step = slots[b]->history.at(k).at(key);
+        const task::ObsArray& step = slots[b]->history.at(k).at(key);
         HCP_CHECK(static_cast<std::int64_t>(step.data.size()) == per_step,
                   "observation '" << key << "' changed size within a rollout");
         std::copy(step.data.begin(), step.data.end(), out + (b * n_obs_steps + k) * per_step);
@@ -111,7 +111,7 @@ RolloutResult run_rollouts(const RolloutTask& task, policy::Policy& policy,
     slot.video = std::find(settings.video_episodes.begin(), settings.video_episodes.end(),
                            slot.record.index) != settings.video_episodes.end();
     slot.started = Clock::now();
-    const env::Observation first = slot.env->reset(slot.record.seed);
+    const task::Observation first = slot.env->reset(slot.record.seed);
     slot.history.reset(first);
     slot.record.observations.push_back(low_dim(first));
     if (slot.video) slot.record.frames.push_back(slot.env->render());
@@ -126,7 +126,7 @@ RolloutResult run_rollouts(const RolloutTask& task, policy::Policy& policy,
     const std::int64_t steps = std::min<std::int64_t>(chunk_steps, chunking.n_action_steps);
     for (std::int64_t k = 0; k < steps; ++k) {
       std::vector<float> action(chunk + k * dim, chunk + (k + 1) * dim);
-      env::StepResult step = slot.env->step(action);
+      task::StepResult step = slot.env->step(action);
       rec.actions.push_back(std::move(action));
       rec.steps += 1;
       rec.reward += step.reward;

@@ -13,7 +13,7 @@
 #include <functional>
 #include <memory>
 
-#include "hcp/env/env.h"
+#include "hcp/task/env.h"
 #include "hcp/eval/episode_record.h"
 #include "hcp/eval/rollout_settings.h"
 
@@ -25,8 +25,8 @@ namespace hcp::eval {
 
 /// The task side of an evaluation: how to make one env, and how to name an episode's mode.
 struct RolloutTask {
-  std::function<std::unique_ptr<env::Env>()> make_env;
-  const env::ModeLabeller* labeller = nullptr;  ///< optional; must be safe to call concurrently
+  std::function<std::unique_ptr<task::Env>()> make_env;
+  const task::ModeLabeller* labeller = nullptr;  ///< optional; must be safe to call concurrently
   /// Called after every finished episode with (finished, total); optional.
   std::function<void(int, int)> on_episode;
 };

@@ -20,7 +20,7 @@
 #include "hcp/core/seeding.h"
 #include "hcp/data/dataset_file.h"
 #ifdef HCP_WITH_OPENCV
-#include "hcp/env/image_io.h"
+#include "hcp/task/image_io.h"
 #endif
 
 namespace hcp {
@@ -45,7 +45,7 @@ std::optional<int> requested_mode(const std::string& policy, std::uint64_t seed,
   return order[static_cast<size_t>(index % num_modes)];
 }
 
-std::vector<float> clip_to(const std::vector<float>& action, const env::ArraySpec& spec) {
+std::vector<float> clip_to(const std::vector<float>& action, const task::ArraySpec& spec) {
   std::vector<float> out = action;
   for (size_t i = 0; i < out.size() && i < spec.low.size() && i < spec.high.size(); ++i) {
     out[i] = static_cast<float>(std::clamp<double>(out[i], spec.low[i], spec.high[i]));
@@ -54,17 +54,17 @@ std::vector<float> clip_to(const std::vector<float>& action, const env::ArraySpe
 }
 
 struct Rollout {
-  std::vector<env::Observation> observations;  ///< before each step, and the final one
+  std::vector<task::Observation> observations;  ///< before each step, and the final one
   std::vector<std::vector<float>> actions;     ///< as applied (clipped to the action spec)
-  env::StepResult last;
+  task::StepResult last;
   std::vector<double> lags;                    ///< info "lag" per step, where the env gives it
-  env::Path2 trace;
+  task::Path2 trace;
   std::vector<float> idle;                     ///< the env's idle action in the final state
 };
 
-Rollout roll_out(env::Env& e, env::Expert& expert, std::uint64_t seed, std::optional<int> mode) {
+Rollout roll_out(task::Env& e, task::Expert& expert, std::uint64_t seed, std::optional<int> mode) {
   Rollout r;
-  const env::ArraySpec spec = e.action_spec();
+  const task::ArraySpec spec = e.action_spec();
   r.observations.push_back(e.reset(seed));
   expert.reset(seed, mode);
   do {
@@ -80,7 +80,7 @@ Rollout roll_out(env::Env& e, env::Expert& expert, std::uint64_t seed, std::opti
 
 // The images of `key` as the dataset stores them: [n, H, W, C] uint8, from the env's [C, H, W]
 // floats in [0, 1] (rendered as bytes / 255, so the round trip is exact).
-torch::Tensor image_rows(const std::vector<env::Observation>& observations, const std::string& key,
+torch::Tensor image_rows(const std::vector<task::Observation>& observations, const std::string& key,
                          const std::vector<std::int64_t>& chw) {
   const std::int64_t c = chw[0], h = chw[1], w = chw[2];
   const std::int64_t rows = static_cast<std::int64_t>(observations.size());
@@ -162,7 +162,7 @@ CollectSummary collect_demonstrations(const CollectRequest& request) {
   CollectSummary summary;
   summary.num_modes = num_modes;
   std::vector<data::Episode> episodes;
-  std::vector<env::Path2> traces;
+  std::vector<task::Path2> traces;
   std::vector<int> modes;
   std::vector<double> lags;
   std::vector<std::int64_t> lengths;
@@ -184,7 +184,7 @@ CollectSummary collect_demonstrations(const CollectRequest& request) {
         }
         continue;
       }
-      const env::ModeLabel label = labeller->label(r.observations);
+      const task::ModeLabel label = labeller->label(r.observations);
       if (mode && label.mode != *mode) {
         ++summary.mismatches;
         continue;
@@ -215,11 +215,11 @@ CollectSummary collect_demonstrations(const CollectRequest& request) {
       {"modes", c.mode},
       {"settings", nlohmann::json::parse(envs::env_settings_json(settings))},
       {"rows", "observations before every step and the final one"}};
-  // What the arrays mean, in the env's own words (hcp/env/env.h).
+  // What the arrays mean, in the env's own words (hcp/task/env.h).
   if (const std::string action = e->describe_action(); !action.empty()) {
     env_args["action"] = action;
   }
-  const std::map<std::string, env::ObsDescription> described = e->describe_observations();
+  const std::map<std::string, task::ObsDescription> described = e->describe_observations();
   if (!described.empty()) {
     nlohmann::json obs = nlohmann::json::object();
     for (const auto& [key, d] : described) {
@@ -236,7 +236,7 @@ CollectSummary collect_demonstrations(const CollectRequest& request) {
   meta.env_args = env_args.dump();
   data::write_dataset(request.out, episodes, meta);
 #ifdef HCP_WITH_OPENCV
-  if (!request.figure.empty()) env::write_png(request.figure, e->render_paths(traces, modes, 768));
+  if (!request.figure.empty()) task::write_png(request.figure, e->render_paths(traces, modes, 768));
 #endif
 
   summary.kept = static_cast<int>(episodes.size());

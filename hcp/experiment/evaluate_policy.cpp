@@ -20,8 +20,8 @@ namespace hcp {
 struct PolicyEvaluation::Impl {
   ExperimentSettings settings;
   std::unique_ptr<policy::HybridPolicy> policy;
-  std::unique_ptr<env::ModeLabeller> labeller;
-  std::unique_ptr<env::Env> figure_env;
+  std::unique_ptr<task::ModeLabeller> labeller;
+  std::unique_ptr<task::Env> figure_env;
   eval::PolicyChunking chunking;
 };
 

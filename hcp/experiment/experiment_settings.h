@@ -17,7 +17,7 @@
 #include "envs/env_settings.h"
 #include "hcp/eval/rollout_settings.h"
 #include "hcp/experiment/pipeline_settings.h"
-#include "hcp/switch/switch_settings.h"
+#include "hcp/switching/switch_settings.h"
 
 namespace hcp {
 
@@ -35,7 +35,7 @@ struct ExperimentSettings {
   policy::BenchSettings bench;              ///< what `hcp bench` times
   eval::RolloutSettings eval;               ///< how `hcp eval` rolls a policy out
   CollectSettings collect;                  ///< `hcp run`'s expert demos when dataset.path is empty
-  switching::SwitchTimeSettings switch_time;  ///< `switch:` how t_s* is selected (hcp/switch)
+  switching::SwitchTimeSettings switch_time;  ///< `switch:` how t_s* is selected (hcp/switching)
   std::vector<TaskSpec> tasks;              ///< `hcp run`: table columns (default: the experiment)
   std::vector<MethodSpec> methods;          ///< `hcp run`: table rows (pipeline_settings.h)
   SweepSpec sweep;                          ///< `hcp run`: one key, several values

@@ -18,12 +18,12 @@ namespace hcp {
 namespace {
 
 // Row `t` of every obs key as an env observation (float keys only).
-env::Observation observation_at(const data::Episode& episode, std::int64_t t) {
-  env::Observation obs;
+task::Observation observation_at(const data::Episode& episode, std::int64_t t) {
+  task::Observation obs;
   for (const auto& [key, tensor] : episode.obs) {
     if (tensor.scalar_type() != torch::kFloat32) continue;  // images are not replayed
     const torch::Tensor row = tensor[t].contiguous();
-    env::ObsArray array;
+    task::ObsArray array;
     array.shape.assign(row.sizes().begin(), row.sizes().end());
     array.data.assign(row.data_ptr<float>(), row.data_ptr<float>() + row.numel());
     obs[key] = std::move(array);
@@ -59,20 +59,20 @@ ReplayResult replay_demonstrations(const ReplayRequest& request) {
   ReplayResult result;
   result.episodes = static_cast<int>(file.num_episodes());
   std::vector<int> success_modes, groups;
-  std::vector<env::Path2> traces;
+  std::vector<task::Path2> traces;
   std::vector<double> lags;
   for (size_t i = 0; i < file.num_episodes(); ++i) {
     const data::Episode episode = file.read_episode(i);
     const std::int64_t n = episode.length();
-    std::vector<env::Observation> recorded;
+    std::vector<task::Observation> recorded;
     for (std::int64_t t = 0; t < n; ++t) recorded.push_back(observation_at(episode, t));
-    const env::ModeLabel recorded_label = labeller->label(recorded);
+    const task::ModeLabel recorded_label = labeller->label(recorded);
 
-    std::optional<env::Observation> first = e->reset_to(0, recorded.front());
+    std::optional<task::Observation> first = e->reset_to(0, recorded.front());
     if (!first) first = e->reset(0);  // envs without reset_to start from their own reset
-    std::vector<env::Observation> replayed{*first};
+    std::vector<task::Observation> replayed{*first};
     const torch::Tensor actions = episode.actions.contiguous();
-    env::StepResult r;
+    task::StepResult r;
     std::int64_t t = 0;
     for (; t < n && !r.done; ++t) {
       const float* a = actions[t].data_ptr<float>();

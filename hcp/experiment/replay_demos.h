@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "hcp/env/env.h"
+#include "hcp/task/env.h"
 #include "hcp/eval/diversity.h"
 
 namespace hcp {
@@ -33,7 +33,7 @@ struct ReplayedEpisode {
   std::int64_t rows = 0;       ///< recorded steps n
   std::int64_t replayed = 0;   ///< actions applied until the env ended the episode (at most n)
   ReplayOutcome outcome = ReplayOutcome::kActionsRanOut;
-  env::ModeLabel label;        ///< the mode of the replayed path
+  task::ModeLabel label;        ///< the mode of the replayed path
   int recorded_mode = -1;      ///< the mode of the recorded observations
 };
 
@@ -58,7 +58,7 @@ struct ReplayResult {
   double lag_mean = 0.0, lag_p95 = 0.0;  ///< controller lag |des - c| over those steps (m)
   eval::ModeDiversity diversity;         ///< of the successes' modes
   /// When draw_figure: the replayed paths, 768 px, successes in their mode's colour, others grey.
-  env::Image figure;
+  task::Image figure;
 };
 
 /// Replays every episode of request.dataset in order. Throws hcp::Error for a dataset that names

@@ -11,7 +11,7 @@
 #include "hcp/core/system_info.h"
 #include "hcp/experiment/stage_cache.h"
 #ifdef HCP_WITH_OPENCV
-#include "hcp/env/image_io.h"
+#include "hcp/task/image_io.h"
 #include "hcp/eval/line_plot.h"
 #include "hcp/eval/metrics_csv.h"
 #endif
@@ -71,7 +71,7 @@ std::vector<eval::PlotSeries> loss_series(const fs::path& folder, const std::str
 }
 
 void write_training_figure(const TaskArtifacts& a, const fs::path& path) {
-  std::vector<env::Image> panels;
+  std::vector<task::Image> panels;
   for (const fs::path& t : a.teachers) {
     eval::LinePlot plot;
     plot.title = a.task + ": teacher (epsilon MSE)";
@@ -90,7 +90,7 @@ void write_training_figure(const TaskArtifacts& a, const fs::path& path) {
     plot.series = loss_series(s, "student", {"loss", "loss_ctm", "loss_dsm"});
     if (!plot.series.empty()) panels.push_back(eval::render_line_plot(plot));
   }
-  if (!panels.empty()) env::write_png(path, eval::hstack(panels));
+  if (!panels.empty()) task::write_png(path, eval::hstack(panels));
 }
 
 void write_sweep_figure(const PipelineResult& r, const std::string& task, const fs::path& path) {
@@ -109,7 +109,7 @@ void write_sweep_figure(const PipelineResult& r, const std::string& task, const 
     entropy.y.push_back(m.outcome.metrics.diversity.entropy_bits);
   }
   plot.series = {success, entropy};
-  env::write_png(path, eval::render_line_plot(plot));
+  task::write_png(path, eval::render_line_plot(plot));
 }
 #endif
 

@@ -17,14 +17,14 @@
 #include "hcp/core/seeding.h"
 #include "hcp/core/settings_json.h"
 #include "hcp/policy/obs_preprocess.h"
-#include "hcp/switch/chain_features.h"
-#include "hcp/switch/selection_seeds.h"
+#include "hcp/switching/chain_features.h"
+#include "hcp/switching/selection_seeds.h"
 #include "hcp/train/policy_loader.h"
 #ifdef HCP_WITH_HDF5
 #include "hcp/data/dataset_file.h"
 #endif
 #ifdef HCP_WITH_OPENCV
-#include "hcp/env/image_io.h"
+#include "hcp/task/image_io.h"
 #include "hcp/eval/line_plot.h"
 #endif
 
@@ -75,7 +75,7 @@ policy::ObsBatch env_observations(const ExperimentSettings& s, const policy::Pol
   auto e = envs::make_env(s.env);
   std::map<std::string, std::vector<torch::Tensor>> rows;
   for (int i = 0; i < s.switch_time.observations; ++i) {
-    const env::Observation obs =
+    const task::Observation obs =
         e->reset(derive_seed(s.switch_time.seed, "switch.obs." + std::to_string(i)));
     for (const models::ObsKeySpec& key : shape.obs) {
       const auto it = obs.find(key.name);
@@ -83,7 +83,7 @@ policy::ObsBatch env_observations(const ExperimentSettings& s, const policy::Pol
         throw Error("env '" + s.env.type + "' gives no observation '" + key.name +
                     "' (the teacher's key)");
       }
-      const env::ObsArray& a = it->second;
+      const task::ObsArray& a = it->second;
       const torch::Tensor one =
           torch::from_blob(const_cast<float*>(a.data.data()), a.shape, torch::kFloat32).clone();
       std::vector<torch::Tensor> steps(static_cast<size_t>(to), one);
@@ -147,7 +147,7 @@ std::string curves_csv(const switching::SwitchCurves& c) {
 #ifdef HCP_WITH_OPENCV
 // The paper's Fig. "areas": (a) modality formation (K and the smoothed gap), (b) contraction
 // speed c(t) and the noise share, over the SDE steps in sampling order, t_s* marked.
-env::Image phases_figure(const SwitchTimeOutcome& o, double tau) {
+task::Image phases_figure(const SwitchTimeOutcome& o, double tau) {
   const switching::SwitchCurves& c = o.curves;
   std::vector<double> steps(c.t.size());
   for (size_t i = 0; i < steps.size(); ++i) steps[i] = static_cast<double>(i);
@@ -286,7 +286,7 @@ SwitchTimeOutcome SwitchTimeSelection::run(const fs::path& out_dir) {
     }
   }
 #ifdef HCP_WITH_OPENCV
-  env::write_png(out_dir / "phases.png", phases_figure(o, st.tau));
+  task::write_png(out_dir / "phases.png", phases_figure(o, st.tau));
 #endif
   write_file_atomic(out_dir / "switch_time.json", json.dump(2) + "\n");
   return o;

@@ -1,10 +1,10 @@
 // The switch time t_s* of a trained teacher (`hcp switch-time` and the switch_time stage of
 // `hcp run`; docs/switch_time.md, the paper's Sec. IV-C): the teacher's reverse DDPM chains for a
-// set of observations, the per-step curves of hcp/switch averaged over the observations, the
+// set of observations, the per-step curves of hcp/switching averaged over the observations, the
 // earliest-t rule, and the files: switch_time.json, curves.csv, phases.png (the paper's Fig.
 // "areas"), curves_seed<i>.csv.
 // The whole selection runs once per seed (`switch.seeds`, the same observations, other chain
-// noise) and the median N_s is the result (hcp/switch/selection_seeds.h).
+// noise) and the median N_s is the result (hcp/switching/selection_seeds.h).
 //
 // Two phases, so that bad input is refused before any folder is written: the constructor loads
 // the teacher and gathers the observations; run() samples, selects and writes.
@@ -21,7 +21,7 @@
 #include <nlohmann/json.hpp>
 
 #include "hcp/experiment/experiment_settings.h"
-#include "hcp/switch/switch_rule.h"
+#include "hcp/switching/switch_rule.h"
 
 namespace hcp {
 

@@ -50,7 +50,7 @@ void visit_fields(V& v, DiffusionPolicySettings& s) {
 }
 
 /// sampler.prefix_steps: N_s ancestral teacher steps before the jump, or `auto`: the prefix of the
-/// switch time t_s* that the switch_time stage of `hcp run` selects (hcp/switch,
+/// switch time t_s* that the switch_time stage of `hcp run` selects (hcp/switching,
 /// docs/switch_time.md).
 struct PrefixSteps {
   std::int64_t steps = 25;  ///< N_s when not automatic

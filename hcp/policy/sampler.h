@@ -2,7 +2,7 @@
 // trajectory, chosen by `sampler.type`. A sampler type is a plan builder: from the models and
 // its settings it writes a SamplerPlan (the teacher's chain steps it runs, the student's jump at
 // t_s, CTM re-noisings), and one executor runs every plan, eagerly here (Sampler::sample) and as
-// TorchScript in the exported archive (hcp/export/policy_export.cpp), so the export is the only
+// TorchScript in the exported archive (hcp/exporting/policy_export.cpp), so the export is the only
 // twin of this loop. Each type lives in its own file under hcp/policy/samplers/ with its own
 // settings section, registered by one line in samplers/builtin_samplers.cpp
 // (docs/architecture.md, "How to add a sampler").

@@ -42,7 +42,7 @@ struct BenchRow {
 };
 
 /// Turns an eager policy into another runtime's policy of the same sampler (the TorchScript
-/// export, hcp/export/), timed as an extra row after each eager one.
+/// export, hcp/exporting/), timed as an extra row after each eager one.
 using BenchExporter = std::function<std::unique_ptr<Policy>(const HybridPolicy&)>;
 
 /// bench.samplers resolved: each "FRAGMENT [key=value ...]" becomes the `sampler:` section of

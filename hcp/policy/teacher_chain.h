@@ -1,5 +1,5 @@
 // The teacher's N-step inference chain, step by step: what the switch-time features
-// (hcp/switch/chain_features.cpp) follow one step at a time. The samplers run the same steps
+// (hcp/switching/chain_features.cpp) follow one step at a time. The samplers run the same steps
 // from their SamplerPlan (sampler.h); both apply diffusion::apply_step.
 #pragma once
 

@@ -42,7 +42,7 @@ struct Fnv1a {
     const auto* b = static_cast<const unsigned char*>(p);
     for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
   }
-  void mix(const hcp::env::Observation& obs) {  // keys in order, each with its values
+  void mix(const hcp::task::Observation& obs) {  // keys in order, each with its values
     for (const auto& [key, a] : obs) {
       mix(key.data(), key.size());
       mix(a.data.data(), a.data.size() * sizeof(float));
@@ -52,11 +52,11 @@ struct Fnv1a {
 
 struct Rollout {
   std::uint64_t hash = 0;  ///< over the bytes of every observation and reward
-  std::vector<hcp::env::Observation> observations;
+  std::vector<hcp::task::Observation> observations;
 };
 
 // kSteps of the expert's actions from `seed` (the expert draws its mode from the seed).
-Rollout roll_out(hcp::env::Env& env, hcp::env::Expert& expert, std::uint64_t seed) {
+Rollout roll_out(hcp::task::Env& env, hcp::task::Expert& expert, std::uint64_t seed) {
   Rollout r;
   Fnv1a hash;
   const std::int64_t action_size = numel(env.action_spec().shape);
@@ -66,7 +66,7 @@ Rollout roll_out(hcp::env::Env& env, hcp::env::Expert& expert, std::uint64_t see
     hash.mix(r.observations.back());
     const std::vector<float> action = expert.act(r.observations.back());
     REQUIRE(static_cast<std::int64_t>(action.size()) == action_size);
-    const hcp::env::StepResult step = env.step(action);
+    const hcp::task::StepResult step = env.step(action);
     hash.mix(&step.reward, sizeof step.reward);
     r.observations.push_back(step.obs);
     if (step.done) break;
@@ -77,10 +77,10 @@ Rollout roll_out(hcp::env::Env& env, hcp::env::Expert& expert, std::uint64_t see
 }
 
 // The observation holds exactly the keys of the spec, each of its shape.
-void check_against_spec(const hcp::env::Observation& obs,
-                        const std::vector<hcp::env::ArraySpec>& spec) {
+void check_against_spec(const hcp::task::Observation& obs,
+                        const std::vector<hcp::task::ArraySpec>& spec) {
   CHECK(obs.size() == spec.size());
-  for (const hcp::env::ArraySpec& s : spec) {
+  for (const hcp::task::ArraySpec& s : spec) {
     INFO("key " << s.name);
     const auto it = obs.find(s.name);
     REQUIRE(it != obs.end());
@@ -101,16 +101,16 @@ TEST_CASE("every registered env builds from default settings and describes its a
     auto labeller = hcp::envs::make_labeller(settings);
     CHECK(env->name() == type);
     CHECK(env->max_steps() > 0);
-    const std::vector<hcp::env::ArraySpec> spec = env->observation_spec();
+    const std::vector<hcp::task::ArraySpec> spec = env->observation_spec();
     REQUIRE_FALSE(spec.empty());
 
     // The record a data set keeps: every key of the spec, by element names or by a line of text.
-    const std::map<std::string, hcp::env::ObsDescription> described = env->describe_observations();
-    for (const hcp::env::ArraySpec& s : spec) {
+    const std::map<std::string, hcp::task::ObsDescription> described = env->describe_observations();
+    for (const hcp::task::ArraySpec& s : spec) {
       INFO("key " << s.name);
       const auto it = described.find(s.name);
       REQUIRE(it != described.end());
-      const hcp::env::ObsDescription& d = it->second;
+      const hcp::task::ObsDescription& d = it->second;
       CHECK(d.elements.empty() != d.text.empty());  // exactly one of the two
       if (!d.elements.empty()) {
         CHECK(static_cast<std::int64_t>(d.elements.size()) == numel(s.shape));
@@ -122,10 +122,10 @@ TEST_CASE("every registered env builds from default settings and describes its a
 
     // The observations keep to the spec; the labeller takes an unfinished episode.
     const Rollout r = roll_out(*env, *expert, 1);
-    for (const hcp::env::Observation& obs : r.observations) check_against_spec(obs, spec);
+    for (const hcp::task::Observation& obs : r.observations) check_against_spec(obs, spec);
     const int num_modes = labeller->num_modes();
     REQUIRE(num_modes >= 1);
-    const hcp::env::ModeLabel label = labeller->label(r.observations);
+    const hcp::task::ModeLabel label = labeller->label(r.observations);
     CHECK(label.mode >= -1);
     CHECK(label.mode < num_modes);
 

@@ -26,7 +26,7 @@ PlotSeries series(std::vector<double> x, std::vector<double> y, int axis = 0,
 }
 
 /// Pixels in [x0, x1) x [y0, y1) within 6 levels per channel of series `index`'s colour.
-int colour_pixels(const hcp::env::Image& image, std::size_t index, int x0, int y0, int x1, int y1) {
+int colour_pixels(const hcp::task::Image& image, std::size_t index, int x0, int y0, int x1, int y1) {
   const auto colour = hcp::eval::series_colour(index);
   int count = 0;
   for (int y = std::max(0, y0); y < std::min(image.height, y1); ++y) {
@@ -40,11 +40,11 @@ int colour_pixels(const hcp::env::Image& image, std::size_t index, int x0, int y
   return count;
 }
 
-int all_colour_pixels(const hcp::env::Image& image, std::size_t index) {
+int all_colour_pixels(const hcp::task::Image& image, std::size_t index) {
   return colour_pixels(image, index, 0, 0, image.width, image.height);
 }
 
-int non_white_pixels(const hcp::env::Image& image) {
+int non_white_pixels(const hcp::task::Image& image) {
   int count = 0;
   for (std::size_t i = 0; i < image.rgb.size(); i += 3) {
     count += image.rgb[i] != 255 || image.rgb[i + 1] != 255 || image.rgb[i + 2] != 255;
@@ -62,7 +62,7 @@ TEST_CASE("line_plot: the image has the requested size and is not blank", "[line
   plot.width = 640;
   plot.height = 400;
   plot.series = {series({0, 1, 2, 3}, {1.0, 0.5, 0.3, 0.2}, 0, "train")};
-  const hcp::env::Image image = hcp::eval::render_line_plot(plot);
+  const hcp::task::Image image = hcp::eval::render_line_plot(plot);
   CHECK(image.width == 640);
   CHECK(image.height == 400);
   REQUIRE(image.rgb.size() == 640u * 400u * 3u);
@@ -75,7 +75,7 @@ TEST_CASE("line_plot: a rising and a falling line land where their data are", "[
   LinePlot plot;  // 900 x 560; the plot area covers the middle of the image
   plot.series = {series({0, 1, 2, 3, 4}, {0, 1, 2, 3, 4}),  // rising, colour 0
                  series({0, 4}, {4, 0})};                   // falling, colour 1
-  const hcp::env::Image image = hcp::eval::render_line_plot(plot);
+  const hcp::task::Image image = hcp::eval::render_line_plot(plot);
   const int w = image.width, h = image.height;
   // Quadrants of the image, leaving out a band around the centre where the lines cross.
   const int left = w / 2 - 60, right = w / 2 + 60, upper = h / 2 - 60, lower = h / 2 + 60;
@@ -97,7 +97,7 @@ TEST_CASE("line_plot: right axis, legend and log scale", "[line_plot]") {
   plot.y2_label = "entropy (bits)";
   plot.series = {series({1, 5, 25}, {0.5, 0.8, 0.9}, 0, "success"),
                  series({1, 5, 25}, {0.0, 1.2, 2.1}, 1, "entropy")};
-  const hcp::env::Image image = hcp::eval::render_line_plot(plot);
+  const hcp::task::Image image = hcp::eval::render_line_plot(plot);
   CHECK(all_colour_pixels(image, 0) > 200);
   CHECK(all_colour_pixels(image, 1) > 100);  // dashed, with square markers
 
@@ -105,7 +105,7 @@ TEST_CASE("line_plot: right axis, legend and log scale", "[line_plot]") {
   log_plot.log_y = true;
   // Zero and negative losses cannot be shown on a log axis: gaps.
   log_plot.series = {series({0, 1, 2, 3, 4, 5}, {1.0, 0.1, 0.0, -1.0, 0.01, 0.001}, 0, "loss")};
-  const hcp::env::Image log_image = hcp::eval::render_line_plot(log_plot);
+  const hcp::task::Image log_image = hcp::eval::render_line_plot(log_plot);
   // Equal ratios are equal distances: 1 -> 0.1 falls as far as 0.01 -> 0.001, so the first
   // segment (x 0..1, upper left) and the last (x 4..5, lower right) are both drawn.
   const int w = log_image.width, h = log_image.height;
@@ -121,7 +121,7 @@ TEST_CASE("line_plot: empty, single-point, constant and all-NaN series", "[line_
   plot.series = {series({}, {}, 0, "empty"), series({kNaN, 1, 2}, {0, kNaN, kNaN}, 0, "all gaps"),
                  series({2}, {3}, 0, "single")};
   plot.series[2].markers = false;  // an isolated point still gets its marker
-  const hcp::env::Image image = hcp::eval::render_line_plot(plot);
+  const hcp::task::Image image = hcp::eval::render_line_plot(plot);
   CHECK(all_colour_pixels(image, 2) > 20);
 
   LinePlot constant;
@@ -135,7 +135,7 @@ TEST_CASE("line_plot: empty, single-point, constant and all-NaN series", "[line_
 
   LinePlot gap;  // a NaN in the middle splits the line but keeps both halves
   gap.series = {series({0, 1, 2, 3, 4}, {0, 1, kNaN, 3, 4})};
-  const hcp::env::Image gap_image = hcp::eval::render_line_plot(gap);
+  const hcp::task::Image gap_image = hcp::eval::render_line_plot(gap);
   CHECK(colour_pixels(gap_image, 0, 0, gap_image.height / 2, gap_image.width / 3,
                       gap_image.height) > 50);
   CHECK(colour_pixels(gap_image, 0, 2 * gap_image.width / 3, 0, gap_image.width,
@@ -155,9 +155,9 @@ TEST_CASE("line_plot: invalid input is rejected", "[line_plot]") {
 }
 
 TEST_CASE("line_plot: hstack puts images side by side, top-aligned", "[line_plot]") {
-  hcp::env::Image a{2, 2, std::vector<std::uint8_t>(2 * 2 * 3, 0)};    // black 2 x 2
-  hcp::env::Image b{3, 1, std::vector<std::uint8_t>(3 * 1 * 3, 100)};  // grey 3 x 1
-  const hcp::env::Image both = hcp::eval::hstack({a, b});
+  hcp::task::Image a{2, 2, std::vector<std::uint8_t>(2 * 2 * 3, 0)};    // black 2 x 2
+  hcp::task::Image b{3, 1, std::vector<std::uint8_t>(3 * 1 * 3, 100)};  // grey 3 x 1
+  const hcp::task::Image both = hcp::eval::hstack({a, b});
   CHECK(both.width == 5);
   CHECK(both.height == 2);
   REQUIRE(both.rgb.size() == 5u * 2u * 3u);
@@ -169,13 +169,13 @@ TEST_CASE("line_plot: hstack puts images side by side, top-aligned", "[line_plot
   CHECK(at(2, 1) == 255);  // below the shorter image: white
 
   CHECK(hcp::eval::hstack({}).width == 0);
-  hcp::env::Image broken{4, 4, {}};
+  hcp::task::Image broken{4, 4, {}};
   CHECK_THROWS_AS(hcp::eval::hstack({a, broken}), hcp::Error);
 
   LinePlot plot;
   plot.width = 300;
   plot.height = 200;
-  const hcp::env::Image plots =
+  const hcp::task::Image plots =
       hcp::eval::hstack({hcp::eval::render_line_plot(plot), hcp::eval::render_line_plot(plot)});
   CHECK(plots.width == 600);
   CHECK(plots.height == 200);

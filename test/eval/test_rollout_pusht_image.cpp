@@ -37,14 +37,14 @@ pt::PushTSettings image_env() {
 // [n, H, W, 3] uint8, agent_pos [n, 2], actions [n, 2].
 data::Episode drive(std::uint64_t seed, int steps) {
   pt::PushTEnv env(image_env());
-  env::Observation obs = env.reset(seed);
-  std::vector<env::Observation> seen{obs};
+  task::Observation obs = env.reset(seed);
+  std::vector<task::Observation> seen{obs};
   std::vector<float> actions;
   for (int k = 0; k < steps; ++k) {
     const auto& s = obs.at("state").data;
     const float tx = s[2] + 60.0f * std::cos(0.3f * k), ty = s[3] + 60.0f * std::sin(0.3f * k);
     actions.insert(actions.end(), {tx, ty});
-    const env::StepResult r = env.step({tx, ty});
+    const task::StepResult r = env.step({tx, ty});
     seen.push_back(r.obs);
     if (r.done) break;
   }
@@ -107,7 +107,7 @@ TEST_CASE("push-t image policy: trains on rendered frames and acts through the r
   auto policy = train::load_policy({ckpt, {}}, e.settings.sampler, torch::kCPU);
   // one batched call on env frames: [B, Ta, Da], finite, inside a sane range of pixels
   pt::PushTEnv env(image_env());
-  const env::Observation obs = env.reset(5);
+  const task::Observation obs = env.reset(5);
   const auto& img = obs.at("image").data;
   const torch::Tensor frame =
       torch::from_blob(const_cast<float*>(img.data()), {1, 1, 3, kImage, kImage}).clone();

@@ -18,16 +18,16 @@
 
 namespace {
 
-using hcp::env::Observation;
+using hcp::task::Observation;
 
 // A point on a line: obs "pos" = [x], action [dx] moves it; done (success) once x >= goal.
 // The goal is fixed, or drawn from the reset seed (3..9).
-class LineEnv : public hcp::env::Env {
+class LineEnv : public hcp::task::Env {
  public:
   explicit LineEnv(int fixed_goal = 0) : fixed_goal_(fixed_goal) {}
   std::string name() const override { return "line"; }
-  std::vector<hcp::env::ArraySpec> observation_spec() const override { return {{"pos", {1}, {}, {}}}; }
-  hcp::env::ArraySpec action_spec() const override { return {"action", {1}, {}, {}}; }
+  std::vector<hcp::task::ArraySpec> observation_spec() const override { return {{"pos", {1}, {}, {}}}; }
+  hcp::task::ArraySpec action_spec() const override { return {"action", {1}, {}, {}}; }
   int max_steps() const override { return 50; }
   Observation reset(std::uint64_t seed) override {
     goal_ = fixed_goal_ > 0 ? fixed_goal_ : 3 + static_cast<int>(seed % 7);
@@ -35,11 +35,11 @@ class LineEnv : public hcp::env::Env {
     trace_ = {{0.0, 0.0}};
     return obs();
   }
-  hcp::env::StepResult step(const std::vector<float>& action) override {
+  hcp::task::StepResult step(const std::vector<float>& action) override {
     REQUIRE(action.size() == 1);
     x_ += action[0];
     trace_.push_back({x_, 0.0});
-    hcp::env::StepResult r;
+    hcp::task::StepResult r;
     r.obs = obs();
     r.reward = 1.0;
     r.success = x_ >= static_cast<float>(goal_) - 1e-4F;
@@ -47,9 +47,9 @@ class LineEnv : public hcp::env::Env {
     r.info["goal"] = goal_;
     return r;
   }
-  hcp::env::Image render() const override { return {1, 1, {0, 0, 0}}; }
-  hcp::env::Path2 trace() const override { return trace_; }
-  hcp::env::Image render_paths(const std::vector<hcp::env::Path2>&, const std::vector<int>&,
+  hcp::task::Image render() const override { return {1, 1, {0, 0, 0}}; }
+  hcp::task::Path2 trace() const override { return trace_; }
+  hcp::task::Image render_paths(const std::vector<hcp::task::Path2>&, const std::vector<int>&,
                                int) const override {
     return {};
   }
@@ -59,7 +59,7 @@ class LineEnv : public hcp::env::Env {
   int fixed_goal_;
   int goal_ = 0;
   float x_ = 0.0F;
-  hcp::env::Path2 trace_;
+  hcp::task::Path2 trace_;
 };
 
 // Returns Ta actions of `step` for every batch element and remembers what it was given.
@@ -88,11 +88,11 @@ class FakePolicy : public hcp::policy::Policy {
 };
 
 // Mode = number of steps modulo 3 (a deterministic function of the observations).
-class StepsLabeller : public hcp::env::ModeLabeller {
+class StepsLabeller : public hcp::task::ModeLabeller {
  public:
   int num_modes() const override { return 3; }
-  hcp::env::ModeLabel label(const std::vector<Observation>& observations) const override {
-    hcp::env::ModeLabel l;
+  hcp::task::ModeLabel label(const std::vector<Observation>& observations) const override {
+    hcp::task::ModeLabel l;
     l.mode = static_cast<int>((observations.size() - 1) % 3);
     return l;
   }

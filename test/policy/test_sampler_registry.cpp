@@ -7,8 +7,8 @@
 #include <catch2/catch.hpp>
 
 #include "hcp/core/error.h"
-#include "hcp/export/policy_export.h"
-#include "hcp/export/scripted_policy.h"
+#include "hcp/exporting/policy_export.h"
+#include "hcp/exporting/scripted_policy.h"
 #include "hcp/policy/sampler.h"
 #include "hcp/policy/sampler_fragment.h"
 #include "hcp/policy/samplers/ddim.h"

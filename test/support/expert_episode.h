@@ -6,17 +6,17 @@
 #include <optional>
 #include <vector>
 
-#include "hcp/env/env.h"
+#include "hcp/task/env.h"
 
 namespace hcp::test {
 
 struct ExpertEpisode {
-  env::StepResult last;
-  std::vector<env::Observation> obs;        ///< before each step, and the final one
+  task::StepResult last;
+  std::vector<task::Observation> obs;        ///< before each step, and the final one
   std::vector<std::vector<float>> actions;  ///< as the expert gave them
 };
 
-inline ExpertEpisode run_expert_episode(env::Env& env, env::Expert& expert, std::uint64_t seed,
+inline ExpertEpisode run_expert_episode(task::Env& env, task::Expert& expert, std::uint64_t seed,
                                         std::optional<int> mode) {
   ExpertEpisode e;
   e.obs.push_back(env.reset(seed));

@@ -15,7 +15,7 @@ namespace av = hcp::envs::avoiding;
 
 namespace {
 
-hcp::env::Observation state(float dx, float dy, float cx, float cy) {
+hcp::task::Observation state(float dx, float dy, float cx, float cy) {
   return {{"state", {{4}, {dx, dy, cx, cy}}}};
 }
 
@@ -26,13 +26,13 @@ std::uint64_t hash_episode(AvoidingEnv& env, std::uint64_t seed, int steps) {
     const auto* b = static_cast<const unsigned char*>(p);
     for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
   };
-  hcp::env::Observation obs = env.reset(seed);
+  hcp::task::Observation obs = env.reset(seed);
   std::mt19937_64 actions(7);  // the same action sequence every time
   for (int k = 0; k < steps; ++k) {
     const auto& s = obs.at("state").data;
     mix(s.data(), s.size() * sizeof(float));
     const float ax = static_cast<float>(static_cast<double>(actions() % 2001) / 1000.0 - 1.0) * 0.004f;
-    const hcp::env::StepResult r = env.step({ax, 0.003f});
+    const hcp::task::StepResult r = env.step({ax, 0.003f});
     obs = r.obs;
     if (r.done) break;
   }
@@ -61,7 +61,7 @@ TEST_CASE("driving straight up from the start hits the first cylinder and ends t
           "[avoiding]") {
   AvoidingEnv env;
   env.reset(0);
-  hcp::env::StepResult r;
+  hcp::task::StepResult r;
   int steps = 0;
   while (!r.done) {
     r = env.step({0.0f, 0.0125f});
@@ -79,7 +79,7 @@ TEST_CASE("driving straight up from the start hits the first cylinder and ends t
 TEST_CASE("crossing the finish line succeeds on the measured position", "[avoiding]") {
   AvoidingEnv env;
   REQUIRE(env.reset_to(0, state(0.75f, 0.30f, 0.75f, 0.30f)));
-  hcp::env::StepResult r;
+  hcp::task::StepResult r;
   double previous_c = 0.30, c_at_success = 0;
   while (!r.done) {
     previous_c = env.measured().y;
@@ -100,12 +100,12 @@ TEST_CASE("actions are clipped per axis and the step limit ends the episode", "[
   settings.max_steps = 5;
   AvoidingEnv env(settings);
   env.reset(0);
-  const hcp::env::StepResult r = env.step({1.0f, -1.0f});
+  const hcp::task::StepResult r = env.step({1.0f, -1.0f});
   CHECK(env.commanded().x == Approx(av::kStart.x + 0.0125).margin(1e-12));
   CHECK(env.commanded().y == Approx(av::kStart.y - 0.0125).margin(1e-12));
   CHECK(r.obs.at("state").shape == std::vector<std::int64_t>{4});
   CHECK_FALSE(r.done);
-  hcp::env::StepResult last;
+  hcp::task::StepResult last;
   for (int k = 0; k < 4; ++k) last = env.step({0.0f, 0.0f});
   CHECK(last.done);
   CHECK(last.info.at("timeout") == 1.0);
@@ -121,7 +121,7 @@ TEST_CASE("specs describe the state and the clipped action", "[avoiding]") {
   REQUIRE(env.observation_spec().size() == 1);
   CHECK(env.observation_spec()[0].name == "state");
   CHECK(env.observation_spec()[0].shape == std::vector<std::int64_t>{4});
-  const hcp::env::ArraySpec a = env.action_spec();
+  const hcp::task::ArraySpec a = env.action_spec();
   CHECK(a.shape == std::vector<std::int64_t>{2});
   CHECK(a.low == std::vector<double>{-0.0125, -0.0125});
   CHECK(a.high == std::vector<double>{0.0125, 0.0125});
@@ -157,14 +157,14 @@ TEST_CASE("the trace and the render follow the episode", "[avoiding]") {
   AvoidingEnv env(settings);
   env.reset(0);
   for (int k = 0; k < 10; ++k) env.step({0.01f, 0.005f});
-  const hcp::env::Path2 trace = env.trace();
+  const hcp::task::Path2 trace = env.trace();
   REQUIRE(trace.size() == 11);
   CHECK(trace.back().x == env.measured().x);
-  const hcp::env::Image image = env.render();
+  const hcp::task::Image image = env.render();
   CHECK(image.width == 96);
   CHECK(image.height == 96);
   CHECK(image.rgb.size() == 96u * 96u * 3u);
-  const hcp::env::Image paths = env.render_paths({trace}, {5}, 64);
+  const hcp::task::Image paths = env.render_paths({trace}, {5}, 64);
   CHECK(paths.width == 64);
   CHECK(paths.rgb != env.render_paths({}, {}, 64).rgb);  // the path is drawn
   CHECK_THROWS_AS(env.render_paths({trace}, {1, 2}, 64), hcp::Error);

@@ -14,8 +14,8 @@ namespace av = hcp::envs::avoiding;
 
 namespace {
 
-std::vector<hcp::env::Observation> observations(const hcp::env::Path2& c) {
-  std::vector<hcp::env::Observation> out;
+std::vector<hcp::task::Observation> observations(const hcp::task::Path2& c) {
+  std::vector<hcp::task::Observation> out;
   for (const auto& p : c) {
     out.push_back({{"state", {{4}, {0.0f, 0.0f, static_cast<float>(p.x), static_cast<float>(p.y)}}}});
   }
@@ -23,8 +23,8 @@ std::vector<hcp::env::Observation> observations(const hcp::env::Path2& c) {
 }
 
 // A path from the start to y 0.4 that holds x = xs[r] around row r.
-hcp::env::Path2 synthetic(const double xs[3]) {
-  hcp::env::Path2 path;
+hcp::task::Path2 synthetic(const double xs[3]) {
+  hcp::task::Path2 path;
   for (double y = -0.28; y <= 0.40; y += 0.005) {
     const double x = y < -0.01 ? xs[0] : y < 0.17 ? xs[1] : xs[2];
     path.push_back({x, y});
@@ -49,13 +49,13 @@ TEST_CASE("D3IL's rule labels each sample demonstration with its expected rows",
   for (const auto& [file, facts] : expected.items()) {
     INFO(file);
     const hcp::data::D3ilDemo demo = hcp::data::read_d3il_demo(dir / file);
-    std::vector<hcp::env::Observation> obs;  // float32, as the dataset and the env hold them
+    std::vector<hcp::task::Observation> obs;  // float32, as the dataset and the env hold them
     for (std::int64_t t = 0; t < demo.steps; ++t) {
-      hcp::env::ObsArray s{{4}, {}};
+      hcp::task::ObsArray s{{4}, {}};
       for (int d = 0; d < 4; ++d) s.data.push_back(static_cast<float>(demo.obs[t * 4 + d]));
       obs.push_back({{"state", s}});
     }
-    const hcp::env::ModeLabel label = labeller.label(obs);
+    const hcp::task::ModeLabel label = labeller.label(obs);
     const std::vector<int> rows = facts.at("mode_rows").get<std::vector<int>>();
     CHECK(label.choices == rows);
     CHECK(label.mode == (rows[0] * 3 + rows[1]) * 4 + rows[2]);
@@ -70,7 +70,7 @@ TEST_CASE("synthetic paths through every gap give all 24 modes", "[avoiding]") {
   for (int mode = 0; mode < 24; ++mode) {
     const av::RowChoices rows = av::rows_of(mode);
     const double xs[3] = {centres[0][rows[0]], centres[1][rows[1]], centres[2][rows[2]]};
-    const hcp::env::ModeLabel label = labeller.label(observations(synthetic(xs)));
+    const hcp::task::ModeLabel label = labeller.label(observations(synthetic(xs)));
     INFO("mode " << mode);
     CHECK(label.mode == mode);
     CHECK(label.choices == std::vector<int>(rows.begin(), rows.end()));
@@ -88,7 +88,7 @@ TEST_CASE("synthetic paths through every gap give all 24 modes", "[avoiding]") {
 
 TEST_CASE("each row is decided at the first position in its window", "[avoiding]") {
   // Row 1 is entered at x 0.45 (left of 0.5) and the path then moves right within the window.
-  hcp::env::Path2 path{{0.45, -0.20}, {0.45, -0.129}, {0.56, -0.10}, {0.56, 0.05},
+  hcp::task::Path2 path{{0.45, -0.20}, {0.45, -0.129}, {0.56, -0.10}, {0.56, 0.05},
                        {0.50, 0.08},  {0.70, 0.20},   {0.70, 0.259}, {0.60, 0.26}};
   CHECK(av::row_choices(path) == (av::RowChoices{0, 1, 2}));
   // Row 3 needs y >= 0.26: 0.259 does not decide it.

@@ -18,7 +18,7 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-hcp::env::Observation state(float ax, float ay, float bx, float by, float angle) {
+hcp::task::Observation state(float ax, float ay, float bx, float by, float angle) {
   return {{"state", {{5}, {ax, ay, bx, by, angle}}}};
 }
 
@@ -30,7 +30,7 @@ PushTSettings settings_with(const std::string& obs) {
 
 // The pose `delta` expressed in the frame of `base` (base composed with delta).
 Pose2 compose(const Pose2& base, const Pose2& delta) {
-  const hcp::env::Point2 p = pt::to_world(base, {delta.x, delta.y});
+  const hcp::task::Point2 p = pt::to_world(base, {delta.x, delta.y});
   return {p.x, p.y, base.angle + delta.angle};
 }
 
@@ -41,7 +41,7 @@ std::uint64_t hash_episode(PushTEnv& env, std::uint64_t seed, int steps) {
     const auto* b = static_cast<const unsigned char*>(p);
     for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
   };
-  hcp::env::Observation obs = env.reset(seed);
+  hcp::task::Observation obs = env.reset(seed);
   std::mt19937_64 actions(7);
   for (int k = 0; k < steps; ++k) {
     for (const auto& [key, a] : obs) mix(a.data.data(), a.data.size() * sizeof(float));
@@ -49,7 +49,7 @@ std::uint64_t hash_episode(PushTEnv& env, std::uint64_t seed, int steps) {
     const auto& s = obs.at("state").data;
     const float tx = s[2] + static_cast<float>(actions() % 161) - 80.0f;
     const float ty = s[3] + static_cast<float>(actions() % 161) - 40.0f;
-    const hcp::env::StepResult r = env.step({tx, ty});
+    const hcp::task::StepResult r = env.step({tx, ty});
     mix(&r.reward, sizeof r.reward);
     obs = r.obs;
     if (r.done) break;
@@ -107,8 +107,8 @@ TEST_CASE("pusht: angles wrap to [0, 2 pi) and (-pi, pi]", "[pusht]") {
   CHECK(pt::wrap_angle_positive(7.0) == Approx(7.0 - 2 * kPi));
   CHECK(pt::wrap_angle(3 * kPi / 2) == Approx(-kPi / 2));
   const Pose2 pose{100, 200, 0.9};
-  const hcp::env::Point2 w = pt::to_world(pose, {30, -12});
-  const hcp::env::Point2 back = pt::to_local(pose, w);
+  const hcp::task::Point2 w = pt::to_world(pose, {30, -12});
+  const hcp::task::Point2 back = pt::to_local(pose, w);
   CHECK(back.x == Approx(30.0));
   CHECK(back.y == Approx(-12.0));
 }
@@ -165,7 +165,7 @@ TEST_CASE("pusht: the block at the goal succeeds at once with reward 1", "[pusht
   const Pose2 g = pt::goal_pose();
   env.reset_to(0, state(60, 60, static_cast<float>(g.x), static_cast<float>(g.y),
                         static_cast<float>(g.angle)));
-  const hcp::env::StepResult r = env.step({60, 60});
+  const hcp::task::StepResult r = env.step({60, 60});
   CHECK(r.success);
   CHECK(r.done);
   CHECK(r.reward == Approx(1.0));
@@ -178,7 +178,7 @@ TEST_CASE("pusht: an episode ends at max_steps with a timeout", "[pusht]") {
   s.max_steps = 5;
   PushTEnv env(s);
   env.reset(3);
-  hcp::env::StepResult r;
+  hcp::task::StepResult r;
   for (int k = 0; k < 5; ++k) {
     REQUIRE_FALSE(r.done);
     r = env.step({50, 50});
@@ -232,7 +232,7 @@ TEST_CASE("pusht: observation keys and shapes for every obs type", "[pusht]") {
   };
   for (const Case& c : cases) {
     PushTEnv env(settings_with(c.obs));
-    const hcp::env::Observation obs = env.reset(1);
+    const hcp::task::Observation obs = env.reset(1);
     std::vector<std::string> keys;
     for (const auto& [k, v] : obs) keys.push_back(k);
     CHECK(keys == c.keys);
@@ -247,12 +247,12 @@ TEST_CASE("pusht: observation keys and shapes for every obs type", "[pusht]") {
     }
   }
   PushTEnv env(settings_with("keypoints"));
-  const hcp::env::Observation obs = env.reset(4);
+  const hcp::task::Observation obs = env.reset(4);
   const auto& s = obs.at("state").data;
   const auto& kp = obs.at("keypoints").data;
   CHECK(obs.at("keypoints").shape == std::vector<std::int64_t>{20});
   // the 9th keypoint is the centre of mass; the last two values are the agent
-  const hcp::env::Point2 com = pt::to_world({s[2], s[3], s[4]}, pt::tee_centre_of_mass());
+  const hcp::task::Point2 com = pt::to_world({s[2], s[3], s[4]}, pt::tee_centre_of_mass());
   CHECK(kp[16] == Approx(com.x).margin(1e-3));
   CHECK(kp[17] == Approx(com.y).margin(1e-3));
   CHECK(kp[18] == s[0]);
@@ -266,7 +266,7 @@ TEST_CASE("pusht: the image observation shows the agent, the block and the goal"
   PushTSettings st = settings_with("image");
   PushTEnv env(st);
   // agent at (100, 100) (pixel ~ (18.75, 18.75) at 96 px), block far from the goal
-  const hcp::env::Observation obs = env.reset_to(0, state(100, 100, 400, 80, 0)).value();
+  const hcp::task::Observation obs = env.reset_to(0, state(100, 100, 400, 80, 0)).value();
   const auto& img = obs.at("image");
   REQUIRE(img.shape == std::vector<std::int64_t>{3, 96, 96});
   const auto px = [&](int ch, double wx, double wy) {
@@ -277,7 +277,7 @@ TEST_CASE("pusht: the image observation shows the agent, the block and the goal"
   CHECK(px(0, 100, 100) == Approx(65 / 255.0).margin(0.02));
   CHECK(px(2, 100, 100) == Approx(225 / 255.0).margin(0.02));
   // the goal's centre of mass: light green (144, 238, 144)
-  const hcp::env::Point2 g = pt::to_world(pt::goal_pose(), pt::tee_centre_of_mass());
+  const hcp::task::Point2 g = pt::to_world(pt::goal_pose(), pt::tee_centre_of_mass());
   CHECK(px(1, g.x, g.y) == Approx(238 / 255.0).margin(0.02));
   // the block's bar: light slate grey (119, 136, 153)
   CHECK(px(0, 400, 95) == Approx(119 / 255.0).margin(0.02));
@@ -287,7 +287,7 @@ TEST_CASE("pusht: the image observation shows the agent, the block and the goal"
     REQUIRE(v >= 0.0f);
     REQUIRE(v <= 1.0f);
   }
-  const hcp::env::Image big = env.render();
+  const hcp::task::Image big = env.render();
   CHECK(big.width == 512);
   CHECK(big.rgb.size() == 512u * 512u * 3u);
   CHECK(env.render_paths({{{10, 10}, {200, 300}}}, {0}, 300).width == 300);

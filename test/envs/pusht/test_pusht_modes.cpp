@@ -17,14 +17,14 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr float kBx = 256, kBy = 256;
 constexpr double kCx = 256, kCy = 301;
 
-hcp::env::Observation obs_at(double ax, double ay, float bx = kBx, float by = kBy, float angle = 0) {
+hcp::task::Observation obs_at(double ax, double ay, float bx = kBx, float by = kBy, float angle = 0) {
   return {{"state", {{5}, {static_cast<float>(ax), static_cast<float>(ay), bx, by, angle}}}};
 }
 
 // The agent on a circle of radius 150 around the centre of mass, from angle a0 to a1 (rad,
 // screen convention: y down), in `n` steps, the block untouched.
-std::vector<hcp::env::Observation> arc(double a0, double a1, int n) {
-  std::vector<hcp::env::Observation> out;
+std::vector<hcp::task::Observation> arc(double a0, double a1, int n) {
+  std::vector<hcp::task::Observation> out;
   for (int k = 0; k <= n; ++k) {
     const double a = a0 + (a1 - a0) * k / n;
     out.push_back(obs_at(kCx + 150 * std::cos(a), kCy + 150 * std::sin(a)));
@@ -40,7 +40,7 @@ TEST_CASE("pusht labeller: going around the block clockwise on the screen is mod
   // right -> bottom -> left (y down: clockwise as seen on the screen), then the block moves
   auto obs = arc(0, kPi, 20);
   obs.push_back(obs_at(kCx - 140, kCy, kBx + 3, kBy));
-  const hcp::env::ModeLabel cw = labeller.label(obs);
+  const hcp::task::ModeLabel cw = labeller.label(obs);
   CHECK(cw.mode == 0);
   CHECK(cw.name == "cw");
   CHECK(cw.choices == std::vector<int>{0});
@@ -88,12 +88,12 @@ TEST_CASE("pusht labeller: a block that never moves uses the whole episode", "[p
 
 TEST_CASE("pusht labeller: no sweep is no mode, a malformed observation throws", "[pusht]") {
   const pt::PushTModeLabeller labeller;
-  std::vector<hcp::env::Observation> still(5, obs_at(100, 100));
+  std::vector<hcp::task::Observation> still(5, obs_at(100, 100));
   CHECK(labeller.label(still).mode == -1);
   CHECK(labeller.label(still).name == "none");
   CHECK(labeller.label({}).mode == -1);
   // moving straight towards the centre of mass sweeps nothing
   CHECK(labeller.label({obs_at(kCx + 200, kCy), obs_at(kCx + 150, kCy), obs_at(kCx + 100, kCy)}).mode == -1);
-  std::vector<hcp::env::Observation> bad{obs_at(1, 2), {{"state", {{4}, {1, 2, 3, 4}}}}};
+  std::vector<hcp::task::Observation> bad{obs_at(1, 2), {{"state", {{4}, {1, 2, 3, 4}}}}};
   CHECK_THROWS_WITH(labeller.label(bad), Catch::Contains("observation 1"));
 }

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "hcp/switch/gaussian_mixture.h"
+#include "hcp/switching/gaussian_mixture.h"
 
 namespace hcp::switching {
 

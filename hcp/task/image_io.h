@@ -6,9 +6,9 @@
 #include <filesystem>
 #include <memory>
 
-#include "hcp/env/env.h"
+#include "hcp/task/env.h"
 
-namespace hcp::env {
+namespace hcp::task {
 
 /// Writes `image` (RGB) as PNG. Throws hcp::Error for an empty or malformed image or a failed
 /// write; then neither a partial file nor a changed previous file is left.
@@ -38,4 +38,4 @@ class Mp4Writer {
   std::unique_ptr<Impl> impl_;
 };
 
-}  // namespace hcp::env
+}  // namespace hcp::task

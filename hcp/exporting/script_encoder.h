@@ -7,7 +7,7 @@
 
 #include <vector>
 
-#include "hcp/export/script_builder.h"
+#include "hcp/exporting/script_builder.h"
 #include "hcp/models/obs_encoder_settings.h"
 #include "hcp/models/obs_key_spec.h"
 

@@ -1,4 +1,4 @@
-// The TorchScript export (hcp/export/): for every sampler of the family the loaded archive
+// The TorchScript export (hcp/exporting/): for every sampler of the family the loaded archive
 // computes what the eager policy computes for the same observations and noise; every trained
 // tensor is in it; uint8 camera frames work; bad input at call time names the key and the shape;
 // metadata.json and config.json travel in the archive; the LibTorch-only deployment example
@@ -13,8 +13,8 @@
 
 #include "hcp/core/error.h"
 #include "hcp/experiment/experiment_settings.h"
-#include "hcp/export/policy_export.h"
-#include "hcp/export/scripted_policy.h"
+#include "hcp/exporting/policy_export.h"
+#include "hcp/exporting/scripted_policy.h"
 #include "hcp/policy/hybrid_policy.h"
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/policy/sampler_bench.h"

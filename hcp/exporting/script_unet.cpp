@@ -1,4 +1,4 @@
-#include "hcp/export/script_unet.h"
+#include "hcp/exporting/script_unet.h"
 
 #include <cmath>
 

@@ -1,4 +1,4 @@
-#include "hcp/switch/gaussian_mixture.h"
+#include "hcp/switching/gaussian_mixture.h"
 
 #include <algorithm>
 #include <cmath>

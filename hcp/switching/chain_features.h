@@ -8,7 +8,7 @@
 #include "hcp/data/normalizer.h"
 #include "hcp/policy/policy.h"
 #include "hcp/policy/sampler.h"
-#include "hcp/switch/switch_settings.h"
+#include "hcp/switching/switch_settings.h"
 
 namespace hcp::switching {
 

@@ -1,4 +1,4 @@
-// An env::Image from rows of packed RGB bytes with any row stride (e.g. a cv::Mat's data and
+// An task::Image from rows of packed RGB bytes with any row stride (e.g. a cv::Mat's data and
 // step), for the renderers of the envs. Header-only, no OpenCV.
 #pragma once
 
@@ -6,9 +6,9 @@
 #include <cstdint>
 #include <cstring>
 
-#include "hcp/env/env.h"
+#include "hcp/task/env.h"
 
-namespace hcp::env {
+namespace hcp::task {
 
 inline Image image_from_rows(int width, int height, const std::uint8_t* data,
                              std::size_t row_stride) {
@@ -24,4 +24,4 @@ inline Image image_from_rows(int width, int height, const std::uint8_t* data,
   return out;
 }
 
-}  // namespace hcp::env
+}  // namespace hcp::task

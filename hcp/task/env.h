@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-namespace hcp::env {
+namespace hcp::task {
 
 /// One observation key: row-major values of `shape`. Low-dim keys have shape [D]; images have
 /// shape [C, H, W] with values in [0, 1] (the Policy contract, hcp/policy/policy.h).
@@ -141,4 +141,4 @@ class ModeLabeller {
   virtual ModeLabel label(const std::vector<Observation>& observations) const = 0;
 };
 
-}  // namespace hcp::env
+}  // namespace hcp::task

@@ -12,11 +12,11 @@
 
 #include "hcp/core/error.h"
 #include "hcp/core/seeding.h"
-#include "hcp/switch/density_change.h"
-#include "hcp/switch/gaussian_mixture.h"
-#include "hcp/switch/principal_component.h"
-#include "hcp/switch/selection_seeds.h"
-#include "hcp/switch/switch_rule.h"
+#include "hcp/switching/density_change.h"
+#include "hcp/switching/gaussian_mixture.h"
+#include "hcp/switching/principal_component.h"
+#include "hcp/switching/selection_seeds.h"
+#include "hcp/switching/switch_rule.h"
 
 namespace sw = hcp::switching;
 

@@ -1,4 +1,4 @@
-#include "hcp/export/script_encoder.h"
+#include "hcp/exporting/script_encoder.h"
 
 #include <algorithm>
 #include <numeric>

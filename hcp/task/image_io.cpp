@@ -1,4 +1,4 @@
-#include "hcp/env/image_io.h"
+#include "hcp/task/image_io.h"
 
 #include <unistd.h>
 
@@ -15,7 +15,7 @@
 
 namespace fs = std::filesystem;
 
-namespace hcp::env {
+namespace hcp::task {
 namespace {
 
 void check_image(const Image& image, const std::string& what) {
@@ -125,4 +125,4 @@ void Mp4Writer::close() {
 
 int Mp4Writer::frames() const { return impl_->frames; }
 
-}  // namespace hcp::env
+}  // namespace hcp::task

@@ -1,4 +1,4 @@
-#include "hcp/switch/selection_seeds.h"
+#include "hcp/switching/selection_seeds.h"
 
 #include <algorithm>
 #include <string>

@@ -1,4 +1,4 @@
-#include "hcp/switch/principal_component.h"
+#include "hcp/switching/principal_component.h"
 
 #include <cmath>
 #include <sstream>

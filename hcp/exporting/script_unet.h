@@ -5,7 +5,7 @@
 // configured number of levels.
 #pragma once
 
-#include "hcp/export/script_builder.h"
+#include "hcp/exporting/script_builder.h"
 #include "hcp/models/unet_settings.h"
 
 namespace hcp::exporting {

@@ -1,9 +1,9 @@
-#include "hcp/export/scripted_policy.h"
+#include "hcp/exporting/scripted_policy.h"
 
 #include <torch/csrc/jit/runtime/jit_exception.h>
 
 #include "hcp/core/error.h"
-#include "hcp/export/policy_export.h"
+#include "hcp/exporting/policy_export.h"
 #include "hcp/policy/sampler.h"
 
 namespace hcp::exporting {

@@ -1,4 +1,4 @@
-#include "hcp/export/policy_export.h"
+#include "hcp/exporting/policy_export.h"
 
 #include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
@@ -11,9 +11,9 @@
 #include "hcp/core/settings_json.h"
 #include "hcp/core/system_info.h"
 #include "hcp/core/text.h"
-#include "hcp/export/script_builder.h"
-#include "hcp/export/script_encoder.h"
-#include "hcp/export/script_unet.h"
+#include "hcp/exporting/script_builder.h"
+#include "hcp/exporting/script_encoder.h"
+#include "hcp/exporting/script_unet.h"
 
 namespace hcp::exporting {
 namespace {

@@ -1,4 +1,4 @@
-#include "hcp/export/script_builder.h"
+#include "hcp/exporting/script_builder.h"
 
 #include <torch/csrc/jit/frontend/resolver.h>
 #include <torch/csrc/jit/frontend/sugared_value.h>

@@ -1,4 +1,4 @@
-#include "hcp/switch/chain_features.h"
+#include "hcp/switching/chain_features.h"
 
 #include <torch/torch.h>
 
@@ -7,7 +7,7 @@
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/policy/sampler.h"
 #include "hcp/policy/teacher_chain.h"
-#include "hcp/switch/principal_component.h"
+#include "hcp/switching/principal_component.h"
 
 namespace hcp::switching {
 namespace {

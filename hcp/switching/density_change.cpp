@@ -1,4 +1,4 @@
-#include "hcp/switch/density_change.h"
+#include "hcp/switching/density_change.h"
 
 #include <algorithm>
 #include <cmath>

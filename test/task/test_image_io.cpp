@@ -6,15 +6,15 @@
 #include <filesystem>
 
 #include "hcp/core/error.h"
-#include "hcp/env/image_io.h"
+#include "hcp/task/image_io.h"
 #include "test/support/temp_dir.h"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-hcp::env::Image gradient(int w, int h, int shift) {
-  hcp::env::Image image{w, h, {}};
+hcp::task::Image gradient(int w, int h, int shift) {
+  hcp::task::Image image{w, h, {}};
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
       image.rgb.push_back(static_cast<std::uint8_t>((x * 5 + shift) % 256));
@@ -29,9 +29,9 @@ hcp::env::Image gradient(int w, int h, int shift) {
 
 TEST_CASE("a PNG is written atomically and reads back pixel for pixel", "[image_io]") {
   hcp::test::TempDir dir;
-  const hcp::env::Image image = gradient(40, 30, 0);
+  const hcp::task::Image image = gradient(40, 30, 0);
   const fs::path file = dir.path() / "sub" / "figure.png";
-  hcp::env::write_png(file, image);
+  hcp::task::write_png(file, image);
   const cv::Mat back = cv::imread(file.string(), cv::IMREAD_COLOR);
   REQUIRE(back.cols == 40);
   REQUIRE(back.rows == 30);
@@ -45,9 +45,9 @@ TEST_CASE("a PNG is written atomically and reads back pixel for pixel", "[image_
     }
   }
   // A malformed image throws and leaves the previous file and no temporary.
-  hcp::env::Image bad = image;
+  hcp::task::Image bad = image;
   bad.rgb.pop_back();
-  CHECK_THROWS_AS(hcp::env::write_png(file, bad), hcp::Error);
+  CHECK_THROWS_AS(hcp::task::write_png(file, bad), hcp::Error);
   CHECK(cv::imread(file.string()).cols == 40);
   CHECK(std::distance(fs::directory_iterator(file.parent_path()), fs::directory_iterator()) == 1);
 }
@@ -56,7 +56,7 @@ TEST_CASE("an mp4 appears on close, or not at all", "[image_io]") {
   hcp::test::TempDir dir;
   const fs::path file = dir.path() / "video.mp4";
   {
-    hcp::env::Mp4Writer video(file, 10.0);
+    hcp::task::Mp4Writer video(file, 10.0);
     for (int k = 0; k < 12; ++k) video.write(gradient(64, 48, k * 10));
     CHECK(video.frames() == 12);
     CHECK_FALSE(fs::exists(file));  // still being written elsewhere
@@ -75,11 +75,11 @@ TEST_CASE("an mp4 appears on close, or not at all", "[image_io]") {
 
   const fs::path abandoned = dir.path() / "abandoned.mp4";
   {
-    hcp::env::Mp4Writer video(abandoned, 10.0);
+    hcp::task::Mp4Writer video(abandoned, 10.0);
     video.write(gradient(64, 48, 0));
   }
   CHECK_FALSE(fs::exists(abandoned));
   CHECK(std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator()) == 1);
-  hcp::env::Mp4Writer empty(dir.path() / "empty.mp4", 10.0);
+  hcp::task::Mp4Writer empty(dir.path() / "empty.mp4", 10.0);
   CHECK_THROWS_AS(empty.close(), hcp::Error);
 }

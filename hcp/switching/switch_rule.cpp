@@ -1,11 +1,11 @@
-#include "hcp/switch/switch_rule.h"
+#include "hcp/switching/switch_rule.h"
 
 #include <algorithm>
 #include <cmath>
 #include <sstream>
 
 #include "hcp/core/error.h"
-#include "hcp/switch/density_change.h"
+#include "hcp/switching/density_change.h"
 
 namespace hcp::switching {
 
