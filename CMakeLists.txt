@@ -8,6 +8,9 @@ option(HCP_WITH_BOX2D "Build the Box2D environments (envs/pusht)" ON)
 option(HCP_WITH_OPENCV "Build rendering, figures and video (OpenCV)" ON)
 option(HCP_WITH_HDF5 "Build HDF5 dataset files, `hcp import` and `hcp info dataset`" ON)
 option(HCP_BUILD_TESTS "Build the Catch2 test suite" ${PROJECT_IS_TOP_LEVEL})
+option(HCP_UNITY_BUILD "Compile each library's sources in batches (a clean build in about half the
+time; OFF for short edit-compile loops)" ON)
+set(HCP_UNITY_BATCH_SIZE 8 CACHE STRING "Sources per batch of a unity build")
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)

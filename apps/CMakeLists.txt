@@ -20,5 +20,6 @@ if(HCP_WITH_HDF5)
   hcp_use_torch_pch(hcp hcp/cmd_bench.cpp hcp/cmd_collect.cpp hcp/cmd_distill.cpp hcp/cmd_eval.cpp
                         hcp/cmd_export.cpp hcp/cmd_info.cpp hcp/cmd_replay.cpp hcp/cmd_train.cpp hcp/training_run.cpp)
 endif()
+hcp_use_unity_build(hcp)
 # build/hcp, as README and the scripts call it.
 set_target_properties(hcp PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

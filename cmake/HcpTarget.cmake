@@ -36,4 +36,15 @@ function(hcp_add_module name)
   if(ARG_TORCH_SOURCES)
     hcp_use_torch_pch(hcp_${name} ${ARG_TORCH_SOURCES})
   endif()
+  hcp_use_unity_build(hcp_${name})
+endfunction()
+
+# HCP_UNITY_BUILD: the target's sources are compiled HCP_UNITY_BATCH_SIZE at a time, so the
+# templates and inline functions of torch, fmt and json they share are instantiated and optimized
+# once per batch instead of once per file.
+function(hcp_use_unity_build target)
+  if(HCP_UNITY_BUILD)
+    set_target_properties(${target} PROPERTIES UNITY_BUILD ON
+                                               UNITY_BUILD_BATCH_SIZE ${HCP_UNITY_BATCH_SIZE})
+  endif()
 endfunction()

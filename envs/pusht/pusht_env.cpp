@@ -12,7 +12,6 @@
 namespace hcp::envs::pusht {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // Uniform integer in [lo, hi] (DP's RandomState.randint(lo, hi + 1)).
 int uniform_int(std::mt19937_64& rng, int lo, int hi) {

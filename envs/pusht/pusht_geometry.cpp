@@ -6,7 +6,6 @@
 namespace hcp::envs::pusht {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // Counter-clockwise copy (positive signed area), which clip_convex expects.
 Polygon counter_clockwise(Polygon p) {

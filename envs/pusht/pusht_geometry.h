@@ -17,6 +17,7 @@ namespace hcp::envs::pusht {
 
 using task::Point2;
 
+constexpr double kPi = 3.14159265358979323846;
 constexpr double kWorkspaceSize = 512.0;  ///< px, side of the square workspace
 constexpr double kAgentRadius = 15.0;     ///< px, the circular agent
 constexpr double kWallLow = 5.0;          ///< px, the walls are the segments at 5 and 506 ...

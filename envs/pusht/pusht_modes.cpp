@@ -8,8 +8,8 @@
 namespace hcp::envs::pusht {
 namespace {
 
-constexpr double kMovedPx = 0.5;
-constexpr double kMovedRad = 0.01;
+constexpr double kLabelMovedPx = 0.5;
+constexpr double kLabelMovedRad = 0.01;
 constexpr double kNoSweep = 1e-6;
 
 Pose2 block_of(const std::vector<float>& s) { return {s[2], s[3], s[4]}; }
@@ -27,8 +27,8 @@ ApproachSweep approach_sweep(const std::vector<std::vector<float>>& states) {
   out.first_push = states.size() - 1;
   for (size_t k = 1; k < states.size(); ++k) {
     const Pose2 b = block_of(states[k]);
-    const bool moved = std::hypot(b.x - first.x, b.y - first.y) > kMovedPx ||
-                       std::abs(wrap_angle(b.angle - first.angle)) > kMovedRad;
+    const bool moved = std::hypot(b.x - first.x, b.y - first.y) > kLabelMovedPx ||
+                       std::abs(wrap_angle(b.angle - first.angle)) > kLabelMovedRad;
     out.angle += wrap_angle(bearing(states[k]) - bearing(states[k - 1]));
     if (moved) {
       out.first_push = k;

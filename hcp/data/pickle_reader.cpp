@@ -18,7 +18,6 @@ using detail::bits_to_double;
 using detail::checked_mul;
 using detail::load_le;
 using detail::load_le_signed;
-using detail::quoted;
 using detail::shape_text;
 using detail::to_signed;
 
@@ -274,12 +273,12 @@ class Unpickler {
     std::size_t i = 0;
     bool negative = false;
     if (i < text.size() && (text[i] == '-' || text[i] == '+')) negative = text[i++] == '-';
-    if (i == text.size()) fail(op() + " has a malformed decimal argument " + quoted(text));
+    if (i == text.size()) fail(op() + " has a malformed decimal argument " + detail::quoted(text));
     uint64_t magnitude = 0;
     const uint64_t limit = negative ? uint64_t{1} << 63 : (uint64_t{1} << 63) - 1;
     for (; i < text.size(); ++i) {
       if (text[i] < '0' || text[i] > '9') {
-        fail(op() + " has a malformed decimal argument " + quoted(text));
+        fail(op() + " has a malformed decimal argument " + detail::quoted(text));
       }
       const auto digit = static_cast<uint64_t>(text[i] - '0');
       if (magnitude > (limit - digit) / 10) fail(op() + " value does not fit in 64 bits");
@@ -432,7 +431,7 @@ void Unpickler::load_global(const std::string& module, const std::string& name) 
       return;
     }
   }
-  fail("refusing pickle global " + quoted(module + "." + name),
+  fail("refusing pickle global " + detail::quoted(module + "." + name),
        "only numpy array globals are allowed");
 }
 
@@ -494,7 +493,7 @@ void Unpickler::reduce() {
       auto node = make(NodeKind::kDType);
       node->text = a[0]->text;
       if (!dtype_from_code(node->text, &node->dtype)) {
-        fail("unsupported numpy dtype " + quoted(node->text),
+        fail("unsupported numpy dtype " + detail::quoted(node->text),
              node->text.rfind("O", 0) == 0
                  ? "object arrays can hold arbitrary Python objects and are refused"
                  : "supported are b1 u1 i1 i2 i4 i8 f4 f8");
@@ -554,16 +553,16 @@ void Unpickler::build_dtype(Node& dtype, const Node& state) {
   }
   if (s[2]->kind != NodeKind::kNone || s[3]->kind != NodeKind::kNone ||
       s[4]->kind != NodeKind::kNone) {
-    fail("structured or subarray numpy dtype " + quoted(dtype.text) + " is not supported");
+    fail("structured or subarray numpy dtype " + detail::quoted(dtype.text) + " is not supported");
   }
   const std::string& order = s[1]->text;
   if (dtype_itemsize(dtype.dtype) > 1) {
     if (order == ">") {
-      fail("big-endian numpy dtype " + quoted(">" + dtype.text) + " is not supported");
+      fail("big-endian numpy dtype " + detail::quoted(">" + dtype.text) + " is not supported");
     }
-    if (order != "<") fail("unsupported byte order " + quoted(order) + " for " + dtype.text);
+    if (order != "<") fail("unsupported byte order " + detail::quoted(order) + " for " + dtype.text);
   } else if (order != "|" && order != "<" && order != ">" && order != "=") {
-    fail("unsupported byte order " + quoted(order) + " for " + dtype.text);
+    fail("unsupported byte order " + detail::quoted(order) + " for " + dtype.text);
   }
   dtype.flag = true;
 }

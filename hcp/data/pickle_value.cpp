@@ -13,7 +13,6 @@ using detail::bits_to_double;
 using detail::checked_mul;
 using detail::load_le;
 using detail::load_le_signed;
-using detail::quoted;
 using detail::shape_text;
 
 float bits_to_float(uint32_t bits) {
@@ -323,7 +322,7 @@ std::string list_keys(const std::vector<DictEntry>& entries) {
     if (key.kind() == Value::Kind::kInt) {
       out += std::to_string(key.as_int());
     } else if (key.kind() == Value::Kind::kString) {
-      out += quoted(key.as_string());
+      out += detail::quoted(key.as_string());
     } else {
       out += std::string("<") + key.kind_name() + ">";
     }
@@ -337,7 +336,7 @@ std::string list_keys(const std::vector<DictEntry>& entries) {
 
 const Value& Value::at(const std::string& key) const {
   if (const Value* value = find(key)) return *value;
-  throw Error("pickle value: missing key " + quoted(key) + "; available keys: " + list_keys(dict_));
+  throw Error("pickle value: missing key " + detail::quoted(key) + "; available keys: " + list_keys(dict_));
 }
 
 const Value& Value::at_int(int64_t key) const {

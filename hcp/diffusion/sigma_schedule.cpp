@@ -11,7 +11,7 @@
 namespace hcp::diffusion {
 namespace {
 
-at::Tensor to_tensor(const std::vector<double>& values) {
+at::Tensor float64_tensor(const std::vector<double>& values) {
   return torch::tensor(values, torch::TensorOptions().dtype(torch::kFloat64));
 }
 
@@ -44,8 +44,8 @@ double ve_sigma_from_alphas_cumprod(double alphas_cumprod) {
 SigmaSchedule::SigmaSchedule(const std::vector<double>& alphas_cumprod)
     : alpha_(transformed(checked(alphas_cumprod), &alpha_from_alphas_cumprod)),
       sigma_(transformed(alphas_cumprod, &ve_sigma_from_alphas_cumprod)),
-      alphas_(to_tensor(alpha_)),
-      sigmas_(to_tensor(sigma_)) {}
+      alphas_(float64_tensor(alpha_)),
+      sigmas_(float64_tensor(sigma_)) {}
 
 SigmaSchedule::SigmaSchedule(const DdpmScheduler& scheduler)
     : SigmaSchedule(scheduler.tables().alphas_cumprod) {}

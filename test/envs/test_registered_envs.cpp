@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <optional>
 #include <set>
 #include <string>
@@ -89,16 +90,26 @@ void check_against_spec(const hcp::task::Observation& obs,
   }
 }
 
+// The three task-side objects of `type`, from its default settings.
+struct Built {
+  std::unique_ptr<hcp::task::Env> env;
+  std::unique_ptr<hcp::task::Expert> expert;
+  std::unique_ptr<hcp::task::ModeLabeller> labeller;
+};
+
+Built build(const std::string& type) {
+  const hcp::envs::EnvSettings settings = default_settings(type);
+  return {hcp::envs::make_env(settings), hcp::envs::make_expert(settings),
+          hcp::envs::make_labeller(settings)};
+}
+
 }  // namespace
 
 TEST_CASE("every registered env builds from default settings and describes its arrays",
           "[envs]") {
   for (const std::string& type : hcp::envs::env_types()) {
     INFO("env " << type);
-    const hcp::envs::EnvSettings settings = default_settings(type);
-    auto env = hcp::envs::make_env(settings);
-    auto expert = hcp::envs::make_expert(settings);
-    auto labeller = hcp::envs::make_labeller(settings);
+    auto [env, expert, labeller] = build(type);
     CHECK(env->name() == type);
     CHECK(env->max_steps() > 0);
     const std::vector<hcp::task::ArraySpec> spec = env->observation_spec();
@@ -141,16 +152,11 @@ TEST_CASE("every registered env: the same seed gives the identical rollout, anot
           "[envs]") {
   for (const std::string& type : hcp::envs::env_types()) {
     INFO("env " << type);
-    const hcp::envs::EnvSettings settings = default_settings(type);
-    auto env = hcp::envs::make_env(settings);
-    auto expert = hcp::envs::make_expert(settings);
-    const std::uint64_t first = roll_out(*env, *expert, 11).hash;
-
-    auto fresh_env = hcp::envs::make_env(settings);
-    auto fresh_expert = hcp::envs::make_expert(settings);
-    CHECK(roll_out(*fresh_env, *fresh_expert, 11).hash == first);
-    CHECK(roll_out(*env, *expert, 11).hash == first);  // reset clears the previous episode
-    CHECK(roll_out(*env, *expert, 12).hash != first);
+    Built a = build(type), fresh = build(type);
+    const std::uint64_t first = roll_out(*a.env, *a.expert, 11).hash;
+    CHECK(roll_out(*fresh.env, *fresh.expert, 11).hash == first);
+    CHECK(roll_out(*a.env, *a.expert, 11).hash == first);  // reset clears the previous episode
+    CHECK(roll_out(*a.env, *a.expert, 12).hash != first);
   }
 }
 

@@ -154,10 +154,8 @@ TEST_CASE("a sampler added the documented way samples, counts its NFE and export
 
   SECTION("it runs its plan: 4 DDIM steps with eta 0.5, then x0_hat at t_s") {
     torch::NoGradGuard no_grad;
-    const policy::ObsBatch normalized = policy::prepare_obs(
-        f.obs, f.models.teacher->shape(), f.models.policy, f.normalizer, torch::kCPU);
     policy::DiffusionModel teacher = f.models.teacher;
-    const torch::Tensor cond = teacher->encode(normalized);
+    const torch::Tensor cond = f.teacher_cond();
     const diffusion::DdpmScheduler ddpm(f.models.policy.noise_scheduler);
     const diffusion::DdimScheduler ddim(f.models.policy.noise_scheduler);
     at::Generator g = policy::make_generator(7);

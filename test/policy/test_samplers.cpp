@@ -49,10 +49,8 @@ TEST_CASE("every sampler reports its NFE and the family's identities hold", "[po
   }
   SECTION("ddpm / ddim are the teacher's whole chain, step by step") {
     torch::NoGradGuard no_grad;
-    const policy::ObsBatch normalized = policy::prepare_obs(
-        f.obs, f.models.teacher->shape(), f.models.policy, f.normalizer, torch::kCPU);
     policy::DiffusionModel teacher = f.models.teacher;
-    const torch::Tensor cond = teacher->encode(normalized);
+    const torch::Tensor cond = f.teacher_cond();
     const diffusion::DdpmScheduler ddpm(f.models.policy.noise_scheduler);
     const diffusion::DdimScheduler ddim(f.models.policy.noise_scheduler);
     for (const bool use_ddim : {false, true}) {

@@ -51,6 +51,14 @@ struct SamplerFixture {
     s.options = policy::HcpChainOptions{std::move(times), gamma};
     return s;
   }
+  /// The teacher's conditioning of `obs`, as HybridPolicy computes it once per action sequence.
+  torch::Tensor teacher_cond() const {
+    torch::NoGradGuard no_grad;
+    const policy::ObsBatch normalized = policy::prepare_obs(
+        obs, models.teacher->shape(), models.policy, normalizer, torch::kCPU);
+    policy::DiffusionModel teacher = models.teacher;
+    return teacher->encode(normalized);
+  }
   policy::PolicyOutput run(const policy::SamplerSettings& s, std::uint64_t seed) const {
     policy::HybridPolicy p(models, normalizer, s);
     at::Generator g = policy::make_generator(seed);
