@@ -12,7 +12,6 @@
 namespace hcp::envs::pusht {
 namespace {
 
-
 // Uniform integer in [lo, hi] (DP's RandomState.randint(lo, hi + 1)).
 int uniform_int(std::mt19937_64& rng, int lo, int hi) {
   return lo + static_cast<int>(unit_uniform(rng) * (hi - lo + 1));

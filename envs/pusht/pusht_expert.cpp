@@ -12,7 +12,7 @@ namespace {
 
 constexpr double kTeeReach = 75.0;        // px, farthest point of the T from its centre of mass
 constexpr double kFirstSweepJitter = 0.5; // rad, per-episode extra of the least first sweep
-constexpr double kReplanMovedPx = 0.3;          // block motion that invalidates a plan while travelling
+constexpr double kReplanMovedPx = 0.3;    // block motion that invalidates a plan while travelling
 constexpr double kReplanMovedRad = 0.005;
 constexpr double kArriveSpeed = 30.0;     // px/s, the agent must be this slow to start a push
 constexpr double kBackOff = 12.0;         // px, step away from the T when every move is blocked
@@ -262,10 +262,9 @@ std::vector<float> PushTExpert::act(const task::Observation& obs) {
     action = push_.target;
     ++push_step_;
   } else {
-    const bool moved = have_push_ && (dist({block.x, block.y}, {push_.block.x, push_.block.y}) >
-                                          kReplanMovedPx ||
-                                      std::abs(wrap_angle(block.angle - push_.block.angle)) >
-                                          kReplanMovedRad);
+    const bool moved =
+        have_push_ && (dist({block.x, block.y}, {push_.block.x, push_.block.y}) > kReplanMovedPx ||
+                       std::abs(wrap_angle(block.angle - push_.block.angle)) > kReplanMovedRad);
     if (!have_push_ || push_step_ >= 0 || moved) {
       push_ = plan(agent, block, !pushed_);
       // No push within the requested direction's reach (a wall in the way): any push.

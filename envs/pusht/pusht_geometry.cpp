@@ -6,7 +6,6 @@
 namespace hcp::envs::pusht {
 namespace {
 
-
 // Counter-clockwise copy (positive signed area), which clip_convex expects.
 Polygon counter_clockwise(Polygon p) {
   if (signed_area(p) < 0) std::reverse(p.begin(), p.end());

@@ -560,7 +560,8 @@ void Unpickler::build_dtype(Node& dtype, const Node& state) {
     if (order == ">") {
       fail("big-endian numpy dtype " + detail::quoted(">" + dtype.text) + " is not supported");
     }
-    if (order != "<") fail("unsupported byte order " + detail::quoted(order) + " for " + dtype.text);
+    if (order != "<")
+      fail("unsupported byte order " + detail::quoted(order) + " for " + dtype.text);
   } else if (order != "|" && order != "<" && order != ">" && order != "=") {
     fail("unsupported byte order " + detail::quoted(order) + " for " + dtype.text);
   }

@@ -336,7 +336,8 @@ std::string list_keys(const std::vector<DictEntry>& entries) {
 
 const Value& Value::at(const std::string& key) const {
   if (const Value* value = find(key)) return *value;
-  throw Error("pickle value: missing key " + detail::quoted(key) + "; available keys: " + list_keys(dict_));
+  throw Error("pickle value: missing key " + detail::quoted(key) +
+              "; available keys: " + list_keys(dict_));
 }
 
 const Value& Value::at_int(int64_t key) const {

@@ -2,7 +2,6 @@
 // registered task and Box2D v3's determinism hash). A new env gets these checks by registering;
 // its own tests (test/envs/<name>/) check what is particular to it.
 #include <catch2/catch.hpp>
-
 #include <cstdint>
 #include <map>
 #include <memory>

@@ -54,8 +54,8 @@ struct SamplerFixture {
   /// The teacher's conditioning of `obs`, as HybridPolicy computes it once per action sequence.
   torch::Tensor teacher_cond() const {
     torch::NoGradGuard no_grad;
-    const policy::ObsBatch normalized = policy::prepare_obs(
-        obs, models.teacher->shape(), models.policy, normalizer, torch::kCPU);
+    const policy::ObsBatch normalized =
+        policy::prepare_obs(obs, models.teacher->shape(), models.policy, normalizer, torch::kCPU);
     policy::DiffusionModel teacher = models.teacher;
     return teacher->encode(normalized);
   }
