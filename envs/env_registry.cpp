@@ -21,6 +21,7 @@ struct Registered {
 struct Registry {
   std::mutex mutex;
   std::map<std::string, Registered> envs;
+  std::map<std::string, EnvSectionCodec> sections;  ///< env.<type>, for every registered type
 };
 
 Registry& registry() {
@@ -60,6 +61,35 @@ void register_unavailable_env(const std::string& type, const std::string& descri
                               const std::string& needs) {
   HCP_CHECK(!needs.empty(), "register_unavailable_env: '" << type << "' names nothing it needs");
   add(type, {EnvFactory{}, description, needs});
+}
+
+void add_env_section(const std::string& type, EnvSectionCodec codec) {
+  Registry& r = registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  r.sections[type] = std::move(codec);
+}
+
+namespace {
+
+std::map<std::string, EnvSectionCodec> registered_sections() {
+  register_builtin_envs();
+  Registry& r = registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  return r.sections;
+}
+
+}  // namespace
+
+void visit_env_sections(SettingsReader& reader, EnvSettings& settings) {
+  for (const auto& [type, codec] : registered_sections()) {
+    codec.read(reader, type.c_str(), settings.sections.values()[type]);
+  }
+}
+
+void visit_env_sections(SettingsWriter& writer, EnvSettings& settings) {
+  for (const auto& [type, codec] : registered_sections()) {
+    codec.write(writer, type.c_str(), settings.sections.values()[type]);
+  }
 }
 
 void register_builtin_envs() {

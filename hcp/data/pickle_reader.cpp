@@ -14,12 +14,7 @@
 namespace hcp::pickle {
 namespace {
 
-using detail::bits_to_double;
-using detail::checked_mul;
-using detail::load_le;
-using detail::load_le_signed;
-using detail::shape_text;
-using detail::to_signed;
+using namespace detail;  // the byte helpers of pickle_bytes.h
 
 // ---- Small helpers --------------------------------------------------------------------------
 

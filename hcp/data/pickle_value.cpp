@@ -9,11 +9,7 @@
 namespace hcp::pickle {
 namespace {
 
-using detail::bits_to_double;
-using detail::checked_mul;
-using detail::load_le;
-using detail::load_le_signed;
-using detail::shape_text;
+using namespace detail;  // the byte helpers of pickle_bytes.h
 
 float bits_to_float(uint32_t bits) {
   float f;
