@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
+#include <map>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -71,6 +73,27 @@ std::string node_kind(const YAML::Node& node) {
 int line_of(const YAML::Node& node) {
   const YAML::Mark mark = node.Mark();
   return mark.is_null() ? 0 : mark.line + 1;
+}
+
+// Refuses a key that a mapping holds twice, anywhere in `node`: YAML leaves the choice between
+// the two values to the parser (yaml-cpp keeps both and `node[key]` finds the first), so one of
+// them would be ignored without a word. `where` prefixes the message ("file.yaml:12: ").
+void check_unique_keys(const YAML::Node& node, const std::function<std::string(int)>& where) {
+  if (node.IsMap()) {
+    std::map<std::string, int> seen;  // key -> line of its first occurrence
+    for (const auto& item : node) {
+      if (item.first.IsScalar()) {
+        const auto [it, fresh] = seen.emplace(item.first.Scalar(), line_of(item.first));
+        if (!fresh) {
+          throw ConfigError(where(line_of(item.first)) + "duplicate key '" + it->first +
+                            "' (first at line " + std::to_string(it->second) + ")");
+        }
+      }
+      check_unique_keys(item.second, where);
+    }
+  } else if (node.IsSequence()) {
+    for (const auto& item : node) check_unique_keys(item, where);
+  }
 }
 
 Source read_disk_source(const fs::path& path, const std::string& context) {
@@ -160,6 +183,7 @@ class Composer {
     } catch (const YAML::Exception& e) {
       throw ConfigError(context + "value is not valid YAML: " + e.msg);
     }
+    check_unique_keys(value, [&](int) { return context; });
     std::vector<std::string> parts;
     std::stringstream keys(key);
     for (std::string part; std::getline(keys, part, '.');) parts.push_back(part);
@@ -195,6 +219,8 @@ class Composer {
       throw ConfigError(source.display + ": invalid YAML: " + e.msg);
     }
     if (node.IsNull()) return YAML::Node(YAML::NodeType::Map);
+    check_unique_keys(node,
+                      [&](int line) { return source.display + ":" + std::to_string(line) + ": "; });
     if (!node.IsMap()) {
       throw ConfigError(source.display + ":" + std::to_string(line_of(node)) +
                         ": expected a mapping of settings at the top level, got " + node_kind(node));

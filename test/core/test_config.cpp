@@ -171,3 +171,33 @@ TEST_CASE("malformed overrides are rejected with the argument quoted", "[config]
   CHECK_FALSE(hcp::is_override("a..b=1"));
   CHECK_FALSE(hcp::is_override("file.yaml"));
 }
+
+TEST_CASE("a key given twice in one mapping is refused with both lines", "[config]") {
+  Tree tree;
+  SECTION("at the top level") {
+    const auto file = tree.experiment("name: x\nseed: 1\nname: y\n");
+    CHECK_THROWS_WITH(load_config(file, {}, disk_only()),
+                      Catch::StartsWith(file + ":3: duplicate key 'name' (first at line 1)"));
+  }
+  SECTION("in a nested section, a list item or a fragment") {
+    const auto nested = tree.experiment("env:\n  size: 1\n  extra: {x: 1, x: 2}\n");
+    CHECK_THROWS_WITH(load_config(nested, {}, disk_only()), Catch::Contains("duplicate key 'x'"));
+    const auto listed = tree.experiment("methods:\n  - {name: a, name: b}\n");
+    CHECK_THROWS_WITH(load_config(listed, {}, disk_only()),
+                      Catch::Contains("duplicate key 'name'"));
+    tree.dir.write("configs/env/twice.yaml", "env:\n  size: 1\n  size: 2\n");
+    const auto composed = tree.experiment("defaults: [env/twice]\n");
+    CHECK_THROWS_WITH(load_config(composed, {}, disk_only()),
+                      Catch::Contains("twice.yaml:3: duplicate key 'size' (first at line 2)"));
+  }
+  SECTION("in a command-line value") {
+    const auto file = tree.experiment("name: x\n");
+    CHECK_THROWS_WITH(
+        load_config(file, {"env={size: 1, size: 2}"}, disk_only()),
+        Catch::Contains("command line 'env={size: 1, size: 2}': duplicate key 'size'"));
+  }
+  SECTION("the same key in two mappings is fine") {
+    const auto file = tree.experiment("a: {size: 1}\nb: {size: 2}\n");
+    CHECK(load_config(file, {}, disk_only()).root()["b"]["size"].Scalar() == "2");
+  }
+}
