@@ -21,6 +21,10 @@ packages=(
   libmujoco-dev libqhull-dev libbox2d-dev libopencv-dev
   catch2 ccache clang-format
 )
+# HCP_EXTRA_PACKAGES: more Debian packages, e.g. scripts/test.sh's python3-torch (the Python
+# torch.jit.load check of an exported archive).
+# shellcheck disable=SC2206
+packages+=(${HCP_EXTRA_PACKAGES:-})
 
 if [ "${HCP_SKIP_INSTALL:-0}" != 1 ]; then
   missing=()

@@ -33,6 +33,7 @@ add_executable(hcp_tests
   models/test_model_settings.cpp
   models/test_obs_encoder.cpp
   models/test_parameter_table.cpp
+  support/test_skip.cpp
   switching/test_switch.cpp)
 if(HCP_WITH_HDF5)
   target_sources(hcp_tests PRIVATE
@@ -97,11 +98,63 @@ target_precompile_headers(hcp_test_pch PRIVATE <torch/torch.h>)
 target_compile_options(hcp_tests PRIVATE -O0)
 target_precompile_headers(hcp_tests REUSE_FROM hcp_test_pch)
 set_source_files_properties(test_main.cpp TARGET_DIRECTORY hcp_tests PROPERTIES
-                            SKIP_PRECOMPILE_HEADERS ON)
+                            SKIP_PRECOMPILE_HEADERS ON SKIP_UNITY_BUILD_INCLUSION ON)
+# The test files compile in batches too: at -O0 most of a file's time is instantiating the same
+# torch and Catch2 templates, once per batch instead of once per file. Names local to a test file
+# live in an anonymous namespace, so they must not repeat within a batch.
+hcp_use_unity_build(hcp_tests)
 
-# -w NoTests: a name that matches no test case (a ";" in it splits the ctest name) fails
-# instead of passing with nothing run.
-catch_discover_tests(hcp_tests WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} EXTRA_ARGS -w NoTests)
+# ctest runs one process per test file (test/<subsystem>/test_<concept>): LibTorch's start-up
+# costs ~0.7 s per process, which one process per TEST_CASE paid 280 times. The cases of a file
+# are selected by the tag Catch's --filenames-as-tags gives it, [#test_<concept>]; hidden cases ([.name]) stay out.
+# The cases tagged [shared] read ../shared and get their own entry, <file>:shared, so a clone
+# without ../shared shows those as Skipped and the rest of the file as Passed. A skipped case makes
+# the process exit 77 (test/support/skip.h), which ctest reports as Skipped. -w NoTests: a filter
+# that matches no case fails instead of passing with nothing run. One case alone:
+# build/test/hcp_tests "<its name>", or -DHCP_TEST_PER_CASE=ON for a ctest entry per case.
+option(HCP_TEST_PER_CASE "Register every TEST_CASE with ctest (one process each)" OFF)
+if(HCP_TEST_PER_CASE)
+  catch_discover_tests(hcp_tests WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} EXTRA_ARGS -w NoTests
+                       PROPERTIES SKIP_RETURN_CODE 77)
+else()
+  get_target_property(hcp_test_sources hcp_tests SOURCES)
+  foreach(src IN LISTS hcp_test_sources)
+    if(NOT src MATCHES "^(.*/)?test_[a-z0-9_]+\\.cpp$" OR src STREQUAL "test_main.cpp")
+      continue()
+    endif()
+    get_filename_component(stem ${src} NAME_WE)
+    string(REGEX REPLACE "\\.cpp$" "" name ${src})
+    file(READ ${CMAKE_CURRENT_SOURCE_DIR}/${src} text)
+    string(REGEX MATCHALL "\n[A-Z_]*TEST_CASE[A-Z_]*\\(" cases "\n${text}")
+    string(REGEX MATCHALL "\\[shared\\]\"" shared_cases "${text}")
+    list(LENGTH cases n_cases)
+    list(LENGTH shared_cases n_shared)
+    set(filters "[#${stem}]~[.]")
+    set(names ${name})
+    if(n_shared EQUAL n_cases)
+      set(filters "[#${stem}][shared]~[.]")
+      set(names ${name}:shared)
+    elseif(n_shared GREATER 0)
+      set(filters "[#${stem}]~[.]~[shared]" "[#${stem}][shared]~[.]")
+      list(APPEND names ${name}:shared)
+    endif()
+    foreach(filter IN LISTS filters)
+      list(POP_FRONT names test_name)
+      add_test(NAME ${test_name} COMMAND hcp_tests --filenames-as-tags ${filter} -w NoTests
+               WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+      set_tests_properties(${test_name} PROPERTIES SKIP_RETURN_CODE 77)
+    endforeach()
+  endforeach()
+endif()
+
+# The skip mechanism end to end: a skipping case makes the process exit 77 (ctest: Skipped), and
+# under CI=true it fails instead.
+add_test(NAME support/skip_probe_exits_77
+         COMMAND sh -c "CI=false \"$0\" '[.skip_probe]' >/dev/null 2>&1; test $? -eq 77"
+                 $<TARGET_FILE:hcp_tests>)
+add_test(NAME support/skip_probe_fails_under_ci
+         COMMAND sh -c "CI=true \"$0\" '[.skip_probe]' >/dev/null 2>&1; test $? -eq 1"
+                 $<TARGET_FILE:hcp_tests>)
 
 # An exported archive in Python's torch.jit.load (skipped, exit 77, where python3 has no torch).
 if(HCP_WITH_HDF5)

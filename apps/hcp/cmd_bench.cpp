@@ -41,7 +41,8 @@ std::string cpu_model() {
 
 // Untrained networks from the policy section (timing only): the student is initialised from
 // the teacher, as distillation starts.
-train::LoadedModels untrained_models(const ExperimentSettings& s, const Runtime& runtime) {
+train::LoadedModels untrained_models(const experiment::ExperimentSettings& s,
+                                     const Runtime& runtime) {
   std::optional<data::DatasetLayout> layout;
   if (!s.dataset.path.empty()) layout = data::DatasetFile::open(s.dataset.path).layout();
   const policy::PolicyShape shape = policy::resolve_policy_shape(
@@ -71,8 +72,9 @@ void add_bench_command(CLI::App& root, Commands& commands) {
   app->add_option("--student", args->student, "a student checkpoint (holds its teacher)");
   commands.push_back({app, [args] {
     resolve_experiment_args(args->experiment, /*file_optional=*/false);
-    const Experiment experiment = load_experiment(args->experiment.file, args->experiment.overrides);
-    const ExperimentSettings& s = experiment.settings;
+    const experiment::Experiment experiment =
+        experiment::load_experiment(args->experiment.file, args->experiment.overrides);
+    const experiment::ExperimentSettings& s = experiment.settings;
     const std::vector<policy::BenchEntry> entries =
         policy::resolve_bench_entries(s.bench, experiment.config.source());
     const std::vector<policy::NetworkEntry> networks =

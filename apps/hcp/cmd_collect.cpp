@@ -31,7 +31,7 @@ void add_collect_command(CLI::App& root, Commands& commands) {
   struct Args {
     std::string env;
     std::vector<std::string> overrides;
-    CollectSettings collect;
+    experiment::CollectSettings collect;
     std::string out;
     std::string figure;
   };
@@ -53,20 +53,21 @@ void add_collect_command(CLI::App& root, Commands& commands) {
       ->capture_default_str();
   app->add_option("--figure", args->figure, "also draw every demonstration, coloured by mode (PNG)");
 
-  commands.push_back({app, [args] {
-    CollectRequest request;
-    request.env = envs::parse_env_settings("env:\n  type: " + args->env + "\n", "<command line>",
-                                           env_overrides(args->overrides));
-    request.collect = args->collect;
-    request.out = args->out;
-    request.figure = args->figure;
-    const CollectSummary summary = collect_demonstrations(request);
-    std::printf("collected %d demonstrations -> %s (%.1f s)\n", summary.kept, args->out.c_str(),
-                summary.seconds);
-    std::fputs(format_collect_summary(summary).c_str(), stdout);
-    if (!args->figure.empty()) std::printf("figure -> %s\n", args->figure.c_str());
-    return 0;
-  }});
+  commands.push_back(
+      {app, [args] {
+         experiment::CollectRequest request;
+         request.env = envs::parse_env_settings("env:\n  type: " + args->env + "\n",
+                                                "<command line>", env_overrides(args->overrides));
+         request.collect = args->collect;
+         request.out = args->out;
+         request.figure = args->figure;
+         const experiment::CollectSummary summary = experiment::collect_demonstrations(request);
+         std::printf("collected %d demonstrations -> %s (%.1f s)\n", summary.kept,
+                     args->out.c_str(), summary.seconds);
+         std::fputs(experiment::format_collect_summary(summary).c_str(), stdout);
+         if (!args->figure.empty()) std::printf("figure -> %s\n", args->figure.c_str());
+         return 0;
+       }});
 }
 
 }  // namespace hcp::cli

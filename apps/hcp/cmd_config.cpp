@@ -20,7 +20,8 @@ void add_config_command(CLI::App& root, Commands& commands) {
                  "print the composed tree as written, without filling in defaults");
   commands.push_back({show, [args, raw] {
                         resolve_experiment_args(*args, /*file_optional=*/false);
-                        const Experiment experiment = load_experiment(args->file, args->overrides);
+                        const experiment::Experiment experiment =
+                            experiment::load_experiment(args->file, args->overrides);
                         std::cout << (*raw ? experiment.config.to_yaml() : experiment.resolved_yaml());
                         return 0;
                       }});

@@ -43,13 +43,14 @@ void add_distill_command(CLI::App& root, Commands& commands) {
     if (!args->teacher.empty()) {  // recorded in the resolved config (and so in every checkpoint)
       extra.push_back("distill.teacher=\"" + fs::absolute(args->teacher).string() + "\"");
     }
-    const Experiment experiment = load_training_experiment(args->experiment, resume, extra);
-    const ExperimentSettings& s = experiment.settings;
+    const experiment::Experiment experiment =
+        load_training_experiment(args->experiment, resume, extra);
+    const experiment::ExperimentSettings& s = experiment.settings;
     const Runtime runtime = apply_runtime(s.runtime);
     spdlog::info("distilling '{}' (device {}, {} threads, seed {})", s.name, runtime.device.str(),
                  runtime.threads, runtime.seed);
 
-    train::DistillInputs inputs = distill_inputs(experiment, runtime.device);
+    train::DistillInputs inputs = experiment::distill_inputs(experiment, runtime.device);
     inputs.teacher = args->teacher;
     inputs.resume_from = resume;
     if (!resume.empty() && !args->teacher.empty()) {

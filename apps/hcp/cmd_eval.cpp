@@ -35,12 +35,13 @@ void add_eval_command(CLI::App& root, Commands& commands) {
       throw UsageError("hcp eval needs --teacher CKPT or --student CKPT");
     }
     resolve_experiment_args(args->experiment, /*file_optional=*/false);
-    const Experiment experiment = load_experiment(args->experiment.file, args->experiment.overrides);
-    const ExperimentSettings& s = experiment.settings;
+    const experiment::Experiment experiment =
+        experiment::load_experiment(args->experiment.file, args->experiment.overrides);
+    const experiment::ExperimentSettings& s = experiment.settings;
     const Runtime runtime = apply_runtime(s.runtime);
 
     // Everything that can refuse the input comes before the run folder is made.
-    PolicyEvaluation evaluation(s, {args->teacher, args->student}, runtime.device);
+    experiment::PolicyEvaluation evaluation(s, {args->teacher, args->student}, runtime.device);
 
     RunDir run = create_run_dir(s.run, s.name);
     write_file_atomic(run.config(), experiment.resolved_yaml());
@@ -49,8 +50,8 @@ void add_eval_command(CLI::App& root, Commands& commands) {
                  "device {}, {} threads, seed {}",
                  s.sampler.type, evaluation.nfe(), s.env.type, s.eval.episodes, s.eval.num_envs,
                  runtime.device.str(), runtime.threads, s.eval.seed);
-    const EvaluationOutcome out = evaluation.run(
-        run.path, "eval", {{"teacher", args->teacher}, {"student", args->student}});
+    const experiment::EvaluationOutcome out =
+        evaluation.run(run.path, "eval", {{"teacher", args->teacher}, {"student", args->student}});
     const eval::RolloutMetrics& m = out.metrics;
 
     std::printf("%-12s %5s %8s %14s %6s %12s %12s %12s %10s\n", "sampler", "NFE", "success",

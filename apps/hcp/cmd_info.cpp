@@ -38,7 +38,8 @@ void add_info_command(CLI::App& root, Commands& commands) {
   add_experiment_args(*model, *model_args);
   commands.push_back({model, [model_args] {
     resolve_experiment_args(*model_args, /*file_optional=*/false);
-    const Experiment e = load_experiment(model_args->file, model_args->overrides);
+    const experiment::Experiment e =
+        experiment::load_experiment(model_args->file, model_args->overrides);
     std::optional<data::DatasetLayout> layout;
     if (e.settings.policy.shape_meta.obs.empty() || e.settings.policy.shape_meta.action_dim == 0) {
       if (!e.settings.dataset.path.empty()) {
@@ -62,7 +63,8 @@ void add_info_command(CLI::App& root, Commands& commands) {
   add_experiment_args(*schedule, *schedule_args);
   commands.push_back({schedule, [schedule_args] {
     resolve_experiment_args(*schedule_args, /*file_optional=*/false);
-    const Experiment e = load_experiment(schedule_args->file, schedule_args->overrides);
+    const experiment::Experiment e =
+        experiment::load_experiment(schedule_args->file, schedule_args->overrides);
     std::cout << diffusion::schedule_csv(diffusion::DdpmScheduler(e.settings.policy.noise_scheduler));
     return 0;
   }});

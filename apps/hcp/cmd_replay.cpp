@@ -19,15 +19,15 @@ namespace hcp::cli {
 namespace {
 
 // "success", "collision at step 57", "step limit" or "actions ran out".
-std::string outcome_text(const ReplayedEpisode& episode) {
+std::string outcome_text(const experiment::ReplayedEpisode& episode) {
   switch (episode.outcome) {
-    case ReplayOutcome::kSuccess:
+    case experiment::ReplayOutcome::kSuccess:
       return "success";
-    case ReplayOutcome::kCollision:
+    case experiment::ReplayOutcome::kCollision:
       return "collision at step " + std::to_string(episode.replayed);
-    case ReplayOutcome::kStepLimit:
+    case experiment::ReplayOutcome::kStepLimit:
       return "step limit";
-    case ReplayOutcome::kActionsRanOut:
+    case experiment::ReplayOutcome::kActionsRanOut:
       return "actions ran out";
   }
   return "";
@@ -48,48 +48,51 @@ void add_replay_command(CLI::App& root, Commands& commands) {
   app->add_option("overrides", args->overrides, "env settings as key.path=value");
   app->add_option("--figure", args->figure, "draw the replayed paths, coloured by mode (PNG)");
 
-  commands.push_back({app, [args] {
-    ReplayRequest request;
-    request.dataset = args->file;
-    request.overrides = args->overrides;
+  commands.push_back(
+      {app, [args] {
+         experiment::ReplayRequest request;
+         request.dataset = args->file;
+         request.overrides = args->overrides;
 #ifdef HCP_WITH_OPENCV
-    request.draw_figure = !args->figure.empty();
+         request.draw_figure = !args->figure.empty();
 #endif
-    request.on_start = [args](const ReplayStart& start) {
-      std::printf("replaying %zu episodes of %s in env '%s' (%s settings)\n", start.episodes,
-                  args->file.c_str(), start.env_type.c_str(),
-                  start.stored_settings ? "stored" : "default");
-    };
-    request.on_episode = [](const ReplayedEpisode& episode) {
-      std::printf("  %-8s %-16s %4lld rows, %4lld replayed: %-22s mode %2d %-18s (recorded %2d)\n",
-                  episode.name.c_str(), episode.source_file.c_str(),
-                  static_cast<long long>(episode.rows), static_cast<long long>(episode.replayed),
-                  outcome_text(episode).c_str(), episode.label.mode, episode.label.name.c_str(),
-                  episode.recorded_mode);
-    };
-    const ReplayResult result = replay_demonstrations(request);
+         request.on_start = [args](const experiment::ReplayStart& start) {
+           std::printf("replaying %zu episodes of %s in env '%s' (%s settings)\n", start.episodes,
+                       args->file.c_str(), start.env_type.c_str(),
+                       start.stored_settings ? "stored" : "default");
+         };
+         request.on_episode = [](const experiment::ReplayedEpisode& episode) {
+           std::printf(
+               "  %-8s %-16s %4lld rows, %4lld replayed: %-22s mode %2d %-18s (recorded %2d)\n",
+               episode.name.c_str(), episode.source_file.c_str(),
+               static_cast<long long>(episode.rows), static_cast<long long>(episode.replayed),
+               outcome_text(episode).c_str(), episode.label.mode, episode.label.name.c_str(),
+               episode.recorded_mode);
+         };
+         const experiment::ReplayResult result = experiment::replay_demonstrations(request);
 
-    const int total = result.episodes;
-    std::printf("success %d of %d (%.1f%%), collisions %d, step limit %d, actions ran out %d; "
-                "mode as recorded: %d of %d\n",
-                result.successes, total, 100.0 * result.successes / total, result.collisions,
-                result.step_limits, result.actions_ran_out, result.same_mode, total);
-    if (result.lag_steps > 0) {
-      std::printf("lag |des - c|: mean %.4f m, p95 %.4f m\n", result.lag_mean, result.lag_p95);
-    }
-    const eval::ModeDiversity& d = result.diversity;
-    std::printf("modes of the successes: %d distinct, entropy %.3f bits, D3IL entropy %.3f\n",
-                d.distinct_modes, d.entropy_bits, d.entropy_d3il);
+         const int total = result.episodes;
+         std::printf(
+             "success %d of %d (%.1f%%), collisions %d, step limit %d, actions ran out %d; "
+             "mode as recorded: %d of %d\n",
+             result.successes, total, 100.0 * result.successes / total, result.collisions,
+             result.step_limits, result.actions_ran_out, result.same_mode, total);
+         if (result.lag_steps > 0) {
+           std::printf("lag |des - c|: mean %.4f m, p95 %.4f m\n", result.lag_mean, result.lag_p95);
+         }
+         const eval::ModeDiversity& d = result.diversity;
+         std::printf("modes of the successes: %d distinct, entropy %.3f bits, D3IL entropy %.3f\n",
+                     d.distinct_modes, d.entropy_bits, d.entropy_d3il);
 #ifdef HCP_WITH_OPENCV
-    if (!args->figure.empty()) {
-      task::write_png(args->figure, result.figure);
-      std::printf("figure -> %s\n", args->figure.c_str());
-    }
+         if (!args->figure.empty()) {
+           task::write_png(args->figure, result.figure);
+           std::printf("figure -> %s\n", args->figure.c_str());
+         }
 #else
     if (!args->figure.empty()) throw UsageError("--figure needs a build with OpenCV");
 #endif
-    return 0;
-  }});
+         return 0;
+       }});
 }
 
 }  // namespace hcp::cli

@@ -22,7 +22,8 @@ std::vector<std::string> sweep_overrides(const std::string& file,
     if (eq == std::string::npos || key.rfind("sweep.", 0) == 0 || out[i][eq + 1] != '[') continue;
     std::vector<std::string> others = out;
     others.erase(others.begin() + static_cast<std::ptrdiff_t>(i));
-    if (load_experiment(file, others).settings.sweep.key == key) out[i] = "sweep." + out[i];
+    if (experiment::load_experiment(file, others).settings.sweep.key == key)
+      out[i] = "sweep." + out[i];
   }
   return out;
 }
@@ -32,7 +33,7 @@ std::vector<std::string> sweep_overrides(const std::string& file,
 void add_run_command(CLI::App& root, Commands& commands) {
   struct Args {
     ExperimentArgs experiment;
-    PipelineOptions options;
+    experiment::PipelineOptions options;
   };
   auto args = std::make_shared<Args>();
   CLI::App* app = root.add_subcommand(
@@ -46,18 +47,18 @@ void add_run_command(CLI::App& root, Commands& commands) {
                   "(repeatable)");
   commands.push_back({app, [args] {
     resolve_experiment_args(args->experiment, /*file_optional=*/true);
-    const PipelineInput input{args->experiment.file,
-                              sweep_overrides(args->experiment.file, args->experiment.overrides)};
-    const PipelineResult result = run_pipeline(input, args->options);
+    const experiment::PipelineInput input{
+        args->experiment.file, sweep_overrides(args->experiment.file, args->experiment.overrides)};
+    const experiment::PipelineResult result = experiment::run_pipeline(input, args->options);
     if (args->options.dry_run) {
       size_t width = 5, task_width = 16;
-      for (const StageStatus& s : result.stages) {
+      for (const experiment::StageStatus& s : result.stages) {
         width = std::max(width, s.label.size());
         task_width = std::max(task_width, s.task.size());
       }
       const int w = static_cast<int>(width), tw = static_cast<int>(task_width);
       std::printf("%-*s %-*s  %s\n", tw, "task", w, "stage", "state");
-      for (const StageStatus& s : result.stages) {
+      for (const experiment::StageStatus& s : result.stages) {
         std::printf("%-*s %-*s  %s\n", tw, s.task.c_str(), w, s.label.c_str(), s.state.c_str());
       }
       return 0;

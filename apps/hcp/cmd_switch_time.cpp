@@ -29,11 +29,12 @@ void add_switch_time_command(CLI::App& root, Commands& commands) {
   app->add_option("--teacher", args->teacher, "a teacher checkpoint (hcp train)")->required();
   commands.push_back({app, [args] {
     resolve_experiment_args(args->experiment, /*file_optional=*/false);
-    const Experiment experiment = load_experiment(args->experiment.file, args->experiment.overrides);
-    const ExperimentSettings& s = experiment.settings;
+    const experiment::Experiment experiment =
+        experiment::load_experiment(args->experiment.file, args->experiment.overrides);
+    const experiment::ExperimentSettings& s = experiment.settings;
     const Runtime runtime = apply_runtime(s.runtime);
     // Everything that can refuse the input comes before the run folder is made.
-    SwitchTimeSelection selection(s, args->teacher, runtime.device);
+    experiment::SwitchTimeSelection selection(s, args->teacher, runtime.device);
 
     RunDir run = create_run_dir(s.run, s.name);
     write_file_atomic(run.config(), experiment.resolved_yaml());
@@ -43,9 +44,9 @@ void add_switch_time_command(CLI::App& root, Commands& commands) {
                  "k_max {}, w {}, tau {}, eta {}, gamma {}",
                  args->teacher, st.observations, st.source, st.samples, st.seeds, st.feature,
                  st.k_max, st.window, st.tau, st.eta, st.gamma);
-    const SwitchTimeOutcome out = selection.run(run.path);
+    const experiment::SwitchTimeOutcome out = selection.run(run.path);
     // The median N_s over the seeds, its range and every seed's N_s.
-    std::printf("%s\n", format_switch_time(out).c_str());
+    std::printf("%s\n", experiment::format_switch_time(out).c_str());
     close_log_files();
     std::cout << run.path.string() << "\n";
     return 0;

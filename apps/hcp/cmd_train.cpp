@@ -33,13 +33,13 @@ void add_train_command(CLI::App& root, Commands& commands) {
   commands.push_back({app, [args] {
     fs::path resume;
     if (!args->resume.empty()) resume = train::find_checkpoint(args->resume);
-    const Experiment experiment = load_training_experiment(args->experiment, resume);
-    const ExperimentSettings& s = experiment.settings;
+    const experiment::Experiment experiment = load_training_experiment(args->experiment, resume);
+    const experiment::ExperimentSettings& s = experiment.settings;
     const Runtime runtime = apply_runtime(s.runtime);
     spdlog::info("training '{}' (device {}, {} threads, seed {})", s.name, runtime.device.str(),
                  runtime.threads, runtime.seed);
 
-    train::TeacherTrainInputs inputs = teacher_train_inputs(experiment, runtime.device);
+    train::TeacherTrainInputs inputs = experiment::teacher_train_inputs(experiment, runtime.device);
     inputs.resume_from = resume;
     RunDir run;
     inputs.open_run = [&] { return run = open_training_run(experiment, resume); };

@@ -28,7 +28,7 @@ void resolve_experiment_args(ExperimentArgs& args, bool file_optional) {
   }
   if (args.file.empty()) {
     if (!file_optional) throw UsageError("missing experiment file (FILE.yaml)");
-    args.file = default_experiment_file();
+    args.file = experiment::default_experiment_file();
   }
 }
 

@@ -13,23 +13,23 @@ namespace fs = std::filesystem;
 
 namespace hcp::cli {
 
-Experiment load_training_experiment(ExperimentArgs& args, const fs::path& resume,
-                                    const std::vector<std::string>& extra) {
+experiment::Experiment load_training_experiment(ExperimentArgs& args, const fs::path& resume,
+                                                const std::vector<std::string>& extra) {
   const bool file_given = std::any_of(args.positional.begin(), args.positional.end(),
                                       [](const std::string& a) { return !is_override(a); });
   if (!file_given && !resume.empty()) {
     std::vector<std::string> overrides = args.positional;
     overrides.insert(overrides.end(), extra.begin(), extra.end());
-    return load_experiment_text(train::Checkpoint::open(resume).info().config_yaml,
-                                resume.string() + " (stored config)", overrides);
+    return experiment::load_experiment_text(train::Checkpoint::open(resume).info().config_yaml,
+                                            resume.string() + " (stored config)", overrides);
   }
   resolve_experiment_args(args, /*file_optional=*/false);
   std::vector<std::string> overrides = args.overrides;
   overrides.insert(overrides.end(), extra.begin(), extra.end());
-  return load_experiment(args.file, overrides);
+  return experiment::load_experiment(args.file, overrides);
 }
 
-RunDir open_training_run(const Experiment& experiment, const fs::path& resume) {
+RunDir open_training_run(const experiment::Experiment& experiment, const fs::path& resume) {
   RunDir run;
   if (resume.empty()) {
     run = create_run_dir(experiment.settings.run, experiment.settings.name);

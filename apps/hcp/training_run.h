@@ -14,11 +14,13 @@ namespace hcp::cli {
 
 /// FILE + overrides; or, resuming without FILE, the config stored in `resume` + the overrides.
 /// `extra` overrides come after the user's.
-Experiment load_training_experiment(ExperimentArgs& args, const std::filesystem::path& resume,
-                                    const std::vector<std::string>& extra = {});
+experiment::Experiment load_training_experiment(ExperimentArgs& args,
+                                                const std::filesystem::path& resume,
+                                                const std::vector<std::string>& extra = {});
 
 /// A new run folder, or the one `resume` belongs to (RUN/checkpoints/step_N.ckpt or
 /// RUN/<name>.ckpt); writes config.yaml and starts log.txt there.
-RunDir open_training_run(const Experiment& experiment, const std::filesystem::path& resume);
+RunDir open_training_run(const experiment::Experiment& experiment,
+                         const std::filesystem::path& resume);
 
 }  // namespace hcp::cli

@@ -23,7 +23,7 @@
 #include "hcp/task/image_io.h"
 #endif
 
-namespace hcp {
+namespace hcp::experiment {
 namespace {
 
 constexpr int kMaxAttempts = 10;  // fresh seeds per demo before giving up on it
@@ -283,4 +283,4 @@ std::string format_collect_summary(const CollectSummary& s) {
   return out.str();
 }
 
-}  // namespace hcp
+}  // namespace hcp::experiment

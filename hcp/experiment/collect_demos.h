@@ -12,7 +12,7 @@
 #include "hcp/eval/diversity.h"
 #include "hcp/experiment/pipeline_settings.h"
 
-namespace hcp {
+namespace hcp::experiment {
 
 struct CollectRequest {
   envs::EnvSettings env;
@@ -44,4 +44,4 @@ CollectSummary collect_demonstrations(const CollectRequest& request);
 /// The summary as the lines `hcp collect` prints (success rate, steps, lag, modes, histogram).
 std::string format_collect_summary(const CollectSummary& summary);
 
-}  // namespace hcp
+}  // namespace hcp::experiment

@@ -15,7 +15,7 @@
 #include "hcp/eval/rollout_figures.h"
 #endif
 
-namespace hcp {
+namespace hcp::experiment {
 
 struct PolicyEvaluation::Impl {
   ExperimentSettings settings;
@@ -91,4 +91,4 @@ EvaluationOutcome PolicyEvaluation::run(const std::filesystem::path& out_dir,
   return outcome;
 }
 
-}  // namespace hcp
+}  // namespace hcp::experiment

@@ -17,7 +17,7 @@
 #include "hcp/eval/eval_json.h"
 #include "hcp/experiment/experiment_settings.h"
 
-namespace hcp {
+namespace hcp::experiment {
 
 struct EvaluationOutcome {
   eval::RolloutMetrics metrics;        ///< over settings.eval.episodes
@@ -52,4 +52,4 @@ class PolicyEvaluation {
   std::unique_ptr<Impl> impl_;
 };
 
-}  // namespace hcp
+}  // namespace hcp::experiment

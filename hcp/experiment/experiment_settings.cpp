@@ -2,7 +2,7 @@
 
 #include <filesystem>
 
-namespace hcp {
+namespace hcp::experiment {
 
 std::string Experiment::resolved_yaml() const { return yaml_text(settings_to_yaml(settings)); }
 
@@ -29,4 +29,4 @@ Experiment load_experiment_text(const std::string& text, const std::string& sour
   return experiment;
 }
 
-}  // namespace hcp
+}  // namespace hcp::experiment

@@ -19,7 +19,7 @@
 #include "hcp/experiment/pipeline_settings.h"
 #include "hcp/switching/switch_settings.h"
 
-namespace hcp {
+namespace hcp::experiment {
 
 struct ExperimentSettings {
   std::string name;         ///< required; names the run folder
@@ -82,4 +82,4 @@ Experiment load_experiment(const std::string& file, const std::vector<std::strin
 Experiment load_experiment_text(const std::string& text, const std::string& source,
                                 const std::vector<std::string>& overrides);
 
-}  // namespace hcp
+}  // namespace hcp::experiment

@@ -27,7 +27,7 @@
 
 namespace fs = std::filesystem;
 
-namespace hcp {
+namespace hcp::experiment {
 namespace {
 
 enum class Kind { dataset, teacher, switch_time, student, eval };
@@ -682,4 +682,4 @@ PipelineResult run_pipeline(const PipelineInput& input, const PipelineOptions& o
   return Pipeline(input, options).run();
 }
 
-}  // namespace hcp
+}  // namespace hcp::experiment

@@ -20,7 +20,7 @@
 #include "hcp/experiment/experiment_settings.h"
 #include "hcp/experiment/switch_time.h"
 
-namespace hcp {
+namespace hcp::experiment {
 
 struct PipelineInput {
   std::string file;                    ///< the experiment file
@@ -84,4 +84,4 @@ struct PipelineResult {
 /// place and the reason on bad input; a failing stage leaves its folder to resume from.
 PipelineResult run_pipeline(const PipelineInput& input, const PipelineOptions& options);
 
-}  // namespace hcp
+}  // namespace hcp::experiment

@@ -4,7 +4,7 @@
 
 #include <set>
 
-namespace hcp {
+namespace hcp::experiment {
 namespace {
 
 std::string flow_text(const YAML::Node& node) {
@@ -126,4 +126,4 @@ YAML::Node encode_sweep(const SweepSpec& sweep) {
 }
 
 }  // namespace detail
-}  // namespace hcp
+}  // namespace hcp::experiment

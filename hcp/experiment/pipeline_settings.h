@@ -23,7 +23,7 @@
 
 #include "hcp/core/settings_io.h"
 
-namespace hcp {
+namespace hcp::experiment {
 
 /// Key paths and values (YAML text of each value: a scalar or a flow sequence).
 struct OverrideSet {
@@ -76,40 +76,53 @@ bool decode_sweep(const YAML::Node& node, SweepSpec& out);
 YAML::Node encode_sweep(const SweepSpec& sweep);
 }  // namespace detail
 
+}  // namespace hcp::experiment
+
+// The codecs are specializations of hcp::Codec, so they live in its namespace.
+namespace hcp {
+
 template <>
-struct Codec<OverrideSet> {
-  static bool decode(const YAML::Node& node, OverrideSet& out, std::string& expected) {
+struct Codec<experiment::OverrideSet> {
+  static bool decode(const YAML::Node& node, experiment::OverrideSet& out, std::string& expected) {
     expected = "a mapping of key paths to values";
-    return detail::decode_override_set(node, out);
+    return experiment::detail::decode_override_set(node, out);
   }
-  static YAML::Node encode(const OverrideSet& set) { return detail::encode_override_set(set); }
+  static YAML::Node encode(const experiment::OverrideSet& set) {
+    return experiment::detail::encode_override_set(set);
+  }
 };
 
 template <>
-struct Codec<TaskSpec> {
-  static bool decode(const YAML::Node& node, TaskSpec& out, std::string& expected) {
+struct Codec<experiment::TaskSpec> {
+  static bool decode(const YAML::Node& node, experiment::TaskSpec& out, std::string& expected) {
     expected = "a task";  // {name: ..., set: {key.path: value}}
-    return detail::decode_named_set(node, out.name, out.set);
+    return experiment::detail::decode_named_set(node, out.name, out.set);
   }
-  static YAML::Node encode(const TaskSpec& t) { return detail::encode_named_set(t.name, t.set); }
+  static YAML::Node encode(const experiment::TaskSpec& t) {
+    return experiment::detail::encode_named_set(t.name, t.set);
+  }
 };
 
 template <>
-struct Codec<MethodSpec> {
-  static bool decode(const YAML::Node& node, MethodSpec& out, std::string& expected) {
+struct Codec<experiment::MethodSpec> {
+  static bool decode(const YAML::Node& node, experiment::MethodSpec& out, std::string& expected) {
     expected = "a method";  // {name: ..., set: {key.path: value}}
-    return detail::decode_named_set(node, out.name, out.set);
+    return experiment::detail::decode_named_set(node, out.name, out.set);
   }
-  static YAML::Node encode(const MethodSpec& m) { return detail::encode_named_set(m.name, m.set); }
+  static YAML::Node encode(const experiment::MethodSpec& m) {
+    return experiment::detail::encode_named_set(m.name, m.set);
+  }
 };
 
 template <>
-struct Codec<SweepSpec> {
-  static bool decode(const YAML::Node& node, SweepSpec& out, std::string& expected) {
+struct Codec<experiment::SweepSpec> {
+  static bool decode(const YAML::Node& node, experiment::SweepSpec& out, std::string& expected) {
     expected = "a sweep {method: NAME, key.path: [values]} with exactly one list";
-    return detail::decode_sweep(node, out);
+    return experiment::detail::decode_sweep(node, out);
   }
-  static YAML::Node encode(const SweepSpec& s) { return detail::encode_sweep(s); }
+  static YAML::Node encode(const experiment::SweepSpec& s) {
+    return experiment::detail::encode_sweep(s);
+  }
 };
 
 }  // namespace hcp

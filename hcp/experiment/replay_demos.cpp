@@ -14,7 +14,7 @@
 #include "hcp/core/quantile.h"
 #include "hcp/data/dataset_file.h"
 
-namespace hcp {
+namespace hcp::experiment {
 namespace {
 
 // Row `t` of every obs key as an env observation (float keys only).
@@ -118,4 +118,4 @@ ReplayResult replay_demonstrations(const ReplayRequest& request) {
   return result;
 }
 
-}  // namespace hcp
+}  // namespace hcp::experiment

@@ -14,7 +14,7 @@
 #include "hcp/task/env.h"
 #include "hcp/eval/diversity.h"
 
-namespace hcp {
+namespace hcp::experiment {
 
 /// The env a replay runs in, known before the first episode.
 struct ReplayStart {
@@ -66,4 +66,4 @@ struct ReplayResult {
 /// malformed override.
 ReplayResult replay_demonstrations(const ReplayRequest& request);
 
-}  // namespace hcp
+}  // namespace hcp::experiment

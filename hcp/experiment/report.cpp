@@ -18,7 +18,7 @@
 
 namespace fs = std::filesystem;
 
-namespace hcp {
+namespace hcp::experiment {
 namespace {
 
 eval::MethodResult cell_of(const EvaluatedMethod& m) {
@@ -278,4 +278,4 @@ ReportText write_report(const PipelineResult& r, const Experiment& experiment) {
   return text;
 }
 
-}  // namespace hcp
+}  // namespace hcp::experiment

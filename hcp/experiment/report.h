@@ -14,7 +14,7 @@
 #include "hcp/experiment/experiment_settings.h"
 #include "hcp/experiment/pipeline.h"
 
-namespace hcp {
+namespace hcp::experiment {
 
 /// The results as a table (ResultsTable's method and task order, one cell per result).
 eval::ResultsTable results_table(const PipelineResult& result, const std::string& caption);
@@ -28,4 +28,4 @@ struct ReportText {
 /// Writes the files above into result.folder.
 ReportText write_report(const PipelineResult& result, const Experiment& experiment);
 
-}  // namespace hcp
+}  // namespace hcp::experiment

@@ -5,7 +5,7 @@
 
 #include "hcp/core/atomic_file.h"
 
-namespace hcp {
+namespace hcp::experiment {
 
 std::optional<StageRecord> read_stage_record(const std::filesystem::path& folder,
                                              const std::string& file) {
@@ -49,4 +49,4 @@ std::string slug(const std::string& name) {
   return out.empty() ? "unnamed" : out;
 }
 
-}  // namespace hcp
+}  // namespace hcp::experiment

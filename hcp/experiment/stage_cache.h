@@ -19,7 +19,7 @@
 #include <optional>
 #include <string>
 
-namespace hcp {
+namespace hcp::experiment {
 
 struct StageRecord {
   std::string stage;                          ///< dataset | teacher | student | eval
@@ -40,4 +40,4 @@ void write_stage_record(const std::filesystem::path& folder, const StageRecord& 
 /// Lower-case letters, digits and '-' ("HCP w/o t_s*" -> "hcp-w-o-t-s").
 std::string slug(const std::string& name);
 
-}  // namespace hcp
+}  // namespace hcp::experiment

@@ -28,7 +28,7 @@
 #include "hcp/eval/line_plot.h"
 #endif
 
-namespace hcp {
+namespace hcp::experiment {
 namespace {
 
 namespace fs = std::filesystem;
@@ -380,4 +380,4 @@ std::string format_switch_time(const SwitchTimeOutcome& o) {
   return out.str();
 }
 
-}  // namespace hcp
+}  // namespace hcp::experiment

@@ -23,7 +23,7 @@
 #include "hcp/experiment/experiment_settings.h"
 #include "hcp/switching/switch_rule.h"
 
-namespace hcp {
+namespace hcp::experiment {
 
 /// The selection of one seed.
 struct SwitchSeedResult {
@@ -80,4 +80,4 @@ std::string format_switch_time(const SwitchTimeOutcome& outcome);
 /// "N_s = 25, range 24..27 over 3 seeds" (one seed: "N_s = 25").
 std::string format_switch_range(const SwitchTimeOutcome& outcome);
 
-}  // namespace hcp
+}  // namespace hcp::experiment

@@ -1,6 +1,6 @@
 #include "hcp/experiment/training_inputs.h"
 
-namespace hcp {
+namespace hcp::experiment {
 
 train::TeacherTrainInputs teacher_train_inputs(const Experiment& experiment, c10::Device device) {
   const ExperimentSettings& s = experiment.settings;
@@ -27,4 +27,4 @@ train::DistillInputs distill_inputs(const Experiment& experiment, c10::Device de
   return in;
 }
 
-}  // namespace hcp
+}  // namespace hcp::experiment

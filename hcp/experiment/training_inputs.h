@@ -9,7 +9,7 @@
 #include "hcp/train/distill_trainer.h"
 #include "hcp/train/teacher_trainer.h"
 
-namespace hcp {
+namespace hcp::experiment {
 
 /// dataset, policy, train, the seed and the resolved config (stored in every checkpoint).
 train::TeacherTrainInputs teacher_train_inputs(const Experiment& experiment, c10::Device device);
@@ -17,4 +17,4 @@ train::TeacherTrainInputs teacher_train_inputs(const Experiment& experiment, c10
 /// dataset, policy, sampler, distill, the seed and the resolved config.
 train::DistillInputs distill_inputs(const Experiment& experiment, c10::Device device);
 
-}  // namespace hcp
+}  // namespace hcp::experiment

@@ -1,10 +1,10 @@
 // The hcp binary as a user runs it: help, version, config show, run, exit codes, one-line errors.
 #include <catch2/catch.hpp>
-
 #include <filesystem>
 
 #include "test/support/cli_checks.h"
 #include "test/support/run_process.h"
+#include "test/support/skip.h"
 #include "test/support/temp_dir.h"
 #include "test/support/toy_dataset.h"
 
@@ -84,19 +84,18 @@ TEST_CASE("hcp run with CUDA requested on a CPU-only machine exits 2", "[cli][ru
   TempDir dir;
   const auto r = run_hcp("run runtime.device=cuda run.root=out", dir.path());
   if (r.exit_code == 0) {
-    WARN("skipped: this machine has CUDA");
-    return;
+    HCP_SKIP("this machine has CUDA");
   }
   CHECK(r.exit_code == 2);
   check_one_line_error(r, "CUDA is not available");
   CHECK_FALSE(fs::exists(dir.path() / "out"));  // nothing is created before validation
 }
 
-TEST_CASE("hcp import d3il and hcp info dataset on the real sample", "[cli][data]") {
+TEST_CASE("hcp import d3il and hcp info dataset on the real sample", "[cli][data][shared]") {
   const fs::path sample = hcp::test::shared_dir();
   if (sample.empty()) {
-    WARN("skipped: ../shared/data/d3il_avoiding_sample not found (a fresh clone has no ../shared)");
-    return;
+    HCP_SKIP_UNLESS_CI(
+        "../shared/data/d3il_avoiding_sample not found (a fresh clone has no ../shared)");
   }
   TempDir dir;
   const auto imported = run_hcp(

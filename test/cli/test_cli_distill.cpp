@@ -31,7 +31,8 @@ struct Toy {
     yaml = dir.write("toy.yaml", hcp::test::tiny_teacher_yaml(dir.path() / "toy.h5") +
                                      "run: {root: '" + (dir.path() / "runs").string() + "'}\n"
                                      "distill: {steps: 4, batch_size: 16, log_every: 2, val_every: 2, val_batches: 1, jump_times: [14, 19]}\n");
-    const hcp::Experiment e = hcp::load_experiment(yaml.string(), {"train.steps=5"});
+    const hcp::experiment::Experiment e =
+        hcp::experiment::load_experiment(yaml.string(), {"train.steps=5"});
     hcp::apply_runtime(e.settings.runtime);
     teacher = hcp::test::train_toy_teacher(e, dir.path() / "teacher");
   }

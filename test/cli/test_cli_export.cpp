@@ -25,7 +25,8 @@ TEST_CASE("hcp export writes a checked TorchScript policy and refuses bad input"
   const fs::path yaml = dir.write("toy.yaml", hcp::test::tiny_teacher_yaml(dir.path() / "toy.h5") +
                                                   "run: {root: '" + (dir.path() / "runs").string() + "'}\n"
                                                   "distill: {steps: 2, batch_size: 16, log_every: 1, val_every: 2, val_batches: 1, jump_times: [14, 19]}\n");
-  const hcp::Experiment e = hcp::load_experiment(yaml.string(), {"train.steps=3"});
+  const hcp::experiment::Experiment e =
+      hcp::experiment::load_experiment(yaml.string(), {"train.steps=3"});
   hcp::apply_runtime(e.settings.runtime);
   const fs::path teacher = hcp::test::train_toy_teacher(e, dir.path() / "teacher");
   const auto distilled = run_hcp("distill '" + yaml.string() + "' --teacher '" + teacher.string() + "'", repo);

@@ -1,10 +1,11 @@
 // Seeding: the same root seed gives the same random streams; components get distinct streams.
-#include <catch2/catch.hpp>
-
 #include <torch/torch.h>
+
+#include <catch2/catch.hpp>
 
 #include "hcp/core/runtime.h"
 #include "hcp/core/seeding.h"
+#include "test/support/skip.h"
 
 TEST_CASE("derive_seed is a pure function of root and component", "[seeding]") {
   CHECK(hcp::derive_seed(0, "dataset.split") == hcp::derive_seed(0, "dataset.split"));
@@ -51,8 +52,7 @@ TEST_CASE("runtime.threads sets LibTorch's thread count", "[runtime]") {
 
 TEST_CASE("asking for CUDA without it is a clear configuration error", "[runtime]") {
   if (torch::cuda::is_available()) {
-    WARN("skipped: this machine has CUDA");
-    return;
+    HCP_SKIP("this machine has CUDA");
   }
   hcp::RuntimeSettings settings;
   settings.device.kind = hcp::DeviceSpec::Kind::Cuda;

@@ -120,7 +120,8 @@ TEST_CASE("settings errors are ConfigErrors with exit code 2", "[settings]") {
 
 TEST_CASE("runtime section: device, threads, seed", "[settings][runtime]") {
   const auto runtime = [](const std::string& body) {
-    return parse_settings<ExperimentSettings>(load_config_text("name: r\nruntime:\n" + body, "r.yaml"))
+    return parse_settings<experiment::ExperimentSettings>(
+               load_config_text("name: r\nruntime:\n" + body, "r.yaml"))
         .runtime;
   };
   CHECK(runtime("  device: auto\n").device.kind == DeviceSpec::Kind::Auto);

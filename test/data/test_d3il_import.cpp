@@ -1,15 +1,15 @@
 // The D3IL Avoiding importer against ../shared/data/d3il_avoiding_sample/expected.json.
-#include <catch2/catch.hpp>
-
-#include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "hcp/core/error.h"
 #include "hcp/data/d3il_import.h"
 #include "hcp/data/dataset_file.h"
+#include "test/support/skip.h"
 #include "test/support/temp_dir.h"
 
 namespace fs = std::filesystem;
@@ -45,16 +45,15 @@ Stats stats(const std::vector<double>& obs, const std::vector<double>& action, s
   return s;
 }
 
-#define HCP_SKIP_WITHOUT_SHARED()                                                          \
-  if (sample_dir().empty()) {                                                              \
-    WARN("skipped: ../shared/data/d3il_avoiding_sample not found (a fresh clone has no " \
-         "../shared)");                                                                    \
-    return;                                                                                \
-  }
+#define HCP_SKIP_WITHOUT_SHARED()                                            \
+  if (sample_dir().empty())                                                  \
+  HCP_SKIP_UNLESS_CI(                                                        \
+      "../shared/data/d3il_avoiding_sample not found (a fresh clone has no " \
+      "../shared)")
 
 }  // namespace
 
-TEST_CASE("the pickle reader's float64 demos match expected.json to 1e-9", "[d3il]") {
+TEST_CASE("the pickle reader's float64 demos match expected.json to 1e-9", "[d3il][shared]") {
   HCP_SKIP_WITHOUT_SHARED();
   const auto want = expected();
   const auto files = d3il_demo_files(sample_dir());
@@ -80,7 +79,7 @@ TEST_CASE("the pickle reader's float64 demos match expected.json to 1e-9", "[d3i
   }
 }
 
-TEST_CASE("the imported HDF5 file matches expected.json to float32 rounding", "[d3il]") {
+TEST_CASE("the imported HDF5 file matches expected.json to float32 rounding", "[d3il][shared]") {
   HCP_SKIP_WITHOUT_SHARED();
   hcp::test::TempDir dir;
   const fs::path out = dir.path() / "avoiding_d3il.h5";
@@ -121,7 +120,7 @@ TEST_CASE("the imported HDF5 file matches expected.json to float32 rounding", "[
   CHECK(result.steps == total);
 }
 
-TEST_CASE("files are imported in sorted name order", "[d3il]") {
+TEST_CASE("files are imported in sorted name order", "[d3il][shared]") {
   HCP_SKIP_WITHOUT_SHARED();
   const auto files = d3il_demo_files(sample_dir());
   for (size_t i = 1; i < files.size(); ++i) CHECK(files[i - 1].filename() < files[i].filename());

@@ -1,8 +1,6 @@
 // Tests for the restricted pickle reader: real D3IL files (when ../shared is present), the
 // fixtures in test/data/pickle (written by make_fixtures.py), and hand-made opcode streams for
 // every refusal path. HCP_SOURCE_DIR (the repository root) must be defined by the build.
-#include "hcp/data/pickle_reader.h"
-
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdlib>
@@ -15,6 +13,9 @@
 #include <vector>
 
 #include "hcp/core/error.h"
+#include "hcp/data/pickle_reader.h"
+#include "test/support/skip.h"
+#include "test/support/temp_dir.h"
 
 #ifndef HCP_SOURCE_DIR
 #define HCP_SOURCE_DIR "."
@@ -39,9 +40,8 @@ std::string slurp(const std::string& path) {
 }
 
 std::string d3il_sample_dir() {
-  const char* env = std::getenv("HCP_SHARED_DIR");
-  const std::string shared = env != nullptr ? env : std::string(HCP_SOURCE_DIR) + "/../shared";
-  return shared + "/data/d3il_avoiding_sample";
+  const auto shared = hcp::test::shared_dir();
+  return shared.empty() ? std::string() : (shared / "data" / "d3il_avoiding_sample").string();
 }
 
 // Opcode bytes written as numbers, so that hex escapes never swallow the next character.
@@ -90,11 +90,11 @@ std::vector<std::string> keys_of(const Value& dict) {
 
 }  // namespace
 
-TEST_CASE("pickle: the real D3IL demonstrations decode to the expected arrays", "[pickle]") {
+TEST_CASE("pickle: the real D3IL demonstrations decode to the expected arrays",
+          "[pickle][shared]") {
   const std::string dir = d3il_sample_dir();
   if (!std::filesystem::is_directory(dir)) {
-    WARN("skipped: ../shared/data/d3il_avoiding_sample not found");
-    return;
+    HCP_SKIP_UNLESS_CI("../shared/data/d3il_avoiding_sample not found");
   }
   const auto expected = nlohmann::json::parse(slurp(dir + "/expected.json"));
   int checked = 0;

@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "test/support/temp_dir.h"
+
 namespace hcp::diffusion::test {
 
 struct ReferenceSchedule {
@@ -20,16 +22,17 @@ struct ReferenceSchedule {
   std::vector<double> betas, alphas_cumprod, alpha, sigma;
 };
 
-inline const char* reference_path() {
-  return HCP_SOURCE_DIR "/../shared/reference/ddpm_schedules.json";
+inline std::string reference_path() {
+  const auto shared = hcp::test::shared_dir();
+  return shared.empty() ? std::string() : (shared / "reference" / "ddpm_schedules.json").string();
 }
 
 inline constexpr const char* kReferenceSkipped =
-    "skipped: ../shared/reference/ddpm_schedules.json not found";
+    "../shared/reference/ddpm_schedules.json not found";
 
 /// Every entry but "note", in file order; nullopt when the file does not exist.
 inline std::optional<std::vector<ReferenceSchedule>> load_reference_schedules() {
-  if (!std::filesystem::exists(reference_path())) return std::nullopt;
+  if (reference_path().empty() || !std::filesystem::exists(reference_path())) return std::nullopt;
   std::ifstream in(reference_path());
   const nlohmann::json json = nlohmann::json::parse(in);
   std::vector<ReferenceSchedule> out;

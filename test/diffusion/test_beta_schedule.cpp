@@ -10,6 +10,7 @@
 #include "hcp/diffusion/beta_schedule.h"
 #include "hcp/diffusion/noise_schedule_settings.h"
 #include "test/diffusion/reference_schedules.h"
+#include "test/support/skip.h"
 
 using hcp::diffusion::BetaSchedule;
 using hcp::diffusion::make_beta_schedule;
@@ -31,11 +32,11 @@ double cosine_f(double u) {
 
 }  // namespace
 
-TEST_CASE("betas and alphas_cumprod match the reference for K = 80 and 100", "[diffusion]") {
+TEST_CASE("betas and alphas_cumprod match the reference for K = 80 and 100",
+          "[diffusion][shared]") {
   const auto reference = hcp::diffusion::test::load_reference_schedules();
   if (!reference) {
-    WARN(hcp::diffusion::test::kReferenceSkipped);
-    return;
+    HCP_SKIP_UNLESS_CI(hcp::diffusion::test::kReferenceSkipped);
   }
   REQUIRE(reference->size() == 4);
   for (const auto& ref : *reference) {

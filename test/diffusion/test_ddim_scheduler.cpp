@@ -3,17 +3,13 @@
 // deterministic ddim_step_between that the distillation uses as the teacher's ODE solver.
 #include <torch/torch.h>
 
+#include <catch2/catch.hpp>
 #include <cmath>
 
 #include "hcp/core/error.h"
-#include "test/support/tensor_checks.h"
 #include "hcp/diffusion/ddim_scheduler.h"
 #include "hcp/diffusion/ddpm_scheduler.h"
-
-// Catch comes last: Debian's LibTorch includes glog, whose CHECK macro would otherwise replace
-// Catch's CHECK (a failing CHECK would then abort the run instead of being reported).
-#undef CHECK
-#include <catch2/catch.hpp>
+#include "test/support/tensor_checks.h"
 
 using hcp::diffusion::DdimScheduler;
 using hcp::diffusion::DdpmScheduler;

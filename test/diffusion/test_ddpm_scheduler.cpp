@@ -3,16 +3,12 @@
 // clip_sample, and no noise at t = 0.
 #include <torch/torch.h>
 
+#include <catch2/catch.hpp>
 #include <cmath>
 
 #include "hcp/core/error.h"
-#include "test/support/tensor_checks.h"
 #include "hcp/diffusion/ddpm_scheduler.h"
-
-// Catch comes last: Debian's LibTorch includes glog, whose CHECK macro would otherwise replace
-// Catch's CHECK (a failing CHECK would then abort the run instead of being reported).
-#undef CHECK
-#include <catch2/catch.hpp>
+#include "test/support/tensor_checks.h"
 
 using hcp::diffusion::DdpmScheduler;
 using hcp::diffusion::NoiseScheduleSettings;

@@ -1,5 +1,6 @@
 // `hcp info schedule`: the CSV of the schedule and its sigma alignment, 17 significant digits.
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdlib>
 #include <sstream>
@@ -9,11 +10,7 @@
 #include "hcp/diffusion/ddpm_scheduler.h"
 #include "hcp/diffusion/schedule_csv.h"
 #include "test/diffusion/reference_schedules.h"
-
-// Catch comes last: Debian's LibTorch includes glog, whose CHECK macro would otherwise replace
-// Catch's CHECK (a failing CHECK would then abort the run instead of being reported).
-#undef CHECK
-#include <catch2/catch.hpp>
+#include "test/support/skip.h"
 
 using hcp::diffusion::DdpmScheduler;
 using hcp::diffusion::NoiseScheduleSettings;
@@ -36,7 +33,8 @@ std::vector<std::vector<std::string>> split_csv(const std::string& csv) {
 
 }  // namespace
 
-TEST_CASE("schedule_csv lists t, beta, alphas_cumprod, alpha, sigma per step", "[diffusion]") {
+TEST_CASE("schedule_csv lists t, beta, alphas_cumprod, alpha, sigma per step",
+          "[diffusion][shared]") {
   NoiseScheduleSettings s;
   s.num_train_timesteps = 80;
   const DdpmScheduler ddpm(s);
@@ -56,8 +54,7 @@ TEST_CASE("schedule_csv lists t, beta, alphas_cumprod, alpha, sigma per step", "
 
   const auto reference = hcp::diffusion::test::load_reference_schedules();
   if (!reference) {
-    WARN(hcp::diffusion::test::kReferenceSkipped);
-    return;
+    HCP_SKIP_UNLESS_CI(hcp::diffusion::test::kReferenceSkipped);
   }
   for (const auto& ref : *reference) {
     if (ref.name != "squaredcos_cap_v2_K80") continue;

@@ -4,18 +4,15 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 
 #include "hcp/core/error.h"
-#include "test/support/tensor_checks.h"
 #include "hcp/diffusion/ddpm_scheduler.h"
 #include "hcp/diffusion/sigma_schedule.h"
 #include "test/diffusion/reference_schedules.h"
-
-// Catch comes last: Debian's LibTorch includes glog, whose CHECK macro would otherwise replace
-// Catch's CHECK (a failing CHECK would then abort the run instead of being reported).
-#undef CHECK
-#include <catch2/catch.hpp>
+#include "test/support/skip.h"
+#include "test/support/tensor_checks.h"
 
 using hcp::diffusion::DdpmScheduler;
 using hcp::diffusion::NoiseScheduleSettings;
@@ -35,11 +32,10 @@ DdpmScheduler scheduler(const std::string& schedule, int64_t k) {
 
 }  // namespace
 
-TEST_CASE("alpha and sigma match the reference for K = 80 and 100", "[diffusion][sigma]") {
+TEST_CASE("alpha and sigma match the reference for K = 80 and 100", "[diffusion][sigma][shared]") {
   const auto reference = hcp::diffusion::test::load_reference_schedules();
   if (!reference) {
-    WARN(hcp::diffusion::test::kReferenceSkipped);
-    return;
+    HCP_SKIP_UNLESS_CI(hcp::diffusion::test::kReferenceSkipped);
   }
   REQUIRE(reference->size() == 4);
   for (const auto& ref : *reference) {

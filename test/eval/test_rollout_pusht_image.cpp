@@ -99,7 +99,8 @@ TEST_CASE("push-t image policy: trains on rendered frames and acts through the r
     CHECK(file.obs_info()[1].step_shape == std::vector<std::int64_t>{kImage, kImage, 3});
   }
 
-  const Experiment e = load_experiment_text(image_teacher_yaml(dataset), "tiny.yaml", {});
+  const experiment::Experiment e =
+      experiment::load_experiment_text(image_teacher_yaml(dataset), "tiny.yaml", {});
   apply_runtime(e.settings.runtime);
   const fs::path ckpt = test::train_toy_teacher(e, dir.path() / "teacher");
   REQUIRE(fs::exists(ckpt));

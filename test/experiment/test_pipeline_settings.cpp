@@ -12,14 +12,15 @@ using hcp::test::TempDir;
 
 namespace {
 
-hcp::ExperimentSettings parse(const std::string& yaml, const std::vector<std::string>& overrides = {}) {
-  return hcp::load_experiment_text(yaml, "e.yaml", overrides).settings;
+hcp::experiment::ExperimentSettings parse_experiment(
+    const std::string& yaml, const std::vector<std::string>& overrides = {}) {
+  return hcp::experiment::load_experiment_text(yaml, "e.yaml", overrides).settings;
 }
 
 }  // namespace
 
 TEST_CASE("pipeline settings: a method's set flattens nested mappings into key paths", "[experiment]") {
-  const auto s = parse(
+  const auto s = parse_experiment(
       "name: e\n"
       "methods:\n"
       "  - {name: DP-ddpm, set: {sampler.type: ddpm}}\n"
@@ -34,7 +35,7 @@ TEST_CASE("pipeline settings: a method's set flattens nested mappings into key p
                                  "eval.video_episodes=[0, 1]"});
   CHECK(s.methods[2].set.empty());
   // The overrides load as command-line ones would.
-  const auto e = parse("name: e\n", s.methods[1].set.as_overrides());
+  const auto e = parse_experiment("name: e\n", s.methods[1].set.as_overrides());
   CHECK(e.sampler.type == "hcp");
   CHECK(e.sampler.prefix_steps.steps == 25);
   CHECK_FALSE(e.sampler.prefix_steps.automatic);
@@ -42,18 +43,19 @@ TEST_CASE("pipeline settings: a method's set flattens nested mappings into key p
 }
 
 TEST_CASE("pipeline settings: a sweep has one list, an override replaces its values", "[experiment]") {
-  auto s = parse("name: e\nsweep: {method: HCP, sampler.prefix_steps: [0, 5, 10]}\n");
+  auto s = parse_experiment("name: e\nsweep: {method: HCP, sampler.prefix_steps: [0, 5, 10]}\n");
   CHECK(s.sweep.method == "HCP");
   CHECK(s.sweep.key == "sampler.prefix_steps");
   CHECK(s.sweep.values == std::vector<std::string>{"0", "5", "10"});
   // The command line's nested form lands on the same key; the override wins.
-  s = parse("name: e\nsweep: {method: HCP, sampler.prefix_steps: [0, 5, 10]}\n",
-            {"sweep.sampler.prefix_steps=[1,2]"});
+  s = parse_experiment("name: e\nsweep: {method: HCP, sampler.prefix_steps: [0, 5, 10]}\n",
+                       {"sweep.sampler.prefix_steps=[1,2]"});
   CHECK(s.sweep.values == std::vector<std::string>{"1", "2"});
-  CHECK(parse("name: e\n").sweep.empty());
+  CHECK(parse_experiment("name: e\n").sweep.empty());
   // The resolved config writes it back in a form that parses to the same.
-  const auto again = hcp::load_experiment_text(
-      hcp::load_experiment_text("name: e\nsweep: {sampler: {prefix_steps: [3, 4]}}\n", "e.yaml", {})
+  const auto again = hcp::experiment::load_experiment_text(
+      hcp::experiment::load_experiment_text("name: e\nsweep: {sampler: {prefix_steps: [3, 4]}}\n",
+                                            "e.yaml", {})
           .resolved_yaml(),
       "resolved.yaml", {});
   CHECK(again.settings.sweep.key == "sampler.prefix_steps");
@@ -63,7 +65,7 @@ TEST_CASE("pipeline settings: a sweep has one list, an override replaces its val
 TEST_CASE("pipeline settings: malformed methods and sweeps are refused with the place", "[experiment]") {
   const auto refuses = [](const std::string& yaml, const std::string& fragment) {
     try {
-      parse(yaml);
+      parse_experiment(yaml);
       FAIL("accepted: " << yaml);
     } catch (const hcp::ConfigError& e) {
       CHECK_THAT(e.what(), Catch::Contains(fragment));
@@ -79,7 +81,7 @@ TEST_CASE("pipeline settings: malformed methods and sweeps are refused with the 
 
 TEST_CASE("stage cache: records round-trip, a damaged one reads as absent", "[experiment]") {
   TempDir dir;
-  hcp::StageRecord r;
+  hcp::experiment::StageRecord r;
   r.stage = "teacher";
   r.key = hcp::digest_text("config");
   r.inputs = {{"dataset", "0123456789abcdef"}};
@@ -87,8 +89,8 @@ TEST_CASE("stage cache: records round-trip, a damaged one reads as absent", "[ex
   r.output_digest = "fedcba9876543210";
   r.seconds = 12.5;
   r.summary = {{"steps", 100}};
-  hcp::write_stage_record(dir.path(), r);
-  const auto back = hcp::read_stage_record(dir.path());
+  hcp::experiment::write_stage_record(dir.path(), r);
+  const auto back = hcp::experiment::read_stage_record(dir.path());
   REQUIRE(back);
   CHECK(back->stage == "teacher");
   CHECK(back->key == r.key);
@@ -97,15 +99,15 @@ TEST_CASE("stage cache: records round-trip, a damaged one reads as absent", "[ex
   CHECK(back->output_digest == r.output_digest);
   CHECK(back->seconds == 12.5);
   CHECK(back->summary["steps"] == 100);
-  CHECK_FALSE(hcp::read_stage_record(dir.path(), "started.json"));
+  CHECK_FALSE(hcp::experiment::read_stage_record(dir.path(), "started.json"));
   dir.write("stage.json", "{\"stage\": \"teacher\", \"key\": ");  // truncated
-  CHECK_FALSE(hcp::read_stage_record(dir.path()));
+  CHECK_FALSE(hcp::experiment::read_stage_record(dir.path()));
 }
 
 TEST_CASE("stage cache: names and digests", "[experiment]") {
-  CHECK(hcp::slug("HCP w/o t_s*") == "hcp-w-o-t-s");
-  CHECK(hcp::slug("DP-ddpm") == "dp-ddpm");
-  CHECK(hcp::slug("***") == "unnamed");
+  CHECK(hcp::experiment::slug("HCP w/o t_s*") == "hcp-w-o-t-s");
+  CHECK(hcp::experiment::slug("DP-ddpm") == "dp-ddpm");
+  CHECK(hcp::experiment::slug("***") == "unnamed");
   // FNV-1a 64 test vectors.
   CHECK(hcp::digest_text("") == "cbf29ce484222325");
   CHECK(hcp::digest_text("a") == "af63dc4c8601ec8c");

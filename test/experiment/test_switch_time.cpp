@@ -15,8 +15,8 @@ namespace {
 
 // Three seeds selecting N_s = 47, 50 and (no step met the rule) the fallback 25: the median is
 // 47, seed 0's.
-hcp::SwitchTimeOutcome three_seeds() {
-  hcp::SwitchTimeOutcome o;
+hcp::experiment::SwitchTimeOutcome three_seeds() {
+  hcp::experiment::SwitchTimeOutcome o;
   o.found = true;
   o.t_switch = 33;
   o.prefix_steps = 47;
@@ -33,16 +33,19 @@ hcp::SwitchTimeOutcome three_seeds() {
 }  // namespace
 
 TEST_CASE("switch.seeds: 3 by default, at least 1", "[experiment][switch]") {
-  CHECK(hcp::load_experiment_text("name: e\n", "e.yaml", {}).settings.switch_time.seeds == 3);
-  CHECK(hcp::load_experiment_text("name: e\nswitch: {seeds: 1}\n", "e.yaml", {})
+  CHECK(
+      hcp::experiment::load_experiment_text("name: e\n", "e.yaml", {}).settings.switch_time.seeds ==
+      3);
+  CHECK(hcp::experiment::load_experiment_text("name: e\nswitch: {seeds: 1}\n", "e.yaml", {})
             .settings.switch_time.seeds == 1);
-  CHECK_THROWS_WITH(hcp::load_experiment_text("name: e\nswitch: {seeds: 0}\n", "e.yaml", {}),
-                    Catch::Contains("switch.seeds"));
+  CHECK_THROWS_WITH(
+      hcp::experiment::load_experiment_text("name: e\nswitch: {seeds: 0}\n", "e.yaml", {}),
+      Catch::Contains("switch.seeds"));
 }
 
 TEST_CASE("switch_time.json holds every seed's N_s and reads back", "[experiment][switch]") {
-  const hcp::SwitchTimeOutcome o = three_seeds();
-  const nlohmann::json j = hcp::switch_time_to_json(o);
+  const hcp::experiment::SwitchTimeOutcome o = three_seeds();
+  const nlohmann::json j = hcp::experiment::switch_time_to_json(o);
   CHECK(j.at("prefix_steps") == 47);  // the pipeline's N_s: the median
   CHECK(j.at("t_switch") == 33);
   CHECK(j.at("median_seed") == 0);
@@ -53,7 +56,8 @@ TEST_CASE("switch_time.json holds every seed's N_s and reads back", "[experiment
   CHECK(j.at("per_seed")[1].at("prefix_steps") == 50);
   CHECK(j.at("per_seed")[2].at("found") == false);
 
-  const hcp::SwitchTimeOutcome back = hcp::switch_time_from_json(nlohmann::json::parse(j.dump()));
+  const hcp::experiment::SwitchTimeOutcome back =
+      hcp::experiment::switch_time_from_json(nlohmann::json::parse(j.dump()));
   CHECK(back.found);
   CHECK(back.t_switch == 33);
   CHECK(back.prefix_steps == 47);
@@ -73,7 +77,7 @@ TEST_CASE("switch_time.json holds every seed's N_s and reads back", "[experiment
 
   nlohmann::json bad = j;
   bad["median_seed"] = 3;
-  CHECK_THROWS_AS(hcp::switch_time_from_json(bad), hcp::Error);
+  CHECK_THROWS_AS(hcp::experiment::switch_time_from_json(bad), hcp::Error);
 }
 
 TEST_CASE("a switch_time.json from before switch.seeds reads as one seed", "[experiment][switch]") {
@@ -81,7 +85,7 @@ TEST_CASE("a switch_time.json from before switch.seeds reads as one seed", "[exp
     "found": true, "t_switch": 32, "prefix_steps": 47, "reason": "t = 32: gap 0.706939 >= 0.5",
     "chain_steps": 80, "observations": 8, "samples": 256, "seconds": 42.0,
     "settings": {"samples": 256, "seed": 5, "tau": 0.5}})");
-  const hcp::SwitchTimeOutcome o = hcp::switch_time_from_json(old);
+  const hcp::experiment::SwitchTimeOutcome o = hcp::experiment::switch_time_from_json(old);
   CHECK(o.prefix_steps == 47);
   CHECK(o.t_switch == 32);
   REQUIRE(o.per_seed.size() == 1);
@@ -90,22 +94,22 @@ TEST_CASE("a switch_time.json from before switch.seeds reads as one seed", "[exp
   CHECK(o.per_seed[0].t_switch == 32);
   CHECK(o.per_seed[0].prefix_steps == 47);
   CHECK(o.median_seed == 0);
-  CHECK(hcp::format_switch_range(o) == "N_s = 47");
-  CHECK(hcp::format_switch_time(o) ==
+  CHECK(hcp::experiment::format_switch_range(o) == "N_s = 47");
+  CHECK(hcp::experiment::format_switch_time(o) ==
         "t_s* = 32: prefix N_s = 47 of 80 steps (t = 32: gap 0.706939 >= 0.5); "
         "8 observations x 256 chains");
 
   // A stage summary (no settings): seed 0.
   nlohmann::json summary = old;
   summary.erase("settings");
-  CHECK(hcp::switch_time_from_json(summary).per_seed.at(0).seed == 0);
+  CHECK(hcp::experiment::switch_time_from_json(summary).per_seed.at(0).seed == 0);
 }
 
 TEST_CASE("the one-line summaries give the median, the range and every seed's N_s",
           "[experiment][switch]") {
-  const hcp::SwitchTimeOutcome o = three_seeds();
-  CHECK(hcp::format_switch_range(o) == "N_s = 47, range 25..50 over 3 seeds");
-  CHECK(hcp::format_switch_time(o) ==
+  const hcp::experiment::SwitchTimeOutcome o = three_seeds();
+  CHECK(hcp::experiment::format_switch_range(o) == "N_s = 47, range 25..50 over 3 seeds");
+  CHECK(hcp::experiment::format_switch_time(o) ==
         "t_s* = 33: prefix N_s = 47 of 80 steps (t = 33: gap 0.7 >= 0.5); median over 3 seeds, "
         "N_s 25..50: 47, 50, 25 (fallback); 8 observations x 256 chains");
 }

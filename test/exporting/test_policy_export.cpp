@@ -30,16 +30,17 @@ namespace fs = std::filesystem;
 namespace {
 
 // Tiny networks, a student that differs from its teacher, a non-trivial normalizer.
-struct Fixture {
+struct ExportFixture {
   policy::SamplerModels models;
   data::Normalizer normalizer;
   policy::ObsBatch obs;
 
   // with_image: an rgb key [3, 24, 24] (center crop 20 x 20, 4 keypoints) beside "state" [3].
   // three_levels: a 3-level UNet; film: cond_predict_scale.
-  explicit Fixture(bool with_image, bool three_levels = true, bool film = true,
-                   models::ConvImpl conv_impl = models::ConvImpl::automatic) {
-    const Experiment e = load_experiment_text(test::tiny_teacher_yaml("unused.h5"), "toy.yaml", {});
+  explicit ExportFixture(bool with_image, bool three_levels = true, bool film = true,
+                         models::ConvImpl conv_impl = models::ConvImpl::automatic) {
+    const experiment::Experiment e =
+        experiment::load_experiment_text(test::tiny_teacher_yaml("unused.h5"), "toy.yaml", {});
     models.policy = e.settings.policy;  // horizon 8, To 2, Ta 4, K = 20
     if (three_levels) models.policy.unet.down_dims = {16, 32, 64};
     models.policy.unet.cond_predict_scale = film;
@@ -104,7 +105,7 @@ exporting::ScriptedPolicy export_and_load(const policy::HybridPolicy& eager, con
 
 TEST_CASE("the exported archive equals the eager policy for every sampler", "[export]") {
   test::TempDir dir;
-  const Fixture f(/*with_image=*/false);
+  const ExportFixture f(/*with_image=*/false);
   for (const auto& [name, s] : all_samplers()) {
     INFO(name);
     policy::HybridPolicy eager(f.models, f.normalizer, s);
@@ -129,7 +130,7 @@ TEST_CASE("the exported archive equals the eager policy for every sampler", "[ex
 TEST_CASE("other UNet shapes export exactly too (two levels, no FiLM scale)", "[export]") {
   test::TempDir dir;
   for (const bool three : {false, true}) {
-    const Fixture f(false, three, /*film=*/!three);
+    const ExportFixture f(false, three, /*film=*/!three);
     INFO("three levels " << three);
     policy::HybridPolicy eager(f.models, f.normalizer, sampler("hcp", 0, 5));
     exporting::ScriptedPolicy loaded = export_and_load(eager, dir.path() / "policy.pt");
@@ -141,7 +142,7 @@ TEST_CASE("other UNet shapes export exactly too (two levels, no FiLM scale)", "[
 TEST_CASE("every conv_impl exports to an archive with the eager actions", "[export][conv1d_gemm]") {
   test::TempDir dir;
   for (const models::ConvImpl impl : {models::ConvImpl::aten, models::ConvImpl::gemm, models::ConvImpl::automatic}) {
-    const Fixture f(false, true, true, impl);
+    const ExportFixture f(false, true, true, impl);
     INFO("conv_impl " << enum_name(impl));
     policy::HybridPolicy eager(f.models, f.normalizer, sampler("hcp", 0, 5));
     exporting::ScriptedPolicy loaded = export_and_load(eager, dir.path() / "policy.pt");
@@ -152,7 +153,7 @@ TEST_CASE("every conv_impl exports to an archive with the eager actions", "[expo
 
 TEST_CASE("an image policy exports its ResNet encoders, and uint8 HWC frames work", "[export]") {
   test::TempDir dir;
-  const Fixture f(/*with_image=*/true);
+  const ExportFixture f(/*with_image=*/true);
   auto chain = sampler("hcp_chain", 10, 4);
   chain.options = policy::HcpChainOptions{{5}};
   for (const auto& s : {sampler("ddpm", 5), sampler("hcp", 10, 3), chain}) {
@@ -183,7 +184,7 @@ TEST_CASE("an image policy exports its ResNet encoders, and uint8 HWC frames wor
 
 TEST_CASE("bad input at call time names the key and the expected shape", "[export]") {
   test::TempDir dir;
-  const Fixture f(/*with_image=*/true, false);
+  const ExportFixture f(/*with_image=*/true, false);
   policy::HybridPolicy eager(f.models, f.normalizer, sampler("hcp", 10, 2));
   exporting::ScriptedPolicy loaded = export_and_load(eager, dir.path() / "policy.pt");
   auto fails_with = [&](const policy::ObsBatch& obs, const at::Tensor& noise, const std::string& text) {
@@ -218,7 +219,7 @@ TEST_CASE("bad input at call time names the key and the expected shape", "[expor
 
 TEST_CASE("the archive carries metadata.json and config.json and is written atomically", "[export]") {
   test::TempDir dir;
-  const Fixture f(/*with_image=*/true, false);
+  const ExportFixture f(/*with_image=*/true, false);
   auto chain = sampler("hcp_chain", 10, 4);
   chain.options = policy::HcpChainOptions{{5}};
   policy::HybridPolicy eager(f.models, f.normalizer, chain);
@@ -281,7 +282,7 @@ TEST_CASE("the archive carries metadata.json and config.json and is written atom
 // padded at the start with the first observation (examples/deploy_policy/deploy_policy.cpp).
 TEST_CASE("the LibTorch-only deployment example reproduces the eager actions", "[export][deploy]") {
   test::TempDir dir;
-  const Fixture f(/*with_image=*/false);
+  const ExportFixture f(/*with_image=*/false);
   policy::HybridPolicy eager(f.models, f.normalizer, sampler("hcp", 0, 6));
   const fs::path file = dir.path() / "policy.pt";
   exporting::save_exported_policy(exporting::export_policy(eager, {}), file);
@@ -325,7 +326,7 @@ TEST_CASE("the LibTorch-only deployment example reproduces the eager actions", "
 TEST_CASE("python fixture", "[.python_fixture]") {
   const char* out = std::getenv("HCP_PYTHON_FIXTURE_DIR");
   REQUIRE(out != nullptr);
-  const Fixture f(/*with_image=*/true, false);
+  const ExportFixture f(/*with_image=*/true, false);
   policy::HybridPolicy eager(f.models, f.normalizer, sampler("hcp", 10, 4));
   exporting::save_exported_policy(exporting::export_policy(eager, {}), fs::path(out) / "policy.pt");
   exporting::ScriptedPolicy loaded = exporting::ScriptedPolicy::load(fs::path(out) / "policy.pt");

@@ -15,7 +15,7 @@ using namespace hcp::models;
 namespace {
 
 template <class S>
-S parse(const std::string& yaml) {
+S parse_model(const std::string& yaml) {
   ConfigSearch search;
   search.use_embedded = false;
   search.use_environment = false;
@@ -25,21 +25,21 @@ S parse(const std::string& yaml) {
 }  // namespace
 
 TEST_CASE("UNet settings: DP's defaults and keys", "[model_settings]") {
-  const UnetSettings d = parse<UnetSettings>("{}");
+  const UnetSettings d = parse_model<UnetSettings>("{}");
   CHECK(d.down_dims == std::vector<int64_t>{256, 512, 1024});
   CHECK(d.kernel_size == 5);
   CHECK(d.n_groups == 8);
   CHECK(d.diffusion_step_embed_dim == 256);
   CHECK(d.cond_predict_scale);
-  const UnetSettings s = parse<UnetSettings>(
+  const UnetSettings s = parse_model<UnetSettings>(
       "down_dims: [64, 128, 256]\nkernel_size: 3\nstep_embed_dim: 128\ncond_predict_scale: "
       "false\n");
   CHECK(s.down_dims == std::vector<int64_t>{64, 128, 256});
   CHECK(s.kernel_size == 3);
   CHECK(s.diffusion_step_embed_dim == 128);
   CHECK_FALSE(s.cond_predict_scale);
-  CHECK_THROWS_AS(parse<UnetSettings>("kernel_size: 0\n"), ConfigError);
-  CHECK_THROWS_WITH(parse<UnetSettings>("step_embed_dims: 4\n"),
+  CHECK_THROWS_AS(parse_model<UnetSettings>("kernel_size: 0\n"), ConfigError);
+  CHECK_THROWS_WITH(parse_model<UnetSettings>("step_embed_dims: 4\n"),
                     Catch::Contains("did you mean 'step_embed_dim'"));
   // Round trip through the writer lists every field.
   const std::string text = yaml_text(settings_to_yaml(s));
@@ -47,25 +47,25 @@ TEST_CASE("UNet settings: DP's defaults and keys", "[model_settings]") {
 }
 
 TEST_CASE("encoder and EMA settings", "[model_settings]") {
-  const ObsEncoderSettings e = parse<ObsEncoderSettings>("crop_height: 76\ncrop: false\n");
+  const ObsEncoderSettings e = parse_model<ObsEncoderSettings>("crop_height: 76\ncrop: false\n");
   CHECK(e.crop_height == 76);
   CHECK(e.crop_width == 84);
   CHECK_FALSE(e.crop);
   CHECK(e.num_keypoints == 32);
-  const EmaSettings m = parse<EmaSettings>("power: 0.6666\nmax_value: 0.999\n");
+  const EmaSettings m = parse_model<EmaSettings>("power: 0.6666\nmax_value: 0.999\n");
   CHECK(m.power == Approx(0.6666));
   CHECK(m.max_value == Approx(0.999));
   CHECK(m.inv_gamma == 1.0);
-  CHECK_THROWS_AS(parse<EmaSettings>("max_value: 2\n"), ConfigError);
+  CHECK_THROWS_AS(parse_model<EmaSettings>("max_value: 2\n"), ConfigError);
 }
 
 TEST_CASE("observation key specs parse their type", "[model_settings]") {
-  const ObsKeySpec k = parse<ObsKeySpec>("name: image\ntype: rgb\nshape: [3, 96, 96]\n");
+  const ObsKeySpec k = parse_model<ObsKeySpec>("name: image\ntype: rgb\nshape: [3, 96, 96]\n");
   CHECK(k.name == "image");
   CHECK(k.type == ObsKeyType::Rgb);
   CHECK(k.shape == std::vector<int64_t>{3, 96, 96});
-  CHECK(parse<ObsKeySpec>("name: s\nshape: [5]\n").type == ObsKeyType::LowDim);
-  CHECK_THROWS_WITH(parse<ObsKeySpec>("name: s\ntype: depth\nshape: [5]\n"),
+  CHECK(parse_model<ObsKeySpec>("name: s\nshape: [5]\n").type == ObsKeyType::LowDim);
+  CHECK_THROWS_WITH(parse_model<ObsKeySpec>("name: s\ntype: depth\nshape: [5]\n"),
                     Catch::Contains("expected low_dim or rgb"));
   CHECK(std::string(to_string(ObsKeyType::LowDim)) == "low_dim");
 }

@@ -14,7 +14,8 @@ using namespace hcp;
 
 TEST_CASE("the consistency student keeps its boundary condition and starts as the teacher",
           "[policy][consistency]") {
-  const Experiment e = load_experiment_text(test::tiny_teacher_yaml("unused.h5"), "toy.yaml", {});
+  const experiment::Experiment e =
+      experiment::load_experiment_text(test::tiny_teacher_yaml("unused.h5"), "toy.yaml", {});
   const policy::DiffusionPolicySettings& settings = e.settings.policy;
   const policy::PolicyShape shape{{{"state", models::ObsKeyType::LowDim, {1}}}, 1};
   torch::manual_seed(7);

@@ -22,7 +22,7 @@ using namespace hcp;
 
 namespace {
 
-policy::SamplerSettings parse(const std::string& section) {
+policy::SamplerSettings parse_sampler(const std::string& section) {
   return policy::parse_sampler_settings("sampler: " + section + "\n", "s.yaml");
 }
 
@@ -67,44 +67,44 @@ void ensure_registered() {
 
 TEST_CASE("each sampler type reads its own keys of the sampler section", "[policy][sampler]") {
   const policy::SamplerSettings chain =
-      parse("{type: hcp_chain, prefix_steps: 6, chain_times: [9, 4], gamma: 0.5}");
+      parse_sampler("{type: hcp_chain, prefix_steps: 6, chain_times: [9, 4], gamma: 0.5}");
   CHECK(chain.prefix_steps.steps == 6);
   CHECK(chain.options.get<policy::HcpChainOptions>().chain_times ==
         std::vector<std::int64_t>{9, 4});
   CHECK(chain.options.get<policy::HcpChainOptions>().gamma == 0.5);
-  CHECK(parse("{type: ddim, eta: 0.25}").options.get<policy::DdimOptions>().eta == 0.25);
+  CHECK(parse_sampler("{type: ddim, eta: 0.25}").options.get<policy::DdimOptions>().eta == 0.25);
   // Options of another type read as that type's defaults.
   CHECK(chain.options.get<policy::DdimOptions>().eta == 0.0);
 
   SECTION("another type's key with a value is refused, naming the type that reads it") {
-    CHECK_THROWS_WITH(parse("{type: hcp, chain_times: [3]}"),
+    CHECK_THROWS_WITH(parse_sampler("{type: hcp, chain_times: [3]}"),
                       Catch::Contains("s.yaml:1") &&
                           Catch::Contains("sampler.chain_times: used by sampler type hcp_chain, "
                                           "not by type hcp"));
-    CHECK_THROWS_WITH(parse("{type: ddpm, eta: 1.0}"),
+    CHECK_THROWS_WITH(parse_sampler("{type: ddpm, eta: 1.0}"),
                       Catch::Contains("sampler.eta: used by sampler type ddim"));
   }
   SECTION("at its default it is accepted (resolved configs of older versions list every key)") {
-    const auto legacy = parse(
+    const auto legacy = parse_sampler(
         "{type: hcp, num_inference_steps: 0, eta: 0.0, prefix_steps: 25, "
         "chain_times: [], gamma: 1.0}");
     CHECK(legacy.type == "hcp");
     CHECK(legacy.prefix_steps.steps == 25);
   }
   SECTION("unknown keys and types are one error with the line") {
-    CHECK_THROWS_WITH(parse("{type: ddim, etta: 1.0}"),
+    CHECK_THROWS_WITH(parse_sampler("{type: ddim, etta: 1.0}"),
                       Catch::Contains("sampler.etta") && Catch::Contains("eta"));
-    CHECK_THROWS_WITH(parse("{type: dpm}"),
+    CHECK_THROWS_WITH(parse_sampler("{type: dpm}"),
                       Catch::Contains("s.yaml:1") &&
                           Catch::Contains("sampler.type: unknown sampler 'dpm' (known: "));
-    CHECK_THROWS_AS(parse("{type: ddim, eta: 2.0}"), ConfigError);  // the type's own rule
+    CHECK_THROWS_AS(parse_sampler("{type: ddim, eta: 2.0}"), ConfigError);  // the type's own rule
   }
   SECTION("the resolved settings list the common keys and the type's own, nothing else") {
     const YAML::Node written = settings_to_yaml(chain);
     CHECK(written["chain_times"].size() == 2);
     CHECK(written["gamma"].as<double>() == 0.5);
     CHECK_FALSE(written["eta"]);
-    const YAML::Node ddpm = settings_to_yaml(parse("{type: ddpm}"));
+    const YAML::Node ddpm = settings_to_yaml(parse_sampler("{type: ddpm}"));
     CHECK(ddpm.size() == 3);  // type, num_inference_steps, prefix_steps
     // and they read back to the same settings
     YAML::Node root;
@@ -140,8 +140,8 @@ TEST_CASE("a sampler added the documented way samples, counts its NFE and export
           "[policy][sampler][export]") {
   ensure_registered();
   const test::SamplerFixture f;
-  const policy::SamplerSettings s =
-      parse("{type: test_ddim_denoise, num_inference_steps: 10, prefix_steps: 4, eta: 0.5}");
+  const policy::SamplerSettings s = parse_sampler(
+      "{type: test_ddim_denoise, num_inference_steps: 10, prefix_steps: 4, eta: 0.5}");
   CHECK(s.options.get<DdimDenoiseOptions>().eta == 0.5);
   CHECK(policy::sampler_registry().help().find("test_ddim_denoise") != std::string::npos);
   const std::int64_t t_s = policy::switch_timestep(s, f.models.policy.noise_scheduler);

@@ -22,7 +22,8 @@ struct SamplerFixture {
   policy::ObsBatch obs;
 
   SamplerFixture() {
-    const Experiment e = load_experiment_text(tiny_teacher_yaml("unused.h5"), "toy.yaml", {});
+    const experiment::Experiment e =
+        experiment::load_experiment_text(tiny_teacher_yaml("unused.h5"), "toy.yaml", {});
     const policy::PolicyShape shape{{{"state", models::ObsKeyType::LowDim, {1}}}, 1};
     torch::manual_seed(3);
     models.policy = e.settings.policy;  // horizon 8, To 2, Ta 4, K = 20

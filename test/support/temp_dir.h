@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -40,9 +41,13 @@ class TempDir {
   std::filesystem::path path_;
 };
 
-/// The shared reference folder (../shared beside the repository), or "" when absent.
+/// The shared reference folder ($HCP_SHARED_DIR when set, else ../shared beside the
+/// repository), or "" when absent. HCP_SHARED_DIR=/nonexistent shows what a clone without it does.
 inline std::filesystem::path shared_dir() {
-  const std::filesystem::path dir = std::filesystem::path(HCP_SOURCE_DIR) / ".." / "shared";
+  const char* env = std::getenv("HCP_SHARED_DIR");
+  const std::filesystem::path dir = env != nullptr
+                                        ? std::filesystem::path(env)
+                                        : std::filesystem::path(HCP_SOURCE_DIR) / ".." / "shared";
   std::error_code ec;
   return std::filesystem::is_directory(dir, ec) ? dir.lexically_normal() : std::filesystem::path();
 }

@@ -10,7 +10,8 @@
 namespace hcp::test {
 
 /// Trains the teacher of `e` into the folder `run` (created) and returns run/teacher.ckpt.
-inline std::filesystem::path train_toy_teacher(const Experiment& e, const std::filesystem::path& run) {
+inline std::filesystem::path train_toy_teacher(const experiment::Experiment& e,
+                                               const std::filesystem::path& run) {
   std::filesystem::create_directories(run);
   train::train_teacher(train::TeacherTrainInputs{e.settings.dataset, e.settings.policy, e.settings.train,
                                                  c10::kCPU, e.settings.runtime.seed, RunDir{run},

@@ -40,11 +40,14 @@ struct Nets {
 };
 
 Nets tiny_nets() {
-  return Nets(load_experiment_text(test::tiny_teacher_yaml("unused.h5"), "toy.yaml", {}).settings.policy);
+  return Nets(experiment::load_experiment_text(test::tiny_teacher_yaml("unused.h5"), "toy.yaml", {})
+                  .settings.policy);
 }
 
 train::DistillSettings settings(const std::vector<std::string>& overrides = {}) {
-  return load_experiment_text(test::tiny_teacher_yaml("unused.h5"), "toy.yaml", overrides).settings.distill;
+  return experiment::load_experiment_text(test::tiny_teacher_yaml("unused.h5"), "toy.yaml",
+                                          overrides)
+      .settings.distill;
 }
 
 const auto kLong = torch::TensorOptions().dtype(torch::kLong);

@@ -39,7 +39,8 @@ std::string toy_yaml(const fs::path& dataset) {
          "  checkpoint_every: 10\n";
 }
 
-train::DistillInputs distill_inputs(const Experiment& e, const fs::path& teacher, const fs::path& run) {
+train::DistillInputs toy_distill_inputs(const experiment::Experiment& e, const fs::path& teacher,
+                                        const fs::path& run) {
   train::DistillInputs in;
   in.dataset = e.settings.dataset;
   in.policy = e.settings.policy;
@@ -53,7 +54,7 @@ train::DistillInputs distill_inputs(const Experiment& e, const fs::path& teacher
   return in;
 }
 
-std::vector<std::string> metric_lines(const fs::path& run) {
+std::vector<std::string> distill_metric_lines(const fs::path& run) {
   std::istringstream text(test::read_text(run / "metrics.csv"));
   std::vector<std::string> rows;
   for (std::string row; std::getline(text, row);) rows.push_back(row);
@@ -87,9 +88,10 @@ struct ToyTeacher {
   ToyTeacher() {
     dataset = dir.path() / "toy.h5";
     test::write_two_mode_dataset(dataset);
-    const Experiment e = load_experiment_text(
-        toy_yaml(dataset), "toy.yaml",
-        {"train.steps=2000", "train.checkpoint_every=2000", "train.log_every=100", "train.batch_size=64"});
+    const experiment::Experiment e =
+        experiment::load_experiment_text(toy_yaml(dataset), "toy.yaml",
+                                         {"train.steps=2000", "train.checkpoint_every=2000",
+                                          "train.log_every=100", "train.batch_size=64"});
     apply_runtime(e.settings.runtime);
     teacher = test::train_toy_teacher(e, dir.path() / "teacher");
   }
@@ -119,7 +121,7 @@ ModeShare mode_share(const torch::Tensor& action_pred) {
 // 20 steps) with `overrides`, and samples 512 actions through that jump and through the teacher's
 // own bounds at the same t_s and seeds.
 struct ToyDistillation {
-  Experiment e;
+  experiment::Experiment e;
   train::DistillResult result;
   ModeShare student, ode, denoiser;
 };
@@ -127,8 +129,9 @@ ToyDistillation distill_toy(const ToyTeacher& toy, const fs::path& run, const st
   std::vector<std::string> all = {"distill.steps=400", "distill.val_every=200", "distill.checkpoint_every=400",
                                   "distill.log_every=50", "sampler.type=hcp", "sampler.prefix_steps=5"};
   all.insert(all.end(), overrides.begin(), overrides.end());
-  ToyDistillation out{load_experiment_text(toy_yaml(toy.dataset), "toy.yaml", all), {}, {}, {}, {}};
-  out.result = train::distill_student(distill_inputs(out.e, toy.teacher, run));
+  ToyDistillation out{
+      experiment::load_experiment_text(toy_yaml(toy.dataset), "toy.yaml", all), {}, {}, {}, {}};
+  out.result = train::distill_student(toy_distill_inputs(out.e, toy.teacher, run));
   const auto sample = [&](const std::string& type) {
     policy::SamplerSettings s = out.e.settings.sampler;
     s.type = type;
@@ -173,16 +176,17 @@ TEST_CASE("distillation on the two-mode toy task: one jump from 0.7 K lands on b
                                                << d.result.denoiser_ode_mse[0]);
     CHECK(d.result.final_val_ode_mse[0] < 0.5 * d.result.initial_val_ode_mse[0]);
     CHECK(d.result.final_val_ode_mse[0] < 0.5 * d.result.denoiser_ode_mse[0]);
-    const auto lines = metric_lines(run);
+    const auto lines = distill_metric_lines(run);
     CHECK_THAT(lines.front(), Catch::Contains("val_ode_mse_t14") && Catch::Contains("denoiser_ode_mse_t14") &&
                                   Catch::Contains("val_x0_mse_t14"));
     CHECK_THAT(lines.front(), Catch::Contains("loss_ctm") && Catch::Contains("loss_dsm"));
   }
   SECTION("a student checkpoint pairs only with its own teacher") {
-    const Experiment& e = d.e;
+    const experiment::Experiment& e = d.e;
     CHECK_NOTHROW(train::load_models({toy.teacher, run / "student.ckpt"}, torch::kCPU));
     const fs::path other = test::train_toy_teacher(
-        load_experiment_text(toy_yaml(toy.dataset), "toy.yaml", {"train.steps=2", "runtime.seed=5"}),
+        experiment::load_experiment_text(toy_yaml(toy.dataset), "toy.yaml",
+                                         {"train.steps=2", "runtime.seed=5"}),
         toy.dir.path() / "other_teacher");
     CHECK_THROWS_WITH(train::load_models({other, run / "student.ckpt"}, torch::kCPU),
                       Catch::Contains("was distilled from another teacher"));
@@ -213,22 +217,22 @@ TEST_CASE("the old distillation defaults fail the toy's mode test", "[.old_defau
 TEST_CASE("distillation resumes exactly and refuses bad input", "[train][distill]") {
   test::TempDir dir;
   test::write_two_mode_dataset(dir.path() / "toy.h5");
-  const Experiment e = load_experiment_text(toy_yaml(dir.path() / "toy.h5"), "toy.yaml",
-                                            {"train.steps=5", "distill.target_decay=0.9", "distill.solver=heun",
-                                             "distill.to_zero_share=0.5", "distill.jump_times=[14, 19]",
-                                             "distill.metric=pseudo_huber"});
+  const experiment::Experiment e = experiment::load_experiment_text(
+      toy_yaml(dir.path() / "toy.h5"), "toy.yaml",
+      {"train.steps=5", "distill.target_decay=0.9", "distill.solver=heun",
+       "distill.to_zero_share=0.5", "distill.jump_times=[14, 19]", "distill.metric=pseudo_huber"});
   apply_runtime(e.settings.runtime);
   const fs::path teacher = test::train_toy_teacher(e, dir.path() / "teacher");
 
   SECTION("resume continues with exactly the losses of an uninterrupted run") {
-    train::distill_student(distill_inputs(e, teacher, dir.path() / "full"));
-    const auto full = metric_lines(dir.path() / "full");
+    train::distill_student(toy_distill_inputs(e, teacher, dir.path() / "full"));
+    const auto full = distill_metric_lines(dir.path() / "full");
     REQUIRE(full.size() == 22);  // header + the step-0 validation + 20 steps
-    auto in = distill_inputs(e, "", dir.path() / "resumed");
+    auto in = toy_distill_inputs(e, "", dir.path() / "resumed");
     in.resume_from = train::checkpoint_path(RunDir{dir.path() / "full"}, 10);
     const auto result = train::distill_student(in);
     CHECK(result.start_step == 10);
-    const auto resumed = metric_lines(dir.path() / "resumed");
+    const auto resumed = distill_metric_lines(dir.path() / "resumed");
     REQUIRE(resumed.size() == 11);  // header + steps 11..20
     for (size_t i = 1; i < resumed.size(); ++i) {
       const auto row = cells(resumed.front(), resumed[i]);
@@ -237,39 +241,45 @@ TEST_CASE("distillation resumes exactly and refuses bad input", "[train][distill
     }
   }
   SECTION("a diverging loss stops with the last good checkpoint") {
-    const Experiment bad = load_experiment_text(
-        toy_yaml(dir.path() / "toy.h5"), "toy.yaml",
-        {"distill.lr=1e30", "distill.lr_schedule=constant", "distill.checkpoint_every=1",
-         "distill.jump_times=[14]"});
-    CHECK_THROWS_WITH(train::distill_student(distill_inputs(bad, teacher, dir.path() / "nan")),
+    const experiment::Experiment bad =
+        experiment::load_experiment_text(toy_yaml(dir.path() / "toy.h5"), "toy.yaml",
+                                         {"distill.lr=1e30", "distill.lr_schedule=constant",
+                                          "distill.checkpoint_every=1", "distill.jump_times=[14]"});
+    CHECK_THROWS_WITH(train::distill_student(toy_distill_inputs(bad, teacher, dir.path() / "nan")),
                       Catch::Contains("distillation stopped at step") &&
                           Catch::Contains("last good checkpoint is"));
   }
   SECTION("a teacher of another architecture is refused before anything is written") {
-    const Experiment other = load_experiment_text(toy_yaml(dir.path() / "toy.h5"), "toy.yaml",
-                                                  {"policy.unet.down_dims=[8, 16]", "distill.jump_times=[14]"});
-    auto in = distill_inputs(other, teacher, dir.path() / "other");
+    const experiment::Experiment other = experiment::load_experiment_text(
+        toy_yaml(dir.path() / "toy.h5"), "toy.yaml",
+        {"policy.unet.down_dims=[8, 16]", "distill.jump_times=[14]"});
+    auto in = toy_distill_inputs(other, teacher, dir.path() / "other");
     bool opened = false;
     in.open_run = [&] { opened = true; return RunDir{dir.path() / "other"}; };
     CHECK_THROWS_WITH(train::distill_student(in), Catch::Contains("does not match the model built from the config"));
     CHECK_FALSE(opened);
   }
   SECTION("a teacher checkpoint cannot resume distillation, nor a student be a teacher") {
-    auto in = distill_inputs(e, "", dir.path() / "r");
+    auto in = toy_distill_inputs(e, "", dir.path() / "r");
     in.resume_from = teacher;
     CHECK_THROWS_WITH(train::distill_student(in), Catch::Contains("cannot resume distillation"));
-    CHECK_THROWS_WITH(train::distill_student(distill_inputs(e, "", dir.path() / "r")),
+    CHECK_THROWS_WITH(train::distill_student(toy_distill_inputs(e, "", dir.path() / "r")),
                       Catch::Contains("--teacher"));
   }
   SECTION("a wrong key is a ConfigError with the closest valid key") {
-    CHECK_THROWS_AS(load_experiment_text(toy_yaml(dir.path() / "toy.h5"), "toy.yaml", {"distill.alhpa=2"}),
+    CHECK_THROWS_AS(experiment::load_experiment_text(toy_yaml(dir.path() / "toy.h5"), "toy.yaml",
+                                                     {"distill.alhpa=2"}),
                     ConfigError);
-    CHECK_THROWS_WITH(load_experiment_text(toy_yaml(dir.path() / "toy.h5"), "toy.yaml", {"distill.alhpa=2"}),
+    CHECK_THROWS_WITH(experiment::load_experiment_text(toy_yaml(dir.path() / "toy.h5"), "toy.yaml",
+                                                       {"distill.alhpa=2"}),
                       Catch::Contains("distill.alhpa") && Catch::Contains("alpha"));
-    CHECK_THROWS_WITH(load_experiment_text(toy_yaml(dir.path() / "toy.h5"), "toy.yaml", {"distill.solver=euler"}),
+    CHECK_THROWS_WITH(experiment::load_experiment_text(toy_yaml(dir.path() / "toy.h5"), "toy.yaml",
+                                                       {"distill.solver=euler"}),
                       Catch::Contains("distill.solver"));
-    const Experiment no_jump = load_experiment_text(toy_yaml(dir.path() / "toy.h5"), "toy.yaml", {});
-    CHECK_THROWS_WITH(train::distill_student(distill_inputs(no_jump, teacher, dir.path() / "w")),
-                      Catch::Contains("distill.jump_times: empty"));
+    const experiment::Experiment no_jump =
+        experiment::load_experiment_text(toy_yaml(dir.path() / "toy.h5"), "toy.yaml", {});
+    CHECK_THROWS_WITH(
+        train::distill_student(toy_distill_inputs(no_jump, teacher, dir.path() / "w")),
+        Catch::Contains("distill.jump_times: empty"));
   }
 }

@@ -21,7 +21,7 @@ using namespace hcp;
 
 namespace {
 
-train::TeacherTrainInputs inputs_for(const Experiment& e, const fs::path& run) {
+train::TeacherTrainInputs inputs_for(const experiment::Experiment& e, const fs::path& run) {
   train::TeacherTrainInputs in;
   in.dataset = e.settings.dataset;
   in.policy = e.settings.policy;
@@ -53,9 +53,10 @@ std::string without_rate(const std::string& line) {
 TEST_CASE("a tiny teacher learns both modes of a two-mode toy task", "[train][slow]") {
   test::TempDir dir;
   test::write_two_mode_dataset(dir.path() / "toy.h5");
-  const Experiment e = load_experiment_text(
-      test::tiny_teacher_yaml(dir.path() / "toy.h5"), "toy.yaml",
-      {"train.steps=1000", "train.checkpoint_every=1000", "train.log_every=100", "train.batch_size=64"});
+  const experiment::Experiment e =
+      experiment::load_experiment_text(test::tiny_teacher_yaml(dir.path() / "toy.h5"), "toy.yaml",
+                                       {"train.steps=1000", "train.checkpoint_every=1000",
+                                        "train.log_every=100", "train.batch_size=64"});
   apply_runtime(e.settings.runtime);
   const auto result = train::train_teacher(inputs_for(e, dir.path() / "run"));
   REQUIRE(fs::exists(dir.path() / "run" / "teacher.ckpt"));
@@ -86,7 +87,8 @@ TEST_CASE("a tiny teacher learns both modes of a two-mode toy task", "[train][sl
 TEST_CASE("resuming from a checkpoint continues with exactly the same losses", "[train]") {
   test::TempDir dir;
   test::write_two_mode_dataset(dir.path() / "toy.h5");
-  const Experiment e = load_experiment_text(test::tiny_teacher_yaml(dir.path() / "toy.h5"), "toy.yaml", {});
+  const experiment::Experiment e = experiment::load_experiment_text(
+      test::tiny_teacher_yaml(dir.path() / "toy.h5"), "toy.yaml", {});
   apply_runtime(e.settings.runtime);
   train::train_teacher(inputs_for(e, dir.path() / "full"));
   const auto full = metric_lines(dir.path() / "full");
@@ -110,10 +112,10 @@ TEST_CASE("resuming from a checkpoint continues with exactly the same losses", "
 TEST_CASE("a diverging loss stops training and keeps the last good checkpoint", "[train]") {
   test::TempDir dir;
   test::write_two_mode_dataset(dir.path() / "toy.h5");
-  const Experiment e = load_experiment_text(
-      test::tiny_teacher_yaml(dir.path() / "toy.h5"), "toy.yaml",
-      {"train.lr=1e30", "train.lr_schedule=constant", "train.warmup_steps=0",
-       "train.checkpoint_every=1"});
+  const experiment::Experiment e =
+      experiment::load_experiment_text(test::tiny_teacher_yaml(dir.path() / "toy.h5"), "toy.yaml",
+                                       {"train.lr=1e30", "train.lr_schedule=constant",
+                                        "train.warmup_steps=0", "train.checkpoint_every=1"});
   apply_runtime(e.settings.runtime);
   const fs::path run = dir.path() / "run";
   try {
@@ -138,15 +140,16 @@ TEST_CASE("a diverging loss stops training and keeps the last good checkpoint", 
 TEST_CASE("bad checkpoints are refused with what is wrong", "[train][checkpoint]") {
   test::TempDir dir;
   test::write_two_mode_dataset(dir.path() / "toy.h5");
-  const Experiment e = load_experiment_text(test::tiny_teacher_yaml(dir.path() / "toy.h5"), "toy.yaml",
-                                            {"train.steps=10"});
+  const experiment::Experiment e = experiment::load_experiment_text(
+      test::tiny_teacher_yaml(dir.path() / "toy.h5"), "toy.yaml", {"train.steps=10"});
   apply_runtime(e.settings.runtime);
   train::train_teacher(inputs_for(e, dir.path() / "run"));
   const fs::path good = dir.path() / "run" / "teacher.ckpt";
 
   SECTION("a model of another size") {
-    const Experiment other = load_experiment_text(test::tiny_teacher_yaml(dir.path() / "toy.h5"),
-                                                  "toy.yaml", {"policy.unet.down_dims=[8, 16]"});
+    const experiment::Experiment other =
+        experiment::load_experiment_text(test::tiny_teacher_yaml(dir.path() / "toy.h5"), "toy.yaml",
+                                         {"policy.unet.down_dims=[8, 16]"});
     auto in = inputs_for(other, dir.path() / "other");
     in.resume_from = good;
     CHECK_THROWS_WITH(train::train_teacher(in),

@@ -1,13 +1,13 @@
-#include <catch2/catch.hpp>
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "envs/avoiding/avoiding_geometry.h"
 #include "envs/avoiding/avoiding_modes.h"
 #include "hcp/core/error.h"
 #include "hcp/data/d3il_import.h"
+#include "test/support/skip.h"
 #include "test/support/temp_dir.h"
 
 namespace av = hcp::envs::avoiding;
@@ -34,11 +34,11 @@ hcp::task::Path2 synthetic(const double xs[3]) {
 
 }  // namespace
 
-TEST_CASE("D3IL's rule labels each sample demonstration with its expected rows", "[avoiding]") {
+TEST_CASE("D3IL's rule labels each sample demonstration with its expected rows",
+          "[avoiding][shared]") {
   const auto shared = hcp::test::shared_dir();
   if (shared.empty()) {
-    WARN("../shared is absent: the D3IL sample check is skipped");
-    return;
+    HCP_SKIP_UNLESS_CI("../shared is absent: the D3IL sample check did not run");
   }
   const auto dir = shared / "data" / "d3il_avoiding_sample";
   std::ifstream in(dir / "expected.json");

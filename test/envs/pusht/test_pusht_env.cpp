@@ -16,7 +16,7 @@ using pt::PushTSettings;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kEnvPi = 3.14159265358979323846;
 
 hcp::task::Observation state(float ax, float ay, float bx, float by, float angle) {
   return {{"state", {{5}, {ax, ay, bx, by, angle}}}};
@@ -85,16 +85,17 @@ TEST_CASE("pusht coverage: 1 at the goal, hand-computed areas for shifted and ro
   const Pose2 goal = pt::goal_pose();
   CHECK(goal.x == 256.0);
   CHECK(goal.y == 256.0);
-  CHECK(goal.angle == Approx(kPi / 4));
+  CHECK(goal.angle == Approx(kEnvPi / 4));
   CHECK(pt::coverage(goal, goal) == Approx(1.0).epsilon(1e-12));
   // 10 px along the block's own x: bars overlap 110 x 30, stems 20 x 90 -> 5100 / 6300
   CHECK(pt::coverage(compose(goal, {10, 0, 0}), goal) == Approx(5100.0 / 6300.0).epsilon(1e-9));
   // 10 px along its y: bars 120 x 20, stems 30 x 80, the goal's stem meets the moved bar 30 x 10
   CHECK(pt::coverage(compose(goal, {0, 10, 0}), goal) == Approx(5100.0 / 6300.0).epsilon(1e-9));
   // a quarter turn about the local origin: 900 + 450 + 450 = 1800
-  CHECK(pt::coverage(compose(goal, {0, 0, kPi / 2}), goal) == Approx(1800.0 / 6300.0).epsilon(1e-9));
+  CHECK(pt::coverage(compose(goal, {0, 0, kEnvPi / 2}), goal) ==
+        Approx(1800.0 / 6300.0).epsilon(1e-9));
   // a half turn: the two Ts only touch along y = 0
-  CHECK(pt::coverage(compose(goal, {0, 0, kPi}), goal) == Approx(0.0).margin(1e-9));
+  CHECK(pt::coverage(compose(goal, {0, 0, kEnvPi}), goal) == Approx(0.0).margin(1e-9));
   // far away
   CHECK(pt::coverage({100, 400, 0.3}, goal) == 0.0);
   // symmetric in its arguments
@@ -103,9 +104,9 @@ TEST_CASE("pusht coverage: 1 at the goal, hand-computed areas for shifted and ro
 }
 
 TEST_CASE("pusht: angles wrap to [0, 2 pi) and (-pi, pi]", "[pusht]") {
-  CHECK(pt::wrap_angle_positive(-0.5) == Approx(2 * kPi - 0.5));
-  CHECK(pt::wrap_angle_positive(7.0) == Approx(7.0 - 2 * kPi));
-  CHECK(pt::wrap_angle(3 * kPi / 2) == Approx(-kPi / 2));
+  CHECK(pt::wrap_angle_positive(-0.5) == Approx(2 * kEnvPi - 0.5));
+  CHECK(pt::wrap_angle_positive(7.0) == Approx(7.0 - 2 * kEnvPi));
+  CHECK(pt::wrap_angle(3 * kEnvPi / 2) == Approx(-kEnvPi / 2));
   const Pose2 pose{100, 200, 0.9};
   const hcp::task::Point2 w = pt::to_world(pose, {30, -12});
   const hcp::task::Point2 back = pt::to_local(pose, w);
@@ -208,7 +209,7 @@ TEST_CASE("pusht: resets follow DP's distribution", "[pusht]") {
     CHECK(s[0] == std::round(s[0]));  // integers (the agent is at rest)
     CHECK(s[1] == std::round(s[1]));
     CHECK(s[4] >= 0);
-    CHECK(s[4] < 2 * kPi);
+    CHECK(s[4] < 2 * kEnvPi);
     if (s[4] > 5.5) angles_spread = true;
     // the block is drawn in [100, 400]; only an agent drawn inside it moves it in the first step
     CHECK(s[2] > 40);

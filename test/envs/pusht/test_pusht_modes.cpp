@@ -11,7 +11,7 @@ namespace pt = hcp::envs::pusht;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kModesPi = 3.14159265358979323846;
 
 // Block at (256, 256, 0): its centre of mass is at (256, 301).
 constexpr float kBx = 256, kBy = 256;
@@ -38,14 +38,14 @@ TEST_CASE("pusht labeller: going around the block clockwise on the screen is mod
   const pt::PushTModeLabeller labeller;
   CHECK(labeller.num_modes() == 2);
   // right -> bottom -> left (y down: clockwise as seen on the screen), then the block moves
-  auto obs = arc(0, kPi, 20);
+  auto obs = arc(0, kModesPi, 20);
   obs.push_back(obs_at(kCx - 140, kCy, kBx + 3, kBy));
   const hcp::task::ModeLabel cw = labeller.label(obs);
   CHECK(cw.mode == 0);
   CHECK(cw.name == "cw");
   CHECK(cw.choices == std::vector<int>{0});
   // the mirror image: right -> top -> left
-  auto ccw = arc(0, -kPi, 20);
+  auto ccw = arc(0, -kModesPi, 20);
   ccw.push_back(obs_at(kCx - 140, kCy, kBx + 3, kBy));
   CHECK(labeller.label(ccw).mode == 1);
   CHECK(labeller.label(ccw).name == "ccw");
@@ -56,7 +56,7 @@ TEST_CASE("pusht labeller: only the approach before the first push counts", "[pu
   // a short counter-clockwise approach, a push (the block turns), then a long clockwise loop
   auto obs = arc(0, -0.4, 4);
   obs.push_back(obs_at(kCx + 140 * std::cos(-0.4), kCy + 140 * std::sin(-0.4), kBx, kBy, 0.05f));
-  for (const auto& o : arc(0, 1.9 * kPi, 30)) {
+  for (const auto& o : arc(0, 1.9 * kModesPi, 30)) {
     auto moved = o;
     moved["state"].data[4] = 0.05f;
     obs.push_back(moved);
@@ -83,7 +83,7 @@ TEST_CASE("pusht labeller: a block that never moves uses the whole episode", "[p
   CHECK(labeller.label(arc(2.0, 3.5, 15)).mode == 0);
   CHECK(labeller.label(arc(2.0, 0.5, 15)).mode == 1);
   // crossing the +-pi seam of atan2 is handled by wrapping each increment
-  CHECK(labeller.label(arc(kPi - 0.3, kPi + 0.3, 6)).mode == 0);
+  CHECK(labeller.label(arc(kModesPi - 0.3, kModesPi + 0.3, 6)).mode == 0);
 }
 
 TEST_CASE("pusht labeller: no sweep is no mode, a malformed observation throws", "[pusht]") {
