@@ -54,6 +54,7 @@ void add_export_command(CLI::App& root, Commands& commands) {
     std::string sampler;
     std::vector<std::string> overrides;
     std::string out;
+    bool allow_nonfinite_obs = false;
   };
   auto args = std::make_shared<Args>();
   CLI::App* app = root.add_subcommand(
@@ -68,6 +69,9 @@ void add_export_command(CLI::App& root, Commands& commands) {
                       " (default: hcp for a student checkpoint, ddpm for a teacher's)");
   app->footer("Sampler types (sampler.type):\n" + policy::sampler_registry().help());
   app->add_option("--out", args->out, "the archive to write, e.g. policy.pt")->required();
+  app->add_flag("--allow-nonfinite-obs", args->allow_nonfinite_obs,
+                "the archive passes NaN/Inf observations to the networks (runtime."
+                "allow_nonfinite_obs); without it they are refused with the key and the index");
   commands.push_back({app, [args] {
     for (const auto& o : args->overrides) {
       if (!is_override(o)) {
@@ -85,6 +89,7 @@ void add_export_command(CLI::App& root, Commands& commands) {
     (student ? sources.student : sources.teacher) = args->checkpoint;
     const c10::Device cpu(c10::kCPU);
     const auto policy = train::load_policy(sources, sampler, cpu);
+    policy->set_allow_nonfinite_obs(args->allow_nonfinite_obs);
 
     const exporting::ExportedPolicy exported = exporting::export_policy(
         *policy, {fs::absolute(args->checkpoint).string(), info.kind, info.step, info.config_yaml});

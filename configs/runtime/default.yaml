@@ -3,5 +3,6 @@ runtime:
   device: auto   # auto | cpu | cuda | cuda:N
   threads: auto  # auto (all cores) | N
   seed: 0        # root seed; every component derives its own from it
+  allow_nonfinite_obs: false  # true: NaN/Inf observations reach the networks (else refused)
 run:
   root: runs     # run folders: runs/<YYYY-MM-DD>/<HH-MM-SS>_<name>/

@@ -30,6 +30,9 @@ struct RuntimeSettings {
   DeviceSpec device;       ///< where tensors and models live
   ThreadCount threads;     ///< intra-op threads; LibTorch would otherwise start with 1 here
   std::uint64_t seed = 0;  ///< root seed: seeds torch, every component's RNG derives from it
+  /// Pass observations with NaN or Inf values to the policy's networks instead of refusing them
+  /// (the actions then come out NaN). Off: predict_action names the key and the index.
+  bool allow_nonfinite_obs = false;
 };
 
 template <class V>
@@ -37,6 +40,7 @@ void visit_fields(V& v, RuntimeSettings& s) {
   v.field("device", s.device);
   v.field("threads", s.threads);
   v.field("seed", s.seed);
+  v.field("allow_nonfinite_obs", s.allow_nonfinite_obs);
 }
 
 template <>

@@ -1,8 +1,8 @@
 #include "hcp/exporting/policy_export.h"
 
-#include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
 
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 
@@ -14,6 +14,7 @@
 #include "hcp/exporting/script_builder.h"
 #include "hcp/exporting/script_encoder.h"
 #include "hcp/exporting/script_unet.h"
+#include "hcp/policy/obs_preprocess.h"
 
 namespace hcp::exporting {
 namespace {
@@ -101,8 +102,11 @@ def unnormalize_action(self, y: Tensor) -> Tensor:
   return m;
 }
 
-// check_obs: every key present with its shape and one batch size; errors name key and shape.
-std::string check_obs_source(const policy::PolicyShape& shape, std::int64_t to) {
+// check_obs: every key present with its shape and one batch size, and (unless the policy allows
+// them) no NaN or Inf in a float key; errors name key and shape, or key and index, in the words
+// of the eager checks (policy/obs_preprocess.h).
+std::string check_obs_source(const policy::PolicyShape& shape, std::int64_t to,
+                             bool allow_nonfinite_obs) {
   std::string src = "\ndef check_obs(self, obs: Dict[str, Tensor]) -> int:\n    batch = -1\n";
   for (const auto& key : shape.obs) {
     const std::string k = string_literal(key.name);
@@ -141,6 +145,17 @@ std::string check_obs_source(const policy::PolicyShape& shape, std::int64_t to) 
     src += "        raise RuntimeError(" +
            string_literal("observation '" + key.name + "' must be a float tensor, expected " + accepted) +
            ")\n";
+    if (!allow_nonfinite_obs) {
+      // nonfinite_obs_message(key, "[b, t, ...]"), split where the index goes.
+      const std::string message = policy::nonfinite_obs_message(key.name, "@");
+      const std::size_t at = message.find('@');
+      src += "    if x.is_floating_point() and not bool(torch.isfinite(x).all()):\n";
+      src +=
+          "        index: List[int] = "
+          "torch.nonzero(torch.logical_not(torch.isfinite(x)))[0].tolist()\n";
+      src += "        raise RuntimeError(" + string_literal(message.substr(0, at)) +
+             " + str(index) + " + string_literal(message.substr(at + 1)) + ")\n";
+    }
     src += "    if batch >= 0 and x.size(0) != batch:\n";
     src += "        raise RuntimeError(" +
            string_literal("observation '" + key.name + "' has batch size ") +
@@ -273,6 +288,7 @@ nlohmann::ordered_json metadata(const policy::HybridPolicy& policy, const policy
     o["dtype"] = is_rgb(key) ? "float32 in [0, 1] (or uint8 [B, To, H, W, C])" : "float32";
     j["obs"].push_back(o);
   }
+  j["allow_nonfinite_obs"] = policy.allow_nonfinite_obs();
   j["n_obs_steps"] = s.n_obs_steps;
   j["n_action_steps"] = s.n_action_steps;
   j["horizon"] = s.horizon;
@@ -389,8 +405,9 @@ ExportedPolicy export_policy(const policy::HybridPolicy& policy, const ExportPro
   add_float_list(m, "chain_det_scale", plan.chain_det_scale);
   add_float_list(m, "chain_noise_scale", plan.chain_noise_scale);
 
-  b.define_once(m, check_obs_source(shape, s.n_obs_steps) + prepare_obs_source(shape) +
-                       sample_source(plan) + obs_shapes_source(shape, s.n_obs_steps) +
+  b.define_once(m, check_obs_source(shape, s.n_obs_steps, policy.allow_nonfinite_obs()) +
+                       prepare_obs_source(shape) + sample_source(plan) +
+                       obs_shapes_source(shape, s.n_obs_steps) +
                        predict_source(s.n_obs_steps, s.n_action_steps));
   m.eval();
   out.module = m;

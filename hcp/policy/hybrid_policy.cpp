@@ -20,8 +20,8 @@ HybridPolicy::HybridPolicy(SamplerModels models, data::Normalizer normalizer,
 
 PolicyOutput HybridPolicy::predict_action(const ObsBatch& obs, at::Generator& generator) {
   torch::NoGradGuard no_grad;
-  const ObsBatch normalized =
-      prepare_obs(obs, models_.teacher->shape(), models_.policy, normalizer_, models_.device);
+  const ObsBatch normalized = prepare_obs(obs, models_.teacher->shape(), models_.policy,
+                                          normalizer_, models_.device, allow_nonfinite_obs_);
   const SamplerNfe nfe = sampler_->nfe();
   SamplerConditioning cond;  // once per action sequence, per network that runs
   if (nfe.teacher > 0) cond.teacher = models_.teacher->encode(normalized);

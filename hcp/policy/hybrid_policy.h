@@ -20,7 +20,12 @@ class HybridPolicy : public Policy {
   /// unknown sampler type or settings the sampler cannot honour (e.g. hcp without a student).
   HybridPolicy(SamplerModels models, data::Normalizer normalizer, SamplerSettings sampler);
 
+  /// Refuses observations with a NaN or Inf value (hcp::Error naming the key and the index)
+  /// unless set_allow_nonfinite_obs(true) (runtime.allow_nonfinite_obs).
   PolicyOutput predict_action(const ObsBatch& obs, at::Generator& generator) override;
+
+  void set_allow_nonfinite_obs(bool allow) { allow_nonfinite_obs_ = allow; }
+  bool allow_nonfinite_obs() const { return allow_nonfinite_obs_; }
 
   /// NFE of one predict_action call, split by network.
   SamplerNfe nfe() const { return sampler_->nfe(); }
@@ -35,6 +40,7 @@ class HybridPolicy : public Policy {
   data::Normalizer normalizer_;
   SamplerSettings settings_;
   std::unique_ptr<Sampler> sampler_;
+  bool allow_nonfinite_obs_ = false;
 };
 
 }  // namespace hcp::policy

@@ -173,10 +173,29 @@ ObsBatch to_device(const ObsBatch& obs, c10::Device device) {
 
 }  // namespace
 
+std::string nonfinite_obs_message(const std::string& key, const std::string& index_text) {
+  return "observation '" + key + "' has a NaN or Inf value at " + index_text +
+         " (runtime.allow_nonfinite_obs=true passes it to the networks)";
+}
+
+void check_obs_finite(const ObsBatch& obs, const PolicyShape& shape) {
+  for (const auto& spec : shape.obs) {
+    const auto it = obs.find(spec.name);
+    if (it == obs.end() || !it->second.is_floating_point()) continue;
+    const at::Tensor bad = at::isfinite(it->second).logical_not();
+    if (!bad.any().item<bool>()) continue;  // one host sync per key and action sequence
+    const at::Tensor first = at::nonzero(bad)[0].cpu();
+    std::vector<std::int64_t> index(first.data_ptr<std::int64_t>(),
+                                    first.data_ptr<std::int64_t>() + first.numel());
+    throw Error(nonfinite_obs_message(spec.name, shape_text(index)));
+  }
+}
+
 ObsBatch prepare_obs(const ObsBatch& obs, const PolicyShape& shape,
                      const DiffusionPolicySettings& settings, const data::Normalizer& normalizer,
-                     c10::Device device) {
+                     c10::Device device, bool allow_nonfinite_obs) {
   check_obs(obs, shape, settings.n_obs_steps);
+  if (!allow_nonfinite_obs) check_obs_finite(obs, shape);
   return normalize_obs(to_device(to_policy_obs(obs, shape), device), normalizer);
 }
 

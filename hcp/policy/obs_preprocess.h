@@ -27,11 +27,21 @@ ObsBatch normalize_obs(const ObsBatch& obs, const data::Normalizer& normalizer);
 /// Throws hcp::Error naming the key and the expected shape.
 void check_obs(const ObsBatch& obs, const PolicyShape& shape, std::int64_t n_obs_steps);
 
-/// A Policy-contract batch checked against `shape`, moved to `device` and normalized (what the
-/// encoders consume). Throws hcp::Error naming a missing or misshapen key.
+/// Checks that every floating-point key of `shape` holds only finite values. Throws hcp::Error
+/// with nonfinite_obs_message for the first key with a NaN or Inf (integer keys, uint8 images,
+/// cannot hold one). A NaN observation would otherwise come out as NaN actions.
+void check_obs_finite(const ObsBatch& obs, const PolicyShape& shape);
+
+/// "observation 'KEY' has a NaN or Inf value at [b, t, ...] (runtime.allow_nonfinite_obs=true
+/// passes it to the networks)": the one wording of the eager check and the exported module's.
+std::string nonfinite_obs_message(const std::string& key, const std::string& index_text);
+
+/// A Policy-contract batch checked against `shape` (and, unless allow_nonfinite_obs, for NaN and
+/// Inf values), moved to `device` and normalized (what the encoders consume). Throws hcp::Error
+/// naming a missing, misshapen or non-finite key.
 ObsBatch prepare_obs(const ObsBatch& obs, const PolicyShape& shape,
                      const DiffusionPolicySettings& settings, const data::Normalizer& normalizer,
-                     c10::Device device);
+                     c10::Device device, bool allow_nonfinite_obs = false);
 
 /// A clean normalized trajectory x0 [B, T, Da] as the Policy's output: unnormalized, with the
 /// executed chunk action_pred[:, To-1 : To-1+Ta].

@@ -2,11 +2,12 @@
 // against the eager policy; a teacher checkpoint exports ddpm / ddim; bad input gets one line and
 // writes nothing.
 #include <catch2/catch.hpp>
-
 #include <filesystem>
+#include <nlohmann/json.hpp>
 
 #include "hcp/core/runtime.h"
 #include "hcp/experiment/experiment_settings.h"
+#include "hcp/exporting/scripted_policy.h"
 #include "test/support/cli_checks.h"
 #include "test/support/run_process.h"
 #include "test/support/temp_dir.h"
@@ -50,6 +51,19 @@ TEST_CASE("hcp export writes a checked TorchScript policy and refuses bad input"
   INFO(from_teacher.err);
   CHECK(from_teacher.exit_code == 0);
   CHECK_THAT(from_teacher.out, Catch::Contains("sampler ddim (NFE 4)"));
+  // --allow-nonfinite-obs: the archive passes NaN observations on (metadata says so).
+  const fs::path allowing = dir.path() / "allowing.pt";
+  const auto allow = run_hcp("export '" + student.string() +
+                                 "' --sampler hcp prefix_steps=5 --allow-nonfinite-obs --out '" +
+                                 allowing.string() + "'",
+                             repo);
+  INFO(allow.err);
+  REQUIRE(allow.exit_code == 0);
+  CHECK(nlohmann::json::parse(hcp::exporting::ScriptedPolicy::load(allowing)
+                                  .metadata_json())["allow_nonfinite_obs"] == true);
+  CHECK(nlohmann::json::parse(
+            hcp::exporting::ScriptedPolicy::load(out).metadata_json())["allow_nonfinite_obs"] ==
+        false);
 
   // Bad input: one line, exit 2 for a bad request, 1 for a bad file; nothing written.
   const std::string fresh = (dir.path() / "fresh.pt").string();

@@ -118,7 +118,7 @@ TEST_CASE("settings errors are ConfigErrors with exit code 2", "[settings]") {
   }
 }
 
-TEST_CASE("runtime section: device, threads, seed", "[settings][runtime]") {
+TEST_CASE("runtime section: device, threads, seed, allow_nonfinite_obs", "[settings][runtime]") {
   const auto runtime = [](const std::string& body) {
     return parse_settings<experiment::ExperimentSettings>(
                load_config_text("name: r\nruntime:\n" + body, "r.yaml"))
@@ -131,6 +131,8 @@ TEST_CASE("runtime section: device, threads, seed", "[settings][runtime]") {
   CHECK(runtime("  threads: auto\n").threads.value == 0);
   CHECK(runtime("  threads: 3\n").threads.value == 3);
   CHECK(runtime("  seed: 42\n").seed == 42);
+  CHECK_FALSE(runtime("  seed: 1\n").allow_nonfinite_obs);  // refused unless asked for
+  CHECK(runtime("  allow_nonfinite_obs: true\n").allow_nonfinite_obs);
   CHECK_THROWS_WITH(runtime("  device: gpu\n"),
                     "r.yaml:3: runtime.device: expected auto, cpu, cuda or cuda:N, got 'gpu'");
   CHECK_THROWS_WITH(runtime("  threads: 0\n"),

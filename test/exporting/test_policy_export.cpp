@@ -8,6 +8,7 @@
 #include <catch2/catch.hpp>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -215,6 +216,46 @@ TEST_CASE("bad input at call time names the key and the expected shape", "[expor
   fails_with(integers, {}, "observation 'state' must be a float tensor");
   fails_with(f.obs, torch::zeros({4, 3, 8, 2}),
              "noise has shape [4, 3, 8, 2], expected [3, 3, 8, 2] (draws, B, T, Da)");
+}
+
+TEST_CASE("a NaN or Inf observation is refused with its key and index, eager and archive alike",
+          "[export]") {
+  test::TempDir dir;
+  const ExportFixture f(/*with_image=*/false, false);
+  policy::HybridPolicy eager(f.models, f.normalizer, sampler("hcp", 10, 2));
+  exporting::ScriptedPolicy loaded = export_and_load(eager, dir.path() / "policy.pt");
+  const std::string nan_text =
+      "observation 'state' has a NaN or Inf value at [1, 0, 2] (runtime.allow_nonfinite_obs=true "
+      "passes it to the networks)";
+  policy::ObsBatch nan = f.obs, inf = f.obs;
+  nan["state"] = f.obs.at("state").clone();
+  inf["state"] = f.obs.at("state").clone();
+  nan["state"][1][0][2] = std::numeric_limits<float>::quiet_NaN();
+  inf["state"][2][1][0] = -std::numeric_limits<float>::infinity();
+  at::Generator g = policy::make_generator(1);
+  CHECK_THROWS_WITH(eager.predict_action(nan, g), nan_text);
+  CHECK_THROWS_WITH(loaded.predict_action(nan, g),
+                    Catch::EndsWith(nan_text));  // after 'hcp policy: '
+  CHECK_THROWS_WITH(eager.predict_action(inf, g),
+                    Catch::Contains("'state' has a NaN or Inf value at [2, 1, 0]"));
+  CHECK_THROWS_WITH(loaded.predict_action(inf, g),
+                    Catch::Contains("'state' has a NaN or Inf value at [2, 1, 0]"));
+  CHECK(nlohmann::json::parse(loaded.metadata_json())["allow_nonfinite_obs"] == false);
+
+  SECTION("allowed, the value reaches the networks and the actions are NaN, as before the check") {
+    eager.set_allow_nonfinite_obs(true);
+    exporting::ScriptedPolicy allowing = export_and_load(eager, dir.path() / "allowing.pt");
+    CHECK(nlohmann::json::parse(allowing.metadata_json())["allow_nonfinite_obs"] == true);
+    at::Generator g1 = policy::make_generator(2), g2 = policy::make_generator(2);
+    const at::Tensor a = eager.predict_action(nan, g1).action;
+    const at::Tensor b = allowing.predict_action(nan, g2).action;
+    CHECK(a.isnan().any().item<bool>());
+    CHECK(b.isnan().any().item<bool>());
+    // finite observations are unaffected by the flag
+    at::Generator g3 = policy::make_generator(3), g4 = policy::make_generator(3);
+    CHECK(max_diff(allowing.predict_action(f.obs, g3).action,
+                   loaded.predict_action(f.obs, g4).action) <= 1e-5);
+  }
 }
 
 TEST_CASE("the archive carries metadata.json and config.json and is written atomically", "[export]") {

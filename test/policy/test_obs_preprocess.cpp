@@ -1,7 +1,8 @@
 // Observation plumbing between datasets, the Policy contract and the model.
-#include <catch2/catch.hpp>
-
 #include <torch/torch.h>
+
+#include <catch2/catch.hpp>
+#include <limits>
 
 #include "hcp/core/error.h"
 #include "hcp/policy/obs_preprocess.h"
@@ -38,6 +39,26 @@ TEST_CASE("check_obs names the key and the expected shape", "[policy]") {
                     "observation 'agent_pos' has shape [3, 2, 3], expected [B, 2, 2]");
   obs.erase("agent_pos");
   CHECK_THROWS_WITH(policy::check_obs(obs, shape, 2), Catch::Contains("'agent_pos' is missing"));
+}
+
+TEST_CASE("check_obs_finite names the first key and index with a NaN or Inf", "[policy]") {
+  const auto shape = image_and_state();
+  policy::ObsBatch obs{{"agent_pos", torch::zeros({3, 2, 2})},
+                       {"image", torch::zeros({3, 2, 3, 4, 5})}};
+  CHECK_NOTHROW(policy::check_obs_finite(obs, shape));
+  obs["image"][2][1][0][3][4] = std::numeric_limits<float>::infinity();
+  CHECK_THROWS_WITH(policy::check_obs_finite(obs, shape),
+                    "observation 'image' has a NaN or Inf value at [2, 1, 0, 3, 4] "
+                    "(runtime.allow_nonfinite_obs=true passes it to the networks)");
+  obs["agent_pos"][0][1][1] = std::numeric_limits<float>::quiet_NaN();
+  CHECK_THROWS_WITH(
+      policy::check_obs_finite(obs, shape),
+      Catch::StartsWith("observation 'agent_pos' has a NaN or Inf value at [0, 1, 1]"));
+  // uint8 frames cannot hold a NaN; keys outside the shape are not the policy's
+  obs = {{"agent_pos", torch::zeros({3, 2, 2}, torch::kFloat64)},
+         {"image", torch::full({3, 2, 4, 5, 3}, 255, torch::kUInt8)},
+         {"extra", torch::full({3}, std::numeric_limits<float>::quiet_NaN())}};
+  CHECK_NOTHROW(policy::check_obs_finite(obs, shape));
 }
 
 TEST_CASE("the policy shape round-trips through its checkpoint JSON", "[policy]") {

@@ -231,8 +231,11 @@ TEST_CASE("sampler settings the samplers cannot honour are refused", "[policy][s
     CHECK_THROWS_AS(policy::HybridPolicy(models, f.normalizer, s), ConfigError);
     CHECK_THROWS_WITH(policy::HybridPolicy(models, f.normalizer, s), Catch::Contains(fragment));
   };
-  refused(f.sampler("dpm"), "sampler.type: unknown sampler 'dpm' (known: consistency, ddim, ddpm, hcp, "
-                            "hcp_chain, hcp_denoise, hcp_ode)");
+  // (no closing parenthesis: in one process with test_sampler_registry.cpp its test type is known
+  // too)
+  refused(f.sampler("dpm"),
+          "sampler.type: unknown sampler 'dpm' (known: consistency, ddim, ddpm, hcp, "
+          "hcp_chain, hcp_denoise, hcp_ode");
   refused(f.sampler("hcp", 0, 5), "needs a consistency student", false);
   refused(f.sampler("consistency"), "needs a consistency student", false);
   refused(f.sampler("ddpm", 21), "sampler.num_inference_steps: 21 exceeds the 20 training steps");
