@@ -21,6 +21,7 @@ hcp_add_module(core
     core/digest.cpp
     core/config.cpp
     core/error.cpp
+    core/file_lock.cpp
     core/logging.cpp
     core/metrics_writer.cpp
     core/progress.cpp

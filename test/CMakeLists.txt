@@ -7,6 +7,7 @@ add_executable(hcp_tests
   cli/test_cli.cpp
   core/test_atomic_file.cpp
   core/test_config.cpp
+  core/test_file_lock.cpp
   core/test_metrics_writer.cpp
   core/test_progress.cpp
   core/test_run_dir.cpp

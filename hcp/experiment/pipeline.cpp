@@ -1,17 +1,18 @@
 #include "hcp/experiment/pipeline.h"
 
-#include <torch/torch.h>
-
 #include <spdlog/spdlog.h>
+#include <torch/torch.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <optional>
 
 #include "hcp/core/atomic_file.h"
 #include "hcp/core/digest.h"
 #include "hcp/core/error.h"
+#include "hcp/core/file_lock.h"
 #include "hcp/core/logging.h"
 #include "hcp/core/progress.h"
 #include "hcp/core/runtime.h"
@@ -123,6 +124,9 @@ class Pipeline {
   /// The switch_time stage of e's sampler (prefix_steps: auto) on teacher node t.
   int plan_switch(const std::string& task, const fs::path& task_folder, const Experiment& e, int t);
   void run_node(Node& node, int index, int total);
+  /// <experiment>/.locks/<task>+<stage>.lock for a stage folder of this experiment or of the one
+  /// whose stages it uses (run.stages_of): outside the stage folder, which a rerun clears.
+  fs::path stage_lock_path(const fs::path& stage) const;
   std::map<std::string, std::string> inputs_of(const Node& node) const;
   bool forced(Kind kind) const;
   std::string resume_state(const Node& node, const std::map<std::string, std::string>& inputs) const;
@@ -376,6 +380,31 @@ std::string Pipeline::resume_state(const Node& node,
   return "";
 }
 
+namespace {
+
+// Waits for the lock of a stage (another process may be running it) and holds it.
+FileLock lock_stage(const fs::path& path, const std::string& prefix) {
+  std::string holder;
+  if (auto lock = FileLock::try_acquire(path, &holder)) return std::move(*lock);
+  spdlog::info("{}: waiting for another hcp run (pid {}) that runs this stage", prefix,
+               holder.empty() ? "unknown" : holder);
+  return FileLock::acquire(path);
+}
+
+}  // namespace
+
+fs::path Pipeline::stage_lock_path(const fs::path& stage) const {
+  for (const fs::path& root : {stages_folder_, folder_}) {
+    const fs::path relative = stage.lexically_relative(root);
+    if (!relative.empty() && *relative.begin() != "..") {
+      std::string name = relative.generic_string();
+      std::replace(name.begin(), name.end(), '/', '+');
+      return root / ".locks" / (name + ".lock");
+    }
+  }
+  return stage.parent_path() / ("." + stage.filename().string() + ".lock");
+}
+
 void Pipeline::run_node(Node& node, int index, int total) {
   StageStatus status{kind_name(node.kind), node.task, node.label, "", node.folder, 0.0};
   const std::string prefix = "[" + std::to_string(index) + "/" + std::to_string(total) + "] " +
@@ -391,6 +420,11 @@ void Pipeline::run_node(Node& node, int index, int total) {
     result_.stages.push_back(status);
     return;
   }
+
+  // One process at a time per stage folder (another experiment may share it: run.stages_of).
+  // Taken before the cache check, so a stage that another process just finished is cached here.
+  std::optional<FileLock> stage_lock;
+  if (!options_.dry_run) stage_lock = lock_stage(stage_lock_path(node.folder), prefix);
 
   bool upstream_pending = false;
   for (int u : {node.dataset, node.teacher, node.switch_time, node.student}) {
@@ -620,8 +654,16 @@ PipelineResult Pipeline::run() {
   });
 
   std::unique_ptr<ScopedLogFile> log;
+  std::optional<FileLock> experiment_lock;  // held until the run ends, however it ends
   if (!options_.dry_run) {
     fs::create_directories(folder_);
+    std::string holder;
+    experiment_lock = FileLock::try_acquire(folder_ / ".locks" / "run.lock", &holder);
+    if (!experiment_lock) {
+      throw LockedError("experiment '" + s.name + "' is already being run in " + folder_.string() +
+                        " by another hcp run (pid " + (holder.empty() ? "unknown" : holder) +
+                        "): wait for it to finish, or stop it");
+    }
     std::string header = "# Resolved configuration of experiment '" + s.name + "'\n# from " +
                          base_.config.source();
     if (!input_.overrides.empty()) header += " with " + join(input_.overrides, " ");

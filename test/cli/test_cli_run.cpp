@@ -3,11 +3,11 @@
 // the same table, a changed distill section retrains only the student, an interrupted stage
 // resumes, --force redoes a stage, and bad input fails before anything is written.
 #include <catch2/catch.hpp>
-
-#include <nlohmann/json.hpp>
-
+#include <chrono>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
+#include <thread>
 
 #include "test/support/cli_checks.h"
 #include "test/support/run_process.h"
@@ -220,6 +220,49 @@ TEST_CASE("hcp run: bad input fails with one line before anything is written", "
     hcp::test::check_one_line_error(r, "sweep.method: no method 'HPC'");
   }
   CHECK_FALSE(fs::exists(dir.path() / "runs"));
+}
+
+TEST_CASE(
+    "hcp run: a second run of a running experiment exits 2 naming the first's pid; a killed "
+    "run's lock does not block",
+    "[cli][run][lock]") {
+  TempDir dir;
+  dir.write("e.yaml", kTinyExperiment);
+  const std::string slow = " train.steps=100000";  // the first run holds its lock for minutes
+  const auto started = hcp::test::run_process(
+      std::string("'") + HCP_CLI_PATH + "' run e.yaml" + slow + " >/dev/null 2>&1 & echo $!",
+      dir.path());
+  REQUIRE(started.exit_code == 0);
+  const std::string pid = started.out.substr(0, started.out.find('\n'));
+  REQUIRE_FALSE(pid.empty());
+  struct KillAtExit {  // the background run must not outlive a failed check
+    std::string pid;
+    ~KillAtExit() { std::system(("kill -9 " + pid + " 2>/dev/null").c_str()); }
+  } guard{pid};
+  const fs::path lock = dir.path() / "runs" / "tiny_pipeline" / ".locks" / "run.lock";
+  for (int i = 0; i < 600 && read_text(lock) != pid + "\n"; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  REQUIRE(read_text(lock) == pid + "\n");
+
+  const auto second = run_hcp("run e.yaml" + slow, dir.path());
+  CHECK(second.exit_code == 2);
+  hcp::test::check_one_line_error(second, "experiment 'tiny_pipeline' is already being run in ");
+  CHECK_THAT(second.err, Catch::Contains("by another hcp run (pid " + pid + ")"));
+
+  REQUIRE(hcp::test::run_process("kill -9 " + pid, dir.path()).exit_code == 0);
+  // The killed process's descriptors are closed, so the lock is free although its file remains
+  // (with the dead pid in it): a new run gets past it and starts its first stage.
+  bool went_on = false;
+  for (int attempt = 0; attempt < 50 && !went_on; ++attempt) {
+    const auto real = hcp::test::run_process(
+        "timeout 8 '" + std::string(HCP_CLI_PATH) + "' run e.yaml" + slow, dir.path());
+    went_on = real.err.find("already being run") == std::string::npos &&
+              real.err.find("Avoiding-Sim: dataset") != std::string::npos;
+    if (!went_on) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  CHECK(went_on);
+  CHECK(fs::is_regular_file(lock));
 }
 
 TEST_CASE("hcp run --dry-run lists the quickstart's stages from any folder", "[cli][run]") {
