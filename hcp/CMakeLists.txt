@@ -30,6 +30,7 @@ hcp_add_module(core
     core/settings_io.cpp
     core/settings_json.cpp
     core/text.cpp
+    core/zip_integrity.cpp
     ${HCP_GENERATED}/embedded_files.cpp
   TORCH_SOURCES
     core/device.cpp

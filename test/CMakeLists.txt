@@ -13,6 +13,7 @@ add_executable(hcp_tests
   core/test_run_dir.cpp
   core/test_seeding.cpp
   core/test_settings_io.cpp
+  core/test_zip_integrity.cpp
   data/test_normalizer.cpp
   data/test_pickle_reader.cpp
   data/test_sequence_sampler.cpp

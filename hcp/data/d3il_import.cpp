@@ -47,8 +47,10 @@ std::vector<double> position_array(const pickle::Value& robot, const std::string
 }  // namespace
 
 D3ilDemo read_d3il_demo(const fs::path& file) {
-  const std::string name = file.filename().string();
-  const pickle::Value root = pickle::read_pickle_file(file.string());
+  return d3il_demo_from_value(pickle::read_pickle_file(file.string()), file.filename().string());
+}
+
+D3ilDemo d3il_demo_from_value(const pickle::Value& root, const std::string& name) {
   if (!root.is_dict()) throw Error(name + ": expected a dict at the top level, got " + root.kind_name());
   const pickle::Value* robot = root.find("robot");
   if (!robot || !robot->is_dict()) throw Error(name + ": missing the 'robot' dict");

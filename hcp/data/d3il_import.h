@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "hcp/data/episode.h"
+#include "hcp/data/pickle_value.h"
 
 namespace hcp::data {
 
@@ -30,6 +31,12 @@ inline constexpr const char* kD3ilObsKey = "state";
 
 /// Decodes one pickle file. Throws hcp::Error naming the file for anything unexpected.
 D3ilDemo read_d3il_demo(const std::filesystem::path& file);
+
+/// The demo in an already decoded pickle (`name` prefixes every error): the structure checks
+/// alone. Refuses a root that is not a dict, a missing or non-dict 'robot', a missing, non-array,
+/// non-float or non-(n, >=2) des_c_pos / c_pos, a NaN or Inf (naming its row), and row counts
+/// that differ.
+D3ilDemo d3il_demo_from_value(const pickle::Value& root, const std::string& name);
 
 /// All *.pkl files of `dir` in sorted name order; throws when there are none.
 std::vector<std::filesystem::path> d3il_demo_files(const std::filesystem::path& dir);

@@ -3,6 +3,7 @@
 #include <torch/csrc/jit/runtime/jit_exception.h>
 
 #include "hcp/core/error.h"
+#include "hcp/core/zip_integrity.h"
 #include "hcp/exporting/policy_export.h"
 #include "hcp/policy/sampler.h"
 
@@ -29,6 +30,11 @@ std::string last_line(const std::string& text) {
 
 ScriptedPolicy ScriptedPolicy::load(const std::filesystem::path& path, c10::Device device) {
   if (!std::filesystem::is_regular_file(path)) throw Error(path.string() + ": no such file");
+  try {
+    verify_zip_records(path);  // torch::jit::load does not check the records' CRC-32
+  } catch (const ZipError& e) {
+    if (e.kind() == ZipError::Kind::corrupt_record) throw;  // else jit::load says what it is
+  }
   torch::jit::ExtraFilesMap extra{{kMetadataFile, ""}};
   torch::jit::Module module;
   try {

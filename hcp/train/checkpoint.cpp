@@ -5,6 +5,7 @@
 #include "hcp/core/atomic_file.h"
 #include "hcp/core/error.h"
 #include "hcp/core/text.h"
+#include "hcp/core/zip_integrity.h"
 
 namespace fs = std::filesystem;
 
@@ -86,6 +87,15 @@ Checkpoint Checkpoint::open(const fs::path& path) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw Error("checkpoint '" + path.string() + "' not found");
   try {
+    verify_zip_records(path);  // LibTorch's reader does not check the records' CRC-32
+  } catch (const ZipError& e) {
+    if (e.kind() == ZipError::Kind::corrupt_record) throw;
+    const std::string what = e.what();
+    throw Error(path.string() +
+                ": not a readable checkpoint (truncated or not a LibTorch archive: " +
+                what.substr(std::min(what.size(), path.string().size() + 2)) + ")");
+  }
+  try {
     checkpoint.archive_.load_from(path.string());
   } catch (const c10::Error& e) {
     throw Error(path.string() + ": not a readable checkpoint (truncated or not a LibTorch "
@@ -116,6 +126,7 @@ Checkpoint Checkpoint::open(const fs::path& path) {
 void Checkpoint::load_state(const std::string& prefix, torch::nn::Module& module) {
   torch::NoGradGuard no_grad;
   std::vector<std::string> problems;
+  std::vector<std::string> nonfinite;  // tensors with a NaN or Inf: corrupt, or saved diverged
   std::set<std::string> expected;
   const auto load_one = [&](const std::string& name, torch::Tensor& target, bool is_buffer) {
     const std::string key = prefix + "." + name;
@@ -128,6 +139,10 @@ void Checkpoint::load_state(const std::string& prefix, torch::nn::Module& module
     if (!stored.sizes().equals(target.sizes())) {
       problems.push_back("'" + name + "' has shape " + shape_text(stored.sizes()) +
                          " in the checkpoint but " + shape_text(target.sizes()) + " in the model");
+      return;
+    }
+    if (stored.is_floating_point() && !torch::isfinite(stored).all().item<bool>()) {
+      nonfinite.push_back(key);
       return;
     }
     target.copy_(stored);
@@ -146,6 +161,12 @@ void Checkpoint::load_state(const std::string& prefix, torch::nn::Module& module
     if (problems.size() > 3) text += "; and " + std::to_string(problems.size() - 3) + " more";
     throw Error(path_.string() + ": does not match the model built from the config (" + text +
                 "): was it written with another policy config or dataset?");
+  }
+  if (!nonfinite.empty()) {
+    throw Error(
+        path_.string() + ": '" + nonfinite.front() + "'" +
+        (nonfinite.size() > 1 ? " and " + std::to_string(nonfinite.size() - 1) + " more" : "") +
+        " hold NaN or Inf values: the file is corrupt or was saved from a diverged run");
   }
 }
 

@@ -3,6 +3,7 @@
 
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -145,4 +146,81 @@ TEST_CASE("an empty folder or a missing folder is one clear error", "[d3il]") {
   hcp::test::TempDir dir;
   CHECK_THROWS_WITH(d3il_demo_files(dir.path()), Catch::Contains("holds no .pkl"));
   CHECK_THROWS_WITH(d3il_demo_files(dir.path() / "nope"), Catch::Contains("is not a folder"));
+}
+
+namespace {
+
+namespace pk = hcp::pickle;
+
+// A float array of `rows` x `cols` with values row + col / 4 (exact in binary), in the dtype asked
+// for.
+pk::Value positions(std::int64_t rows, std::int64_t cols, pk::DType dtype = pk::DType::kFloat64) {
+  pk::NdArray a;
+  a.dtype = dtype;
+  a.shape = {rows, cols};
+  for (std::int64_t i = 0; i < rows * cols; ++i) {
+    const double v = static_cast<double>(i / cols) + static_cast<double>(i % cols) / 4.0;
+    if (dtype == pk::DType::kFloat32) {
+      const float f = static_cast<float>(v);
+      a.data.append(reinterpret_cast<const char*>(&f), sizeof f);
+    } else {
+      a.data.append(reinterpret_cast<const char*>(&v), sizeof v);
+    }
+  }
+  return pk::Value::array(std::move(a));
+}
+
+pk::Value demo(std::vector<pk::DictEntry> robot) {
+  return pk::Value::dict({{pk::Value::string("robot"), pk::Value::dict(std::move(robot))}});
+}
+
+}  // namespace
+
+TEST_CASE("a decoded D3IL demo with a structural error is one clear error naming the file",
+          "[d3il]") {
+  const auto des = [](pk::Value v) {
+    return pk::DictEntry{pk::Value::string("des_c_pos"), std::move(v)};
+  };
+  const auto c = [](pk::Value v) {
+    return pk::DictEntry{pk::Value::string("c_pos"), std::move(v)};
+  };
+
+  const D3ilDemo ok =
+      d3il_demo_from_value(demo({des(positions(3, 3)), c(positions(3, 3))}), "ok.pkl");
+  CHECK(ok.steps == 3);
+  CHECK(ok.obs == std::vector<double>{0, 0.25, 0, 0.25, 1, 1.25, 1, 1.25, 2, 2.25, 2, 2.25});
+  CHECK(ok.action == std::vector<double>{1, 1, 1, 1, 0, 0});
+
+  const auto refused = [](const pk::Value& root, const std::string& text) {
+    CHECK_THROWS_AS(d3il_demo_from_value(root, "env_001_00.pkl"), hcp::Error);
+    CHECK_THROWS_WITH(d3il_demo_from_value(root, "env_001_00.pkl"), "env_001_00.pkl: " + text);
+  };
+  refused(pk::Value::list({}), "expected a dict at the top level, got list");
+  refused(pk::Value::dict({{pk::Value::string("obs"), positions(3, 3)}}),
+          "missing the 'robot' dict");
+  refused(pk::Value::dict({{pk::Value::string("robot"), positions(3, 3)}}),
+          "missing the 'robot' dict");
+  refused(demo({c(positions(3, 3))}), "missing robot['des_c_pos']");
+  refused(demo({des(positions(3, 3))}), "missing robot['c_pos']");
+  refused(demo({des(pk::Value::list({})), c(positions(3, 3))}),
+          "robot['des_c_pos'] is a list, not an array");
+  refused(demo({des(positions(3, 3, pk::DType::kInt64)), c(positions(3, 3))}),
+          "robot['des_c_pos'] is int64 array (3, 3), expected float64");
+  refused(demo({des(positions(3, 1)), c(positions(3, 3))}),
+          "robot['des_c_pos'] is float64 array (3, 1), expected a (n, 3) position array");
+  refused(demo({des(positions(3, 3)), c(positions(4, 3))}), "des_c_pos has 3 rows but c_pos has 4");
+
+  pk::Value with_nan = positions(4, 3);
+  {
+    pk::NdArray a = with_nan.as_array();
+    const double nan = std::nan("");
+    std::memcpy(a.data.data() + (2 * 3 + 1) * sizeof(double), &nan, sizeof nan);  // row 2
+    with_nan = pk::Value::array(std::move(a));
+  }
+  refused(demo({des(positions(4, 3)), c(with_nan)}), "robot['c_pos'] has a NaN or Inf at row 2");
+
+  // float32 positions are accepted (converted exactly)
+  CHECK(d3il_demo_from_value(demo({des(positions(2, 3, pk::DType::kFloat32)), c(positions(2, 3))}),
+                             "f.pkl")
+            .steps == 2);
 }

@@ -24,6 +24,7 @@
 #include "test/support/run_process.h"
 #include "test/support/temp_dir.h"
 #include "test/support/toy_dataset.h"
+#include "test/support/zip_bytes.h"
 
 using namespace hcp;
 namespace fs = std::filesystem;
@@ -311,6 +312,14 @@ TEST_CASE("the archive carries metadata.json and config.json and is written atom
   CHECK(files == 1);  // policy.pt
   const fs::path junk = dir.write("junk.pt", "not a zip");
   CHECK_THROWS_WITH(exporting::ScriptedPolicy::load(junk), Catch::Contains("junk.pt: not a TorchScript archive"));
+  // A valid zip with a damaged tensor: torch::jit::load would take it, the CRC-32 check does not.
+  const std::string archive = test::read_text(dir.path() / "policy.pt");
+  const std::size_t inside = test::middle_of_largest_record(archive, "/data/");
+  REQUIRE(inside != std::string::npos);
+  const auto damaged = dir.write("damaged.pt", test::flipped(archive, inside));
+  CHECK_THROWS_WITH(
+      exporting::ScriptedPolicy::load(damaged),
+      Catch::StartsWith(damaged.string() + ": record '") && Catch::Contains("is corrupt"));
   CHECK_THROWS_WITH(exporting::ScriptedPolicy::load(dir.path() / "gone.pt"), Catch::Contains("gone.pt: no such file"));
   torch::jit::Module other("__torch__.Other");
   other.define("def forward(self, x: Tensor) -> Tensor:\n    return x\n");

@@ -4,17 +4,20 @@
 
 #include <catch2/catch.hpp>
 #include <fstream>
+#include <limits>
 
 #include "hcp/core/error.h"
 #include "hcp/core/runtime.h"
 #include "hcp/experiment/experiment_settings.h"
 #include "hcp/policy/hybrid_policy.h"
 #include "hcp/policy/obs_preprocess.h"
+#include "hcp/policy/sampler_bench.h"
 #include "hcp/train/checkpoint.h"
 #include "hcp/train/teacher_trainer.h"
 #include "test/support/run_process.h"
 #include "test/support/temp_dir.h"
 #include "test/support/toy_dataset.h"
+#include "test/support/zip_bytes.h"
 
 namespace fs = std::filesystem;
 using namespace hcp;
@@ -167,6 +170,42 @@ TEST_CASE("bad checkpoints are refused with what is wrong", "[train][checkpoint]
     const auto junk = dir.write("junk.ckpt", "hello");
     CHECK_THROWS_WITH(train::Checkpoint::open(junk), Catch::Contains("junk.ckpt"));
     CHECK_THROWS_WITH(train::Checkpoint::open(dir.path() / "none.ckpt"), Catch::Contains("not found"));
+  }
+  SECTION("NaN weights") {
+    torch::nn::Linear saved(3, 2), loaded(3, 2);
+    {
+      torch::NoGradGuard no_grad;
+      saved->weight[1][2] = std::numeric_limits<float>::quiet_NaN();
+    }
+    policy::PolicyShape shape;
+    shape.obs.push_back({"state", models::ObsKeyType::LowDim, {3}});
+    shape.action_dim = 2;
+    const data::Normalizer normalizer = policy::identity_normalizer(shape);
+    train::CheckpointContents contents;
+    contents.model = saved.get();
+    contents.normalizer = &normalizer;
+    train::save_checkpoint(dir.path() / "nan.ckpt", contents, {});
+    auto checkpoint = train::Checkpoint::open(dir.path() / "nan.ckpt");
+    const torch::Tensor before = loaded->weight.clone();
+    CHECK_THROWS_WITH(checkpoint.load_model(*loaded),
+                      (dir.path() / "nan.ckpt").string() +
+                          ": 'model.weight' hold NaN or Inf values: the file is corrupt or was "
+                          "saved from a diverged run");
+    CHECK(torch::equal(loaded->weight, before));  // the NaN never reached the model
+  }
+  SECTION("a valid zip whose tensor data is corrupted") {
+    // Flip bytes in the middle of the largest tensor record, leaving the zip structure intact
+    // (LibTorch's reader does not check the records' CRC-32, so only our digests notice).
+    const std::string bytes = test::read_text(good);
+    const std::size_t target = test::middle_of_largest_record(bytes, "/data/");
+    REQUIRE(target != std::string::npos);
+    const auto bad = dir.write("flipped.ckpt", test::flipped(bytes, target));
+    const experiment::Experiment same = experiment::load_experiment_text(
+        test::tiny_teacher_yaml(dir.path() / "toy.h5"), "toy.yaml", {"train.steps=12"});
+    auto in = inputs_for(same, dir.path() / "resumed");
+    in.resume_from = bad;
+    CHECK_THROWS_WITH(train::train_teacher(in),
+                      Catch::Contains("flipped.ckpt: ") && Catch::Contains("corrupt"));
   }
   SECTION("resuming from a run folder picks its newest checkpoint") {
     CHECK(train::find_checkpoint(dir.path() / "run") ==
