@@ -42,7 +42,7 @@ hcp_add_module(core
 target_include_directories(hcp_core PUBLIC $<BUILD_INTERFACE:${HCP_GENERATED}>)
 
 # ---- data: datasets, the sequence sampler, the normalizer, importers -----------------------------
-set(HCP_DATA_SOURCES data/pickle_reader.cpp data/pickle_value.cpp)
+set(HCP_DATA_SOURCES data/d3il_demo.cpp data/pickle_reader.cpp data/pickle_value.cpp)
 set(HCP_DATA_TORCH_SOURCES data/normalizer.cpp data/sequence_sampler.cpp)
 if(HCP_WITH_HDF5)
   list(APPEND HCP_DATA_SOURCES data/dataset_summary.cpp)

@@ -78,22 +78,52 @@ int line_of(const YAML::Node& node) {
 // Refuses a key that a mapping holds twice, anywhere in `node`: YAML leaves the choice between
 // the two values to the parser (yaml-cpp keeps both and `node[key]` finds the first), so one of
 // them would be ignored without a word. `where` prefixes the message ("file.yaml:12: ").
-void check_unique_keys(const YAML::Node& node, const std::function<std::string(int)>& where) {
+// Aliases are followed, so it also refuses what no config can be: an alias inside the mapping
+// or list it names (a cycle, which every later walk would follow forever; found by fuzzing), and
+// aliases of aliases that expand past a million nodes (the "billion laughs").
+struct KeyCheck {
+  const std::function<std::string(int)>& where;
+  std::vector<YAML::Node> ancestors;  // the mappings and lists above the current node
+  std::size_t visited = 0;
+};
+
+void check_unique_keys(const YAML::Node& node, KeyCheck& check) {
+  constexpr std::size_t kMaxNodes = 1000000;
+  if (++check.visited > kMaxNodes) {
+    throw ConfigError(check.where(line_of(node)) +
+                      "the document expands to more than a million nodes (aliases of aliases?)");
+  }
+  if (!node.IsMap() && !node.IsSequence()) return;
+  for (const YAML::Node& above : check.ancestors) {
+    if (above.is(node)) {
+      throw ConfigError(check.where(line_of(node)) +
+                        "an alias refers to a mapping or list that contains it (a cycle)");
+    }
+  }
+  check.ancestors.push_back(node);
   if (node.IsMap()) {
     std::map<std::string, int> seen;  // key -> line of its first occurrence
     for (const auto& item : node) {
       if (item.first.IsScalar()) {
         const auto [it, fresh] = seen.emplace(item.first.Scalar(), line_of(item.first));
         if (!fresh) {
-          throw ConfigError(where(line_of(item.first)) + "duplicate key '" + it->first +
+          throw ConfigError(check.where(line_of(item.first)) + "duplicate key '" + it->first +
                             "' (first at line " + std::to_string(it->second) + ")");
         }
+      } else {
+        check_unique_keys(item.first, check);
       }
-      check_unique_keys(item.second, where);
+      check_unique_keys(item.second, check);
     }
-  } else if (node.IsSequence()) {
-    for (const auto& item : node) check_unique_keys(item, where);
+  } else {
+    for (const auto& item : node) check_unique_keys(item, check);
   }
+  check.ancestors.pop_back();
+}
+
+void check_unique_keys(const YAML::Node& node, const std::function<std::string(int)>& where) {
+  KeyCheck check{where, {}, 0};
+  check_unique_keys(node, check);
 }
 
 Source read_disk_source(const fs::path& path, const std::string& context) {

@@ -172,6 +172,31 @@ TEST_CASE("malformed overrides are rejected with the argument quoted", "[config]
   CHECK_FALSE(hcp::is_override("file.yaml"));
 }
 
+// Found by test/fuzz/fuzz_config (a stack overflow before the fix): an anchor on a mapping that
+// merges its own alias makes the node graph cyclic, and every walk over it recursed forever.
+TEST_CASE("a YAML alias cycle and an alias bomb are refused, not followed", "[config][fuzz]") {
+  Tree tree;
+  const auto cycle =
+      tree.experiment("&b \n  <<: *b\n z: 'q'\nlist: [: *b\n z: 'q'\nlist: [*b, *b]\n");
+  CHECK_THROWS_AS(load_config(cycle, {}, disk_only()), hcp::ConfigError);
+  const auto simple = tree.experiment("a: &x\n  b: *x\n");
+  CHECK_THROWS_WITH(
+      load_config(simple, {}, disk_only()),
+      Catch::Contains("an alias refers to a mapping or list that contains it (a cycle)"));
+  std::string bomb = "a0: &a0 [x, x, x, x, x, x, x, x, x, x]\n";
+  for (int i = 1; i < 9; ++i) {
+    const std::string p = "*a" + std::to_string(i - 1);
+    bomb += "a" + std::to_string(i) + ": &a" + std::to_string(i) + " [" + p + ", " + p + ", " + p +
+            ", " + p + ", " + p + ", " + p + ", " + p + ", " + p + ", " + p + ", " + p + "]\n";
+  }
+  const auto bombed = tree.experiment(bomb);  // 10^9 leaves if expanded
+  CHECK_THROWS_WITH(load_config(bombed, {}, disk_only()),
+                    Catch::Contains("expands to more than a million nodes"));
+  // Aliases that are neither are still fine.
+  const auto shared = tree.experiment("base: &b {x: 1}\nother: *b\nlist: [*b, *b]\n");
+  CHECK(load_config(shared, {}, disk_only()).root()["list"][1]["x"].as<int>() == 1);
+}
+
 TEST_CASE("a key given twice in one mapping is refused with both lines", "[config]") {
   Tree tree;
   SECTION("at the top level") {

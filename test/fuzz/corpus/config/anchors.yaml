@@ -1,0 +1,5 @@
+base: &b {x: 1, y: [1, 2]}
+other:
+  <<: *b
+  z: 'q'
+list: [*b, *b]
