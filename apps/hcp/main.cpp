@@ -2,6 +2,7 @@
 // error, 1 runtime error. Every error is one line on stderr.
 #include <c10/util/Exception.h>
 
+#include <csignal>
 #include <iostream>
 
 #include "command.h"
@@ -20,6 +21,9 @@ int report(const std::string& message, int code) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Past a file-size limit (ulimit -f) a write fails with EFBIG instead of SIGXFSZ killing the
+  // process, so the atomic writers remove their temporary file and the error is one line.
+  std::signal(SIGXFSZ, SIG_IGN);
   CLI::App app{"hcp " HCP_VERSION
                ": Hybrid Consistency Policy - diffusion teachers, consistency students, and the "
                "hybrid SDE-prefix + one-jump sampler for robot policies",

@@ -7,6 +7,8 @@
 #include <cerrno>
 #include <cstring>
 #include <fstream>
+#include <ostream>
+#include <streambuf>
 #include <system_error>
 
 #include "hcp/core/error.h"
@@ -48,6 +50,40 @@ void remove_quietly(const fs::path& path) {
   fs::remove(path, ignored);
 }
 
+// An output buffer over a file descriptor that reports every write as done and keeps the first
+// errno instead (see write_stream_atomic).
+class NeverFailingFileBuf : public std::streambuf {
+ public:
+  explicit NeverFailingFileBuf(int fd) : fd_(fd) {}
+  int error() const { return error_; }
+
+ protected:
+  std::streamsize xsputn(const char* data, std::streamsize count) override {
+    std::size_t done = 0;
+    while (error_ == 0 && done < static_cast<std::size_t>(count)) {
+      const ssize_t n = ::write(fd_, data + done, static_cast<std::size_t>(count) - done);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) {
+        error_ = n < 0 ? errno : EIO;
+        break;
+      }
+      done += static_cast<std::size_t>(n);
+    }
+    return count;
+  }
+  int_type overflow(int_type ch) override {
+    if (!traits_type::eq_int_type(ch, traits_type::eof())) {
+      const char c = traits_type::to_char_type(ch);
+      xsputn(&c, 1);
+    }
+    return traits_type::not_eof(ch);
+  }
+
+ private:
+  int fd_;
+  int error_ = 0;
+};
+
 }  // namespace
 
 void write_path_atomic(const fs::path& target,
@@ -77,6 +113,30 @@ void write_file_atomic(const fs::path& target, const std::function<void(std::ost
     write(out);
     out.flush();
     if (!out) throw Error("write to '" + target.string() + "' failed (disk full?)");
+  });
+}
+
+void write_stream_atomic(const fs::path& target, const std::function<void(std::ostream&)>& write) {
+  write_path_atomic(target, [&](const fs::path& temporary) {
+    const int fd = ::open(temporary.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd < 0) {
+      throw Error("cannot open '" + temporary.string() + "' for writing: " + std::strerror(errno));
+    }
+    NeverFailingFileBuf buffer(fd);
+    std::ostream out(&buffer);
+    try {
+      write(out);
+    } catch (...) {
+      ::close(fd);
+      throw;
+    }
+    const int write_error = buffer.error();
+    const int close_error = ::close(fd) != 0 ? errno : 0;
+    const int error = write_error != 0 ? write_error : close_error;
+    if (error != 0) {
+      throw Error("cannot write '" + target.string() + "': " + std::strerror(error) +
+                  " (disk full, or a file-size limit?)");
+    }
   });
 }
 

@@ -25,4 +25,13 @@ void write_file_atomic(const std::filesystem::path& target, std::string_view con
 void write_path_atomic(const std::filesystem::path& target,
                        const std::function<void(const std::filesystem::path& temporary)>& write);
 
+/// For writers that cannot survive a failed write, LibTorch's zip writer above all: on a short
+/// write it throws, then throws again from its destructor, and the process terminates. The stream
+/// `write` gets never fails: the first error (EFBIG past `ulimit -f`, ENOSPC on a full disk) is
+/// remembered, later bytes are dropped, and once `write` returns it is thrown as one hcp::Error
+/// naming the target. Same guarantees as above: the temporary file is removed and any previous
+/// `target` is left untouched.
+void write_stream_atomic(const std::filesystem::path& target,
+                         const std::function<void(std::ostream&)>& write);
+
 }  // namespace hcp

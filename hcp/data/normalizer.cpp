@@ -109,10 +109,10 @@ Normalizer Normalizer::load(torch::serialize::InputArchive& archive, const std::
 }
 
 void Normalizer::save(const std::filesystem::path& path) const {
-  write_path_atomic(path, [&](const std::filesystem::path& temporary) {
+  write_stream_atomic(path, [&](std::ostream& out) {  // LibTorch's writer must not see a failure
     torch::serialize::OutputArchive archive;
     save(archive);
-    archive.save_to(temporary.string());
+    archive.save_to(out);
   });
 }
 

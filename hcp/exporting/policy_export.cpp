@@ -426,9 +426,7 @@ ExportedPolicy export_policy(const policy::HybridPolicy& policy, const ExportPro
 void save_exported_policy(const ExportedPolicy& exported, const std::filesystem::path& path) {
   const torch::jit::ExtraFilesMap extra{{kMetadataFile, exported.metadata_json},
                                         {kConfigFile, exported.config_json}};
-  write_path_atomic(path, [&](const std::filesystem::path& temporary) {
-    exported.module.save(temporary.string(), extra);
-  });
+  write_stream_atomic(path, [&](std::ostream& out) { exported.module.save(out, extra); });
 }
 
 }  // namespace hcp::exporting

@@ -52,7 +52,7 @@ std::int64_t read_int(torch::serialize::InputArchive& archive, const std::string
 void save_checkpoint(const fs::path& path, const CheckpointContents& contents,
                      const CheckpointInfo& info) {
   HCP_CHECK(contents.model && contents.normalizer, "a checkpoint needs a model and a normalizer");
-  write_path_atomic(path, [&](const fs::path& temporary) {
+  write_stream_atomic(path, [&](std::ostream& out) {  // LibTorch's writer must not see a failure
     torch::NoGradGuard no_grad;
     torch::serialize::OutputArchive archive;
     archive.write("hcp.format", c10::IValue(kFormatVersion));
@@ -77,7 +77,7 @@ void save_checkpoint(const fs::path& path, const CheckpointContents& contents,
       archive.write("optimizer", nested);
     }
     contents.normalizer->save(archive);
-    archive.save_to(temporary.string());
+    archive.save_to(out);
   });
 }
 

@@ -1,11 +1,11 @@
 // `hcp distill` and `hcp bench` as a user runs them: run folder, student.ckpt, metrics, the
 // bench table and JSON, exit codes and one-line errors.
 #include <catch2/catch.hpp>
-
 #include <filesystem>
 
 #include "hcp/core/runtime.h"
 #include "hcp/experiment/experiment_settings.h"
+#include "hcp/train/checkpoint.h"
 #include "test/support/cli_checks.h"
 #include "test/support/run_process.h"
 #include "test/support/temp_dir.h"
@@ -72,6 +72,31 @@ TEST_CASE("hcp distill writes a student run and refuses bad input in one line", 
   const auto wrong = run_hcp("distill " + yaml + " --teacher '" + (run / "student.ckpt").string() + "'", kRepo);
   CHECK(wrong.exit_code == 1);
   check_one_line_error(wrong, "not a teacher");
+}
+
+TEST_CASE("hcp train past a file-size limit fails in one line and keeps the last checkpoint",
+          "[cli][train][disk]") {
+  Toy toy;
+  const fs::path run = toy.teacher.parent_path();
+  const fs::path last = hcp::train::find_checkpoint(run);
+  REQUIRE(fs::is_regular_file(last));
+  const std::string before = hcp::test::read_text(last);
+  REQUIRE(before.size() > 200 * 1024);  // a checkpoint cannot fit under the limit below
+  // ulimit -f 200: no file may grow past 200 KiB (what a full disk does to the next write).
+  const auto r = hcp::test::run_process("ulimit -f 200; '" + std::string(HCP_CLI_PATH) +
+                                            "' train '" + toy.yaml.string() + "' --resume '" +
+                                            run.string() + "' train.steps=10",
+                                        kRepo);
+  CHECK(r.exit_code == 1);
+  hcp::test::check_one_line_error(r, "cannot write '");
+  CHECK_THAT(r.err, Catch::Contains("File too large (disk full, or a file-size limit?)"));
+  for (const auto& entry : fs::recursive_directory_iterator(run)) {
+    INFO(entry.path());
+    CHECK(entry.path().filename().string().find(".tmp-") == std::string::npos);
+  }
+  CHECK(hcp::test::read_text(last) == before);
+  CHECK(hcp::train::find_checkpoint(run) == last);
+  CHECK(hcp::train::Checkpoint::open(last).info().step == 5);
 }
 
 TEST_CASE("hcp bench times every sampler and writes bench.json", "[cli][bench]") {
