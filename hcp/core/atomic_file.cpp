@@ -4,12 +4,14 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cctype>
 #include <cerrno>
 #include <cstring>
 #include <fstream>
 #include <ostream>
 #include <streambuf>
 #include <system_error>
+#include <vector>
 
 #include "hcp/core/error.h"
 
@@ -138,6 +140,30 @@ void write_stream_atomic(const fs::path& target, const std::function<void(std::o
                   " (disk full, or a file-size limit?)");
     }
   });
+}
+
+int remove_stale_temporaries(const fs::path& folder) {
+  int removed = 0;
+  std::error_code ec;
+  if (!fs::is_directory(folder, ec)) return 0;
+  std::vector<fs::path> stale;
+  for (auto it = fs::recursive_directory_iterator(folder, ec); !ec && it != fs::end(it);
+       it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    const std::size_t tmp = name.find(".tmp-");
+    if (name.empty() || name[0] != '.' || tmp == std::string::npos) continue;
+    std::size_t end = tmp + 5;
+    while (end < name.size() && std::isdigit(static_cast<unsigned char>(name[end]))) ++end;
+    if (end == tmp + 5 || end >= name.size() || name[end] != '-') continue;
+    const std::string pid = name.substr(tmp + 5, end - tmp - 5);
+    if (pid == std::to_string(::getpid()) || fs::exists("/proc/" + pid, ec)) continue;
+    stale.push_back(it->path());
+  }
+  for (const auto& path : stale) {
+    std::error_code ignored;
+    removed += fs::remove_all(path, ignored) > 0 ? 1 : 0;
+  }
+  return removed;
 }
 
 void write_file_atomic(const fs::path& target, std::string_view contents) {

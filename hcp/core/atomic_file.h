@@ -34,4 +34,9 @@ void write_path_atomic(const std::filesystem::path& target,
 void write_stream_atomic(const std::filesystem::path& target,
                          const std::function<void(std::ostream&)>& write);
 
+/// Removes the temporary files of the writers above, below `folder`, that a process killed before
+/// it could clean up left behind (".name.tmp-<pid>-<n>.ext" whose <pid> is not running). Files of
+/// a running process, this one included, are kept. Returns how many were removed.
+int remove_stale_temporaries(const std::filesystem::path& folder);
+
 }  // namespace hcp

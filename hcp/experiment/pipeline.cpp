@@ -424,7 +424,13 @@ void Pipeline::run_node(Node& node, int index, int total) {
   // One process at a time per stage folder (another experiment may share it: run.stages_of).
   // Taken before the cache check, so a stage that another process just finished is cached here.
   std::optional<FileLock> stage_lock;
-  if (!options_.dry_run) stage_lock = lock_stage(stage_lock_path(node.folder), prefix);
+  if (!options_.dry_run) {
+    stage_lock = lock_stage(stage_lock_path(node.folder), prefix);
+    // What a run killed mid-write left (kill -9 gives no chance to clean up); safe under the lock.
+    if (const int stale = remove_stale_temporaries(node.folder); stale > 0) {
+      spdlog::info("{}: removed {} temporary file(s) of a killed run", prefix, stale);
+    }
+  }
 
   bool upstream_pending = false;
   for (int u : {node.dataset, node.teacher, node.switch_time, node.student}) {

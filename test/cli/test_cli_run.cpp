@@ -32,31 +32,6 @@ const std::string kTinyExperiment = hcp::test::tiny_avoiding_pipeline_yaml(
     "  - {name: HCP, set: {sampler: {type: hcp, prefix_steps: 5}}}\n"
     "sweep: {method: HCP, sampler.prefix_steps: [0, 10]}\n");
 
-// The results without the timing columns (ms_median, ms_p90, episode_s differ run to run).
-std::string quality_columns(const fs::path& csv) {
-  const std::string text = read_text(csv);
-  std::istringstream lines(text);
-  std::string line, header, out;
-  std::getline(lines, header);
-  std::vector<std::string> names;
-  {
-    std::istringstream h(header);
-    std::string cell;
-    while (std::getline(h, cell, ',')) names.push_back(cell);
-  }
-  while (std::getline(lines, line)) {
-    std::istringstream l(line);
-    std::string cell;
-    for (size_t i = 0; std::getline(l, cell, ','); ++i) {
-      const std::string& n = i < names.size() ? names[i] : "";
-      if (n.find("ms") != std::string::npos || n.find("episode_s") != std::string::npos) continue;
-      out += cell + ",";
-    }
-    out += "\n";
-  }
-  return out;
-}
-
 std::string stage_state(const std::string& err, const std::string& stage) {
   const size_t at = err.rfind(stage + ": ");
   if (at == std::string::npos) return "";
@@ -117,10 +92,10 @@ TEST_CASE("hcp run: every stage of a tiny experiment, then a rerun reuses all of
     const auto fresh = run_hcp("run e.yaml run.root=again", dir.path());
     REQUIRE(fresh.exit_code == 0);
     CHECK_THAT(fresh.out, Catch::Contains("8 stage(s) ran"));
-    CHECK(quality_columns(dir.path() / "again/tiny_pipeline/results.csv") ==
-          quality_columns(folder / "results.csv"));
-    CHECK(quality_columns(dir.path() / "again/tiny_pipeline/sweep.csv") ==
-          quality_columns(folder / "sweep.csv"));
+    CHECK(hcp::test::quality_columns(read_text(dir.path() / "again/tiny_pipeline/results.csv")) ==
+          hcp::test::quality_columns(read_text(folder / "results.csv")));
+    CHECK(hcp::test::quality_columns(read_text(dir.path() / "again/tiny_pipeline/sweep.csv")) ==
+          hcp::test::quality_columns(read_text(folder / "sweep.csv")));
     // Episode by episode (the actions decide each episode's steps, its final lag and contacts):
     // the same stage keys, the same folders, the same records.
     int compared = 0;

@@ -1,6 +1,7 @@
 // Atomic writes: a throwing writer leaves no file (and no temporary) behind and keeps the old one.
-#include <catch2/catch.hpp>
+#include <unistd.h>
 
+#include <catch2/catch.hpp>
 #include <filesystem>
 #include <ostream>
 #include <stdexcept>
@@ -70,4 +71,20 @@ TEST_CASE("path writers get a temporary in the same folder with the same extensi
   CHECK_THROWS_WITH(hcp::write_path_atomic(dir.path() / "none.h5", [](const fs::path&) {}),
                     Catch::Contains("produced no file"));
   CHECK_FALSE(fs::exists(dir.path() / "none.h5"));
+}
+
+TEST_CASE("the temporaries of a killed writer are removed, a running one's kept",
+          "[core][atomic]") {
+  hcp::test::TempDir dir;
+  const std::string me = std::to_string(::getpid());
+  const auto dead = dir.write("run/checkpoints/.step_00000040.tmp-99999999-3.ckpt", "partial");
+  const auto mine = dir.write("run/.teacher.tmp-" + me + "-1.ckpt", "in progress");
+  const auto plain = dir.write("run/notes.tmp-99999999-1.txt", "not ours: no leading dot");
+  const auto named = dir.write("run/.hidden.tmp-x-1.ckpt", "no pid");
+  CHECK(hcp::remove_stale_temporaries(dir.path() / "run") == 1);
+  CHECK_FALSE(fs::exists(dead));
+  CHECK(fs::exists(mine));
+  CHECK(fs::exists(plain));
+  CHECK(fs::exists(named));
+  CHECK(hcp::remove_stale_temporaries(dir.path() / "absent") == 0);
 }
