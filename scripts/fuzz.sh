@@ -7,6 +7,8 @@
 # and turn it into a regression test of the normal suite.
 #   scripts/fuzz.sh            # 30 s per harness (what CI runs)
 #   scripts/fuzz.sh 600 pickle # one harness, 10 minutes
+# HCP_FUZZ_SEED=N fixes libFuzzer's seed (CI uses 1, so that its runs differ only in how far the
+# time budget gets); unset or 0, each run draws its own.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-30}"
@@ -34,7 +36,7 @@ for h in "${harnesses[@]}"; do
   [ "$h" = pickle ] && seeds+=(test/data/pickle)
   mkdir -p build-fuzz/corpus/"$h" build-fuzz/artifacts/"$h"
   echo "fuzz: $h for ${seconds} s"
-  if ! build-fuzz/fuzz_"$h" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
+  if ! build-fuzz/fuzz_"$h" -seed="${HCP_FUZZ_SEED:-0}" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
        -max_len=65536 -print_final_stats=1 -artifact_prefix=build-fuzz/artifacts/"$h"/ \
        build-fuzz/corpus/"$h" "${seeds[@]}" >build-fuzz/"$h".log 2>&1; then
     echo "fuzz: $h FOUND A FAILURE (build-fuzz/$h.log):" >&2
