@@ -40,7 +40,7 @@ std::uint64_t little_endian(const std::string& bytes, std::size_t at, int width)
 class ZipFile {
  public:
   explicit ZipFile(const std::filesystem::path& path) : path_(path), in_(path, std::ios::binary) {
-    if (!in_) throw ZipError(ZipError::Kind::unreadable, path.string() + ": cannot open the file");
+    if (!in_) throw ZipError(ZipError::Kind::unreadable, path, "cannot open the file");
     in_.seekg(0, std::ios::end);
     size_ = static_cast<std::uint64_t>(in_.tellg());
   }
@@ -56,7 +56,7 @@ class ZipFile {
     return out;
   }
   [[noreturn]] void fail(const std::string& what) const {
-    throw ZipError(ZipError::Kind::unreadable, path_.string() + ": " + what);
+    throw ZipError(ZipError::Kind::unreadable, path_, what);
   }
   const std::filesystem::path& path() const { return path_; }
 
@@ -169,8 +169,8 @@ ZipCheck verify_zip_records(const std::filesystem::path& path) {
     }
     if (actual != crc) {
       throw ZipError(
-          ZipError::Kind::corrupt_record,
-          path.string() + ": record '" + name +
+          ZipError::Kind::corrupt_record, path,
+          "record '" + name +
               "' is corrupt (its CRC-32 does not match): the file was damaged after it was "
               "written");
     }

@@ -18,11 +18,16 @@ namespace hcp {
 class ZipError : public Error {
  public:
   enum class Kind { unreadable, corrupt_record };
-  ZipError(Kind kind, const std::string& message) : Error(message), kind_(kind) {}
+  /// The message is "<path>: <problem>".
+  ZipError(Kind kind, const std::filesystem::path& path, const std::string& problem)
+      : Error(path.string() + ": " + problem), kind_(kind), problem_(problem) {}
   Kind kind() const { return kind_; }
+  /// What is wrong, without the path.
+  const std::string& problem() const { return problem_; }
 
  private:
   Kind kind_;
+  std::string problem_;
 };
 
 /// CRC-32 (IEEE 802.3, as zip uses), continuing from `crc` (0 to start).

@@ -90,10 +90,9 @@ Checkpoint Checkpoint::open(const fs::path& path) {
     verify_zip_records(path);  // LibTorch's reader does not check the records' CRC-32
   } catch (const ZipError& e) {
     if (e.kind() == ZipError::Kind::corrupt_record) throw;
-    const std::string what = e.what();
     throw Error(path.string() +
-                ": not a readable checkpoint (truncated or not a LibTorch archive: " +
-                what.substr(std::min(what.size(), path.string().size() + 2)) + ")");
+                ": not a readable checkpoint (truncated or not a LibTorch archive: " + e.problem() +
+                ")");
   }
   try {
     checkpoint.archive_.load_from(path.string());
