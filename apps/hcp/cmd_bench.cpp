@@ -5,7 +5,6 @@
 
 #include <fstream>
 #include <iostream>
-#include <optional>
 
 #include "command.h"
 #include "hcp/core/atomic_file.h"
@@ -14,8 +13,7 @@
 #include "hcp/core/runtime.h"
 #include "hcp/core/seeding.h"
 #include "hcp/core/system_info.h"
-#include "hcp/data/dataset_file.h"
-#include "hcp/experiment/experiment_settings.h"
+#include "hcp/experiment/training_inputs.h"
 #include "hcp/exporting/policy_export.h"
 #include "hcp/exporting/scripted_policy.h"
 #include "hcp/models/parameter_count.h"
@@ -43,10 +41,7 @@ std::string cpu_model() {
 // the teacher, as distillation starts.
 train::LoadedModels untrained_models(const experiment::ExperimentSettings& s,
                                      const Runtime& runtime) {
-  std::optional<data::DatasetLayout> layout;
-  if (!s.dataset.path.empty()) layout = data::DatasetFile::open(s.dataset.path).layout();
-  const policy::PolicyShape shape = policy::resolve_policy_shape(
-      s.policy.shape_meta, layout ? &*layout : nullptr, s.dataset.obs_keys);
+  const policy::PolicyShape shape = experiment::experiment_policy_shape(s);
   seed_torch(derive_seed(runtime.seed, "bench.init"));
   train::LoadedModels out;
   out.models.policy = s.policy;
@@ -59,48 +54,46 @@ train::LoadedModels untrained_models(const experiment::ExperimentSettings& s,
 }  // namespace
 
 void add_bench_command(CLI::App& root, Commands& commands) {
-  struct Args {
-    ExperimentArgs experiment;
-    std::string teacher;
-    std::string student;
-  };
-  auto args = std::make_shared<Args>();
-  CLI::App* app = root.add_subcommand(
-      "bench", "Time every sampler of bench.samplers: NFE, median and p90 latency, ratio to DDPM");
-  add_experiment_args(*app, args->experiment);
-  app->add_option("--teacher", args->teacher, "a teacher checkpoint (default: untrained weights)");
-  app->add_option("--student", args->student, "a student checkpoint (holds its teacher)");
-  commands.push_back({app, [args] {
-    resolve_experiment_args(args->experiment, /*file_optional=*/false);
-    const experiment::Experiment experiment =
-        experiment::load_experiment(args->experiment.file, args->experiment.overrides);
+  const ExperimentCommand command = add_experiment_command(
+      root, "bench",
+      "Time every sampler of bench.samplers: NFE, median and p90 latency, ratio to DDPM");
+  command.app->add_option("--teacher", command.args->teacher,
+                          "a teacher checkpoint (default: untrained weights)");
+  command.app->add_option("--student", command.args->student,
+                          "a student checkpoint (holds its teacher)");
+  commands.push_back(command.runs([](ExperimentCommandArgs& args) {
+    const experiment::Experiment experiment = load_experiment_args(args.experiment);
     const experiment::ExperimentSettings& s = experiment.settings;
     const std::vector<policy::BenchEntry> entries =
         policy::resolve_bench_entries(s.bench, experiment.config.source());
     const std::vector<policy::NetworkEntry> networks =
         policy::resolve_network_entries(s.bench, experiment.config.source());
     if (entries.empty() && networks.empty()) {
-      throw ConfigError("bench: nothing to time (bench.samplers and bench.networks are both empty)");
+      throw ConfigError(
+          "bench: nothing to time (bench.samplers and bench.networks are both empty)");
     }
     const Runtime runtime = apply_runtime(s.runtime);
 
     train::LoadedModels loaded =
-        args->teacher.empty() && args->student.empty()
+        args.teacher.empty() && args.student.empty()
             ? untrained_models(s, runtime)
-            : train::load_models({args->teacher, args->student}, runtime.device, &s.policy);
+            : train::load_models({args.teacher, args.student}, runtime.device, &s.policy);
     if (!loaded.models.student) {  // an untrained student from the teacher: timing only
-      loaded.models.student = policy::ConsistencyModel(loaded.models.teacher->shape(), loaded.models.policy);
+      loaded.models.student =
+          policy::ConsistencyModel(loaded.models.teacher->shape(), loaded.models.policy);
       loaded.models.student->init_from_teacher(loaded.models.teacher);
       loaded.models.student->to(runtime.device);
     }
-    const std::string weights = args->student.empty()
-                                    ? (args->teacher.empty() ? "untrained" : "teacher " + args->teacher +
-                                                                                 ", untrained student")
-                                    : "student " + args->student;
-    spdlog::info("bench '{}': {} samplers, batch sizes {}, {} calls after {} warm-up, device {}, "
-                 "{} threads, weights: {}",
-                 s.name, entries.size(), s.bench.batch_sizes.size(), s.bench.calls, s.bench.warmup,
-                 runtime.device.str(), runtime.threads, weights);
+    const std::string weights =
+        args.student.empty()
+            ? (args.teacher.empty() ? "untrained"
+                                    : "teacher " + args.teacher + ", untrained student")
+            : "student " + args.student;
+    spdlog::info(
+        "bench '{}': {} samplers, batch sizes {}, {} calls after {} warm-up, device {}, "
+        "{} threads, weights: {}",
+        s.name, entries.size(), s.bench.batch_sizes.size(), s.bench.calls, s.bench.warmup,
+        runtime.device.str(), runtime.threads, weights);
     // Each sampler also as its exported TorchScript module (hcp export), on the same device.
     const policy::BenchExporter exporter = [&](const policy::HybridPolicy& eager) {
       const exporting::ExportedPolicy e = exporting::export_policy(eager, {});
@@ -113,13 +106,14 @@ void add_bench_command(CLI::App& root, Commands& commands) {
     const models::ConditionalUnet1D& unet = loaded.models.teacher->unet;
     const std::int64_t params = models::count_parameters(*unet);
     for (auto& row : rows) {
-      row.floor_ms_per_nfe = policy::unet_floor_ms(unet->settings(), params, unet->input_dim(),
-                                                   unet->global_cond_dim(), s.policy.horizon,
-                                                   row.batch, rates);
+      row.floor_ms_per_nfe =
+          policy::unet_floor_ms(unet->settings(), params, unet->input_dim(),
+                                unet->global_cond_dim(), s.policy.horizon, row.batch, rates);
     }
     std::vector<policy::NetworkRow> network_rows;
     if (!networks.empty()) {
-      spdlog::info("bench: {} networks x {} conv_impls", networks.size(), s.bench.conv_impls.size());
+      spdlog::info("bench: {} networks x {} conv_impls", networks.size(),
+                   s.bench.conv_impls.size());
       network_rows = policy::run_network_bench(networks, s.bench, unet->input_dim(),
                                                unet->global_cond_dim(), rates, runtime.seed);
     }
@@ -127,24 +121,25 @@ void add_bench_command(CLI::App& root, Commands& commands) {
     const RunDir run = create_run_dir(s.run, s.name);
     write_file_atomic(run.config(), experiment.resolved_yaml());
     const SystemInfo info = system_info();
-    write_file_atomic(run.path / "bench.json",
-                      policy::bench_json(rows, {{"experiment", s.name},
-                                                {"device", runtime.device.str()},
-                                                {"cpu", cpu_model()},
-                                                {"threads", std::to_string(runtime.threads)},
-                                                {"blas", info.blas},
-                                                {"torch", info.torch_version},
-                                                {"weights", weights},
-                                                {"calls", std::to_string(s.bench.calls)},
-                                                {"warmup", std::to_string(s.bench.warmup)},
-                                                {"read_gb_s", detail::format_double(rates.read_gb_s)},
-                                                {"sgemm_gflop_s", detail::format_double(rates.sgemm_gflop_s)}},
-                                        network_rows.empty() ? "" : policy::network_json_rows(network_rows)));
+    write_file_atomic(
+        run.path / "bench.json",
+        policy::bench_json(rows,
+                           {{"experiment", s.name},
+                            {"device", runtime.device.str()},
+                            {"cpu", cpu_model()},
+                            {"threads", std::to_string(runtime.threads)},
+                            {"blas", info.blas},
+                            {"torch", info.torch_version},
+                            {"weights", weights},
+                            {"calls", std::to_string(s.bench.calls)},
+                            {"warmup", std::to_string(s.bench.warmup)},
+                            {"read_gb_s", detail::format_double(rates.read_gb_s)},
+                            {"sgemm_gflop_s", detail::format_double(rates.sgemm_gflop_s)}},
+                           network_rows.empty() ? "" : policy::network_json_rows(network_rows)));
     if (!rows.empty()) std::cout << policy::bench_table(rows);
     if (!network_rows.empty()) std::cout << policy::network_table(network_rows, rates);
-    std::cout << run.path.string() << "\n";
-    return 0;
-  }});
+    return finish_run(run);
+  }));
 }
 
 }  // namespace hcp::cli

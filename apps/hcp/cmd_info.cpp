@@ -1,14 +1,13 @@
 // hcp info dataset FILE.h5 | info model FILE.yaml | info schedule FILE.yaml
 #include <iostream>
 #include <memory>
-#include <optional>
 
 #include "command.h"
 #include "hcp/data/dataset_file.h"
 #include "hcp/data/dataset_summary.h"
 #include "hcp/diffusion/ddpm_scheduler.h"
 #include "hcp/diffusion/schedule_csv.h"
-#include "hcp/experiment/experiment_settings.h"
+#include "hcp/experiment/training_inputs.h"
 #include "hcp/models/parameter_count.h"
 #include "hcp/models/parameter_table.h"
 #include "hcp/policy/diffusion_model.h"
@@ -31,43 +30,32 @@ void add_info_command(CLI::App& root, Commands& commands) {
                         return 0;
                       }});
 
-  auto model_args = std::make_shared<ExperimentArgs>();
-  CLI::App* model = info->add_subcommand(
-      "model", "Parameter count per component of an experiment's policy (shapes from "
-               "policy.shape_meta, else from dataset.path)");
-  add_experiment_args(*model, *model_args);
-  commands.push_back({model, [model_args] {
-    resolve_experiment_args(*model_args, /*file_optional=*/false);
-    const experiment::Experiment e =
-        experiment::load_experiment(model_args->file, model_args->overrides);
-    std::optional<data::DatasetLayout> layout;
-    if (e.settings.policy.shape_meta.obs.empty() || e.settings.policy.shape_meta.action_dim == 0) {
-      if (!e.settings.dataset.path.empty()) {
-        layout = data::DatasetFile::open(e.settings.dataset.path).layout();
-      }
-    }
-    const policy::PolicyShape shape = policy::resolve_policy_shape(
-        e.settings.policy.shape_meta, layout ? &*layout : nullptr, e.settings.dataset.obs_keys);
-    const policy::DiffusionModel net(shape, e.settings.policy);
-    std::cout << "model of '" << e.settings.name << "': " << policy::policy_shape_json(shape)
-              << "\n"
-              << models::format_parameter_table(models::count_parameters_by_child(*net, 1))
-              << "\nin detail:\n"
-              << models::format_parameter_table(models::count_parameters_by_child(*net, 2));
-    return 0;
-  }});
+  const ExperimentCommand model = add_experiment_command(
+      *info, "model",
+      "Parameter count per component of an experiment's policy (shapes from policy.shape_meta, "
+      "else from dataset.path)");
+  commands.push_back(
+      {model.app, [args = model.args] {
+         const experiment::Experiment e = load_experiment_args(args->experiment);
+         const policy::PolicyShape shape = experiment::experiment_policy_shape(e.settings);
+         const policy::DiffusionModel net(shape, e.settings.policy);
+         std::cout << "model of '" << e.settings.name << "': " << policy::policy_shape_json(shape)
+                   << "\n"
+                   << models::format_parameter_table(models::count_parameters_by_child(*net, 1))
+                   << "\nin detail:\n"
+                   << models::format_parameter_table(models::count_parameters_by_child(*net, 2));
+         return 0;
+       }});
 
-  auto schedule_args = std::make_shared<ExperimentArgs>();
-  CLI::App* schedule = info->add_subcommand(
-      "schedule", "The teacher's noise schedule as CSV: t, beta, alphas_cumprod, alpha, sigma");
-  add_experiment_args(*schedule, *schedule_args);
-  commands.push_back({schedule, [schedule_args] {
-    resolve_experiment_args(*schedule_args, /*file_optional=*/false);
-    const experiment::Experiment e =
-        experiment::load_experiment(schedule_args->file, schedule_args->overrides);
-    std::cout << diffusion::schedule_csv(diffusion::DdpmScheduler(e.settings.policy.noise_scheduler));
-    return 0;
-  }});
+  const ExperimentCommand schedule = add_experiment_command(
+      *info, "schedule",
+      "The teacher's noise schedule as CSV: t, beta, alphas_cumprod, alpha, sigma");
+  commands.push_back({schedule.app, [args = schedule.args] {
+                        const experiment::Experiment e = load_experiment_args(args->experiment);
+                        std::cout << diffusion::schedule_csv(
+                            diffusion::DdpmScheduler(e.settings.policy.noise_scheduler));
+                        return 0;
+                      }});
 }
 
 }  // namespace hcp::cli

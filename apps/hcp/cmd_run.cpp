@@ -31,26 +31,23 @@ std::vector<std::string> sweep_overrides(const std::string& file,
 }  // namespace
 
 void add_run_command(CLI::App& root, Commands& commands) {
-  struct Args {
-    ExperimentArgs experiment;
-    experiment::PipelineOptions options;
-  };
-  auto args = std::make_shared<Args>();
-  CLI::App* app = root.add_subcommand(
-      "run", "Run an experiment's pipeline (default: experiments/quickstart.yaml): dataset, "
-             "teacher, student, evaluation of every method, report; finished stages are reused");
-  add_experiment_args(*app, args->experiment);
-  app->add_flag("--dry-run", args->options.dry_run,
-                "list the stages, what is cached and what would run; run nothing");
-  app->add_option("--force", args->options.force,
-                  "redo a stage although it is cached: dataset, teacher, switch_time, student, eval or all "
-                  "(repeatable)");
-  commands.push_back({app, [args] {
-    resolve_experiment_args(args->experiment, /*file_optional=*/true);
+  const ExperimentCommand command = add_experiment_command(
+      root, "run",
+      "Run an experiment's pipeline (default: experiments/quickstart.yaml): dataset, teacher, "
+      "student, evaluation of every method, report; finished stages are reused");
+  auto options = std::make_shared<experiment::PipelineOptions>();
+  command.app->add_flag("--dry-run", options->dry_run,
+                        "list the stages, what is cached and what would run; run nothing");
+  command.app->add_option(
+      "--force", options->force,
+      "redo a stage although it is cached: dataset, teacher, switch_time, student, eval or all "
+      "(repeatable)");
+  commands.push_back(command.runs([options](ExperimentCommandArgs& args) {
+    resolve_experiment_args(args.experiment, /*file_optional=*/true);
     const experiment::PipelineInput input{
-        args->experiment.file, sweep_overrides(args->experiment.file, args->experiment.overrides)};
-    const experiment::PipelineResult result = experiment::run_pipeline(input, args->options);
-    if (args->options.dry_run) {
+        args.experiment.file, sweep_overrides(args.experiment.file, args.experiment.overrides)};
+    const experiment::PipelineResult result = experiment::run_pipeline(input, *options);
+    if (options->dry_run) {
       size_t width = 5, task_width = 16;
       for (const experiment::StageStatus& s : result.stages) {
         width = std::max(width, s.label.size());
@@ -69,7 +66,7 @@ void add_run_command(CLI::App& root, Commands& commands) {
     std::printf("%s", result.results_markdown.c_str());
     if (!result.sweep_markdown.empty()) std::printf("\n%s", result.sweep_markdown.c_str());
     return 0;
-  }});
+  }));
 }
 
 }  // namespace hcp::cli

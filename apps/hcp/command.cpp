@@ -1,7 +1,11 @@
 #include "command.h"
 
+#include <iostream>
+
+#include "hcp/core/atomic_file.h"
 #include "hcp/core/config.h"
 #include "hcp/core/error.h"
+#include "hcp/core/logging.h"
 #include "hcp/experiment/experiment_settings.h"
 
 namespace hcp::cli {
@@ -9,6 +13,18 @@ namespace hcp::cli {
 void add_experiment_args(CLI::App& app, ExperimentArgs& args) {
   app.add_option("args", args.positional,
                  "experiment file (YAML), then key.path=value overrides (YAML-typed values)");
+}
+
+ExperimentCommand add_experiment_command(CLI::App& parent, const std::string& name,
+                                         const std::string& description) {
+  ExperimentCommand command{parent.add_subcommand(name, description),
+                            std::make_shared<ExperimentCommandArgs>()};
+  add_experiment_args(*command.app, command.args->experiment);
+  return command;
+}
+
+Command ExperimentCommand::runs(std::function<int(ExperimentCommandArgs&)> body) const {
+  return {app, [args = args, body = std::move(body)] { return body(*args); }};
 }
 
 void resolve_experiment_args(ExperimentArgs& args, bool file_optional) {
@@ -30,6 +46,24 @@ void resolve_experiment_args(ExperimentArgs& args, bool file_optional) {
     if (!file_optional) throw UsageError("missing experiment file (FILE.yaml)");
     args.file = experiment::default_experiment_file();
   }
+}
+
+experiment::Experiment load_experiment_args(ExperimentArgs& args) {
+  resolve_experiment_args(args, /*file_optional=*/false);
+  return experiment::load_experiment(args.file, args.overrides);
+}
+
+RunDir open_run_folder(const experiment::Experiment& experiment) {
+  RunDir run = create_run_dir(experiment.settings.run, experiment.settings.name);
+  write_file_atomic(run.config(), experiment.resolved_yaml());
+  log_to_file(run.log());
+  return run;
+}
+
+int finish_run(const RunDir& run) {
+  close_log_files();
+  std::cout << run.path.string() << "\n";
+  return 0;
 }
 
 }  // namespace hcp::cli

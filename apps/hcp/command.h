@@ -2,10 +2,16 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
-
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
+
+#include "hcp/core/run_dir.h"
+
+namespace hcp::experiment {
+struct Experiment;
+}
 
 namespace hcp::cli {
 
@@ -42,8 +48,41 @@ struct ExperimentArgs {
 /// Adds the positional arguments to `app`.
 void add_experiment_args(CLI::App& app, ExperimentArgs& args);
 
+/// What the commands that read an experiment take: FILE key=value ..., and the checkpoints of
+/// those that have --teacher, --student or --resume (each command adds its own options).
+struct ExperimentCommandArgs {
+  ExperimentArgs experiment;
+  std::string teacher;  ///< --teacher CKPT
+  std::string student;  ///< --student CKPT
+  std::string resume;   ///< --resume RUN_OR_CKPT
+};
+
+/// A subcommand that reads an experiment: its parser and the arguments it fills in.
+struct ExperimentCommand {
+  CLI::App* app = nullptr;
+  std::shared_ptr<ExperimentCommandArgs> args;
+
+  /// The Command that runs `body` on the parsed arguments; `body` returns the exit code.
+  Command runs(std::function<int(ExperimentCommandArgs&)> body) const;
+};
+
+/// Adds subcommand `name` of `parent` with the "FILE key=value ..." positionals.
+ExperimentCommand add_experiment_command(CLI::App& parent, const std::string& name,
+                                         const std::string& description);
+
 /// Splits positionals into the file and the overrides. A missing file becomes the default
 /// experiment when `file_optional`, else a UsageError.
 void resolve_experiment_args(ExperimentArgs& args, bool file_optional);
+
+/// FILE + overrides (the file required): composed, filled in and validated.
+experiment::Experiment load_experiment_args(ExperimentArgs& args);
+
+/// A new run folder for `experiment` (run.root / name / timestamp): config.yaml holds the
+/// resolved config, and the log is mirrored to log.txt.
+RunDir open_run_folder(const experiment::Experiment& experiment);
+
+/// The end of a command that wrote `run`: closes the log files and prints the folder as the last
+/// line of stdout (what scripts read). Returns the exit code 0.
+int finish_run(const RunDir& run);
 
 }  // namespace hcp::cli

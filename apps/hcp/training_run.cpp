@@ -32,15 +32,22 @@ experiment::Experiment load_training_experiment(ExperimentArgs& args, const fs::
 RunDir open_training_run(const experiment::Experiment& experiment, const fs::path& resume) {
   RunDir run;
   if (resume.empty()) {
-    run = create_run_dir(experiment.settings.run, experiment.settings.name);
+    run = open_run_folder(experiment);
   } else {
     const fs::path parent = fs::absolute(resume).parent_path();
     run.path = parent.filename() == "checkpoints" ? parent.parent_path() : parent;
+    write_file_atomic(run.config(), experiment.resolved_yaml());
+    log_to_file(run.log());
   }
-  write_file_atomic(run.config(), experiment.resolved_yaml());
-  log_to_file(run.log());
   spdlog::info("run folder {}", run.path.string());
   return run;
+}
+
+Runtime start_training(const experiment::Experiment& experiment, const std::string& verb) {
+  const Runtime runtime = apply_runtime(experiment.settings.runtime);
+  spdlog::info("{} '{}' (device {}, {} threads, seed {})", verb, experiment.settings.name,
+               runtime.device.str(), runtime.threads, runtime.seed);
+  return runtime;
 }
 
 }  // namespace hcp::cli

@@ -9,10 +9,7 @@
 #include "test/support/toy_dataset.h"
 
 namespace fs = std::filesystem;
-using hcp::test::check_one_line_error;
-using hcp::test::read_text;
-using hcp::test::run_hcp;
-using hcp::test::TempDir;
+using namespace hcp::test;
 
 namespace {
 

@@ -10,8 +10,7 @@
 #include "test/support/temp_dir.h"
 
 namespace fs = std::filesystem;
-using hcp::test::check_one_line_error;
-using hcp::test::run_hcp;
+using namespace hcp::test;
 
 TEST_CASE("hcp collect pusht writes demonstrations that hcp replay reproduces",
           "[cli][collect][replay]") {

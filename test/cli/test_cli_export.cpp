@@ -15,9 +15,7 @@
 #include "test/support/toy_training.h"
 
 namespace fs = std::filesystem;
-using hcp::test::check_one_line_error;
-using hcp::test::run_hcp;
-using hcp::test::TempDir;
+using namespace hcp::test;
 
 TEST_CASE("hcp export writes a checked TorchScript policy and refuses bad input", "[cli][export]") {
   const fs::path repo = HCP_SOURCE_DIR;

@@ -15,9 +15,7 @@
 #include "test/support/tiny_configs.h"
 
 namespace fs = std::filesystem;
-using hcp::test::read_text;
-using hcp::test::run_hcp;
-using hcp::test::TempDir;
+using namespace hcp::test;
 
 namespace {
 
