@@ -7,6 +7,7 @@
 # and turn it into a regression test of the normal suite.
 #   scripts/fuzz.sh            # 30 s per harness (what CI runs)
 #   scripts/fuzz.sh 600 pickle # one harness, 10 minutes
+#   scripts/fuzz.sh 60 dataset_bytes  # byte mutations of HDF5 files: finds libhdf5's own bugs
 # HCP_FUZZ_SEED=N fixes libFuzzer's seed (CI uses 1, so that its runs differ only in how far the
 # time budget gets); unset or 0, each run draws its own.
 set -euo pipefail
@@ -14,7 +15,7 @@ cd "$(dirname "$0")/.."
 seconds="${1:-30}"
 shift || true
 harnesses=("$@")
-[ ${#harnesses[@]} -eq 0 ] && harnesses=(pickle d3il config zip)
+[ ${#harnesses[@]} -eq 0 ] && harnesses=(pickle d3il config zip dataset)
 
 # clang and its fuzzer runtime (Debian: clang, libclang-rt-14-dev), installed when missing.
 if ! command -v clang++ >/dev/null 2>&1 ||
@@ -29,6 +30,12 @@ fi
 
 CC=clang CXX=clang++ cmake -S test/fuzz -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 cmake --build build-fuzz --parallel "${HCP_BUILD_JOBS:-$(nproc)}" >/dev/null
+
+# allocator_may_return_null: a size read from a corrupt HDF5 header makes libhdf5 ask malloc for
+# 2^62 bytes; glibc returns null and HDF5 reports an error, which ASan would otherwise call a
+# crash. lsan.supp: libhdf5's own leaks on corrupt files (ours are not suppressed).
+export ASAN_OPTIONS="allocator_may_return_null=1${ASAN_OPTIONS:+:$ASAN_OPTIONS}"
+export LSAN_OPTIONS="suppressions=$PWD/test/fuzz/lsan.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
 
 status=0
 for h in "${harnesses[@]}"; do

@@ -152,8 +152,9 @@ CheckedLayout check_layouts(const std::string& source, const std::vector<Episode
     }
     for (const auto& [key, layout] : episode.obs) {
       const std::string where = group + "/obs/" + key;
+      const std::string& name = key;  // a structured binding cannot be captured in C++17
       const auto info = std::find_if(checked.obs.begin(), checked.obs.end(),
-                                     [&](const ArrayInfo& i) { return i.name == key; });
+                                     [&](const ArrayInfo& i) { return i.name == name; });
       if (info == checked.obs.end()) fail(source, where, "not in " + first_group);
       if (element_type_of(layout.type) != info->type) {
         fail(source, where,

@@ -741,3 +741,20 @@ TEST_CASE("no HDF5 object stays open after reads, writes and failures", "[data][
               }).empty());
   CHECK(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL) == 0);
 }
+
+// Inputs test/fuzz/fuzz_dataset_bytes.cpp found (docs/testing.md): corrupt HDF5 metadata that
+// libhdf5 itself trips over. One asks malloc for 2^62 bytes (a size field), the other fails
+// inside a dataset's layout message (where libhdf5 leaks 128 bytes). Both must stay one line that
+// names the file, with no HDF5 object left open.
+TEST_CASE("corrupt HDF5 metadata found by the fuzzer is refused in one line",
+          "[data][dataset_file]") {
+  const fs::path folder = fs::path(HCP_SOURCE_DIR) / "test/data/hdf5";
+  for (const char* name : {"fuzz_huge_size.h5", "fuzz_bad_layout_message.h5"}) {
+    const fs::path path = folder / name;
+    const std::string message = open_error(path);
+    INFO(message);
+    CHECK(message.rfind(path.string() + ": data/demo_0", 0) == 0);
+    CHECK(message.find('\n') == std::string::npos);
+  }
+  CHECK(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL) == 0);
+}
