@@ -9,7 +9,7 @@ if(HCP_WITH_HDF5)
                              hcp/cmd_eval.cpp hcp/cmd_export.cpp hcp/cmd_import.cpp hcp/cmd_info.cpp
                              hcp/cmd_replay.cpp hcp/cmd_run.cpp hcp/cmd_switch_time.cpp hcp/cmd_train.cpp
                              hcp/training_run.cpp)
-  target_link_libraries(hcp PRIVATE hcp::exporting hcp::train hcp::policy hcp::models hcp::diffusion
+  target_link_libraries(hcp PRIVATE hcp::exporting hcp::train hcp::distributed hcp::policy hcp::models hcp::diffusion
                                     $<$<BOOL:${HCP_WITH_OPENCV}>:hcp::task>)
 endif()
 target_link_libraries(hcp PRIVATE hcp::experiment hcp::eval hcp::envs hcp::data hcp::core CLI11::CLI11

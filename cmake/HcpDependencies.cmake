@@ -17,6 +17,21 @@ hcp_require_package(spdlog libspdlog-dev)
 hcp_require_package(CLI11 libcli11-dev)
 hcp_require_package(nlohmann_json nlohmann-json3-dev)
 
+# c10d's Gloo backend, for data-parallel training (docs/distributed.md): LibTorch built with it
+# (its torch_cpu target defines USE_C10D_GLOO) and the Gloo headers its c10d headers include
+# (Debian: libgloo-dev, which libtorch-dev does not pull in). Without it one process still trains.
+set(HCP_WITH_GLOO OFF)
+if(TARGET torch_cpu)
+  get_target_property(HCP_TORCH_DEFINITIONS torch_cpu INTERFACE_COMPILE_DEFINITIONS)
+  find_path(HCP_GLOO_INCLUDE_DIR gloo/context.h)
+  if("USE_C10D_GLOO" IN_LIST HCP_TORCH_DEFINITIONS AND HCP_GLOO_INCLUDE_DIR)
+    set(HCP_WITH_GLOO ON)
+  endif()
+endif()
+if(NOT HCP_WITH_GLOO)
+  message(STATUS "hcp: no c10d Gloo (install libgloo-dev): training runs in one process only")
+endif()
+
 if(HCP_WITH_HDF5)
   # FindHDF5's C component needs the C language enabled (project(... C CXX)).
   hcp_require_package(HDF5 "libhdf5-dev (or configure with -DHCP_WITH_HDF5=OFF)" COMPONENTS C)

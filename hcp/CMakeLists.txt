@@ -41,6 +41,18 @@ hcp_add_module(core
   PRIVATE_DEPS ${CMAKE_DL_LIBS})
 target_include_directories(hcp_core PUBLIC $<BUILD_INTERFACE:${HCP_GENERATED}>)
 
+# ---- distributed: the launch environment and the c10d process group of data-parallel training ---
+hcp_add_module(distributed
+  SOURCES
+    distributed/launch_env.cpp
+    distributed/local_launch.cpp
+    distributed/process_group.cpp  # no PCH: it is compiled with HCP_WITH_GLOO
+  DEPS hcp::core torch)
+if(HCP_WITH_GLOO)
+  target_compile_definitions(hcp_distributed PRIVATE HCP_WITH_GLOO=1)
+  target_include_directories(hcp_distributed PRIVATE ${HCP_GLOO_INCLUDE_DIR})
+endif()
+
 # ---- data: datasets, the sequence sampler, the normalizer, importers -----------------------------
 set(HCP_DATA_SOURCES data/d3il_demo.cpp data/pickle_reader.cpp data/pickle_value.cpp)
 set(HCP_DATA_TORCH_SOURCES data/normalizer.cpp data/sequence_sampler.cpp)
@@ -129,13 +141,14 @@ if(HCP_WITH_HDF5)
     TORCH_SOURCES
       train/checkpoint.cpp
       train/consistency_loss.cpp
+      train/data_parallel.cpp
       train/distill_trainer.cpp
       train/distill_validation.cpp
       train/policy_loader.cpp
       train/teacher_trainer.cpp
       train/training_data.cpp
       train/training_loop.cpp
-    DEPS hcp::policy hcp::models hcp::diffusion hcp::data hcp::core)
+    DEPS hcp::policy hcp::models hcp::diffusion hcp::data hcp::distributed hcp::core)
 endif()
 
 # ---- switching: t_s* (docs/switch_time.md): mixtures, densities, the rule; the teacher's chains --

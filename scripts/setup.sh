@@ -15,7 +15,7 @@ cd "$(dirname "$0")/.."
 # forward than the reference BLAS).
 packages=(
   build-essential cmake pkg-config
-  libtorch-dev libopenblas0-openmp
+  libtorch-dev libopenblas0-openmp libgloo-dev
   libyaml-cpp-dev libspdlog-dev libfmt-dev libcli11-dev nlohmann-json3-dev
   libhdf5-dev libeigen3-dev
   libmujoco-dev libqhull-dev libbox2d-dev libopencv-dev

@@ -22,6 +22,7 @@ add_executable(hcp_tests
   diffusion/test_ddpm_scheduler.cpp
   diffusion/test_schedule_csv.cpp
   diffusion/test_sigma_schedule.cpp
+  distributed/test_launch_env.cpp
   envs/test_env_registry.cpp
   envs/test_registered_envs.cpp
   eval/test_diversity.cpp
@@ -41,6 +42,8 @@ if(HCP_WITH_HDF5)
   target_sources(hcp_tests PRIVATE
     data/test_dataset_file.cpp
     data/test_d3il_import.cpp
+    distributed/test_data_parallel.cpp
+    distributed/test_process_group.cpp
     envs/avoiding/test_avoiding_modes.cpp
     cli/test_cli_distill.cpp
     cli/test_cli_export.cpp
@@ -82,7 +85,7 @@ if(HCP_WITH_OPENCV)
   target_sources(hcp_tests PRIVATE task/test_image_io.cpp eval/test_line_plot.cpp)
   target_link_libraries(hcp_tests PRIVATE hcp::task opencv_core opencv_imgcodecs opencv_videoio)
 endif()
-target_link_libraries(hcp_tests PRIVATE hcp::envs hcp::switching hcp::experiment hcp::eval hcp::models hcp::diffusion hcp::data hcp::core
+target_link_libraries(hcp_tests PRIVATE hcp::distributed hcp::envs hcp::switching hcp::experiment hcp::eval hcp::models hcp::diffusion hcp::data hcp::core
                                         Catch2::Catch2 nlohmann_json::nlohmann_json)
 target_include_directories(hcp_tests PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_options(hcp_tests PRIVATE ${HCP_WARNINGS})

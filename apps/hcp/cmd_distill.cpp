@@ -23,7 +23,9 @@ void add_distill_command(CLI::App& root, Commands& commands) {
   command.app->add_option("--resume", command.args->resume,
                           "continue a distillation run folder (its newest checkpoint) or a student "
                           "checkpoint exactly; without FILE, the checkpoint's own config is used");
+  add_nproc_option(*command.app, *command.args);
   commands.push_back(command.runs([](ExperimentCommandArgs& args) {
+    if (const auto code = run_as_local_ranks(args)) return *code;
     const fs::path resume = args.resume.empty() ? fs::path() : train::find_checkpoint(args.resume);
     if (resume.empty() && args.teacher.empty()) {
       throw UsageError("hcp distill needs --teacher CKPT (or --resume RUN_OR_CKPT)");
@@ -34,13 +36,14 @@ void add_distill_command(CLI::App& root, Commands& commands) {
     }
     const experiment::Experiment experiment =
         load_training_experiment(args.experiment, resume, extra);
-    const Runtime runtime = start_training(experiment, "distilling");
-    train::DistillInputs inputs = experiment::distill_inputs(experiment, runtime.device);
+    const TrainingStart start = start_training(experiment, "distilling");
+    train::DistillInputs inputs = experiment::distill_inputs(experiment, start.runtime.device);
     inputs.teacher = args.teacher;
     if (!resume.empty() && !args.teacher.empty()) {
       spdlog::warn("--teacher is ignored on resume: the student checkpoint holds its teacher");
     }
-    return train_in_run_folder(experiment, resume, std::move(inputs), train::distill_student);
+    return train_in_run_folder(experiment, start, resume, std::move(inputs),
+                               train::distill_student);
   }));
 }
 

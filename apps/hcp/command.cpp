@@ -9,6 +9,20 @@
 #include "hcp/experiment/experiment_settings.h"
 
 namespace hcp::cli {
+namespace {
+
+std::vector<std::string>& stored_command_line() {
+  static std::vector<std::string> arguments;
+  return arguments;
+}
+
+}  // namespace
+
+void set_command_line(int argc, char** argv) {
+  stored_command_line().assign(argv + 1, argv + argc);
+}
+
+const std::vector<std::string>& command_line() { return stored_command_line(); }
 
 void add_experiment_args(CLI::App& app, ExperimentArgs& args) {
   app.add_option("args", args.positional,
@@ -58,6 +72,11 @@ RunDir open_run_folder(const experiment::Experiment& experiment) {
   write_file_atomic(run.config(), experiment.resolved_yaml());
   log_to_file(run.log());
   return run;
+}
+
+int finish_rank() {
+  close_log_files();
+  return 0;
 }
 
 int finish_run(const RunDir& run) {

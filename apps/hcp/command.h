@@ -45,6 +45,10 @@ struct ExperimentArgs {
   std::vector<std::string> overrides;  ///< resolved after parsing
 };
 
+/// The arguments hcp was started with (after the program name), for `--nproc` to pass on.
+void set_command_line(int argc, char** argv);
+const std::vector<std::string>& command_line();
+
 /// Adds the positional arguments to `app`.
 void add_experiment_args(CLI::App& app, ExperimentArgs& args);
 
@@ -55,6 +59,7 @@ struct ExperimentCommandArgs {
   std::string teacher;  ///< --teacher CKPT
   std::string student;  ///< --student CKPT
   std::string resume;   ///< --resume RUN_OR_CKPT
+  int nproc = 1;        ///< --nproc N: local data-parallel ranks
 };
 
 /// A subcommand that reads an experiment: its parser and the arguments it fills in.
@@ -84,5 +89,8 @@ RunDir open_run_folder(const experiment::Experiment& experiment);
 /// The end of a command that wrote `run`: closes the log files and prints the folder as the last
 /// line of stdout (what scripts read). Returns the exit code 0.
 int finish_run(const RunDir& run);
+
+/// The end of a command on a rank other than 0: closes the log files, prints nothing. Returns 0.
+int finish_rank();
 
 }  // namespace hcp::cli

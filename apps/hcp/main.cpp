@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   // Past a file-size limit (ulimit -f) a write fails with EFBIG instead of SIGXFSZ killing the
   // process, so the atomic writers remove their temporary file and the error is one line.
   std::signal(SIGXFSZ, SIG_IGN);
+  hcp::cli::set_command_line(argc, argv);
   CLI::App app{"hcp " HCP_VERSION
                ": Hybrid Consistency Policy - diffusion teachers, consistency students, and the "
                "hybrid SDE-prefix + one-jump sampler for robot policies",

@@ -6,7 +6,10 @@
 
 #include "hcp/core/atomic_file.h"
 #include "hcp/core/config.h"
+#include "hcp/core/error.h"
 #include "hcp/core/logging.h"
+#include "hcp/distributed/launch_env.h"
+#include "hcp/distributed/local_launch.h"
 #include "hcp/train/checkpoint.h"
 
 namespace fs = std::filesystem;
@@ -43,11 +46,41 @@ RunDir open_training_run(const experiment::Experiment& experiment, const fs::pat
   return run;
 }
 
-Runtime start_training(const experiment::Experiment& experiment, const std::string& verb) {
-  const Runtime runtime = apply_runtime(experiment.settings.runtime);
-  spdlog::info("{} '{}' (device {}, {} threads, seed {})", verb, experiment.settings.name,
-               runtime.device.str(), runtime.threads, runtime.seed);
-  return runtime;
+TrainingStart start_training(const experiment::Experiment& experiment, const std::string& verb) {
+  const RuntimeSettings& settings = experiment.settings.runtime;
+  TrainingStart start;
+  start.runtime = apply_runtime(settings);
+  start.dist_verify = settings.dist_verify;
+  const distributed::LaunchEnv env = distributed::read_launch_env();
+  if (env.distributed()) {
+    spdlog::info("rank {} of {} ({}): joining the others at {}:{}", env.rank, env.world_size,
+                 env.launcher, env.master_addr, env.master_port);
+    distributed::GroupSettings group;
+    group.timeout =
+        std::chrono::milliseconds(static_cast<std::int64_t>(settings.dist_timeout_s * 1000));
+    start.group = distributed::ProcessGroup::create(env, group);
+  }
+  spdlog::info("{} '{}' (device {}, {} threads, seed {}{})", verb, experiment.settings.name,
+               start.runtime.device.str(), start.runtime.threads, start.runtime.seed,
+               env.distributed() ? ", " + std::to_string(env.world_size) + " ranks" : "");
+  return start;
+}
+
+void add_nproc_option(CLI::App& app, ExperimentCommandArgs& args) {
+  app.add_option("--nproc", args.nproc,
+                 "run N local ranks of data-parallel training over Gloo; the batch stays the "
+                 "global batch (docs/distributed.md)")
+      ->check(CLI::Range(1, 1024));
+}
+
+std::optional<int> run_as_local_ranks(const ExperimentCommandArgs& args) {
+  if (args.nproc == 1) return std::nullopt;
+  if (distributed::process_env("WORLD_SIZE") || distributed::process_env("SLURM_NTASKS")) {
+    throw UsageError("--nproc " + std::to_string(args.nproc) +
+                     " inside a launcher (WORLD_SIZE or SLURM_NTASKS is set): use one of them");
+  }
+  return distributed::run_local_ranks(args.nproc, "/proc/self/exe",
+                                      distributed::without_nproc(command_line()));
 }
 
 }  // namespace hcp::cli

@@ -64,6 +64,7 @@ void MetricsWriter::append(const std::vector<Metric>& row) {
     cells[static_cast<size_t>(it - columns_.begin())] = cell(metric.value);
   }
   rows_.push_back(std::move(cells));
+  if (path_.empty()) return;
   write_file_atomic(path_, [&](std::ostream& out) {
     for (size_t i = 0; i < columns_.size(); ++i) out << (i ? "," : "") << columns_[i];
     out << "\n";

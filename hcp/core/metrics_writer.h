@@ -13,6 +13,7 @@ namespace hcp {
 
 class MetricsWriter {
  public:
+  /// An empty path keeps the rows in memory only (the ranks other than 0 of a data-parallel run).
   explicit MetricsWriter(std::filesystem::path path);
 
   /// Adds one row and rewrites the file. Non-finite values are written as "nan"/"inf" as they are:

@@ -33,6 +33,12 @@ struct RuntimeSettings {
   /// Pass observations with NaN or Inf values to the policy's networks instead of refusing them
   /// (the actions then come out NaN). Off: predict_action names the key and the index.
   bool allow_nonfinite_obs = false;
+  /// Data-parallel training (docs/distributed.md): seconds a rank waits for the others in one
+  /// collective (or the start) before it stops with an error naming itself.
+  double dist_timeout_s = 1800;
+  /// Data-parallel training: after every step the ranks compare a hash of their parameters, and
+  /// stop at the first step where they differ (costs one small all-gather per step).
+  bool dist_verify = false;
 };
 
 template <class V>
@@ -41,6 +47,8 @@ void visit_fields(V& v, RuntimeSettings& s) {
   v.field("threads", s.threads);
   v.field("seed", s.seed);
   v.field("allow_nonfinite_obs", s.allow_nonfinite_obs);
+  v.field("dist_timeout_s", s.dist_timeout_s);
+  v.field("dist_verify", s.dist_verify);
 }
 
 template <>

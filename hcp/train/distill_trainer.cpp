@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "hcp/core/error.h"
 #include "hcp/core/metrics_writer.h"
@@ -18,6 +19,7 @@
 #include "hcp/policy/sampler.h"
 #include "hcp/train/checkpoint.h"
 #include "hcp/train/consistency_loss.h"
+#include "hcp/train/data_parallel.h"
 #include "hcp/train/distill_validation.h"
 #include "hcp/train/policy_loader.h"
 #include "hcp/train/training_data.h"
@@ -53,6 +55,8 @@ DistillResult distill_student(const DistillInputs& in) {
   if (in.resume_from.empty() && in.teacher.empty()) {
     throw UsageError("distillation needs the teacher checkpoint (--teacher CKPT)");
   }
+  const DataParallel parallel{in.group, in.dist_verify};
+  const BatchShard shard = parallel.shard(ts.batch_size, "distill.batch_size");
 
   // ---- data, schedules -------------------------------------------------------------------------
   const TrainingData training = load_training_data(in.dataset, in.policy, in.seed);
@@ -137,11 +141,15 @@ DistillResult distill_student(const DistillInputs& in) {
                enum_name(ds.solver), ds.ode_steps, enum_name(ds.ctm_gradient), ds.alpha, ds.beta,
                ds.dsm_below * static_cast<double>(K), enum_name(ds.metric), in.device.str());
 
-  const RunDir run = in.open_run ? in.open_run() : in.run;
-  MetricsWriter metrics(run.metrics());
+  // Every rank starts from rank 0's networks (the teacher too: it makes the targets).
+  parallel.broadcast({teacher.ptr().get(), student.ptr().get(), ema.ptr().get(),
+                      target ? target.ptr().get() : nullptr});
+  const RunDir run = parallel.open_run([&] { return in.open_run ? in.open_run() : in.run; });
+  MetricsWriter metrics(parallel.is_main() ? run.metrics() : fs::path());
   if (start > 0) metrics.restore("step", static_cast<double>(start));
 
   const auto save = [&](std::int64_t step) {
+    if (!parallel.is_main()) return fs::path();  // only rank 0 writes
     const fs::path path = checkpoint_path(run, step);
     CheckpointContents contents;
     contents.model = student.ptr().get();
@@ -155,23 +163,25 @@ DistillResult distill_student(const DistillInputs& in) {
     return path;
   };
 
-  // ---- validation: the one-jump output against the teacher's own ODE endpoint ------------------
-  const DistillValidation validation({resolved_val_times(ds, jump_times, K), ts.val_batches, ts.batch_size,
-                                      in.seed, in.device},
-                                     *val_windows, shape, in.policy, normalizer, teacher);
-  policy::ConsistencyModel& sampling_model = ts.use_ema ? ema : student;  // what sampling uses
-
+  // ---- validation: the one-jump output against the teacher's own ODE endpoint (rank 0) ---------
   DistillResult result;
   result.start_step = start;
   result.jump_times = jump_times;
-  result.val_times = validation.times();
-  result.denoiser_ode_mse = validation.denoiser_ode_mse();
-  if (start == 0) {
-    const DistillScores scores = validation.score(sampling_model);
-    result.initial_val_ode_mse = scores.ode;
-    std::vector<Metric> row = validation.row(scores, /*with_denoiser=*/true);
-    row.insert(row.begin(), {"step", 0.0});
-    metrics.append(row);
+  std::optional<DistillValidation> validation;
+  policy::ConsistencyModel& sampling_model = ts.use_ema ? ema : student;  // what sampling uses
+  if (parallel.is_main()) {
+    validation.emplace(DistillValidationSpec{resolved_val_times(ds, jump_times, K), ts.val_batches,
+                                             ts.batch_size, in.seed, in.device},
+                       *val_windows, shape, in.policy, normalizer, teacher);
+    result.val_times = validation->times();
+    result.denoiser_ode_mse = validation->denoiser_ode_mse();
+    if (start == 0) {
+      const DistillScores scores = validation->score(sampling_model);
+      result.initial_val_ode_mse = scores.ode;
+      std::vector<Metric> row = validation->row(scores, /*with_denoiser=*/true);
+      row.insert(row.begin(), {"step", 0.0});
+      metrics.append(row);
+    }
   }
 
   // ---- the loop ----------------------------------------------------------------------------------
@@ -179,13 +189,16 @@ DistillResult distill_student(const DistillInputs& in) {
   student->train();
   TrainingLoopHooks hooks;
   hooks.loss = [&](std::int64_t, at::Generator& g) {
-    const auto batch = draw_batch(*training.train, ts.batch_size, g);
+    const auto batch = draw_batch(*training.train, ts.batch_size, g, shard);
     const policy::ObsBatch obs = policy::prepare_obs(policy::to_policy_obs(batch.obs, shape), shape,
                                                      in.policy, normalizer, in.device);
     ConsistencyBatch b;
     b.x0 = normalizer.normalize(data::Normalizer::kActionKey, batch.action.to(in.device));
-    b.times = sample_time_pairs(ds, K, jump_times, b.x0.size(0), g);
-    b.noise = policy::cpu_randn(b.x0.sizes(), g, in.device);
+    // Drawn for the whole batch, then cut to this rank's rows (as one process draws them).
+    const TimePairs times = sample_time_pairs(ds, K, jump_times, ts.batch_size, g);
+    b.times = {shard.of(times.t), shard.of(times.u)};
+    b.noise =
+        shard.of(policy::cpu_randn({ts.batch_size, b.x0.size(1), b.x0.size(2)}, g, in.device));
     {
       torch::NoGradGuard no_grad;
       b.teacher_cond = teacher->encode(obs);
@@ -199,21 +212,30 @@ DistillResult distill_student(const DistillInputs& in) {
     if (ts.use_ema) models::ema_update(*ema, *student, models::ema_decay(ts.ema, step));
     if (target) models::ema_update(*target, *student, ds.target_decay);
   };
-  hooks.validate = [&](std::int64_t done) {
-    const DistillScores scores = validation.score(sampling_model);
-    result.final_val_ode_mse = scores.ode;
-    spdlog::info("step {}: one-jump MSE to the teacher's ODE endpoint at t = {}: {:.5f} (denoiser {:.5f})",
-                 done, validation.times().back(), scores.ode.back(), validation.denoiser_ode_mse().back());
-    return validation.row(scores, /*with_denoiser=*/false);
-  };
+  if (validation) {
+    hooks.validate = [&](std::int64_t done) {
+      const DistillScores scores = validation->score(sampling_model);
+      result.final_val_ode_mse = scores.ode;
+      spdlog::info(
+          "step {}: one-jump MSE to the teacher's ODE endpoint at t = {}: {:.5f} (denoiser {:.5f})",
+          done, validation->times().back(), scores.ode.back(),
+          validation->denoiser_ode_mse().back());
+      return validation->row(scores, /*with_denoiser=*/false);
+    };
+  }
   hooks.save = save;
-  const TrainingLoopResult loop = run_training_loop(
-      ts, {"distill", "distillation", "distill.lr", in.seed, start, start > 0 ? in.resume_from : fs::path()},
-      optimizer, student->parameters(), metrics, hooks);
+  parallel.install(hooks, student->parameters());
+  const TrainingLoopResult loop =
+      run_training_loop(ts,
+                        {"distill", "distillation", "distill.lr", in.seed, start,
+                         start > 0 ? in.resume_from : fs::path(), !parallel.is_main()},
+                        optimizer, student->parameters(), metrics, hooks);
   result.last_loss = loop.last_loss;
   result.checkpoint = loop.checkpoint;
   result.steps = std::max(start, ts.steps);
-  if (!result.checkpoint.empty()) publish_checkpoint(result.checkpoint, run.path / "student.ckpt");
+  if (!result.checkpoint.empty() && parallel.is_main()) {
+    publish_checkpoint(result.checkpoint, run.path / "student.ckpt");
+  }
   return result;
 }
 

@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,10 @@
 #include "hcp/policy/policy_settings.h"
 #include "hcp/train/distill_settings.h"
 #include "hcp/train/teacher_trainer.h"
+
+namespace hcp::distributed {
+class ProcessGroup;
+}
 
 namespace hcp::train {
 
@@ -43,6 +48,9 @@ struct DistillInputs {
   std::filesystem::path resume_from;  ///< student checkpoint to continue from; empty = fresh
   /// As TeacherTrainInputs::open_run: called once everything has loaded, before the first step.
   std::function<RunDir()> open_run;
+  /// Data-parallel training (hcp/train/data_parallel.h): the ranks' group, null for one process.
+  std::shared_ptr<distributed::ProcessGroup> group;
+  bool dist_verify = false;  ///< runtime.dist_verify
 };
 
 struct DistillResult {

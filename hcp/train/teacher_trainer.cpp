@@ -19,6 +19,7 @@
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/policy/sampler.h"
 #include "hcp/train/checkpoint.h"
+#include "hcp/train/data_parallel.h"
 #include "hcp/train/training_data.h"
 #include "hcp/train/training_loop.h"
 
@@ -30,19 +31,23 @@ namespace {
 // Diffusion Policy's training loss (Ho et al. 2020, Eq. 14): normalize, draw noise and timesteps
 // t ~ U{0..K-1} from `generator`, x_t = add_noise(x0, noise, t), mean((eps_theta(x_t, t, c) -
 // noise)^2). obs: the Policy contract; action [B, T, Da] unnormalized. A scalar on `device`.
+// With a shard, obs and action are its rows of a batch of `batch` and the noise and timesteps
+// are drawn for the whole batch, then cut to the same rows (so N ranks draw what one process does).
 torch::Tensor diffusion_loss(policy::DiffusionModel& model,
                              const diffusion::DdpmScheduler& scheduler,
                              const data::Normalizer& normalizer, const policy::ObsBatch& obs,
                              const torch::Tensor& action, at::Generator& generator,
-                             c10::Device device) {
+                             c10::Device device, const BatchShard& shard = {},
+                             std::int64_t batch = 0) {
   policy::ObsBatch on_device;
   for (const auto& [key, x] : obs) on_device[key] = x.to(device);
   const policy::ObsBatch normalized = policy::normalize_obs(on_device, normalizer);
   const torch::Tensor x0 = normalizer.normalize(data::Normalizer::kActionKey, action.to(device));
-  const std::int64_t B = x0.size(0);
-  const torch::Tensor noise = policy::cpu_randn(x0.sizes(), generator, device);
-  const torch::Tensor t =
-      torch::randint(scheduler.num_train_timesteps(), {B}, generator, torch::kInt64).to(device);
+  const std::int64_t B = shard.end == 0 ? x0.size(0) : batch;
+  const torch::Tensor noise =
+      shard.of(policy::cpu_randn({B, x0.size(1), x0.size(2)}, generator, device));
+  const torch::Tensor t = shard.of(
+      torch::randint(scheduler.num_train_timesteps(), {B}, generator, torch::kInt64).to(device));
   const torch::Tensor x_t = scheduler.add_noise(x0, noise, t);
   const torch::Tensor cond = model->encode(normalized);
   const torch::Tensor eps = model->predict_eps(x_t, t, cond);
@@ -74,6 +79,8 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
   const TrainSettings& ts = in.train;
   if (in.dataset.path.empty()) throw ConfigError("dataset.path: required for training");
   if (ts.betas.size() != 2) throw ConfigError("train.betas: expected two values [beta1, beta2]");
+  const DataParallel parallel{in.group, in.dist_verify};
+  const BatchShard shard = parallel.shard(ts.batch_size, "train.batch_size");
 
   // ---- data ------------------------------------------------------------------------------------
   const TrainingData training = load_training_data(in.dataset, in.policy, in.seed);
@@ -131,11 +138,13 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
                in.policy.noise_scheduler.num_train_timesteps,
                in.policy.noise_scheduler.beta_schedule, in.device.str());
 
-  const RunDir run = in.open_run ? in.open_run() : in.run;
-  MetricsWriter metrics(run.metrics());
+  parallel.broadcast({model.ptr().get(), ema.ptr().get()});  // every rank starts from rank 0's
+  const RunDir run = parallel.open_run([&] { return in.open_run ? in.open_run() : in.run; });
+  MetricsWriter metrics(parallel.is_main() ? run.metrics() : fs::path());
   if (start > 0) metrics.restore("step", static_cast<double>(start));
 
   const auto save = [&](std::int64_t step) {
+    if (!parallel.is_main()) return fs::path();  // only rank 0 writes
     const fs::path path = checkpoint_path(run, step);
     CheckpointContents contents;
     contents.model = model.ptr().get();
@@ -169,16 +178,16 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
   model->train();
   TrainingLoopHooks hooks;
   hooks.loss = [&](std::int64_t, at::Generator& g) {
-    const auto batch = draw_batch(train_windows, ts.batch_size, g);
+    const auto batch = draw_batch(train_windows, ts.batch_size, g, shard);
     return StepLoss{
         diffusion_loss(model, scheduler, normalizer, policy::to_policy_obs(batch.obs, shape),
-                       batch.action, g, in.device),
+                       batch.action, g, in.device, shard, ts.batch_size),
         {}};
   };
   hooks.after_update = [&](std::int64_t step) {
     if (ts.use_ema) models::ema_update(*ema, *model, models::ema_decay(ts.ema, step));
   };
-  if (val_windows) {
+  if (val_windows && parallel.is_main()) {
     hooks.validate = [&](std::int64_t done) {
       result.last_val_loss = validate();
       spdlog::info("step {}: validation loss {:.5f}", done, result.last_val_loss);
@@ -186,13 +195,16 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
     };
   }
   hooks.save = save;
-  const TrainingLoopResult loop = run_training_loop(
-      ts, {"train", "training", "train.lr", in.seed, start, start > 0 ? in.resume_from : fs::path()},
-      optimizer, model->parameters(), metrics, hooks);
+  parallel.install(hooks, model->parameters());
+  const TrainingLoopResult loop =
+      run_training_loop(ts,
+                        {"train", "training", "train.lr", in.seed, start,
+                         start > 0 ? in.resume_from : fs::path(), !parallel.is_main()},
+                        optimizer, model->parameters(), metrics, hooks);
   result.last_loss = loop.last_loss;
   result.checkpoint = loop.checkpoint;
   result.steps = std::max(start, ts.steps);
-  if (!result.checkpoint.empty()) {
+  if (!result.checkpoint.empty() && parallel.is_main()) {
     publish_checkpoint(result.checkpoint, run.path / "teacher.ckpt");  // the final one, stably named
   }
   return result;

@@ -12,12 +12,17 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <string>
 
 #include "hcp/core/run_dir.h"
 #include "hcp/data/dataset_settings.h"
 #include "hcp/policy/policy_settings.h"
 #include "hcp/train/train_settings.h"
+
+namespace hcp::distributed {
+class ProcessGroup;
+}
 
 namespace hcp::train {
 
@@ -34,6 +39,9 @@ struct TeacherTrainInputs {
   /// the run folder to write into. The CLI creates (or reopens) the folder and writes config.yaml
   /// there, so bad input (a missing dataset, a refused resume) leaves no folder and changes none.
   std::function<RunDir()> open_run;
+  /// Data-parallel training (hcp/train/data_parallel.h): the ranks' group, null for one process.
+  std::shared_ptr<distributed::ProcessGroup> group;
+  bool dist_verify = false;  ///< runtime.dist_verify
 };
 
 struct TrainResult {

@@ -60,11 +60,12 @@ at::Generator step_generator(std::uint64_t seed, const std::string& tag, std::in
 }
 
 data::SequenceBatch draw_batch(const data::SequenceSampler& windows, std::int64_t batch,
-                               at::Generator& g) {
+                               at::Generator& g, const BatchShard& shard) {
   const torch::Tensor idx =
-      torch::randint(static_cast<std::int64_t>(windows.size()), {batch}, g, torch::kInt64);
-  return windows.batch(
-      std::vector<std::int64_t>(idx.data_ptr<std::int64_t>(), idx.data_ptr<std::int64_t>() + batch));
+      shard.of(torch::randint(static_cast<std::int64_t>(windows.size()), {batch}, g, torch::kInt64))
+          .contiguous();
+  const std::int64_t* first = idx.data_ptr<std::int64_t>();
+  return windows.batch(std::vector<std::int64_t>(first, first + idx.numel()));
 }
 
 std::vector<fs::path> run_checkpoints(const fs::path& folder) {
@@ -107,9 +108,15 @@ void throw_diverged(const std::string& what, std::int64_t step, double loss,
 }
 
 void optimizer_update(torch::optim::Optimizer& optimizer, const torch::Tensor& loss,
-                      const std::vector<torch::Tensor>& parameters, double grad_clip) {
+                      const std::vector<torch::Tensor>& parameters, double grad_clip,
+                      const AverageOverRanks& average) {
   optimizer.zero_grad();
   loss.backward();
+  if (average) {
+    std::vector<torch::Tensor> grads;
+    for (const auto& p : parameters) grads.push_back(p.grad());
+    average(grads);
+  }
   if (grad_clip > 0) torch::nn::utils::clip_grad_norm_(parameters, grad_clip);
   optimizer.step();
 }

@@ -35,18 +35,34 @@ TrainingData load_training_data(const data::DatasetSettings& dataset,
 /// modules, e.g. random crops), both derived from (seed, tag, k) and nothing carried across steps.
 at::Generator step_generator(std::uint64_t seed, const std::string& tag, std::int64_t k);
 
-/// `batch` windows drawn uniformly (with replacement) from `windows` with `generator`.
+/// The rows [begin, end) of a global batch that one rank of a data-parallel run computes.
+struct BatchShard {
+  std::int64_t begin = 0;
+  std::int64_t end = 0;  ///< 0: the whole batch
+  /// These rows of a tensor drawn for the whole batch (dimension 0).
+  torch::Tensor of(const torch::Tensor& whole) const {
+    return end == 0 ? whole : whole.narrow(0, begin, end - begin);
+  }
+};
+
+/// `batch` windows drawn uniformly (with replacement) from `windows` with `generator`; with a
+/// shard, the same draw but only the shard's windows are assembled.
 data::SequenceBatch draw_batch(const data::SequenceSampler& windows, std::int64_t batch,
-                               at::Generator& generator);
+                               at::Generator& generator, const BatchShard& shard = {});
 
 /// The error of a training step whose loss is not finite: "<what> stopped at step N: the loss is
 /// nan (diverged; try a lower <lr_key>). The last good checkpoint is ...".
 [[noreturn]] void throw_diverged(const std::string& what, std::int64_t step, double loss,
                                  const std::string& lr_key, const std::filesystem::path& last_good);
 
-/// One optimizer update: zero_grad, backward, gradient-norm clipping when grad_clip > 0, step.
+/// Replaces tensors by their mean over the ranks of a data-parallel run (empty: one process).
+using AverageOverRanks = std::function<void(const std::vector<torch::Tensor>&)>;
+
+/// One optimizer update: zero_grad, backward, the gradients averaged over the ranks (when
+/// `average` is set), gradient-norm clipping when grad_clip > 0, step.
 void optimizer_update(torch::optim::Optimizer& optimizer, const torch::Tensor& loss,
-                      const std::vector<torch::Tensor>& parameters, double grad_clip);
+                      const std::vector<torch::Tensor>& parameters, double grad_clip,
+                      const AverageOverRanks& average = {});
 
 /// folder/step_*.ckpt, oldest first.
 std::vector<std::filesystem::path> run_checkpoints(const std::filesystem::path& folder);

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <ostream>
 
 #include "hcp/core/progress.h"
 #include "hcp/train/training_data.h"
@@ -14,7 +15,10 @@ TrainingLoopResult run_training_loop(const TrainSettings& ts, const TrainingLoop
                                      MetricsWriter& metrics, const TrainingLoopHooks& hooks) {
   TrainingLoopResult result;
   std::filesystem::path last_good = spec.last_good;
-  ProgressReporter progress(spec.name, ts.steps - spec.start);
+  std::ostream silent(nullptr);  // a stream without a buffer writes nothing
+  ProgressReporter progress = spec.quiet
+                                  ? ProgressReporter(spec.name, ts.steps - spec.start, silent)
+                                  : ProgressReporter(spec.name, ts.steps - spec.start);
   // The step losses stay on the device until a metrics row, a checkpoint or the end needs them:
   // one host transfer per interval instead of one sync per step (on a GPU each .item() waits for
   // the whole step). A non-finite loss is still found at its exact step, and before any
@@ -54,16 +58,19 @@ TrainingLoopResult run_training_loop(const TrainSettings& ts, const TrainingLoop
     std::vector<torch::Tensor> values{loss.loss.detach().reshape({})};
     for (const auto& part : loss.parts) values.push_back(part.second.detach().to(loss.loss.dtype()).reshape({}));
     if (pending.empty()) pending_first = step;
-    pending.push_back(torch::stack(values));
+    torch::Tensor stacked = torch::stack(values);
+    if (hooks.average) hooks.average({stacked});  // every rank logs and checks the global mean
+    pending.push_back(stacked);
     // A loss that is already non-finite is not applied (checked here only where it costs
     // nothing: on the CPU the value is ready).
     if (!loss.loss.is_cuda()) {
-      const double now = loss.loss.item<double>();
+      const double now = stacked[0].item<double>();
       if (!std::isfinite(now)) drain();
       shown_loss = now;
     }
-    optimizer_update(optimizer, loss.loss, parameters, ts.grad_clip);
+    optimizer_update(optimizer, loss.loss, parameters, ts.grad_clip, hooks.average);
     if (hooks.after_update) hooks.after_update(step);
+    if (hooks.check_in_sync) hooks.check_in_sync(step);
 
     ++interval_steps;
     const std::int64_t done = step + 1;

@@ -35,6 +35,11 @@ struct TrainingLoopHooks {
   std::function<std::vector<Metric>(std::int64_t done)> validate;
   /// Writes the checkpoint after `done` steps and returns its path.
   std::function<std::filesystem::path(std::int64_t done)> save;
+  /// Data-parallel runs: averages the step's loss values and the gradients over the ranks, so
+  /// every rank logs, checks and applies the same numbers (empty: one process).
+  std::function<void(const std::vector<torch::Tensor>&)> average;
+  /// Data-parallel runs: after each update (and after_update), checks that the ranks agree.
+  std::function<void(std::int64_t step)> check_in_sync;
 };
 
 struct TrainingLoopSpec {
@@ -44,6 +49,7 @@ struct TrainingLoopSpec {
   std::uint64_t seed = 0;  ///< runtime.seed
   std::int64_t start = 0;  ///< the step resumed from (0 for a fresh run)
   std::filesystem::path last_good;  ///< the checkpoint resumed from, if any
+  bool quiet = false;  ///< no progress line (the ranks other than 0 of a data-parallel run)
 };
 
 struct TrainingLoopResult {

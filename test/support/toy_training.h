@@ -13,9 +13,14 @@ namespace hcp::test {
 inline std::filesystem::path train_toy_teacher(const experiment::Experiment& e,
                                                const std::filesystem::path& run) {
   std::filesystem::create_directories(run);
-  train::train_teacher(train::TeacherTrainInputs{e.settings.dataset, e.settings.policy, e.settings.train,
-                                                 c10::kCPU, e.settings.runtime.seed, RunDir{run},
-                                                 e.resolved_yaml(), {}, {}});
+  train::TeacherTrainInputs inputs;
+  inputs.dataset = e.settings.dataset;
+  inputs.policy = e.settings.policy;
+  inputs.train = e.settings.train;
+  inputs.seed = e.settings.runtime.seed;
+  inputs.run = RunDir{run};
+  inputs.config_yaml = e.resolved_yaml();
+  train::train_teacher(inputs);
   return run / "teacher.ckpt";
 }
 

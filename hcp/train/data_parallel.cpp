@@ -1,0 +1,63 @@
+#include "hcp/train/data_parallel.h"
+
+#include <spdlog/spdlog.h>
+
+#include "hcp/core/error.h"
+#include "hcp/core/logging.h"
+
+namespace hcp::train {
+
+BatchShard DataParallel::shard(std::int64_t batch, const std::string& batch_key) const {
+  const std::int64_t world = world_size();
+  if (world == 1) return {};
+  if (batch % world != 0) {
+    throw ConfigError(batch_key + " = " + std::to_string(batch) + " does not divide evenly over " +
+                      std::to_string(world) +
+                      " ranks (the batch is the global batch: give a multiple of " +
+                      std::to_string(world) + ")");
+  }
+  const std::int64_t per_rank = batch / world;
+  return {rank() * per_rank, (rank() + 1) * per_rank};
+}
+
+void DataParallel::broadcast(const std::vector<torch::nn::Module*>& modules) const {
+  if (!group || world_size() == 1) return;
+  std::vector<torch::Tensor> tensors;
+  for (torch::nn::Module* m : modules) {
+    if (m == nullptr) continue;
+    for (const auto& p : m->parameters()) tensors.push_back(p);
+    for (const auto& b : m->buffers()) tensors.push_back(b);
+  }
+  group->broadcast(tensors);
+}
+
+RunDir DataParallel::open_run(const std::function<RunDir()>& open_main) const {
+  if (!group || world_size() == 1) return open_main();
+  RunDir run;
+  if (is_main()) run = open_main();
+  const std::string path = group->broadcast_string(run.path.string());
+  if (!is_main()) {
+    log_to_file(std::filesystem::path(path) / ("log.rank" + std::to_string(rank()) + ".txt"));
+    spdlog::info("rank {} of {}: run folder {} (rank 0 writes it)", rank(), world_size(), path);
+  }
+  return run;
+}
+
+void DataParallel::install(TrainingLoopHooks& hooks,
+                           const std::vector<torch::Tensor>& parameters) const {
+  if (!group || world_size() == 1) return;
+  const std::shared_ptr<distributed::ProcessGroup> g = group;
+  hooks.average = [g](const std::vector<torch::Tensor>& tensors) { g->average(tensors); };
+  if (!verify) return;
+  hooks.check_in_sync = [g, parameters](std::int64_t step) {
+    const std::vector<std::int64_t> hashes = g->all_gather(distributed::fingerprint(parameters));
+    for (size_t r = 1; r < hashes.size(); ++r) {
+      if (hashes[r] != hashes[0]) {
+        throw Error("runtime.dist_verify: after step " + std::to_string(step + 1) + " rank " +
+                    std::to_string(r) + "'s parameters differ from rank 0's");
+      }
+    }
+  };
+}
+
+}  // namespace hcp::train

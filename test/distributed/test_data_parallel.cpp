@@ -1,0 +1,167 @@
+// Data-parallel `hcp train` and `hcp distill` over loopback Gloo, as a user runs them
+// (docs/distributed.md): two ranks stay bit-identical after every step (runtime.dist_verify) and
+// end where one process with the same global batch ends (to 1e-5); a resumed two-rank run is
+// exact; a rank that dies stops the other within the timeout; a batch that does not divide is
+// refused naming both numbers.
+#include <signal.h>
+#include <torch/torch.h>
+
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <filesystem>
+#include <thread>
+
+#include "hcp/distributed/launch_env.h"
+#include "hcp/distributed/process_group.h"
+#include "hcp/train/checkpoint.h"
+#include "hcp/train/policy_loader.h"
+#include "test/support/run_process.h"
+#include "test/support/skip.h"
+#include "test/support/temp_dir.h"
+#include "test/support/tiny_configs.h"
+#include "test/support/toy_dataset.h"
+
+namespace fs = std::filesystem;
+using namespace hcp::test;
+
+// Every case needs c10d's Gloo backend (libgloo-dev, which scripts/setup.sh installs).
+#define HCP_SKIP_WITHOUT_GLOO()            \
+  if (!hcp::distributed::gloo_available()) \
+  HCP_SKIP_UNLESS_CI("this build has no c10d Gloo (libgloo-dev; scripts/setup.sh installs it)")
+
+namespace {
+
+// The tiny two-mode experiment: 20 teacher steps of batch 32, checkpoints at 10 and 20.
+struct ParallelToy {
+  TempDir dir;
+  fs::path yaml;
+  ParallelToy() {
+    write_two_mode_dataset(dir.path() / "toy.h5");
+    yaml =
+        dir.write("toy.yaml", tiny_teacher_yaml(dir.path() / "toy.h5") + "run: {root: '" +
+                                  (dir.path() / "runs").string() +
+                                  "'}\n"
+                                  "distill: {steps: 6, batch_size: 16, log_every: 2, val_every: 3, "
+                                  "val_batches: 1, checkpoint_every: 3, jump_times: [14, 19]}\n");
+  }
+  // Runs hcp and returns the run folder it printed last.
+  fs::path run(const std::string& arguments) const {
+    const auto r = run_hcp(arguments, dir.path());
+    INFO(arguments << "\n" << r.err);
+    REQUIRE(r.exit_code == 0);
+    const std::string out = r.out.substr(0, r.out.find_last_not_of('\n') + 1);
+    return out.substr(out.rfind('\n') == std::string::npos ? 0 : out.rfind('\n') + 1);
+  }
+};
+
+// The trained weights (model, then EMA) of a teacher or student checkpoint.
+std::vector<torch::Tensor> weights(const fs::path& checkpoint, bool student) {
+  hcp::train::PolicyCheckpoints files;
+  (student ? files.student : files.teacher) = checkpoint;
+  hcp::train::LoadedModels loaded = hcp::train::load_models(files, c10::kCPU);
+  torch::nn::Module& ema = student ? static_cast<torch::nn::Module&>(*loaded.models.student)
+                                   : static_cast<torch::nn::Module&>(*loaded.models.teacher);
+  std::vector<torch::Tensor> out;
+  for (const auto& p : ema.parameters()) out.push_back(p.detach().clone());
+  hcp::train::Checkpoint::open(checkpoint).load_model(ema);
+  for (const auto& p : ema.parameters()) out.push_back(p.detach().clone());
+  return out;
+}
+
+double max_difference(const std::vector<torch::Tensor>& a, const std::vector<torch::Tensor>& b) {
+  REQUIRE(a.size() == b.size());
+  double worst = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    worst = std::max(worst, (a[i] - b[i]).abs().max().item<double>());
+  }
+  return worst;
+}
+
+bool running(pid_t pid) {
+  const std::string stat = read_text("/proc/" + std::to_string(pid) + "/stat");
+  const std::size_t close = stat.rfind(')');
+  return close != std::string::npos && close + 2 < stat.size() && stat[close + 2] != 'Z';
+}
+
+}  // namespace
+
+TEST_CASE("2 ranks train the teacher in sync, as one process does, and resume exactly",
+          "[distributed][train]") {
+  HCP_SKIP_WITHOUT_GLOO();
+  ParallelToy toy;
+  const fs::path one = toy.run("train toy.yaml");
+  const fs::path two = toy.run("train toy.yaml --nproc 2 runtime.dist_verify=true");
+  CHECK(max_difference(weights(one / "teacher.ckpt", false), weights(two / "teacher.ckpt", false)) <
+        1e-5);
+  // Rank 0 wrote the folder; rank 1 only its log.
+  CHECK(fs::exists(two / "log.rank1.txt"));
+  CHECK_FALSE(fs::exists(two / "log.rank0.txt"));
+  CHECK(read_text(two / "metrics.csv") != "");
+
+  // Resume the 2-rank run from its step-10 checkpoint (in a copy of the folder): bit for bit.
+  const fs::path copy = toy.dir.path() / "resumed";
+  fs::copy(two, copy, fs::copy_options::recursive);
+  fs::remove(copy / "checkpoints" / "step_00000020.ckpt");
+  toy.run("train --nproc 2 --resume '" + (copy / "checkpoints" / "step_00000010.ckpt").string() +
+          "'");
+  CHECK(max_difference(weights(two / "checkpoints" / "step_00000020.ckpt", false),
+                       weights(copy / "checkpoints" / "step_00000020.ckpt", false)) == 0.0);
+}
+
+TEST_CASE("2 ranks distil the student as one process does", "[distributed][distill]") {
+  HCP_SKIP_WITHOUT_GLOO();
+  ParallelToy toy;
+  const fs::path teacher = toy.run("train toy.yaml train.steps=5") / "teacher.ckpt";
+  const std::string distill = "distill toy.yaml --teacher '" + teacher.string() + "'";
+  const fs::path one = toy.run(distill);
+  const fs::path two = toy.run(distill + " --nproc 2 runtime.dist_verify=true");
+  CHECK(max_difference(weights(one / "student.ckpt", true), weights(two / "student.ckpt", true)) <
+        1e-5);
+}
+
+TEST_CASE("a batch that does not divide over the ranks is refused, naming both",
+          "[distributed][train]") {
+  HCP_SKIP_WITHOUT_GLOO();
+  ParallelToy toy;
+  const auto r = run_hcp("train toy.yaml --nproc 2 train.batch_size=31", toy.dir.path());
+  CHECK(r.exit_code == 2);
+  CHECK_THAT(r.err, Catch::Contains("train.batch_size = 31 does not divide evenly over 2 ranks"));
+  CHECK_FALSE(fs::exists(toy.dir.path() / "runs"));
+}
+
+TEST_CASE("when one rank dies the other stops within runtime.dist_timeout_s",
+          "[distributed][train]") {
+  HCP_SKIP_WITHOUT_GLOO();
+  ParallelToy toy;
+  const std::string env = "WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" +
+                          std::to_string(hcp::distributed::free_local_port());
+  const std::string train = std::string(" '") + HCP_CLI_PATH +
+                            "' train toy.yaml train.steps=1000000 runtime.dist_timeout_s=20";
+  // Rank 0 records its exit code; rank 1's pid is the one to kill.
+  run_process("(RANK=0 " + env + train + " >r0.log 2>&1; echo $? >r0.rc) >/dev/null 2>&1 &",
+              toy.dir.path());
+  const auto started =
+      run_process("RANK=1 " + env + train + " >r1.log 2>&1 & echo $!", toy.dir.path());
+  const pid_t rank1 = std::stoi(started.out);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  // Kill rank 1 once both train (its log names the run folder rank 0 made).
+  while (read_text(toy.dir.path() / "r1.log").find("run folder") == std::string::npos &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  REQUIRE(running(rank1));
+  ::kill(rank1, SIGKILL);
+  const auto killed = std::chrono::steady_clock::now();
+  while (!fs::exists(toy.dir.path() / "r0.rc") && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
+  const std::string log = read_text(toy.dir.path() / "r0.log");
+  INFO(log);
+  REQUIRE(fs::exists(toy.dir.path() / "r0.rc"));
+  CHECK(read_text(toy.dir.path() / "r0.rc") == "1\n");
+  CHECK(seconds < 20);
+  CHECK_THAT(log, Catch::Contains("failed on rank 0 of 2"));
+}
