@@ -198,12 +198,12 @@ set(HCP_EXPERIMENT_TORCH_SOURCES)
 set(HCP_EXPERIMENT_DEPS hcp::envs hcp::switching hcp::policy hcp::eval hcp::data hcp::models
                         hcp::diffusion hcp::core)
 if(HCP_WITH_HDF5)
-  list(APPEND HCP_EXPERIMENT_SOURCES experiment/report.cpp experiment/stage_cache.cpp
-       experiment/training_inputs.cpp)
+  list(APPEND HCP_EXPERIMENT_SOURCES experiment/report.cpp experiment/slurm_jobs.cpp
+       experiment/stage_cache.cpp experiment/training_inputs.cpp)
   list(APPEND HCP_EXPERIMENT_TORCH_SOURCES experiment/collect_demos.cpp
        experiment/evaluate_policy.cpp experiment/pipeline.cpp experiment/replay_demos.cpp
        experiment/switch_time.cpp)
-  list(APPEND HCP_EXPERIMENT_DEPS hcp::train $<$<BOOL:${HCP_WITH_OPENCV}>:hcp::task>
+  list(APPEND HCP_EXPERIMENT_DEPS hcp::train hcp::distributed $<$<BOOL:${HCP_WITH_OPENCV}>:hcp::task>
        nlohmann_json::nlohmann_json)
 endif()
 hcp_add_module(experiment

@@ -68,7 +68,8 @@ if(HCP_WITH_MUJOCO)
     eval/test_rollout_avoiding.cpp)
   if(HCP_WITH_HDF5)
     target_sources(hcp_tests PRIVATE cli/test_cli_eval.cpp cli/test_cli_kill_resume.cpp
-                                     cli/test_cli_run.cpp cli/test_cli_switch_time.cpp)
+                                     cli/test_cli_run.cpp cli/test_cli_slurm.cpp
+                                     cli/test_cli_switch_time.cpp)
   endif()
 endif()
 if(HCP_WITH_BOX2D)

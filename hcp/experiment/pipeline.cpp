@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <map>
 #include <optional>
 
@@ -18,6 +19,7 @@
 #include "hcp/core/runtime.h"
 #include "hcp/core/system_info.h"
 #include "hcp/core/text.h"
+#include "hcp/distributed/process_group.h"
 #include "hcp/experiment/collect_demos.h"
 #include "hcp/experiment/report.h"
 #include "hcp/experiment/stage_cache.h"
@@ -108,6 +110,14 @@ class Pipeline {
   PipelineResult run();
 
  private:
+  /// --only: the one stage (after checking that its upstream stages have finished).
+  PipelineResult run_only();
+  /// The stage's id: its folder under the stages' root ("" for a dataset given as a file).
+  std::string stage_id(const Node& node) const;
+  /// The upstream nodes of `node`, each once, upstream first.
+  std::vector<int> ancestors(int node) const;
+  /// Under a launcher with several ranks: whether this process is the one that writes.
+  bool writes() const { return !group_ || group_->is_main(); }
   Experiment load(const std::vector<std::string>& extra) const {
     std::vector<std::string> overrides = input_.overrides;
     overrides.insert(overrides.end(), extra.begin(), extra.end());
@@ -155,6 +165,9 @@ class Pipeline {
   std::vector<Experiment> task_student_rows_;
   std::vector<std::string> tasks_, methods_;
   PipelineResult result_;
+  /// --only of a training stage under several ranks (srun, torchrun): its data-parallel group.
+  std::shared_ptr<distributed::ProcessGroup> group_;
+  bool check_only_ = false;  ///< --only's upstream stages: must be finished, never run
 };
 
 bool Pipeline::forced(Kind kind) const {
@@ -405,8 +418,37 @@ fs::path Pipeline::stage_lock_path(const fs::path& stage) const {
   return stage.parent_path() / ("." + stage.filename().string() + ".lock");
 }
 
+std::string Pipeline::stage_id(const Node& node) const {
+  if (node.folder.empty()) return "";
+  for (const fs::path& root : {stages_folder_, folder_}) {
+    const fs::path relative = node.folder.lexically_relative(root);
+    if (!relative.empty() && *relative.begin() != "..") return relative.generic_string();
+  }
+  return node.folder.generic_string();
+}
+
+std::vector<int> Pipeline::ancestors(int node) const {
+  std::vector<int> out;
+  const std::function<void(int)> visit = [&](int n) {
+    const Node& x = nodes_[static_cast<size_t>(n)];
+    for (int u : {x.dataset, x.teacher, x.switch_time, x.student}) {
+      if (u < 0 || std::find(out.begin(), out.end(), u) != out.end()) continue;
+      visit(u);
+      out.push_back(u);
+    }
+  };
+  visit(node);
+  return out;
+}
+
 void Pipeline::run_node(Node& node, int index, int total) {
-  StageStatus status{kind_name(node.kind), node.task, node.label, "", node.folder, 0.0};
+  StageStatus status{stage_id(node), {}, kind_name(node.kind), node.task,
+                     node.label,     "", node.folder,          0.0};
+  for (int u : {node.dataset, node.teacher, node.switch_time, node.student}) {
+    if (u >= 0 && !nodes_[static_cast<size_t>(u)].folder.empty()) {
+      status.needs.push_back(stage_id(nodes_[static_cast<size_t>(u)]));
+    }
+  }
   const std::string prefix = "[" + std::to_string(index) + "/" + std::to_string(total) + "] " +
                              node.task + ": " + node.label;
 
@@ -424,7 +466,7 @@ void Pipeline::run_node(Node& node, int index, int total) {
   // One process at a time per stage folder (another experiment may share it: run.stages_of).
   // Taken before the cache check, so a stage that another process just finished is cached here.
   std::optional<FileLock> stage_lock;
-  if (!options_.dry_run) {
+  if (!options_.dry_run && writes()) {
     stage_lock = lock_stage(stage_lock_path(node.folder), prefix);
     // What a run killed mid-write left (kill -9 gives no chance to clean up); safe under the lock.
     if (const int stale = remove_stale_temporaries(node.folder); stale > 0) {
@@ -454,7 +496,13 @@ void Pipeline::run_node(Node& node, int index, int total) {
     return;
   }
 
-  const std::string resume = upstream_pending ? "" : resume_state(node, inputs);
+  if (check_only_) {
+    throw Error("--only " + options_.only + " needs stage " + status.id + " (" + node.label +
+                "), which has not finished: run it first (its job comes first in the job "
+                "scripts of `hcp run --emit slurm`)");
+  }
+  std::string resume = upstream_pending ? "" : resume_state(node, inputs);
+  if (group_) resume = group_->broadcast_string(resume);  // rank 0's view, before it writes
   if (options_.dry_run) {
     node.pending = true;
     if (upstream_pending && record) {
@@ -472,16 +520,20 @@ void Pipeline::run_node(Node& node, int index, int total) {
   }
 
   std::error_code ec;
-  if (resume.empty() && fs::exists(node.folder, ec)) fs::remove_all(node.folder);
-  fs::create_directories(node.folder);
-  StageRecord started{kind_name(node.kind), node.key, inputs, "", "", 0.0, {}};
-  write_stage_record(node.folder, started, "started.json");
+  if (writes()) {
+    if (resume.empty() && fs::exists(node.folder, ec)) fs::remove_all(node.folder);
+    fs::create_directories(node.folder);
+    StageRecord started{kind_name(node.kind), node.key, inputs, "", "", 0.0, {}};
+    write_stage_record(node.folder, started, "started.json");
+  }
+  if (group_) group_->barrier();  // the folder is ready before any rank trains into it
   spdlog::info("{}: {} ({})", prefix, resume.empty() ? "running" : "resuming from " + resume,
                node.folder.string());
 
   const auto start = std::chrono::steady_clock::now();
   {
-    ScopedLogFile log(node.folder / "log.txt");
+    std::optional<ScopedLogFile> log;
+    if (writes()) log.emplace(node.folder / "log.txt");
     switch (node.kind) {
       case Kind::dataset: run_dataset(node); break;
       case Kind::teacher: run_teacher(node, !resume.empty()); break;
@@ -492,8 +544,9 @@ void Pipeline::run_node(Node& node, int index, int total) {
   }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  node.output_digest = output_digest(node.output, node.key, inputs);
   node.done = true;
+  if (!writes()) return;  // rank 0 records the stage
+  node.output_digest = output_digest(node.output, node.key, inputs);
   StageRecord finished{kind_name(node.kind), node.key, inputs,
                        fs::relative(node.output, node.folder).string(), node.output_digest,
                        seconds, node.summary};
@@ -534,6 +587,8 @@ Experiment Pipeline::on_dataset(const Node& node) const {
 
 void Pipeline::run_teacher(Node& node, bool resume) {
   train::TeacherTrainInputs in = teacher_train_inputs(on_dataset(node), runtime_.device);
+  in.group = group_;
+  in.dist_verify = base_.settings.runtime.dist_verify;
   in.run = RunDir{node.folder};
   if (resume) in.resume_from = train::run_checkpoints(node.folder / "checkpoints").back();
   in.open_run = [&] {
@@ -584,6 +639,8 @@ void Pipeline::run_student(Node& node, bool resume) {
     e.settings.distill.jump_times = times;
   }
   train::DistillInputs in = distill_inputs(e, runtime_.device);
+  in.group = group_;
+  in.dist_verify = base_.settings.runtime.dist_verify;
   in.run = RunDir{node.folder};
   in.teacher = nodes_[static_cast<size_t>(node.teacher)].output;
   if (resume) in.resume_from = train::run_checkpoints(node.folder / "checkpoints").back();
@@ -644,6 +701,40 @@ EvaluatedMethod Pipeline::evaluated(const Row& row) const {
   return out;
 }
 
+PipelineResult Pipeline::run_only() {
+  const auto target = std::find_if(nodes_.begin(), nodes_.end(),
+                                   [&](const Node& n) { return stage_id(n) == options_.only; });
+  if (target == nodes_.end()) {
+    std::vector<std::string> ids;
+    for (const Node& n : nodes_) {
+      if (!n.folder.empty()) ids.push_back(stage_id(n));
+    }
+    throw UsageError("--only " + options_.only + ": experiment '" + base_.settings.name +
+                     "' has no such stage (its stages: " + join(ids, ", ") + ")");
+  }
+  const int index = static_cast<int>(target - nodes_.begin());
+  const distributed::LaunchEnv env = distributed::read_launch_env();
+  if (env.distributed()) {
+    if (target->kind != Kind::teacher && target->kind != Kind::student) {
+      throw UsageError("--only " + options_.only + ": a " + kind_name(target->kind) +
+                       " stage runs in one process, not " + std::to_string(env.world_size) +
+                       " (srun --ntasks=1)");
+    }
+    distributed::GroupSettings group;
+    group.timeout = std::chrono::milliseconds(
+        static_cast<std::int64_t>(base_.settings.runtime.dist_timeout_s * 1000));
+    group_ = distributed::ProcessGroup::create(env, group);
+  }
+  const std::vector<int> upstream = ancestors(index);
+  const int total = static_cast<int>(upstream.size()) + 1;
+  int k = 0;
+  check_only_ = true;
+  for (int u : upstream) run_node(nodes_[static_cast<size_t>(u)], ++k, total);
+  check_only_ = false;
+  run_node(*target, ++k, total);
+  return result_;
+}
+
 PipelineResult Pipeline::run() {
   base_ = load({});
   const ExperimentSettings& s = base_.settings;
@@ -652,6 +743,7 @@ PipelineResult Pipeline::run() {
   stages_folder_ = s.run.stages_of.empty() ? folder_ : experiment_dir(s.run, s.run.stages_of);
   result_.folder = folder_;
   plan();  // every method's experiment loads (and validates) before anything runs
+  if (!options_.only.empty()) return run_only();
 
   std::vector<size_t> order(nodes_.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;

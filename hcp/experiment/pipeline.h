@@ -30,10 +30,18 @@ struct PipelineInput {
 struct PipelineOptions {
   bool dry_run = false;             ///< list what would run and what is cached; run nothing
   std::vector<std::string> force;   ///< stages to redo: dataset | teacher | switch_time | student | eval | all
+  /// Run this one stage (its id: StageStatus::id, as --dry-run lists it), whose upstream stages
+  /// must have finished; no report. It takes the stage's lock, not the experiment's, so other
+  /// stages of the experiment may run beside it (cluster jobs, docs/distributed.md). Under a
+  /// launcher with several ranks (srun, torchrun), a teacher or student stage trains
+  /// data-parallel; the other stages run in one process.
+  std::string only;
 };
 
 /// What happened to one stage instance in this run.
 struct StageStatus {
+  std::string id;  ///< e.g. "avoiding/teacher-0123456789ab": the folder under the stages' root
+  std::vector<std::string> needs;  ///< ids of the stages it reads (a dataset file has none)
   std::string kind;    ///< dataset | teacher | switch_time | student | eval
   std::string task;    ///< display name
   std::string label;   ///< e.g. "teacher", "eval HCP"

@@ -17,24 +17,13 @@
 #include "test/support/run_process.h"
 #include "test/support/temp_dir.h"
 #include "test/support/toy_dataset.h"
+#include "test/support/toy_training.h"
 #include "test/support/zip_bytes.h"
 
 namespace fs = std::filesystem;
 using namespace hcp;
 
 namespace {
-
-train::TeacherTrainInputs inputs_for(const experiment::Experiment& e, const fs::path& run) {
-  train::TeacherTrainInputs in;
-  in.dataset = e.settings.dataset;
-  in.policy = e.settings.policy;
-  in.train = e.settings.train;
-  in.seed = e.settings.runtime.seed;
-  in.run = RunDir{run};
-  fs::create_directories(run);
-  in.config_yaml = e.resolved_yaml();
-  return in;
-}
 
 std::vector<std::string> metric_lines(const fs::path& run) {
   std::ifstream in(run / "metrics.csv");
@@ -61,7 +50,7 @@ TEST_CASE("a tiny teacher learns both modes of a two-mode toy task", "[train][sl
                                        {"train.steps=1000", "train.checkpoint_every=1000",
                                         "train.log_every=100", "train.batch_size=64"});
   apply_runtime(e.settings.runtime);
-  const auto result = train::train_teacher(inputs_for(e, dir.path() / "run"));
+  const auto result = train::train_teacher(hcp::test::toy_teacher_inputs(e, dir.path() / "run"));
   REQUIRE(fs::exists(dir.path() / "run" / "teacher.ckpt"));
   CHECK(result.steps == 1000);
 
@@ -93,11 +82,11 @@ TEST_CASE("resuming from a checkpoint continues with exactly the same losses", "
   const experiment::Experiment e = experiment::load_experiment_text(
       test::tiny_teacher_yaml(dir.path() / "toy.h5"), "toy.yaml", {});
   apply_runtime(e.settings.runtime);
-  train::train_teacher(inputs_for(e, dir.path() / "full"));
+  train::train_teacher(hcp::test::toy_teacher_inputs(e, dir.path() / "full"));
   const auto full = metric_lines(dir.path() / "full");
   REQUIRE(full.size() == 21);  // header + 20 steps
 
-  auto in = inputs_for(e, dir.path() / "resumed");
+  auto in = hcp::test::toy_teacher_inputs(e, dir.path() / "resumed");
   in.resume_from = train::checkpoint_path(RunDir{dir.path() / "full"}, 10);
   REQUIRE(fs::exists(in.resume_from));
   const auto result = train::train_teacher(in);
@@ -122,7 +111,7 @@ TEST_CASE("a diverging loss stops training and keeps the last good checkpoint", 
   apply_runtime(e.settings.runtime);
   const fs::path run = dir.path() / "run";
   try {
-    train::train_teacher(inputs_for(e, run));
+    train::train_teacher(hcp::test::toy_teacher_inputs(e, run));
     FAIL("expected training to stop");
   } catch (const Error& error) {
     const std::string message = error.what();
@@ -146,14 +135,14 @@ TEST_CASE("bad checkpoints are refused with what is wrong", "[train][checkpoint]
   const experiment::Experiment e = experiment::load_experiment_text(
       test::tiny_teacher_yaml(dir.path() / "toy.h5"), "toy.yaml", {"train.steps=10"});
   apply_runtime(e.settings.runtime);
-  train::train_teacher(inputs_for(e, dir.path() / "run"));
+  train::train_teacher(hcp::test::toy_teacher_inputs(e, dir.path() / "run"));
   const fs::path good = dir.path() / "run" / "teacher.ckpt";
 
   SECTION("a model of another size") {
     const experiment::Experiment other =
         experiment::load_experiment_text(test::tiny_teacher_yaml(dir.path() / "toy.h5"), "toy.yaml",
                                          {"policy.unet.down_dims=[8, 16]"});
-    auto in = inputs_for(other, dir.path() / "other");
+    auto in = hcp::test::toy_teacher_inputs(other, dir.path() / "other");
     in.resume_from = good;
     CHECK_THROWS_WITH(train::train_teacher(in),
                       Catch::Contains("does not match the model built from the config") &&
@@ -202,7 +191,7 @@ TEST_CASE("bad checkpoints are refused with what is wrong", "[train][checkpoint]
     const auto bad = dir.write("flipped.ckpt", test::flipped(bytes, target));
     const experiment::Experiment same = experiment::load_experiment_text(
         test::tiny_teacher_yaml(dir.path() / "toy.h5"), "toy.yaml", {"train.steps=12"});
-    auto in = inputs_for(same, dir.path() / "resumed");
+    auto in = hcp::test::toy_teacher_inputs(same, dir.path() / "resumed");
     in.resume_from = bad;
     CHECK_THROWS_WITH(train::train_teacher(in),
                       Catch::Contains("flipped.ckpt: ") && Catch::Contains("corrupt"));
