@@ -53,7 +53,7 @@ std::vector<JobFile> slurm_job_files(const std::vector<JobStage>& stages,
       evals.push_back(stage.id);
       continue;
     }
-    char number[8];
+    char number[16];
     std::snprintf(number, sizeof number, "%02d", n++);
     const std::string variable = "job_" + std::string(number);
     const std::string file = std::string(number) + "_" + stage.kind + ".sbatch";

@@ -1,9 +1,11 @@
-// kill -9 anywhere, then resume: `hcp run` of a tiny experiment is SIGKILLed during the teacher,
-// during a checkpoint write, during the student and during an evaluation, resumed after each, and
-// finished. The results must equal an uninterrupted run's (every episode's outcome and mode, and
-// Acc., Entropy and Mode in results.csv), no temporary file may remain, and every checkpoint
-// left behind must open. The kill points are events (the first checkpoint of a stage, a
-// temporary file appearing, an evaluation folder), so each run is killed in the same phases.
+// kill -9 anywhere, then resume: `hcp run` of a tiny experiment is SIGKILLed at ten points, in
+// the order the pipeline reaches them: during the demo collection, three times in the teacher,
+// during a teacher and a student checkpoint write, twice more in the student, and during each of
+// the two evaluations. It is resumed after each kill, then finished. The results must equal an
+// uninterrupted run's (every episode's outcome and mode, and Acc., Entropy and Mode in
+// results.csv), no temporary file may remain, and every checkpoint left behind must open. The
+// kill points are events (a stage folder starting, a checkpoint of a given step, a temporary
+// checkpoint file), so each run is killed in the same phases.
 #include <signal.h>
 
 #include <catch2/catch.hpp>
@@ -108,26 +110,48 @@ TEST_CASE("hcp run killed -9 in every phase resumes to the uninterrupted run's r
   REQUIRE(reference.exit_code == 0);
 
   const fs::path runs = dir.path() / "runs";
-  const auto checkpoint_of = [&](const std::string& stage) {
+  // The kill points, in the order the pipeline reaches them.
+  const auto started = [&](const std::string& stage, int n) {  // the n-th stage of a kind began
+    return [=] {
+      int count = 0;
+      std::error_code ec;
+      for (auto it = fs::recursive_directory_iterator(runs, ec); !ec && it != fs::end(it);
+           it.increment(ec)) {
+        if (it->path().filename() == "started.json" && has(it->path(), "/" + stage + "-")) ++count;
+      }
+      return count >= n;
+    };
+  };
+  const auto checkpoint_at = [&](const std::string& stage, int step) {
+    char name[32];
+    std::snprintf(name, sizeof name, "step_%08d.ckpt", step);
     return [=] {
       return any_file(runs, [&](const fs::path& p) {
-        return has(p, "/" + stage + "-") && p.extension() == ".ckpt" && !has(p, ".tmp-");
+        return has(p, "/" + stage + "-") && p.filename() == name;
+      });
+    };
+  };
+  const auto writing = [&](const std::string& stage) {  // a checkpoint is being written
+    return [=] {
+      return any_file(runs, [&](const fs::path& p) {
+        return has(p, "/" + stage + "-") && has(p, ".tmp-") && p.extension() == ".ckpt";
       });
     };
   };
   int hits = 0;
-  hits += kill_at(dir.path(), checkpoint_of("teacher"));  // during the teacher
-  hits += kill_at(dir.path(), [&] {                       // during a checkpoint write
-    return any_file(runs,
-                    [](const fs::path& p) { return has(p, ".tmp-") && p.extension() == ".ckpt"; });
-  });
-  hits += kill_at(dir.path(), checkpoint_of("student"));  // during the student
-  hits += kill_at(dir.path(), [&] {                       // during an evaluation
-    return any_file(
-        runs, [](const fs::path& p) { return p.filename() == "started.json" && has(p, "/eval-"); });
-  });
+  hits += kill_at(dir.path(), started("dataset", 1));         // during the demo collection
+  hits += kill_at(dir.path(), checkpoint_at("teacher", 20));  // the teacher, early
+  hits += kill_at(dir.path(), writing("teacher"));            // during a checkpoint write
+  hits += kill_at(dir.path(), checkpoint_at("teacher", 60));
+  hits += kill_at(dir.path(), checkpoint_at("teacher", 100));  // the teacher, late
+  hits += kill_at(dir.path(), checkpoint_at("student", 15));   // the student, early
+  hits += kill_at(dir.path(), writing("student"));
+  hits += kill_at(dir.path(), checkpoint_at("student", 45));
+  hits += kill_at(dir.path(), started("eval", 1));  // during the first evaluation
+  hits += kill_at(dir.path(), started("eval", 2));  // during the second
   INFO(read_text(dir.path() / "run.log"));
-  CHECK(hits >= 3);  // the phases are seconds long; a kill that finds the run done is no test
+  // The phases are a second or more long; a kill that finds the run done is no test.
+  CHECK(hits >= 8);
 
   const auto finished = run_hcp("run e.yaml" + kBudget, dir.path());
   INFO(finished.err);

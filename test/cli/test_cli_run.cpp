@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <filesystem>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
@@ -39,13 +40,34 @@ std::string stage_state(const std::string& err, const std::string& stage) {
 
 }  // namespace
 
+// The tiny experiment's first run and its rerun, once per process. Catch runs a test case once
+// per SECTION, so each section below gets its own copy of this folder instead of a new run.
+struct TinyRun {
+  TempDir dir;
+  ProcessResult first, second;
+};
+
+const TinyRun& tiny_run() {
+  static const std::unique_ptr<TinyRun> run = [] {
+    auto r = std::make_unique<TinyRun>();
+    r->dir.write("e.yaml", kTinyExperiment);
+    r->first = run_hcp("run e.yaml", r->dir.path());
+    if (r->first.exit_code == 0) r->second = run_hcp("run e.yaml", r->dir.path());
+    return r;
+  }();
+  return *run;
+}
+
 TEST_CASE("hcp run: every stage of a tiny experiment, then a rerun reuses all of them",
           "[cli][run]") {
-  TempDir dir;
-  dir.write("e.yaml", kTinyExperiment);
-  const auto first = run_hcp("run e.yaml", dir.path());
+  const TinyRun& base = tiny_run();
+  const ProcessResult& first = base.first;
+  const ProcessResult& second = base.second;
   INFO(first.err);
   REQUIRE(first.exit_code == 0);
+  REQUIRE(second.exit_code == 0);
+  TempDir dir;
+  fs::copy(base.dir.path(), dir.path(), fs::copy_options::recursive);
   const fs::path folder = dir.path() / "runs" / "tiny_pipeline";
   CHECK_THAT(first.err, Catch::Contains("[1/8] Avoiding-Sim: dataset"));
   CHECK_THAT(first.err, Catch::Contains("[8/8] Avoiding-Sim: eval HCP sampler.prefix_steps=10"));
@@ -79,8 +101,6 @@ TEST_CASE("hcp run: every stage of a tiny experiment, then a rerun reuses all of
   CHECK(students == 1);
   CHECK(evals == 5);
 
-  const auto second = run_hcp("run e.yaml", dir.path());
-  REQUIRE(second.exit_code == 0);
   CHECK_THAT(second.out, Catch::Contains("0 stage(s) ran, 8 cached"));
   // The same numbers: the table is rebuilt from the cached stage records.
   const auto table = [](const std::string& out) { return out.substr(out.find('\n')); };
