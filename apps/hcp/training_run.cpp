@@ -39,6 +39,11 @@ RunDir open_training_run(const experiment::Experiment& experiment, const fs::pat
   } else {
     const fs::path parent = fs::absolute(resume).parent_path();
     run.path = parent.filename() == "checkpoints" ? parent.parent_path() : parent;
+    // What a run killed mid-write left (only files of processes that are gone).
+    if (const int stale = remove_stale_temporaries(run.path); stale > 0) {
+      spdlog::info("removed {} temporary file(s) of a killed run from {}", stale,
+                   run.path.string());
+    }
     write_file_atomic(run.config(), experiment.resolved_yaml());
     log_to_file(run.log());
   }

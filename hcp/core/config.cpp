@@ -225,6 +225,8 @@ class Composer {
       const YAML::Node existing = const_node[parts[i]];
       if (!existing || existing.IsNull()) {
         node[parts[i]] = YAML::Node(YAML::NodeType::Map);
+        // A section the override made: an unknown key there is the command line's, not the file's.
+        origins[path] = Origin{"command line '" + argument + "'", 0};
       } else if (!existing.IsMap()) {
         throw ConfigError(context + "'" + path + "' is a value (" + node_kind(existing) +
                           "), not a section");

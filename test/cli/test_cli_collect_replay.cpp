@@ -38,7 +38,10 @@ TEST_CASE("hcp collect pusht writes demonstrations that hcp replay reproduces",
               "env.pusht.obs: expected one of state, keypoints, image, all, got 'depth'"},
           Bad{"collect pusht --mode 7 --episodes 2 --out q.h5",
               "collect mode: expected balanced, random or a mode 0..1, got '7'"},
-          Bad{"replay p.h5 pusht.nokey=1", "unknown key 'env.pusht.nokey'"}}) {
+          Bad{"replay p.h5 pusht.nokey=1", "unknown key 'env.pusht.nokey'"},
+          // A section the override makes is blamed on the command line, not on the file.
+          Bad{"replay p.h5 pusht.physics.dt=abc",
+              "command line 'env.pusht.physics.dt=abc': unknown key 'env.pusht.physics'"}}) {
       INFO(b.args);
       const auto r = run_hcp(b.args, dir.path());
       CHECK(r.exit_code == 2);

@@ -2,6 +2,7 @@
 // bench table and JSON, exit codes and one-line errors.
 #include <catch2/catch.hpp>
 #include <filesystem>
+#include <fstream>
 
 #include "hcp/core/runtime.h"
 #include "hcp/experiment/experiment_settings.h"
@@ -53,11 +54,16 @@ TEST_CASE("hcp distill writes a student run and refuses bad input in one line", 
   CHECK_THAT(read_text(run / "metrics.csv"),
              Catch::Contains("val_ode_mse_t19") && Catch::Contains("denoiser_ode_mse_t14"));
 
-  // Resume from the run folder with the stored config, extending the run.
+  // Resume from the run folder with the stored config, extending the run. A temporary file that a
+  // killed writer left (pid 999999999 runs nowhere) is removed first.
+  const fs::path stale = run / "checkpoints" / ".step_00000002.tmp-999999999-0.ckpt";
+  { std::ofstream(stale) << "half a checkpoint"; }
   const auto resumed = run_hcp("distill --resume '" + run.string() + "' distill.steps=6", kRepo);
   INFO(resumed.err);
   CHECK(resumed.exit_code == 0);
   CHECK_THAT(read_text(run / "metrics.csv"), Catch::Contains("\n6,"));
+  CHECK_FALSE(fs::exists(stale));
+  CHECK_THAT(resumed.err, Catch::Contains("removed 1 temporary file(s) of a killed run"));
 
   check_one_line_error(run_hcp("distill " + yaml, kRepo), "needs --teacher");
   const auto typo = run_hcp("distill " + yaml + " --teacher " + teacher + " distill.alhpa=2", kRepo);

@@ -89,6 +89,10 @@ TEST_CASE("every value remembers the file and line it came from", "[config]") {
   CHECK(c.origin_of("env.type").file == (tree.dir.path() / "configs/env/a.yaml").string());
   CHECK(c.origin_of("env.type").line == 2);
   CHECK(c.origin_of("env.size").str() == "command line 'env.size=3'");
+  // A section an override creates is the command line's too: an unknown key there is blamed on
+  // the override, not on the file of the section above it.
+  const Config deeper = load_config(file, {"env.physics.dt=0.1"}, disk_only());
+  CHECK(deeper.origin_of("env.physics").str() == "command line 'env.physics.dt=0.1'");
   // Unknown paths fall back to the nearest ancestor, then to the experiment file.
   CHECK(c.origin_of("env.type.deeper").line == 2);
   CHECK(c.origin_of("nothing.here").file == file);
