@@ -744,6 +744,11 @@ PipelineResult Pipeline::run() {
   result_.folder = folder_;
   plan();  // every method's experiment loads (and validates) before anything runs
   if (!options_.only.empty()) return run_only();
+  if (const distributed::LaunchEnv env = distributed::read_launch_env(); env.distributed()) {
+    throw UsageError("hcp run under " + std::to_string(env.world_size) + " ranks (" + env.launcher +
+                     ") trains one stage at a time: give --only STAGE (hcp run "
+                     "--emit slurm writes the jobs)");
+  }
 
   std::vector<size_t> order(nodes_.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;

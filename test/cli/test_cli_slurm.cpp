@@ -106,6 +106,14 @@ TEST_CASE("hcp run --emit slurm writes chained jobs that run the pipeline stage 
   CHECK(early.exit_code == 1);
   CHECK_THAT(early.err, Catch::Contains("which has not finished: run it first"));
 
+  // Several ranks run one stage, not the whole pipeline.
+  const auto whole = run_process("SLURM_NTASKS=2 SLURM_PROCID=0 MASTER_ADDR=127.0.0.1 '" +
+                                     std::string(HCP_CLI_PATH) + "' run e.yaml",
+                                 dir.path());
+  CHECK(whole.exit_code == 2);
+  CHECK_THAT(whole.err,
+             Catch::Contains("hcp run under 2 ranks (slurm) trains one stage at a time"));
+
   // Run the jobs as Slurm would, in submit.sh's order (the array once per index).
   dir.write("bin/srun", kFakeSrun);
   fs::permissions(dir.path() / "bin/srun", fs::perms::owner_all, fs::perm_options::add);
