@@ -60,7 +60,7 @@ std::vector<JobFile> slurm_job_files(const std::vector<JobStage>& stages,
     const bool training = stage.kind == "teacher" || stage.kind == "student";
     const int tasks = training ? s.train_ranks : 1;
     std::string text = header(s, stage.kind, tasks, "") + "# " + stage.task + ": " + stage.label +
-                       "\n" + (tasks > 1 ? "srun " : "srun --ntasks=1 ") +
+                       "\n" + (tasks > 1 ? "srun --kill-on-bad-exit=1 " : "srun --ntasks=1 ") +
                        run_line(s, shell_quote(stage.id)) + "\n";
     files.push_back({file, text});
     std::vector<std::string> needs;

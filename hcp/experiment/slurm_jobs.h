@@ -4,7 +4,9 @@
 // them; a last job that writes the report from the cached stages. Every job runs
 // `hcp run FILE ... --only STAGE`, which relies on the stage cache and the stage's lock, so a
 // re-submitted or duplicated job is a no-op. Training jobs are srun steps of `train_ranks` tasks
-// (data-parallel); the others one task. Torch-free text generation.
+// (data-parallel) with --kill-on-bad-exit=1, so a rank that fails before a collective (rank 0
+// cannot write its folder, say) ends the step instead of leaving the others waiting for the
+// timeout; the other jobs are one task. Torch-free text generation.
 #pragma once
 
 #include <filesystem>

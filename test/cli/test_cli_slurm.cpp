@@ -30,7 +30,10 @@ const std::string kClusterExperiment = tiny_avoiding_pipeline_yaml(
 // srun's stand-in: SLURM_NTASKS ranks (or --ntasks=N) of the command, with Slurm's variables.
 const std::string kFakeSrun = R"(#!/bin/bash
 n=${SLURM_NTASKS:-1}
-if [[ "$1" == --ntasks=* ]]; then n=${1#--ntasks=}; shift; fi
+while [[ "$1" == --* ]]; do
+  if [[ "$1" == --ntasks=* ]]; then n=${1#--ntasks=}; fi
+  shift
+done
 pids=()
 for ((k = 0; k < n; k++)); do
   SLURM_PROCID=$k SLURM_LOCALID=$k SLURM_NTASKS=$n SLURM_JOB_NODELIST=localhost \
@@ -85,6 +88,7 @@ TEST_CASE("hcp run --emit slurm writes chained jobs that run the pipeline stage 
   const std::string teacher = read_text(jobs / "01_teacher.sbatch");
   CHECK_THAT(teacher, Catch::Contains("#SBATCH --ntasks=2\n"));
   CHECK_THAT(teacher, Catch::Contains("#SBATCH --partition=cpu\n"));
+  CHECK_THAT(teacher, Catch::Contains("\nsrun --kill-on-bad-exit=1 '"));
   CHECK_THAT(teacher, Catch::Contains(" run 'e.yaml' --only 'avoiding-sim/teacher-"));
   CHECK_THAT(read_text(jobs / "00_dataset.sbatch"), Catch::Contains("#SBATCH --ntasks=1\n"));
   CHECK_THAT(read_text(jobs / "eval.sbatch"), Catch::Contains("#SBATCH --array=0-1\n"));
