@@ -148,33 +148,37 @@ std::shared_ptr<ProcessGroup> ProcessGroup::create(const LaunchEnv& env,
 #endif
 }
 
+// Runs `reduce` on each bucket flattened, then copies the result back into its tensors.
+template <class F>
+void ProcessGroup::for_each_bucket(const std::vector<at::Tensor>& tensors, const char* what,
+                                   F&& reduce) {
+  for (const auto& bucket : buckets(tensors, settings_.bucket_bytes)) {
+    std::vector<at::Tensor> flat{flatten(bucket)};
+    collective(env_, what, [&] { reduce(flat); });
+    unflatten(flat[0], bucket);
+  }
+}
+
 void ProcessGroup::average(const std::vector<at::Tensor>& tensors) {
   if (!impl_) return;
 #ifdef HCP_WITH_GLOO
-  for (const auto& bucket : buckets(tensors, settings_.bucket_bytes)) {
-    std::vector<at::Tensor> flat{flatten(bucket)};
-    collective(env_, "all-reduce", [&] {
-      c10d::AllreduceOptions options;
-      options.reduceOp = c10d::ReduceOp::SUM;
-      impl_->group->allreduce(flat, options)->wait(settings_.timeout);
-    });
-    unflatten(flat[0].div_(static_cast<double>(env_.world_size)), bucket);
-  }
+  for_each_bucket(tensors, "all-reduce", [&](std::vector<at::Tensor>& flat) {
+    c10d::AllreduceOptions options;
+    options.reduceOp = c10d::ReduceOp::SUM;
+    impl_->group->allreduce(flat, options)->wait(settings_.timeout);
+    flat[0].div_(static_cast<double>(env_.world_size));
+  });
 #endif
 }
 
 void ProcessGroup::broadcast(const std::vector<at::Tensor>& tensors) {
   if (!impl_) return;
 #ifdef HCP_WITH_GLOO
-  for (const auto& bucket : buckets(tensors, settings_.bucket_bytes)) {
-    std::vector<at::Tensor> flat{flatten(bucket)};
-    collective(env_, "broadcast", [&] {
-      c10d::BroadcastOptions options;
-      options.rootRank = 0;
-      impl_->group->broadcast(flat, options)->wait(settings_.timeout);
-    });
-    unflatten(flat[0], bucket);
-  }
+  for_each_bucket(tensors, "broadcast", [&](std::vector<at::Tensor>& flat) {
+    c10d::BroadcastOptions options;
+    options.rootRank = 0;
+    impl_->group->broadcast(flat, options)->wait(settings_.timeout);
+  });
 #endif
 }
 

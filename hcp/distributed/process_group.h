@@ -52,6 +52,8 @@ class ProcessGroup {
  private:
   struct Impl;
   ProcessGroup(LaunchEnv env, GroupSettings settings, std::unique_ptr<Impl> impl);
+  template <class F>
+  void for_each_bucket(const std::vector<at::Tensor>& tensors, const char* what, F&& reduce);
   LaunchEnv env_;
   GroupSettings settings_;
   std::unique_ptr<Impl> impl_;  ///< null with one process

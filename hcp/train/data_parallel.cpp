@@ -21,7 +21,7 @@ BatchShard DataParallel::shard(std::int64_t batch, const std::string& batch_key)
 }
 
 void DataParallel::broadcast(const std::vector<torch::nn::Module*>& modules) const {
-  if (!group || world_size() == 1) return;
+  if (!distributed()) return;
   std::vector<torch::Tensor> tensors;
   for (torch::nn::Module* m : modules) {
     if (m == nullptr) continue;
@@ -32,20 +32,21 @@ void DataParallel::broadcast(const std::vector<torch::nn::Module*>& modules) con
 }
 
 RunDir DataParallel::open_run(const std::function<RunDir()>& open_main) const {
-  if (!group || world_size() == 1) return open_main();
+  if (!distributed()) return open_main();
   RunDir run;
   if (is_main()) run = open_main();
-  const std::string path = group->broadcast_string(run.path.string());
+  run.path = group->broadcast_string(run.path.string());
   if (!is_main()) {
-    log_to_file(std::filesystem::path(path) / ("log.rank" + std::to_string(rank()) + ".txt"));
-    spdlog::info("rank {} of {}: run folder {} (rank 0 writes it)", rank(), world_size(), path);
+    log_to_file(run.path / ("log.rank" + std::to_string(rank()) + ".txt"));
+    spdlog::info("rank {} of {}: run folder {} (rank 0 writes it)", rank(), world_size(),
+                 run.path.string());
   }
   return run;
 }
 
 void DataParallel::install(TrainingLoopHooks& hooks,
                            const std::vector<torch::Tensor>& parameters) const {
-  if (!group || world_size() == 1) return;
+  if (!distributed()) return;
   const std::shared_ptr<distributed::ProcessGroup> g = group;
   hooks.average = [g](const std::vector<torch::Tensor>& tensors) { g->average(tensors); };
   if (!verify) return;
@@ -58,6 +59,19 @@ void DataParallel::install(TrainingLoopHooks& hooks,
       }
     }
   };
+}
+
+TrainingLoopResult DataParallel::run_loop(const TrainSettings& settings, TrainingLoopSpec spec,
+                                          torch::optim::Optimizer& optimizer,
+                                          const std::vector<torch::Tensor>& parameters,
+                                          MetricsWriter& metrics, TrainingLoopHooks hooks,
+                                          const std::filesystem::path& publish_as) const {
+  spec.quiet = !is_main();
+  install(hooks, parameters);
+  TrainingLoopResult loop =
+      run_training_loop(settings, spec, optimizer, parameters, metrics, hooks);
+  if (!loop.checkpoint.empty() && is_main()) publish_checkpoint(loop.checkpoint, publish_as);
+  return loop;
 }
 
 }  // namespace hcp::train

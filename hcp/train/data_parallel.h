@@ -27,6 +27,7 @@ struct DataParallel {
   int rank() const { return group ? group->rank() : 0; }
   int world_size() const { return group ? group->world_size() : 1; }
   bool is_main() const { return rank() == 0; }
+  bool distributed() const { return world_size() > 1; }
 
   /// This rank's rows of a global batch; throws ConfigError naming `batch_key` and the world
   /// size when the batch does not divide evenly.
@@ -36,11 +37,21 @@ struct DataParallel {
   void broadcast(const std::vector<torch::nn::Module*>& modules) const;
 
   /// The run folder: rank 0 opens it (`open_main`), the others learn its path and log to
-  /// log.rank<k>.txt there; their RunDir is empty otherwise (they write nothing else).
+  /// log.rank<k>.txt there (they write nothing else in it).
   RunDir open_run(const std::function<RunDir()>& open_main) const;
 
   /// Sets the loop's hooks for the ranks: average, check_in_sync over `parameters`.
   void install(TrainingLoopHooks& hooks, const std::vector<torch::Tensor>& parameters) const;
+
+  /// run_training_loop with the ranks' hooks (install) and only
+  /// rank 0's progress line; rank 0 then publishes the last checkpoint as `publish_as`.
+  /// `hooks.save` writes on rank 0 only, but returns the checkpoint's path on every rank, so a
+  /// divergence error names the last good checkpoint everywhere.
+  TrainingLoopResult run_loop(const TrainSettings& settings, TrainingLoopSpec spec,
+                              torch::optim::Optimizer& optimizer,
+                              const std::vector<torch::Tensor>& parameters, MetricsWriter& metrics,
+                              TrainingLoopHooks hooks,
+                              const std::filesystem::path& publish_as) const;
 };
 
 }  // namespace hcp::train

@@ -149,8 +149,8 @@ DistillResult distill_student(const DistillInputs& in) {
   if (start > 0) metrics.restore("step", static_cast<double>(start));
 
   const auto save = [&](std::int64_t step) {
-    if (!parallel.is_main()) return fs::path();  // only rank 0 writes
     const fs::path path = checkpoint_path(run, step);
+    if (!parallel.is_main()) return path;  // only rank 0 writes
     CheckpointContents contents;
     contents.model = student.ptr().get();
     contents.ema = ts.use_ema ? ema.ptr().get() : nullptr;
@@ -224,18 +224,14 @@ DistillResult distill_student(const DistillInputs& in) {
     };
   }
   hooks.save = save;
-  parallel.install(hooks, student->parameters());
-  const TrainingLoopResult loop =
-      run_training_loop(ts,
-                        {"distill", "distillation", "distill.lr", in.seed, start,
-                         start > 0 ? in.resume_from : fs::path(), !parallel.is_main()},
-                        optimizer, student->parameters(), metrics, hooks);
+  const TrainingLoopResult loop = parallel.run_loop(
+      ts,
+      {"distill", "distillation", "distill.lr", in.seed, start,
+       start > 0 ? in.resume_from : fs::path()},
+      optimizer, student->parameters(), metrics, hooks, run.path / "student.ckpt");
   result.last_loss = loop.last_loss;
   result.checkpoint = loop.checkpoint;
   result.steps = std::max(start, ts.steps);
-  if (!result.checkpoint.empty() && parallel.is_main()) {
-    publish_checkpoint(result.checkpoint, run.path / "student.ckpt");
-  }
   return result;
 }
 

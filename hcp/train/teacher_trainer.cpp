@@ -144,8 +144,8 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
   if (start > 0) metrics.restore("step", static_cast<double>(start));
 
   const auto save = [&](std::int64_t step) {
-    if (!parallel.is_main()) return fs::path();  // only rank 0 writes
     const fs::path path = checkpoint_path(run, step);
+    if (!parallel.is_main()) return path;  // only rank 0 writes
     CheckpointContents contents;
     contents.model = model.ptr().get();
     contents.ema = ts.use_ema ? ema.ptr().get() : nullptr;
@@ -195,18 +195,13 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
     };
   }
   hooks.save = save;
-  parallel.install(hooks, model->parameters());
-  const TrainingLoopResult loop =
-      run_training_loop(ts,
-                        {"train", "training", "train.lr", in.seed, start,
-                         start > 0 ? in.resume_from : fs::path(), !parallel.is_main()},
-                        optimizer, model->parameters(), metrics, hooks);
+  const TrainingLoopResult loop = parallel.run_loop(
+      ts,
+      {"train", "training", "train.lr", in.seed, start, start > 0 ? in.resume_from : fs::path()},
+      optimizer, model->parameters(), metrics, hooks, run.path / "teacher.ckpt");
   result.last_loss = loop.last_loss;
   result.checkpoint = loop.checkpoint;
   result.steps = std::max(start, ts.steps);
-  if (!result.checkpoint.empty() && parallel.is_main()) {
-    publish_checkpoint(result.checkpoint, run.path / "teacher.ckpt");  // the final one, stably named
-  }
   return result;
 }
 

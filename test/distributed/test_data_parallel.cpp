@@ -129,6 +129,27 @@ TEST_CASE("a batch that does not divide over the ranks is refused, naming both",
   CHECK_FALSE(fs::exists(toy.dir.path() / "runs"));
 }
 
+TEST_CASE("a diverged 2-rank run stops on both ranks, each naming rank 0's last checkpoint",
+          "[distributed][train]") {
+  HCP_SKIP_WITHOUT_GLOO();
+  ParallelToy toy;
+  const auto r = run_hcp(
+      "train toy.yaml --nproc 2 train.lr=1e30 train.lr_schedule=constant train.warmup_steps=0 "
+      "train.checkpoint_every=1",
+      toy.dir.path());
+  INFO(r.err);
+  CHECK(r.exit_code == 1);
+  // Both ranks see the same averaged loss, stop at the same step and name the same file.
+  const std::string needle = "The last good checkpoint is ";
+  const size_t first = r.err.find(needle);
+  REQUIRE(first != std::string::npos);
+  const size_t end = r.err.find('\n', first);
+  const std::string line = r.err.substr(first, end - first);
+  const size_t second = r.err.find(line, end);
+  CHECK(second != std::string::npos);
+  CHECK(fs::exists(line.substr(needle.size())));
+}
+
 TEST_CASE("when one rank dies the other stops within runtime.dist_timeout_s",
           "[distributed][train]") {
   HCP_SKIP_WITHOUT_GLOO();
