@@ -67,24 +67,101 @@ __attribute__((target("avx2,fma"))) void tile_2x4(const float* a0, const float* 
   }
 }
 
-}  // namespace
+// GCC 12's own AVX-512 headers leave a register "uninitialised" in their masked intrinsics
+// (_mm512_reduce_add_ps and friends start from _mm512_undefined_ps), and -Wuninitialized says so.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 
-bool skinny_gemm_available() {
-  static const bool ok = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  return ok;
+// Rows a, a + K, a + 2K, a + 3K against four columns b[0..3] (duplicates pad a short last group);
+// writes out[4 r + j] for row r and column j. One 64-byte line of each row per iteration, each
+// row prefetched 2 KB ahead; the K % 16 tail through masked loads.
+__attribute__((target("avx512f"))) void tile_4x4(const float* a, std::int64_t K,
+                                                 const float* const b[4], float out[16]) {
+  __m512 c[4][4];
+  for (auto& row : c) {
+    for (__m512& v : row) v = _mm512_setzero_ps();
+  }
+  const float* rows[4] = {a, a + K, a + 2 * K, a + 3 * K};
+  std::int64_t k = 0;
+  for (; k + 16 <= K; k += 16) {
+    __m512 x[4];
+    for (int r = 0; r < 4; ++r) {
+      _mm_prefetch(reinterpret_cast<const char*>(rows[r] + k + kPrefetchFloats), _MM_HINT_T0);
+      x[r] = _mm512_loadu_ps(rows[r] + k);
+    }
+    for (int j = 0; j < 4; ++j) {
+      const __m512 y = _mm512_loadu_ps(b[j] + k);
+      for (int r = 0; r < 4; ++r) c[r][j] = _mm512_fmadd_ps(x[r], y, c[r][j]);
+    }
+  }
+  if (k < K) {
+    const __mmask16 mask = static_cast<__mmask16>((1u << (K - k)) - 1u);
+    __m512 x[4];
+    for (int r = 0; r < 4; ++r) x[r] = _mm512_maskz_loadu_ps(mask, rows[r] + k);
+    for (int j = 0; j < 4; ++j) {
+      const __m512 y = _mm512_maskz_loadu_ps(mask, b[j] + k);
+      for (int r = 0; r < 4; ++r) c[r][j] = _mm512_fmadd_ps(x[r], y, c[r][j]);
+    }
+  }
+  for (int r = 0; r < 4; ++r) {
+    for (int j = 0; j < 4; ++j) out[4 * r + j] = _mm512_reduce_add_ps(c[r][j]);
+  }
 }
 
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
+
+// The group of up to four columns from n: b[] points at them, the last repeated to fill four;
+// width = how many are real.
+void column_group(const float* Bt, std::int64_t N, std::int64_t K, std::int64_t n,
+                  const float* b[4], std::int64_t& width) {
+  width = std::min<std::int64_t>(4, N - n);
+  for (std::int64_t j = 0; j < 4; ++j) b[j] = Bt + (n + std::min(j, width - 1)) * K;
+}
+
+}  // namespace
+
+SkinnyKernel skinny_gemm_kernel() {
+  static const SkinnyKernel best = [] {
+    if (__builtin_cpu_supports("avx512f")) return SkinnyKernel::avx512;
+    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return SkinnyKernel::avx2;
+    return SkinnyKernel::none;
+  }();
+  return best;
+}
+
+bool skinny_gemm_available() { return skinny_gemm_kernel() != SkinnyKernel::none; }
+
 void skinny_gemm(const float* A, const float* Bt, const float* bias, float* C, std::int64_t M,
-                 std::int64_t N, std::int64_t K, std::int64_t row_begin, std::int64_t row_end) {
+                 std::int64_t N, std::int64_t K, std::int64_t row_begin, std::int64_t row_end,
+                 SkinnyKernel kernel) {
   std::int64_t m = row_begin;
+  const float* b[4];
+  std::int64_t width = 0;
+  if (kernel == SkinnyKernel::avx512) {
+    float tile[16];
+    for (; m + 4 <= row_end; m += 4) {
+      for (std::int64_t n = 0; n < N; n += 4) {
+        column_group(Bt, N, K, n, b, width);
+        tile_4x4(A + m * K, K, b, tile);
+        for (std::int64_t r = 0; r < 4; ++r) {
+          const float bias_r = bias ? bias[m + r] : 0.0f;
+          for (std::int64_t j = 0; j < width; ++j)
+            C[(m + r) * N + n + j] = tile[4 * r + j] + bias_r;
+        }
+      }
+    }
+  }
   float tile[8];
-  for (; m + 2 <= row_end; m += 2) {
+  for (; m + 2 <= row_end; m += 2) {  // AVX2, or the last rows of the AVX-512 kernel
     const float* a0 = A + m * K;
     const float* a1 = a0 + K;
     for (std::int64_t n = 0; n < N; n += 4) {
-      const std::int64_t width = std::min<std::int64_t>(4, N - n);
-      const float* b[4];
-      for (std::int64_t j = 0; j < 4; ++j) b[j] = Bt + (n + std::min(j, width - 1)) * K;
+      column_group(Bt, N, K, n, b, width);
       tile_2x4(a0, a1, b, K, tile);
       const float bias0 = bias ? bias[m] : 0.0f, bias1 = bias ? bias[m + 1] : 0.0f;
       for (std::int64_t j = 0; j < width; ++j) {
@@ -105,10 +182,12 @@ void skinny_gemm(const float* A, const float* Bt, const float* bias, float* C, s
 
 #else
 
+SkinnyKernel skinny_gemm_kernel() { return SkinnyKernel::none; }
+
 bool skinny_gemm_available() { return false; }
 
 void skinny_gemm(const float*, const float*, const float*, float*, std::int64_t, std::int64_t,
-                 std::int64_t, std::int64_t, std::int64_t) {}
+                 std::int64_t, std::int64_t, std::int64_t, SkinnyKernel) {}
 
 #endif
 

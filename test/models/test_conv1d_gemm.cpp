@@ -13,6 +13,7 @@
 #include "hcp/models/packed_linear.h"
 #include "hcp/models/skinny_gemm.h"
 #include "hcp/policy/network_bench.h"
+#include "test/support/skip.h"
 
 using hcp::models::ConvImpl;
 using hcp::models::ConvPath;
@@ -60,6 +61,45 @@ TEST_CASE("gemm conv1d equals aten's on every path and shape", "[conv1d_gemm]") 
     // Without a bias, too.
     CHECK(max_rel_diff(m::conv1d(x, w, {}, c.stride, c.padding, ConvImpl::gemm),
                        torch::conv1d(x, w, {}, c.stride, c.padding)) < 1e-5);
+  }
+}
+
+TEST_CASE("every skinny kernel this CPU runs equals a float64 product, tails included",
+          "[conv1d_gemm]") {
+  std::vector<m::SkinnyKernel> kernels;
+  if (m::skinny_gemm_kernel() == m::SkinnyKernel::avx512)
+    kernels.push_back(m::SkinnyKernel::avx512);
+  if (m::skinny_gemm_kernel() != m::SkinnyKernel::none) kernels.push_back(m::SkinnyKernel::avx2);
+  if (kernels.empty()) {
+    HCP_SKIP("this CPU has no AVX2: the skinny kernels are not used here");
+  }
+  torch::manual_seed(6);
+  struct Case {
+    std::int64_t M, N, K, row_begin, row_end;
+  };
+  // Row ranges that leave 1-3 rows after the 4-row tiles; K with and without a tail of 16 / 8;
+  // every column count from 1 to 8 (a short last group of four).
+  for (const Case c : {Case{64, 4, 5120, 0, 64}, Case{67, 3, 45, 0, 67}, Case{30, 8, 160, 5, 30},
+                       Case{13, 1, 7, 2, 11}, Case{9, 5, 333, 0, 9}, Case{8, 6, 16, 0, 8},
+                       Case{11, 7, 24, 1, 10}, Case{4, 2, 1, 0, 4}}) {
+    const torch::Tensor A = torch::randn({c.M, c.K});
+    const torch::Tensor Bt = torch::randn({c.N, c.K});
+    const torch::Tensor bias = torch::randn({c.M});
+    const torch::Tensor ref = (torch::mm(A.to(torch::kDouble), Bt.to(torch::kDouble).t()) +
+                               bias.to(torch::kDouble).unsqueeze(1))
+                                  .to(torch::kFloat);
+    for (const m::SkinnyKernel kernel : kernels) {
+      INFO("M " << c.M << " N " << c.N << " K " << c.K << " rows " << c.row_begin << ".."
+                << c.row_end << " kernel " << static_cast<int>(kernel));
+      torch::Tensor C = torch::full({c.M, c.N}, 12345.0f);
+      m::skinny_gemm(A.data_ptr<float>(), Bt.data_ptr<float>(), bias.data_ptr<float>(),
+                     C.data_ptr<float>(), c.M, c.N, c.K, c.row_begin, c.row_end, kernel);
+      const auto rows = torch::indexing::Slice(c.row_begin, c.row_end);
+      CHECK(max_rel_diff(C.index({rows}), ref.index({rows})) < 1e-5);
+      // Rows outside the range are not written.
+      CHECK((C.index({torch::indexing::Slice(0, c.row_begin)}) == 12345.0f).all().item<bool>());
+      CHECK((C.index({torch::indexing::Slice(c.row_end, c.M)}) == 12345.0f).all().item<bool>());
+    }
   }
 }
 
