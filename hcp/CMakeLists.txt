@@ -22,6 +22,7 @@ hcp_add_module(core
     core/config.cpp
     core/error.cpp
     core/file_lock.cpp
+    core/heap.cpp
     core/logging.cpp
     core/metrics_writer.cpp
     core/progress.cpp
@@ -83,6 +84,7 @@ hcp_add_module(models
     models/crop_randomizer.cpp
     models/ema.cpp
     models/obs_encoder.cpp
+    models/mish.cpp
     models/packed_linear.cpp
     models/parameter_count.cpp
     models/resnet18_gn.cpp

@@ -33,6 +33,7 @@ add_executable(hcp_tests
   models/test_conditional_unet1d.cpp
   models/test_conv1d_gemm.cpp
   models/test_ema.cpp
+  models/test_mish.cpp
   models/test_model_settings.cpp
   models/test_obs_encoder.cpp
   models/test_parameter_table.cpp

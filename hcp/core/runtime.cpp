@@ -6,6 +6,7 @@
 #include <thread>
 
 #include "hcp/core/device.h"
+#include "hcp/core/heap.h"
 #include "hcp/core/seeding.h"
 
 namespace hcp {
@@ -22,6 +23,7 @@ int available_cores() {
 
 Runtime apply_runtime(const RuntimeSettings& settings) {
   Runtime runtime;
+  tune_heap_for_tensors();  // freed activations stay in the heap (heap.h)
   runtime.device = resolve_device(settings.device);
   const int threads = settings.threads.value > 0 ? settings.threads.value : available_cores();
   torch::set_num_threads(threads);  // also sets the OpenMP pool that OpenBLAS-openmp uses

@@ -17,7 +17,7 @@ struct Runtime {
 };
 
 /// Sets LibTorch's (and OpenBLAS's, through OpenMP) thread count, seeds torch, resolves the
-/// device. Throws ConfigError for an unavailable device.
+/// device, and tunes glibc's heap (heap.h). Throws ConfigError for an unavailable device.
 Runtime apply_runtime(const RuntimeSettings& settings);
 
 /// Number of cores usable by this process (sched affinity), at least 1.

@@ -5,6 +5,7 @@
 
 #include "hcp/core/error.h"
 #include "hcp/models/conv1d_gemm.h"
+#include "hcp/models/mish.h"
 
 namespace hcp::models {
 namespace nn = torch::nn;
@@ -47,7 +48,8 @@ Conv1dBlockImpl::Conv1dBlockImpl(int64_t in_channels, int64_t out_channels, int6
 
 torch::Tensor Conv1dBlockImpl::forward(const torch::Tensor& x) {
   const int64_t padding = conv_->weight.size(2) / 2;
-  return torch::mish(norm_->forward(conv1d(x, conv_->weight, conv_->bias, 1, padding, conv_impl_)));
+  return models::mish(norm_->forward(conv1d(x, conv_->weight, conv_->bias, 1, padding, conv_impl_)),
+                      conv_impl_);
 }
 
 Downsample1dImpl::Downsample1dImpl(int64_t dim, ConvImpl conv_impl) : conv_impl_(conv_impl) {
@@ -260,7 +262,7 @@ torch::Tensor ConditionalUnet1DImpl::forward(const torch::Tensor& sample,
   // autograd every block's Linear runs as one packed product; under autograd each block keeps
   // its own Linear (the slices of one packed product cost a full-width zero-fill each in the
   // backward pass, measured slower at batch 64).
-  const torch::Tensor mish_cond = torch::mish(cond);
+  const torch::Tensor mish_cond = models::mish(cond, settings_.conv_impl);
   const bool autograd = torch::GradMode::is_enabled() &&
                         (mish_cond.requires_grad() || final_proj_->weight.requires_grad());
   const torch::Tensor film = autograd ? torch::Tensor() : film_.forward(mish_cond);  // [B, sum 2C]

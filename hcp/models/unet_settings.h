@@ -10,8 +10,9 @@
 
 namespace hcp::models {
 
-/// How the UNet runs its convolutions (conv1d_gemm.h). `automatic` ("auto") picks per call by a
-/// measured rule; `aten` is LibTorch's conv1d; `gemm` is im2col + a matrix product.
+/// How the UNet runs its convolutions (conv1d_gemm.h) and Mish (mish.h). `automatic` ("auto")
+/// picks the convolution per call by a measured rule; `gemm` is im2col + a matrix product; both
+/// take the fused Mish. `aten` is LibTorch's own conv1d and mish: the stock baseline.
 enum class ConvImpl { automatic, aten, gemm };
 
 struct UnetSettings {
@@ -20,7 +21,7 @@ struct UnetSettings {
   int64_t n_groups = 8;                            ///< GroupNorm groups (divides every down_dim)
   int64_t diffusion_step_embed_dim = 256;          ///< width of the sinusoidal step embedding
   bool cond_predict_scale = true;                  ///< FiLM: predict scale and bias, not bias only
-  ConvImpl conv_impl = ConvImpl::automatic;        ///< convolution kernel; no effect on weights
+  ConvImpl conv_impl = ConvImpl::automatic;        ///< conv and Mish kernels; no effect on weights
 };
 
 template <class V>
