@@ -61,3 +61,36 @@ TEST_CASE("asking for CUDA without it is a clear configuration error", "[runtime
   settings.device.kind = hcp::DeviceSpec::Kind::Auto;
   CHECK(hcp::apply_runtime(settings).device.is_cpu());
 }
+
+#if defined(__GLIBC__)
+#include <malloc.h>
+
+#include <cstdlib>
+
+#include "hcp/core/heap.h"
+
+TEST_CASE("apply_runtime keeps freed tensor-sized blocks in glibc's heap", "[runtime]") {
+  if (std::getenv("GLIBC_TUNABLES") != nullptr ||
+      std::getenv("MALLOC_TRIM_THRESHOLD_") != nullptr ||
+      std::getenv("MALLOC_MMAP_THRESHOLD_") != nullptr ||
+      std::getenv("MALLOC_TOP_PAD_") != nullptr) {
+    HCP_SKIP("the environment sets malloc tunables, which hcp then leaves alone");
+  }
+  hcp::RuntimeSettings settings;
+  settings.device.kind = hcp::DeviceSpec::Kind::Cpu;
+  hcp::apply_runtime(settings);
+  const hcp::HeapTuning tuning = hcp::tune_heap_for_tensors();
+  CHECK(tuning.applied);
+  CHECK(tuning.mmap_threshold == std::size_t{32} << 20);
+  CHECK(tuning.trim_threshold == std::size_t{1} << 30);
+  // A 4 MB block (a batch-64 activation) now comes from the heap, not from mmap (glibc's default
+  // threshold is 128 KB), and freeing it returns nothing to the kernel.
+  const auto before = mallinfo2();
+  void* block = std::malloc(std::size_t{4} << 20);
+  REQUIRE(block != nullptr);
+  const auto during = mallinfo2();
+  CHECK(during.hblks == before.hblks);
+  std::free(block);
+  CHECK(mallinfo2().arena >= during.arena);
+}
+#endif
