@@ -244,7 +244,11 @@ torch::Tensor ConditionalUnet1DImpl::forward(const torch::Tensor& sample,
             "ConditionalUnet1D: timestep must be 0-d, [1] or [" << batch << "], got "
                                                                 << timestep.sizes());
   t = t.to(sample.scalar_type()).expand({batch});
-  torch::Tensor cond = diffusion_step_encoder_->forward(t);  // [B, dsed]
+  // The step encoder's parts in turn, so that its Mish is this conv_impl's (mish.h).
+  const nn::Sequential& step = diffusion_step_encoder_;
+  torch::Tensor cond = step->ptr<SinusoidalPosEmbImpl>(0)->forward(t);
+  cond = models::mish(step->ptr<nn::LinearImpl>(1)->forward(cond), settings_.conv_impl);
+  cond = step->ptr<nn::LinearImpl>(3)->forward(cond);  // [B, dsed]
   if (global_cond_dim_ > 0) {
     HCP_CHECK(global_cond.defined() && global_cond.dim() == 2 && global_cond.size(0) == batch &&
                   global_cond.size(1) == global_cond_dim_,
