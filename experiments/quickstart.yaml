@@ -21,7 +21,7 @@ policy:
   unet:
     down_dims: [32, 64, 128]   # 1.34 M parameters: ~3x the steps/s of unet_small's [64, 128, 256]
 train:                 # measured settings (docs/experiments.md): batch 128 buys the most per second
-  steps: 4000
+  steps: 6000         # 4000 before issue 18's faster training: DP-ddpm 70-75% then, 88% now
   batch_size: 128
   lr: 2.0e-3
   warmup_steps: 150
