@@ -60,10 +60,8 @@ TrainingStart start_training(const experiment::Experiment& experiment, const std
   if (env.distributed()) {
     spdlog::info("rank {} of {} ({}): joining the others at {}:{}", env.rank, env.world_size,
                  env.launcher, env.master_addr, env.master_port);
-    distributed::GroupSettings group;
-    group.timeout =
-        std::chrono::milliseconds(static_cast<std::int64_t>(settings.dist_timeout_s * 1000));
-    start.group = distributed::ProcessGroup::create(env, group);
+    start.group = distributed::ProcessGroup::create(
+        env, distributed::GroupSettings::with_timeout_s(settings.dist_timeout_s));
   }
   spdlog::info("{} '{}' (device {}, {} threads, seed {}{})", verb, experiment.settings.name,
                start.runtime.device.str(), start.runtime.threads, start.runtime.seed,

@@ -24,6 +24,13 @@ bool gloo_available();
 struct GroupSettings {
   std::chrono::milliseconds timeout{std::chrono::minutes(30)};  ///< runtime.dist_timeout_s
   std::size_t bucket_bytes = 25u << 20;  ///< as DistributedDataParallel's default 25 MiB
+
+  /// The defaults with every wait bounded by `seconds` (runtime.dist_timeout_s).
+  static GroupSettings with_timeout_s(double seconds) {
+    GroupSettings s;
+    s.timeout = std::chrono::milliseconds(static_cast<std::int64_t>(seconds * 1000));
+    return s;
+  }
 };
 
 class ProcessGroup {

@@ -84,6 +84,14 @@ struct Node {
   Experiment experiment;       ///< the first method's experiment that needed it
   int dataset = -1, teacher = -1, student = -1;  ///< upstream nodes
   int switch_time = -1;        ///< upstream switch_time stage: resolves sampler.prefix_steps: auto
+  /// The upstream nodes that exist, in the order dataset, teacher, switch_time, student.
+  std::vector<int> upstream() const {
+    std::vector<int> out;
+    for (int u : {dataset, teacher, switch_time, student}) {
+      if (u >= 0) out.push_back(u);
+    }
+    return out;
+  }
   fs::path file;               ///< a dataset given as a file (dataset.path)
   /// student: the samplers whose jump times it is trained around (distill.t_sampling: windows
   /// with empty jump_times); `auto` prefixes resolve through switch_time.
@@ -431,8 +439,8 @@ std::vector<int> Pipeline::ancestors(int node) const {
   std::vector<int> out;
   const std::function<void(int)> visit = [&](int n) {
     const Node& x = nodes_[static_cast<size_t>(n)];
-    for (int u : {x.dataset, x.teacher, x.switch_time, x.student}) {
-      if (u < 0 || std::find(out.begin(), out.end(), u) != out.end()) continue;
+    for (int u : x.upstream()) {
+      if (std::find(out.begin(), out.end(), u) != out.end()) continue;
       visit(u);
       out.push_back(u);
     }
@@ -444,8 +452,8 @@ std::vector<int> Pipeline::ancestors(int node) const {
 void Pipeline::run_node(Node& node, int index, int total) {
   StageStatus status{stage_id(node), {}, kind_name(node.kind), node.task,
                      node.label,     "", node.folder,          0.0};
-  for (int u : {node.dataset, node.teacher, node.switch_time, node.student}) {
-    if (u >= 0 && !nodes_[static_cast<size_t>(u)].folder.empty()) {
+  for (int u : node.upstream()) {
+    if (!nodes_[static_cast<size_t>(u)].folder.empty()) {
       status.needs.push_back(stage_id(nodes_[static_cast<size_t>(u)]));
     }
   }
@@ -475,8 +483,8 @@ void Pipeline::run_node(Node& node, int index, int total) {
   }
 
   bool upstream_pending = false;
-  for (int u : {node.dataset, node.teacher, node.switch_time, node.student}) {
-    if (u >= 0 && nodes_[static_cast<size_t>(u)].pending) upstream_pending = true;
+  for (int u : node.upstream()) {
+    if (nodes_[static_cast<size_t>(u)].pending) upstream_pending = true;
   }
   const std::map<std::string, std::string> inputs = inputs_of(node);
   const auto record = read_stage_record(node.folder);
@@ -720,10 +728,8 @@ PipelineResult Pipeline::run_only() {
                        " stage runs in one process, not " + std::to_string(env.world_size) +
                        " (srun --ntasks=1)");
     }
-    distributed::GroupSettings group;
-    group.timeout = std::chrono::milliseconds(
-        static_cast<std::int64_t>(base_.settings.runtime.dist_timeout_s * 1000));
-    group_ = distributed::ProcessGroup::create(env, group);
+    group_ = distributed::ProcessGroup::create(
+        env, distributed::GroupSettings::with_timeout_s(base_.settings.runtime.dist_timeout_s));
   }
   const std::vector<int> upstream = ancestors(index);
   const int total = static_cast<int>(upstream.size()) + 1;

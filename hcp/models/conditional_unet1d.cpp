@@ -143,9 +143,12 @@ ConditionalUnet1DImpl::ConditionalUnet1DImpl(int64_t input_dim, int64_t global_c
   }
 
   // Step encoder: SinusoidalPosEmb(d) -> Linear(d, 4d) -> Mish -> Linear(4d, d).
-  diffusion_step_encoder_ = register_module(
-      "diffusion_step_encoder", nn::Sequential(SinusoidalPosEmb(dsed), nn::Linear(dsed, 4 * dsed),
-                                               nn::Mish(), nn::Linear(4 * dsed, dsed)));
+  step_embedding_ = SinusoidalPosEmb(dsed);
+  step_in_ = nn::Linear(dsed, 4 * dsed);
+  step_out_ = nn::Linear(4 * dsed, dsed);
+  // Registered as DP's Sequential for the parameter names; forward calls the parts.
+  register_module("diffusion_step_encoder",
+                  nn::Sequential(step_embedding_, step_in_, nn::Mish(), step_out_));
   const int64_t cond_dim = dsed + global_cond_dim;
 
   // all_dims = [input_dim] + down_dims; levels are the consecutive (in, out) pairs.
@@ -245,10 +248,8 @@ torch::Tensor ConditionalUnet1DImpl::forward(const torch::Tensor& sample,
                                                                 << timestep.sizes());
   t = t.to(sample.scalar_type()).expand({batch});
   // The step encoder's parts in turn, so that its Mish is this conv_impl's (mish.h).
-  const nn::Sequential& step = diffusion_step_encoder_;
-  torch::Tensor cond = step->ptr<SinusoidalPosEmbImpl>(0)->forward(t);
-  cond = models::mish(step->ptr<nn::LinearImpl>(1)->forward(cond), settings_.conv_impl);
-  cond = step->ptr<nn::LinearImpl>(3)->forward(cond);  // [B, dsed]
+  torch::Tensor cond = step_out_->forward(models::mish(
+      step_in_->forward(step_embedding_->forward(t)), settings_.conv_impl));  // [B, dsed]
   if (global_cond_dim_ > 0) {
     HCP_CHECK(global_cond.defined() && global_cond.dim() == 2 && global_cond.size(0) == batch &&
                   global_cond.size(1) == global_cond_dim_,

@@ -140,7 +140,9 @@ class ConditionalUnet1DImpl : public torch::nn::Module {
   int64_t input_dim_;
   int64_t global_cond_dim_;
   UnetSettings settings_;
-  torch::nn::Sequential diffusion_step_encoder_{nullptr};
+  // diffusion_step_encoder = Sequential(step_embedding_, step_in_, Mish, step_out_).
+  SinusoidalPosEmb step_embedding_{nullptr};
+  torch::nn::Linear step_in_{nullptr}, step_out_{nullptr};
   std::vector<DownLevel> down_;
   std::vector<ConditionalResidualBlock1D> mid_;
   std::vector<UpLevel> up_;
