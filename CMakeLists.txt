@@ -48,5 +48,5 @@ if(HCP_BUILD_TESTS)
 endif()
 
 message(STATUS "hcp ${PROJECT_VERSION}: LibTorch ${Torch_VERSION}, MuJoCo=${HCP_WITH_MUJOCO} "
-               "Box2D=${HCP_WITH_BOX2D} OpenCV=${HCP_WITH_OPENCV} HDF5=${HCP_WITH_HDF5} Gloo=${HCP_WITH_GLOO} "
+               "Box2D=${HCP_WITH_BOX2D} OpenCV=${HCP_WITH_OPENCV} HDF5=${HCP_WITH_HDF5} Gloo=${HCP_WITH_GLOO} CUDA=${HCP_WITH_CUDA} NCCL=${HCP_WITH_NCCL} "
                "tests=${HCP_BUILD_TESTS}")

@@ -17,19 +17,48 @@ hcp_require_package(spdlog libspdlog-dev)
 hcp_require_package(CLI11 libcli11-dev)
 hcp_require_package(nlohmann_json nlohmann-json3-dev)
 
+# CUDA: a LibTorch built with it defines the torch_cuda target (Python torch's CUDA wheels, a
+# CUDA libtorch). Then the sampler loop can be captured as a CUDA graph (cuda_graph_sampler.h).
+set(HCP_WITH_CUDA OFF)
+set(HCP_TORCH_CUDA_TARGETS "")
+if(TARGET torch_cuda)
+  set(HCP_WITH_CUDA ON)
+  foreach(t torch_cuda c10_cuda)
+    if(TARGET ${t})
+      list(APPEND HCP_TORCH_CUDA_TARGETS ${t})
+    endif()
+  endforeach()
+endif()
+
 # c10d's Gloo backend, for data-parallel training (docs/distributed.md): LibTorch built with it
 # (its torch_cpu target defines USE_C10D_GLOO) and the Gloo headers its c10d headers include
 # (Debian: libgloo-dev, which libtorch-dev does not pull in). Without it one process still trains.
 set(HCP_WITH_GLOO OFF)
-if(TARGET torch_cpu)
+option(HCP_GLOO "Use c10d's Gloo backend where LibTorch has it (OFF: one process only)" ON)
+if(HCP_GLOO AND TARGET torch_cpu)
   get_target_property(HCP_TORCH_DEFINITIONS torch_cpu INTERFACE_COMPILE_DEFINITIONS)
   find_path(HCP_GLOO_INCLUDE_DIR gloo/context.h)
   if("USE_C10D_GLOO" IN_LIST HCP_TORCH_DEFINITIONS AND HCP_GLOO_INCLUDE_DIR)
     set(HCP_WITH_GLOO ON)
   endif()
 endif()
-if(NOT HCP_WITH_GLOO)
-  message(STATUS "hcp: no c10d Gloo (install libgloo-dev): training runs in one process only")
+if(NOT HCP_WITH_GLOO AND HCP_GLOO)
+  message(STATUS "hcp: no c10d Gloo (install libgloo-dev): data-parallel training on CPUs is off")
+endif()
+
+# c10d's NCCL backend, for data-parallel training on CUDA GPUs: a CUDA LibTorch built with it
+# (torch_cuda defines USE_C10D_NCCL) and nccl.h, which its c10d headers include (the CUDA
+# toolkit's, NCCL_INCLUDE_DIR, or -DHCP_NCCL_INCLUDE_DIR= e.g. Python's nvidia/nccl/include).
+set(HCP_WITH_NCCL OFF)
+if(HCP_WITH_CUDA)
+  get_target_property(HCP_TORCH_CUDA_DEFINITIONS torch_cuda INTERFACE_COMPILE_DEFINITIONS)
+  find_path(HCP_NCCL_INCLUDE_DIR nccl.h HINTS ${CUDAToolkit_INCLUDE_DIRS} ENV NCCL_INCLUDE_DIR)
+  if("USE_C10D_NCCL" IN_LIST HCP_TORCH_CUDA_DEFINITIONS AND HCP_NCCL_INCLUDE_DIR)
+    set(HCP_WITH_NCCL ON)
+  else()
+    message(STATUS "hcp: no c10d NCCL (USE_C10D_NCCL: ${HCP_TORCH_CUDA_DEFINITIONS}; nccl.h: "
+                   "${HCP_NCCL_INCLUDE_DIR}): data-parallel training on GPUs uses Gloo")
+  endif()
 endif()
 
 if(HCP_WITH_HDF5)

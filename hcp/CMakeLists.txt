@@ -47,11 +47,16 @@ hcp_add_module(distributed
   SOURCES
     distributed/launch_env.cpp
     distributed/local_launch.cpp
-    distributed/process_group.cpp  # no PCH: it is compiled with HCP_WITH_GLOO
+    distributed/process_group.cpp  # no PCH: it is compiled with HCP_WITH_GLOO / HCP_WITH_NCCL
   DEPS hcp::core torch)
 if(HCP_WITH_GLOO)
   target_compile_definitions(hcp_distributed PRIVATE HCP_WITH_GLOO=1)
   target_include_directories(hcp_distributed PRIVATE ${HCP_GLOO_INCLUDE_DIR})
+endif()
+if(HCP_WITH_NCCL)
+  target_compile_definitions(hcp_distributed PRIVATE HCP_WITH_NCCL=1)
+  target_include_directories(hcp_distributed PRIVATE ${HCP_NCCL_INCLUDE_DIR})
+  target_link_libraries(hcp_distributed PRIVATE ${HCP_TORCH_CUDA_TARGETS})
 endif()
 
 # ---- data: datasets, the sequence sampler, the normalizer, importers -----------------------------
@@ -119,9 +124,16 @@ hcp_add_module(policy
     policy/teacher_chain.cpp
     ${HCP_SAMPLER_SOURCES}
   SOURCES
+    policy/cuda_graph_sampler.cpp  # no PCH: it is compiled with HCP_WITH_CUDA
     policy/sampler_fragment.cpp
   DEPS hcp::models hcp::diffusion hcp::data hcp::core
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
+set_source_files_properties(policy/cuda_graph_sampler.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+if(HCP_WITH_CUDA)
+  set_source_files_properties(policy/cuda_graph_sampler.cpp PROPERTIES
+                              COMPILE_DEFINITIONS HCP_WITH_CUDA=1)
+  target_link_libraries(hcp_policy PRIVATE ${HCP_TORCH_CUDA_TARGETS})
+endif()
 
 # ---- exporting: TorchScript archives of trained policies (docs/export.md) -----------------------
 hcp_add_module(exporting

@@ -51,8 +51,10 @@ if(HCP_WITH_HDF5)
     experiment/test_pipeline_settings.cpp
     experiment/test_switch_time.cpp
     policy/test_consistency_model.cpp
+    policy/test_cuda_graph_sampler.cpp
     policy/test_obs_preprocess.cpp
     policy/test_sampler_registry.cpp
+    policy/test_sampler_cuda.cpp
     policy/test_samplers.cpp
     train/test_consistency_loss.cpp
     train/test_distill_trainer.cpp

@@ -101,11 +101,13 @@ void add_bench_command(CLI::App& root, Commands& commands) {
     };
     auto rows = policy::run_bench(loaded.models, loaded.normalizer, entries, s.bench, runtime.seed,
                                   exporter);
-    // Floors and the network bench use this machine's rates, measured now.
+    // Floors and the network bench use this machine's CPU rates, measured now: a sampler row on
+    // a GPU has no floor here ("-").
     const policy::MachineRates rates = policy::measure_machine_rates();
     const models::ConditionalUnet1D& unet = loaded.models.teacher->unet;
     const std::int64_t params = models::count_parameters(*unet);
     for (auto& row : rows) {
+      if (!runtime.device.is_cpu()) break;
       row.floor_ms_per_nfe =
           policy::unet_floor_ms(unet->settings(), params, unet->input_dim(),
                                 unet->global_cond_dim(), s.policy.horizon, row.batch, rates);

@@ -4,5 +4,6 @@ runtime:
   threads: auto  # auto (all cores) | N
   seed: 0        # root seed; every component derives its own from it
   allow_nonfinite_obs: false  # true: NaN/Inf observations reach the networks (else refused)
+  cuda_graph: false  # true: on CUDA, the sampler loop replays as one CUDA graph per batch size
 run:
   root: runs     # run folders: runs/<YYYY-MM-DD>/<HH-MM-SS>_<name>/

@@ -33,9 +33,18 @@ struct RuntimeSettings {
   /// Pass observations with NaN or Inf values to the policy's networks instead of refusing them
   /// (the actions then come out NaN). Off: predict_action names the key and the index.
   bool allow_nonfinite_obs = false;
+  /// On a CUDA device, the policy replays its sampler loop as one captured CUDA graph per batch
+  /// size (hcp/policy/cuda_graph_sampler.h); the same actions for a seed. Ignored on the CPU.
+  bool cuda_graph = false;
   /// Data-parallel training (docs/distributed.md): seconds a rank waits for the others in one
   /// collective (or the start) before it stops with an error naming itself.
   double dist_timeout_s = 1800;
+  /// Data-parallel training: the c10d backend, auto | gloo | nccl (auto: NCCL on a CUDA device
+  /// where the build has it, else Gloo).
+  std::string dist_backend = "auto";
+  /// Data-parallel training: form the process group for a single process too, so that its
+  /// collectives run over one rank (times their cost, e.g. 1 GPU against 1 GPU + NCCL).
+  bool dist_group_of_one = false;
   /// Data-parallel training: after every step the ranks compare a hash of their parameters, and
   /// stop at the first step where they differ (costs one small all-gather per step).
   bool dist_verify = false;
@@ -47,7 +56,10 @@ void visit_fields(V& v, RuntimeSettings& s) {
   v.field("threads", s.threads);
   v.field("seed", s.seed);
   v.field("allow_nonfinite_obs", s.allow_nonfinite_obs);
+  v.field("cuda_graph", s.cuda_graph);
   v.field("dist_timeout_s", s.dist_timeout_s);
+  v.field("dist_backend", s.dist_backend, Rule().one_of({"auto", "gloo", "nccl"}));
+  v.field("dist_group_of_one", s.dist_group_of_one);
   v.field("dist_verify", s.dist_verify);
 }
 

@@ -32,6 +32,7 @@ PolicyEvaluation::PolicyEvaluation(const ExperimentSettings& settings,
   impl_->policy =
       train::load_policy({checkpoints.teacher, checkpoints.student}, settings.sampler, device);
   impl_->policy->set_allow_nonfinite_obs(settings.runtime.allow_nonfinite_obs);
+  impl_->policy->set_cuda_graph(settings.runtime.cuda_graph);
   impl_->labeller = envs::make_labeller(settings.env);
   impl_->figure_env = envs::make_env(settings.env);
   const policy::DiffusionPolicySettings& architecture = impl_->policy->models().policy;

@@ -21,6 +21,7 @@ struct BenchSettings {
   std::int64_t warmup = 5;   ///< untimed calls first
   std::string baseline;      ///< the entry the ratios are relative to; empty = the first ddpm one
   bool torchscript = true;   ///< also time each sampler exported as TorchScript (hcp export)
+  bool cuda_graph = true;    ///< on CUDA, also time each sampler replayed as a CUDA graph
 
   // The network bench (network_bench.h): one NFE and one training step per UNet and conv_impl.
   /// UNets to time, each "FRAGMENT [key=value ...]": a configs/policy/ fragment's `policy.unet`
@@ -42,6 +43,7 @@ void visit_fields(V& v, BenchSettings& s) {
   v.field("warmup", s.warmup, Rule().min(0));
   v.field("baseline", s.baseline);
   v.field("torchscript", s.torchscript);
+  v.field("cuda_graph", s.cuda_graph);
   v.field("networks", s.networks);
   v.field("conv_impls", s.conv_impls);
   v.field("network_batch_sizes", s.network_batch_sizes);

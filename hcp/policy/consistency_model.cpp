@@ -27,11 +27,21 @@ torch::Tensor ConsistencyModelImpl::forward(const torch::Tensor& x_ve, const tor
   return x_ve - c_out * F;
 }
 
+torch::Tensor ConsistencyModelImpl::forward_at(const torch::Tensor& x_ve, std::int64_t t,
+                                               const torch::Tensor& cond) {
+  // forward()'s c_in and c_out, in float64 on the host; the products round them to x's type as
+  // forward()'s casts do, and sigma(0) - sigma_min is 0 exactly here too.
+  const double c_in = sigmas_.alpha(t);
+  const double c_out = sigmas_.sigma(t) - sigmas_.sigma_min();
+  const torch::Tensor index = torch::full(
+      {x_ve.size(0)}, t, torch::TensorOptions().dtype(torch::kInt64).device(x_ve.device()));
+  const torch::Tensor F = net->predict_eps(x_ve * c_in, index, cond);
+  return x_ve - c_out * F;
+}
+
 torch::Tensor ConsistencyModelImpl::jump_from_vp(const torch::Tensor& x_vp, std::int64_t t,
                                                  const torch::Tensor& cond) {
-  const torch::Tensor index =
-      torch::full({x_vp.size(0)}, t, torch::TensorOptions().dtype(torch::kInt64).device(x_vp.device()));
-  return forward(sigmas_.to_ve(x_vp, t), index, cond);
+  return forward_at(sigmas_.to_ve(x_vp, t), t, cond);
 }
 
 void ConsistencyModelImpl::init_from_teacher(const DiffusionModel& teacher) {

@@ -34,7 +34,10 @@ class ConsistencyModelImpl : public torch::nn::Module {
   torch::Tensor encode(const ObsBatch& normalized_obs);
   /// g(x_ve, sigma(t), c): the one-jump x0 estimate (Eq. 7's f), t [B] int64 grid indices.
   torch::Tensor forward(const torch::Tensor& x_ve, const torch::Tensor& t, const torch::Tensor& cond);
-  /// The same from the teacher's variance-preserving state x_vp at one grid index t (samplers).
+  /// forward() with every element at one grid index t (the samplers): c_in and c_out are host
+  /// scalars, so that no schedule table is copied to the device (a CUDA graph captures this).
+  torch::Tensor forward_at(const torch::Tensor& x_ve, std::int64_t t, const torch::Tensor& cond);
+  /// forward_at() from the teacher's variance-preserving state x_vp at grid index t (samplers).
   torch::Tensor jump_from_vp(const torch::Tensor& x_vp, std::int64_t t, const torch::Tensor& cond);
 
   /// Copies the teacher's weights (its EMA model) into the UNet and encoder F.

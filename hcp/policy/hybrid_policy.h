@@ -9,6 +9,7 @@
 #include <memory>
 
 #include "hcp/data/normalizer.h"
+#include "hcp/policy/cuda_graph_sampler.h"
 #include "hcp/policy/policy.h"
 #include "hcp/policy/sampler.h"
 
@@ -27,6 +28,12 @@ class HybridPolicy : public Policy {
   void set_allow_nonfinite_obs(bool allow) { allow_nonfinite_obs_ = allow; }
   bool allow_nonfinite_obs() const { return allow_nonfinite_obs_; }
 
+  /// runtime.cuda_graph: on a CUDA device, replay the sampler loop as one CUDA graph per batch
+  /// size (cuda_graph_sampler.h; the same actions for a seed). On the CPU it changes nothing.
+  void set_cuda_graph(bool on);
+  /// Whether predict_action replays CUDA graphs.
+  bool uses_cuda_graph() const { return graph_ != nullptr; }
+
   /// NFE of one predict_action call, split by network.
   SamplerNfe nfe() const { return sampler_->nfe(); }
   /// The sampler's steps and scalars (what the TorchScript export replays).
@@ -40,6 +47,7 @@ class HybridPolicy : public Policy {
   data::Normalizer normalizer_;
   SamplerSettings settings_;
   std::unique_ptr<Sampler> sampler_;
+  std::unique_ptr<CudaGraphSampler> graph_;  ///< set by set_cuda_graph(true) on CUDA
   bool allow_nonfinite_obs_ = false;
 };
 

@@ -48,25 +48,39 @@ Sampler::Sampler(SamplerModels models, SamplerPlan plan)
             "a sampler plan needs one det and one noise scale per chain time");
 }
 
+std::vector<std::int64_t> Sampler::noise_shape(std::int64_t batch) const {
+  return {batch, models_.policy.horizon, models_.teacher->shape().action_dim};
+}
+
+Sampler::NoiseSource Sampler::draws_from(at::Generator& g, std::int64_t batch) const {
+  return [&g, shape = noise_shape(batch), device = models_.device](std::int64_t) {
+    return cpu_randn(shape, g, device);
+  };
+}
+
+torch::Tensor Sampler::sample(const SamplerConditioning& cond, std::int64_t batch,
+                              at::Generator& g) const {
+  return run(cond, batch, draws_from(g, batch));
+}
+
 // x_T; each teacher step eps = eps_theta(x_t, t, c), x = apply_step(...); then, when the plan
 // jumps, x0 = g(x_{t_s}, t_s, c) (Eq. 1) and for each chain time tau CTM's gamma-sampling (Kim et
 // al. 2024, Alg. 2, with the student's x0 as the jump to 0), in the VE domain:
 //   x_tau = x0 + sqrt(1 - gamma^2) sigma_tau eps_det + gamma sigma_tau z,
 //   eps_det = (x_prev - x0) / sigma_prev,  then x0 = g(x_tau, tau, c).
 // The noise draws follow SamplerPlan's order; the export's sample() runs the same loop.
-torch::Tensor Sampler::sample(const SamplerConditioning& cond, std::int64_t batch,
-                              at::Generator& g) const {
+torch::Tensor Sampler::run(const SamplerConditioning& cond, std::int64_t batch,
+                           const NoiseSource& noise) const {
   torch::NoGradGuard no_grad;
   DiffusionModel teacher = models_.teacher;  // handles: the networks' forward is not const
   ConsistencyModel student = models_.student;
   const auto index_options = torch::TensorOptions().dtype(torch::kInt64).device(models_.device);
-  torch::Tensor x = cpu_randn({batch, models_.policy.horizon, teacher->shape().action_dim}, g,
-                              models_.device);
+  std::int64_t draw = 0;
+  torch::Tensor x = noise(draw++);
   for (const diffusion::StepCoefficients& c : plan_.teacher_steps) {
     const torch::Tensor timestep = torch::full({batch}, c.timestep, index_options);
     const torch::Tensor eps = teacher->predict_eps(x, timestep, cond.teacher);
-    const torch::Tensor noise = cpu_randn(x.sizes(), g, x.device());
-    x = diffusion::apply_step(c, x, eps, noise);
+    x = diffusion::apply_step(c, x, eps, noise(draw++));
   }
   if (plan_.jump_timestep < 0) return plan_.clamp_output ? x.clamp(-1.0, 1.0) : x;
 
@@ -78,10 +92,8 @@ torch::Tensor Sampler::sample(const SamplerConditioning& cond, std::int64_t batc
   for (size_t j = 0; j < plan_.chain_times.size(); ++j) {
     const std::int64_t tau = plan_.chain_times[j];
     const torch::Tensor eps_det = (x_ve - x0) / sigmas.sigma(previous);
-    const torch::Tensor z = cpu_randn(x0.sizes(), g, x0.device());
-    x_ve = x0 + plan_.chain_det_scale[j] * eps_det + plan_.chain_noise_scale[j] * z;
-    x0 = student->forward(x_ve, torch::full({batch}, tau, index_options), cond.student)
-             .clamp(-1.0, 1.0);
+    x_ve = x0 + plan_.chain_det_scale[j] * eps_det + plan_.chain_noise_scale[j] * noise(draw++);
+    x0 = student->forward_at(x_ve, tau, cond.student).clamp(-1.0, 1.0);
     previous = tau;
   }
   return x0;

@@ -95,9 +95,23 @@ class Sampler {
   /// The steps and scalars of one call.
   const SamplerPlan& plan() const { return plan_; }
   /// Runs the plan: x_T, the teacher steps (diffusion::apply_step), the jump and the chain.
-  /// Returns the clean normalized trajectory x0 [B, T, Da]; `batch` = B. No autograd.
+  /// Returns the clean normalized trajectory x0 [B, T, Da]; `batch` = B. No autograd. The
+  /// noise is drawn from `generator` on the CPU: run() with draws_from(generator, batch).
   torch::Tensor sample(const SamplerConditioning& cond, std::int64_t batch,
                        at::Generator& generator) const;
+
+  /// The k-th N(0, I) draw of one call (k = 0 .. plan().noise_draws() - 1, asked for in that
+  /// order), noise_shape(B) on the models' device.
+  using NoiseSource = std::function<torch::Tensor(std::int64_t k)>;
+  /// The plan's loop with its noise from `noise`: what sample() and the CUDA-graph replay
+  /// (cuda_graph_sampler.h, whose draws are slices of a static buffer) both run.
+  torch::Tensor run(const SamplerConditioning& cond, std::int64_t batch,
+                    const NoiseSource& noise) const;
+  /// [B, T, Da]: the shape of x_T and of every noise draw.
+  std::vector<std::int64_t> noise_shape(std::int64_t batch) const;
+  /// The noise source of sample(): each draw cpu_randn(noise_shape(batch), generator, device).
+  NoiseSource draws_from(at::Generator& generator, std::int64_t batch) const;
+  const SamplerModels& models() const { return models_; }
 
  private:
   SamplerModels models_;

@@ -100,7 +100,8 @@ std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normali
                           [&](const BenchEntry& e) { return e.label == baseline; })) {
     throw ConfigError("bench.baseline: '" + baseline + "' is not one of bench.samplers");
   }
-  // Every policy is built (and validated) before any timing: each eager one, then its export.
+  // Every policy is built (and validated) before any timing: each eager one, then its export,
+  // then (on CUDA) its CUDA-graph replay.
   struct Subject {
     const BenchEntry* entry;
     std::string runtime;
@@ -115,6 +116,11 @@ std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normali
         exporter && settings.torchscript ? exporter(*eager) : nullptr;
     subjects.push_back({&e, "eager", nfe, std::move(eager)});
     if (exported) subjects.push_back({&e, "torchscript", nfe, std::move(exported)});
+    if (settings.cuda_graph && models.device.is_cuda()) {
+      auto graph = std::make_unique<HybridPolicy>(models, normalizer, e.sampler);
+      graph->set_cuda_graph(true);
+      subjects.push_back({&e, "cuda-graph", nfe, std::move(graph)});
+    }
   }
 
   std::vector<BenchRow> rows;
@@ -123,7 +129,10 @@ std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normali
     const ObsBatch obs = bench_obs(models.teacher->shape(), models.policy.n_obs_steps, batch);
     const size_t first = rows.size();
     for (Subject& subject : subjects) {
-      for (std::int64_t w = 0; w < settings.warmup; ++w) subject.policy->predict_action(obs, generator);
+      // A graph's first call at a batch size captures it: never timed.
+      const std::int64_t warmup =
+          std::max<std::int64_t>(settings.warmup, subject.runtime == "cuda-graph" ? 1 : 0);
+      for (std::int64_t w = 0; w < warmup; ++w) subject.policy->predict_action(obs, generator);
       synchronize(models.device);
       std::vector<double> ms;
       for (std::int64_t c = 0; c < settings.calls; ++c) {
@@ -141,8 +150,11 @@ std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normali
       row.median_ms = quantile(ms, 0.5);
       row.p90_ms = quantile(ms, 0.9);
       row.ms_per_nfe = row.nfe.total() > 0 ? row.median_ms / row.nfe.total() : 0.0;
-      if (row.runtime != "eager" && !rows.empty() && rows.back().label == row.label) {
-        row.vs_eager = row.median_ms / rows.back().median_ms;
+      if (row.runtime != "eager") {  // this sampler's eager row of this batch size
+        const auto eager = std::find_if(
+            rows.begin() + static_cast<std::ptrdiff_t>(first), rows.end(),
+            [&](const BenchRow& r) { return r.label == row.label && r.runtime == "eager"; });
+        if (eager != rows.end()) row.vs_eager = row.median_ms / eager->median_ms;
       }
       rows.push_back(row);
     }

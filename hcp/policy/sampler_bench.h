@@ -29,7 +29,9 @@ struct BenchEntry {
 struct BenchRow {
   std::string label;
   std::string type;
-  std::string runtime = "eager";  ///< eager (the C++ policy) | torchscript (its exported module)
+  /// eager (the C++ policy) | torchscript (its exported module) | cuda-graph (the C++ policy
+  /// replaying its loop as a CUDA graph, runtime.cuda_graph)
+  std::string runtime = "eager";
   std::int64_t batch = 1;
   SamplerNfe nfe;
   double median_ms = 0.0;      ///< per call (one action sequence per batch element)
@@ -37,7 +39,7 @@ struct BenchRow {
   double ms_per_nfe = 0.0;     ///< median_ms / NFE
   double time_ratio = 0.0;     ///< median_ms / the baseline's median_ms at the same batch size
   double speedup = 0.0;        ///< 1 / time_ratio
-  double vs_eager = 0.0;       ///< torchscript rows: median_ms / the eager row's (same sampler, batch)
+  double vs_eager = 0.0;  ///< other runtimes: median_ms / the eager row's (same sampler, batch)
   double floor_ms_per_nfe = 0.0;  ///< one UNet forward's floor at this batch (network_bench.h)
 };
 

@@ -34,6 +34,15 @@ TEST_CASE("the consistency student keeps its boundary condition and starts as th
     for (auto& p : student->parameters()) p.mul_(-7.0);
     CHECK(torch::equal(student->forward(x, at(0), student->encode({{"state", obs}})), x));
   }
+  SECTION("forward_at(x, t) is forward(x, [t] * B): the samplers' host-scalar form") {
+    const torch::Tensor cond = student->encode({{"state", obs}});
+    CHECK(torch::equal(student->forward_at(x, 0, cond), x));
+    for (const std::int64_t t : {1, 7, 19}) {
+      INFO("t = " << t);
+      CHECK(test::max_abs_diff(student->forward_at(x, t, cond), student->forward(x, at(t), cond)) <
+            1e-6 * std::max(1.0, student->sigmas().sigma(t)));
+    }
+  }
   SECTION("initialised from the teacher, g = x_ve - (sigma - sigma_min) eps_teacher(alpha x_ve, t)") {
     student->init_from_teacher(teacher);
     const auto named = student->named_parameters();

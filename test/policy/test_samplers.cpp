@@ -1,6 +1,7 @@
 // The sampler family on tiny untrained networks: NFE of every sampler, the identities that tie
 // the family together (HCP with the whole prefix is the DDPM teacher, an empty chain is one jump,
-// the consistency sampler is one jump from T), determinism, devices, and bad settings.
+// the consistency sampler is one jump from T), determinism and bad settings (CUDA:
+// test_sampler_cuda.cpp).
 #include <torch/torch.h>
 
 #include <catch2/catch.hpp>
@@ -122,16 +123,6 @@ TEST_CASE("every sampler reports its NFE and the family's identities hold", "[po
       INFO(type);
       CHECK(torch::equal(f.run(s, 21).action, f.run(s, 21).action));
       CHECK(test::max_abs_diff(f.run(s, 21).action, f.run(s, 22).action) > 1e-6);
-    }
-  }
-  if (torch::cuda::is_available()) {
-    SECTION("CUDA gives the CPU's actions (noise is drawn on the CPU)") {
-      Fixture cuda;
-      cuda.models.device = torch::kCUDA;
-      for (const std::string type : {"ddpm", "hcp", "consistency"}) {
-        const auto s = f.sampler(type, 0, 5);
-        CHECK(test::max_abs_diff(f.run(s, 2).action_pred, cuda.run(s, 2).action_pred.cpu()) < 1e-3);
-      }
     }
   }
 }
