@@ -1,6 +1,7 @@
 #include "training_run.h"
 
 #include <spdlog/spdlog.h>
+#include <torch/cuda.h>
 
 #include <algorithm>
 
@@ -10,6 +11,7 @@
 #include "hcp/core/logging.h"
 #include "hcp/distributed/launch_env.h"
 #include "hcp/distributed/local_launch.h"
+#include "hcp/distributed/process_group.h"
 #include "hcp/train/checkpoint.h"
 
 namespace fs = std::filesystem;
@@ -56,12 +58,16 @@ TrainingStart start_training(const experiment::Experiment& experiment, const std
   TrainingStart start;
   start.runtime = apply_runtime(settings);
   start.dist_verify = settings.dist_verify;
-  const distributed::LaunchEnv env = distributed::read_launch_env();
-  if (env.distributed()) {
-    spdlog::info("rank {} of {} ({}): joining the others at {}:{}", env.rank, env.world_size,
-                 env.launcher, env.master_addr, env.master_port);
+  distributed::LaunchEnv env = distributed::read_launch_env();
+  start.runtime.device = distributed::rank_device(start.runtime.device, settings.device, env,
+                                                  static_cast<int>(torch::cuda::device_count()));
+  if (env.distributed() || settings.dist_group_of_one) {
+    if (!env.distributed() && env.launcher == "none")
+      env.master_port = distributed::free_local_port();
+    spdlog::info("rank {} of {} ({}, {}): joining the others at {}:{}", env.rank, env.world_size,
+                 env.launcher, settings.dist_backend, env.master_addr, env.master_port);
     start.group = distributed::ProcessGroup::create(
-        env, distributed::GroupSettings::with_timeout_s(settings.dist_timeout_s));
+        env, distributed::group_settings(settings, start.runtime.device));
   }
   spdlog::info("{} '{}' (device {}, {} threads, seed {}{})", verb, experiment.settings.name,
                start.runtime.device.str(), start.runtime.threads, start.runtime.seed,
@@ -71,7 +77,8 @@ TrainingStart start_training(const experiment::Experiment& experiment, const std
 
 void add_nproc_option(CLI::App& app, ExperimentCommandArgs& args) {
   app.add_option("--nproc", args.nproc,
-                 "run N local ranks of data-parallel training over Gloo; the batch stays the "
+                 "run N local ranks of data-parallel training (Gloo, or NCCL on CUDA GPUs); "
+                 "the batch stays the "
                  "global batch (docs/distributed.md)")
       ->check(CLI::Range(1, 1024));
 }

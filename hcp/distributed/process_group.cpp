@@ -9,10 +9,16 @@
 
 #include "hcp/core/error.h"
 
-#ifdef HCP_WITH_GLOO
+#if defined(HCP_WITH_GLOO) || defined(HCP_WITH_NCCL)
+#define HCP_WITH_C10D 1
 #include <torch/csrc/distributed/c10d/PrefixStore.hpp>
-#include <torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>
 #include <torch/csrc/distributed/c10d/TCPStore.hpp>
+#endif
+#ifdef HCP_WITH_GLOO
+#include <torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>
+#endif
+#ifdef HCP_WITH_NCCL
+#include <torch/csrc/distributed/c10d/ProcessGroupNCCL.hpp>
 #endif
 
 namespace hcp::distributed {
@@ -25,13 +31,59 @@ bool gloo_available() {
 #endif
 }
 
-#ifdef HCP_WITH_GLOO
-struct ProcessGroup::Impl {
-  c10::intrusive_ptr<c10d::ProcessGroupGloo> group;
-};
+bool nccl_available() {
+#ifdef HCP_WITH_NCCL
+  return true;
 #else
-struct ProcessGroup::Impl {};
+  return false;
 #endif
+}
+
+const char* backend_name(Backend backend) { return backend == Backend::nccl ? "nccl" : "gloo"; }
+
+Backend choose_backend(const std::string& setting, bool device_is_cuda) {
+  if (setting == "auto") return device_is_cuda && nccl_available() ? Backend::nccl : Backend::gloo;
+  if (setting == "gloo") return Backend::gloo;
+  if (setting == "nccl") {
+    if (!nccl_available()) {
+      throw ConfigError(
+          "runtime.dist_backend: nccl needs an hcp built against a CUDA LibTorch with NCCL "
+          "(this one has " +
+          std::string(gloo_available() ? "Gloo only" : "no c10d backend") + ")");
+    }
+    if (!device_is_cuda) {
+      throw ConfigError(
+          "runtime.dist_backend: nccl runs on CUDA devices; runtime.device is the CPU");
+    }
+    return Backend::nccl;
+  }
+  throw ConfigError("runtime.dist_backend: '" + setting + "' is not auto, gloo or nccl");
+}
+
+GroupSettings group_settings(const RuntimeSettings& runtime, c10::Device device) {
+  GroupSettings s = GroupSettings::with_timeout_s(runtime.dist_timeout_s);
+  s.backend = choose_backend(runtime.dist_backend, device.is_cuda());
+  s.cuda_device = device.is_cuda() && device.has_index() ? device.index() : 0;
+  s.group_of_one = runtime.dist_group_of_one;
+  return s;
+}
+
+c10::Device rank_device(c10::Device device, const DeviceSpec& spec, const LaunchEnv& env,
+                        int cuda_devices) {
+  if (!device.is_cuda() || spec.index >= 0 || !env.distributed() || cuda_devices < 1) return device;
+  return c10::Device(c10::kCUDA, static_cast<c10::DeviceIndex>(env.local_rank % cuda_devices));
+}
+
+// The backend a group runs on: one of the two is set.
+struct ProcessGroup::Impl {
+#ifdef HCP_WITH_GLOO
+  c10::intrusive_ptr<c10d::ProcessGroupGloo> gloo;
+#endif
+#ifdef HCP_WITH_NCCL
+  c10::intrusive_ptr<c10d::ProcessGroupNCCL> nccl;
+#endif
+  c10::Device device{c10::kCPU};  ///< where the collectives' own tensors are made
+};
 
 namespace {
 
@@ -118,10 +170,18 @@ ProcessGroup::~ProcessGroup() = default;
 
 std::shared_ptr<ProcessGroup> ProcessGroup::create(const LaunchEnv& env,
                                                    const GroupSettings& settings) {
-  if (!env.distributed()) {
+  if (!env.distributed() && !settings.group_of_one) {
     return std::shared_ptr<ProcessGroup>(new ProcessGroup(env, settings, nullptr));
   }
-#ifdef HCP_WITH_GLOO
+  const bool nccl = settings.backend == Backend::nccl;
+  if (nccl ? !nccl_available() : !gloo_available()) {
+    throw Error(std::string("this hcp was built without c10d's ") + (nccl ? "NCCL" : "Gloo") +
+                " backend, so it cannot run " + std::to_string(env.world_size) +
+                " rank(s) over it" +
+                (nccl ? " (build against a CUDA LibTorch with NCCL, docs/distributed.md)"
+                      : " (install libgloo-dev, e.g. with scripts/setup.sh, and rebuild)"));
+  }
+#ifdef HCP_WITH_C10D
   auto impl = std::make_unique<Impl>();
   collective(env, "setup", [&] {
     c10d::TCPStoreOptions options;
@@ -134,18 +194,41 @@ std::shared_ptr<ProcessGroup> ProcessGroup::create(const LaunchEnv& env,
     // torch.distributed's key prefix under torchrun's agent store.
     auto store = c10::make_intrusive<c10d::PrefixStore>(
         "/worker/attempt_" + std::to_string(env.restart_count) + "/hcp", tcp);
+#ifdef HCP_WITH_NCCL
+    if (nccl) {
+      auto options_nccl = c10d::ProcessGroupNCCL::Options::create();
+      options_nccl->timeout = settings.timeout;
+      impl->device = c10::Device(c10::kCUDA, static_cast<c10::DeviceIndex>(settings.cuda_device));
+      impl->nccl = c10::make_intrusive<c10d::ProcessGroupNCCL>(store, env.rank, env.world_size,
+                                                               options_nccl);
+      return;
+    }
+#endif
+#ifdef HCP_WITH_GLOO
     auto gloo = c10d::ProcessGroupGloo::Options::create(settings.timeout);
     gloo->devices.push_back(gloo_device(env));
     gloo->threads = 2;
-    impl->group =
-        c10::make_intrusive<c10d::ProcessGroupGloo>(store, env.rank, env.world_size, gloo);
+    impl->gloo = c10::make_intrusive<c10d::ProcessGroupGloo>(store, env.rank, env.world_size, gloo);
+#endif
   });
   return std::shared_ptr<ProcessGroup>(new ProcessGroup(env, settings, std::move(impl)));
 #else
-  throw Error("this hcp was built without c10d's Gloo backend, so it cannot run " +
-              std::to_string(env.world_size) +
-              " ranks (install libgloo-dev, e.g. with scripts/setup.sh, and rebuild)");
+  throw Error("this hcp was built without c10d");
 #endif
+}
+
+// Calls f(group) with the group's backend, ProcessGroupGloo or ProcessGroupNCCL: the same
+// collectives, on c10d's interface.
+template <class F>
+void ProcessGroup::on_backend(F&& f) {
+#ifdef HCP_WITH_NCCL
+  if (impl_->nccl) return f(*impl_->nccl);
+#endif
+#ifdef HCP_WITH_GLOO
+  if (impl_->gloo) return f(*impl_->gloo);
+#endif
+  (void)f;
+  throw Error("a process group without a backend");
 }
 
 // Runs `reduce` on each bucket flattened, then copies the result back into its tensors.
@@ -154,53 +237,65 @@ void ProcessGroup::for_each_bucket(const std::vector<at::Tensor>& tensors, const
                                    F&& reduce) {
   for (const auto& bucket : buckets(tensors, settings_.bucket_bytes)) {
     std::vector<at::Tensor> flat{flatten(bucket)};
-    collective(env_, what, [&] { reduce(flat); });
+    collective(env_, what, [&] { on_backend([&](auto& group) { reduce(group, flat); }); });
     unflatten(flat[0], bucket);
   }
 }
 
 void ProcessGroup::average(const std::vector<at::Tensor>& tensors) {
   if (!impl_) return;
-#ifdef HCP_WITH_GLOO
-  for_each_bucket(tensors, "all-reduce", [&](std::vector<at::Tensor>& flat) {
+#ifdef HCP_WITH_C10D
+  for_each_bucket(tensors, "all-reduce", [&](auto& group, std::vector<at::Tensor>& flat) {
     c10d::AllreduceOptions options;
     options.reduceOp = c10d::ReduceOp::SUM;
-    impl_->group->allreduce(flat, options)->wait(settings_.timeout);
+    group.allreduce(flat, options)->wait(settings_.timeout);
     flat[0].div_(static_cast<double>(env_.world_size));
   });
+#else
+  (void)tensors;
 #endif
 }
 
 void ProcessGroup::broadcast(const std::vector<at::Tensor>& tensors) {
   if (!impl_) return;
-#ifdef HCP_WITH_GLOO
-  for_each_bucket(tensors, "broadcast", [&](std::vector<at::Tensor>& flat) {
+#ifdef HCP_WITH_C10D
+  for_each_bucket(tensors, "broadcast", [&](auto& group, std::vector<at::Tensor>& flat) {
     c10d::BroadcastOptions options;
     options.rootRank = 0;
-    impl_->group->broadcast(flat, options)->wait(settings_.timeout);
+    group.broadcast(flat, options)->wait(settings_.timeout);
   });
+#else
+  (void)tensors;
 #endif
 }
 
 std::string ProcessGroup::broadcast_string(const std::string& text) {
   if (!impl_) return text;
-  at::Tensor size = at::full({1}, static_cast<std::int64_t>(text.size()), at::kLong);
+  // Made on the group's device (NCCL broadcasts CUDA tensors only), read back on the CPU.
+  at::Tensor size =
+      at::full({1}, static_cast<std::int64_t>(text.size()), at::kLong).to(impl_->device);
   broadcast({size});
   at::Tensor bytes = at::zeros({size.item<std::int64_t>()}, at::kByte);
   if (is_main() && !text.empty()) std::memcpy(bytes.data_ptr(), text.data(), text.size());
-  if (bytes.numel() > 0) broadcast({bytes});
+  if (bytes.numel() > 0) {
+    at::Tensor on_device = bytes.to(impl_->device);
+    broadcast({on_device});
+    bytes = on_device.cpu();
+  }
   return std::string(static_cast<const char*>(bytes.data_ptr()),
                      static_cast<std::size_t>(bytes.numel()));
 }
 
 std::vector<std::int64_t> ProcessGroup::all_gather(std::int64_t value) {
   if (!impl_) return {value};
-#ifdef HCP_WITH_GLOO
-  std::vector<at::Tensor> input{at::full({1}, value, at::kLong)};
+#ifdef HCP_WITH_C10D
+  const auto on_device = at::TensorOptions().dtype(at::kLong).device(impl_->device);
+  std::vector<at::Tensor> input{at::full({1}, value, on_device)};
   std::vector<std::vector<at::Tensor>> output(1);
-  for (int r = 0; r < env_.world_size; ++r) output[0].push_back(at::zeros({1}, at::kLong));
-  collective(env_, "all-gather",
-             [&] { impl_->group->allgather(output, input)->wait(settings_.timeout); });
+  for (int r = 0; r < env_.world_size; ++r) output[0].push_back(at::zeros({1}, on_device));
+  collective(env_, "all-gather", [&] {
+    on_backend([&](auto& group) { group.allgather(output, input)->wait(settings_.timeout); });
+  });
   std::vector<std::int64_t> out;
   for (const auto& t : output[0]) out.push_back(t.item<std::int64_t>());
   return out;
@@ -211,8 +306,9 @@ std::vector<std::int64_t> ProcessGroup::all_gather(std::int64_t value) {
 
 void ProcessGroup::barrier() {
   if (!impl_) return;
-#ifdef HCP_WITH_GLOO
-  collective(env_, "barrier", [&] { impl_->group->barrier()->wait(settings_.timeout); });
+#ifdef HCP_WITH_C10D
+  collective(env_, "barrier",
+             [&] { on_backend([&](auto& group) { group.barrier()->wait(settings_.timeout); }); });
 #endif
 }
 

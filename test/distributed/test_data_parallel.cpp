@@ -108,6 +108,23 @@ TEST_CASE("2 ranks train the teacher in sync, as one process does, and resume ex
                        weights(copy / "checkpoints" / "step_00000020.ckpt", false)) == 0.0);
 }
 
+TEST_CASE("a group of one (runtime.dist_group_of_one) trains as one process does, bit for bit",
+          "[distributed][train]") {
+  HCP_SKIP_WITHOUT_GLOO();
+  ParallelToy toy;
+  const fs::path plain = toy.run("train toy.yaml train.steps=6");
+  const auto r =
+      run_hcp("train toy.yaml train.steps=6 runtime.dist_group_of_one=true", toy.dir.path());
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK_THAT(r.err, Catch::Contains("rank 0 of 1 (none, auto)"));  // the group formed
+  const std::string out = r.out.substr(0, r.out.find_last_not_of('\n') + 1);
+  const fs::path grouped =
+      out.substr(out.rfind('\n') == std::string::npos ? 0 : out.rfind('\n') + 1);
+  CHECK(max_difference(weights(plain / "teacher.ckpt", false),
+                       weights(grouped / "teacher.ckpt", false)) == 0.0);
+}
+
 TEST_CASE("2 ranks distil the student as one process does", "[distributed][distill]") {
   HCP_SKIP_WITHOUT_GLOO();
   ParallelToy toy;

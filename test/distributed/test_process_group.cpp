@@ -102,3 +102,72 @@ TEST_CASE("one process has no group: every collective returns its input", "[dist
   CHECK(hcp::distributed::fingerprint({t}) == hcp::distributed::fingerprint({t.clone()}));
   CHECK(hcp::distributed::fingerprint({t}) != hcp::distributed::fingerprint({t + 1e-6}));
 }
+
+TEST_CASE("a group of one runs its collectives over one rank and changes no value",
+          "[distributed]") {
+  if (!hcp::distributed::gloo_available()) {
+    HCP_SKIP_UNLESS_CI("this build has no c10d Gloo (libgloo-dev; scripts/setup.sh installs it)");
+  }
+  LaunchEnv env;
+  env.master_port = hcp::distributed::free_local_port();
+  hcp::distributed::GroupSettings settings = hcp::distributed::GroupSettings::with_timeout_s(30);
+  CHECK_FALSE(ProcessGroup::create(env, settings)->active());
+  settings.group_of_one = true;
+  const auto group = ProcessGroup::create(env, settings);
+  REQUIRE(group->active());
+  CHECK(group->backend() == hcp::distributed::Backend::gloo);
+  torch::Tensor t = torch::tensor({0.1f, -2.5f, 3.0f});
+  const torch::Tensor before = t.clone();
+  group->average({t});
+  group->broadcast({t});
+  CHECK(torch::equal(t, before));
+  CHECK(group->broadcast_string("runs/x") == "runs/x");
+  CHECK(group->all_gather(5) == std::vector<std::int64_t>{5});
+  group->barrier();
+}
+
+TEST_CASE("runtime.dist_backend picks Gloo or NCCL and refuses what this build cannot run",
+          "[distributed]") {
+  using hcp::distributed::Backend;
+  using hcp::distributed::choose_backend;
+  CHECK(choose_backend("auto", false) == Backend::gloo);
+  CHECK(choose_backend("gloo", true) == Backend::gloo);
+  CHECK(choose_backend("auto", true) ==
+        (hcp::distributed::nccl_available() ? Backend::nccl : Backend::gloo));
+  if (hcp::distributed::nccl_available()) {
+    CHECK_THROWS_WITH(choose_backend("nccl", false), Catch::Contains("nccl runs on CUDA devices"));
+  } else {
+    CHECK_THROWS_WITH(
+        choose_backend("nccl", true),
+        Catch::Contains("runtime.dist_backend: nccl needs an hcp built against a CUDA "
+                        "LibTorch with NCCL"));
+  }
+  CHECK_THROWS_WITH(choose_backend("mpi", false),
+                    Catch::Contains("'mpi' is not auto, gloo or nccl"));
+
+  hcp::RuntimeSettings runtime;
+  runtime.dist_timeout_s = 2.5;
+  runtime.dist_group_of_one = true;
+  const auto s = hcp::distributed::group_settings(runtime, c10::Device(c10::kCPU));
+  CHECK(s.timeout == std::chrono::milliseconds(2500));
+  CHECK(s.backend == Backend::gloo);
+  CHECK(s.group_of_one);
+}
+
+TEST_CASE("each rank of a multi-GPU job takes the GPU of its local rank", "[distributed]") {
+  using hcp::distributed::rank_device;
+  LaunchEnv four;
+  four.world_size = 4;
+  four.rank = 3;
+  four.local_rank = 3;
+  const c10::Device cuda0(c10::kCUDA, 0);
+  hcp::DeviceSpec cuda;  // runtime.device: cuda (no index)
+  cuda.kind = hcp::DeviceSpec::Kind::Cuda;
+  hcp::DeviceSpec cuda1 = cuda;
+  cuda1.index = 1;  // runtime.device: cuda:1, as given
+  CHECK(rank_device(cuda0, cuda, four, 2) == c10::Device(c10::kCUDA, 1));
+  CHECK(rank_device(cuda0, cuda, four, 4) == c10::Device(c10::kCUDA, 3));
+  CHECK(rank_device(c10::Device(c10::kCUDA, 1), cuda1, four, 4) == c10::Device(c10::kCUDA, 1));
+  CHECK(rank_device(c10::Device(c10::kCPU), hcp::DeviceSpec{}, four, 0) == c10::Device(c10::kCPU));
+  CHECK(rank_device(cuda0, cuda, LaunchEnv{}, 4) == cuda0);  // one process
+}
