@@ -45,7 +45,6 @@ if(HCP_WITH_HDF5)
     data/test_d3il_import.cpp
     distributed/test_data_parallel.cpp
     distributed/test_process_group.cpp
-    envs/avoiding/test_avoiding_modes.cpp
     cli/test_cli_distill.cpp
     cli/test_cli_export.cpp
     experiment/test_pipeline_settings.cpp
@@ -70,6 +69,8 @@ if(HCP_WITH_MUJOCO)
     envs/avoiding/test_avoiding_expert.cpp
     eval/test_rollout_avoiding.cpp)
   if(HCP_WITH_HDF5)
+    # The Avoiding labeller is built with the env (envs/CMakeLists.txt), so with MuJoCo.
+    target_sources(hcp_tests PRIVATE envs/avoiding/test_avoiding_modes.cpp)
     target_sources(hcp_tests PRIVATE cli/test_cli_eval.cpp cli/test_cli_kill_resume.cpp
                                      cli/test_cli_run.cpp cli/test_cli_slurm.cpp
                                      cli/test_cli_switch_time.cpp)

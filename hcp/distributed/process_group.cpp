@@ -179,7 +179,8 @@ std::shared_ptr<ProcessGroup> ProcessGroup::create(const LaunchEnv& env,
                 " backend, so it cannot run " + std::to_string(env.world_size) +
                 " rank(s) over it" +
                 (nccl ? " (build against a CUDA LibTorch with NCCL, docs/distributed.md)"
-                      : " (install libgloo-dev, e.g. with scripts/setup.sh, and rebuild)"));
+                      : " (it needs libgloo-dev, which scripts/setup.sh installs, and "
+                        "HCP_GLOO=ON, the default; then rebuild)"));
   }
 #ifdef HCP_WITH_C10D
   auto impl = std::make_unique<Impl>();

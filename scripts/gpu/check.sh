@@ -14,7 +14,8 @@
 # bench.json, env.txt and logs.tar.gz (every log in full); the device tool brings back 8 files.
 # HCP_TORCH_PREFIX replaces the Python torch's CMake prefix; HCP_GPU_CMAKE_ARGS adds CMake
 # options (e.g. -DHCP_GLOO=OFF where the torch's Gloo headers do not build). For a dry run of
-# the training phase on a CPU: HCP_GPU_DEVICE=cpu HCP_GPU_DIST_BACKEND=gloo HCP_GPU_TRAIN_STEPS=40.
+# the bench and training phases on a CPU: HCP_GPU_DEVICE=cpu HCP_GPU_DIST_BACKEND=gloo
+# HCP_GPU_TRAIN_STEPS=40 "HCP_GPU_BENCH_ARGS=bench.calls=2 bench.warmup=1 bench.batch_sizes=[1]".
 set -uo pipefail
 cd "$(dirname "$0")/../.."
 out=${1:-${OUT:-build-gpu/out}}
@@ -35,6 +36,10 @@ logged() {
   "$@" >"$logs/$name.log" 2>&1
   local rc=$?
   tail -n "$lines" "$logs/$name.log" | tee -a "$out/summary.txt"
+  if [ $rc -eq 77 ]; then  # the test binary's "passed, but some cases were skipped"
+    note "$name: exit 77 (passed; the SKIPPED lines above name the cases skipped)"
+    return 0
+  fi
   note "$name: exit $rc"
   [ $rc -eq 0 ] || status=1
   return $rc
@@ -105,15 +110,19 @@ if has_phase test; then
 fi
 
 if has_phase bench; then
-  logged bench_quickstart 30 build-gpu/hcp bench experiments/bench_gpu.yaml run.root=build-gpu/runs
-  logged bench_dp 30 build-gpu/hcp bench experiments/bench_gpu.yaml run.root=build-gpu/runs \
-    "policy.unet.down_dims=[256,512,1024]" policy.unet.step_embed_dim=256
-  # Both runs' bench.json in one file.
-  python3 - "$out/bench.json" build-gpu/runs/*/*_bench_gpu/bench.json <<'PY'
+  # shellcheck disable=SC2206
+  bench=(build-gpu/hcp bench experiments/bench_gpu.yaml run.root=build-gpu/runs
+         "runtime.device=${HCP_GPU_DEVICE:-cuda}" ${HCP_GPU_BENCH_ARGS:-})
+  logged bench_quickstart 30 "${bench[@]}"
+  logged bench_dp 30 "${bench[@]}" "policy.unet.down_dims=[256,512,1024]" policy.unet.step_embed_dim=256
+  # The runs' bench.json in one file.
+  if ls build-gpu/runs/*/*_bench_gpu/bench.json >/dev/null 2>&1; then
+    python3 - "$out/bench.json" build-gpu/runs/*/*_bench_gpu/bench.json <<'PY'
 import json, sys
 with open(sys.argv[1], "w") as f:
     json.dump({path: json.load(open(path)) for path in sys.argv[2:]}, f, indent=1)
 PY
+  fi
 fi
 
 if has_phase train; then
