@@ -69,7 +69,9 @@ CudaGraphSampler::Graph& CudaGraphSampler::graph_for(const SamplerConditioning& 
     check_same_shape(it->second->cond.student, cond.student, "student", batch);
     return *it->second;
   }
-  const c10::Device device = sampler_.models().device;
+  const c10::Device given = sampler_.models().device;  // "cuda" alone is the current device
+  const c10::Device device =
+      given.has_index() ? given : c10::Device(c10::kCUDA, c10::cuda::current_device());
   auto g = std::make_unique<Graph>();
   std::vector<std::int64_t> sizes{sampler_.plan().noise_draws()};
   const std::vector<std::int64_t> draw = sampler_.noise_shape(batch);
