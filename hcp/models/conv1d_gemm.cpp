@@ -182,7 +182,9 @@ ConvPath conv1d_path(const torch::Tensor& x, const torch::Tensor& weight, std::i
   if (impl == ConvImpl::aten) return ConvPath::aten;
   const bool skinny = skinny_eligible(x, weight, stride, padding);
   if (impl == ConvImpl::gemm) return skinny ? ConvPath::gemm_skinny : ConvPath::gemm_blas;
-  // auto: the measured rule of conv1d_gemm.h.
+  // auto: the measured rule of conv1d_gemm.h. It was measured on a CPU: elsewhere (CUDA) auto
+  // keeps aten's convolution (cuDNN) until a GPU measurement says otherwise.
+  if (!x.device().is_cpu()) return ConvPath::aten;
   if (skinny && weight.numel() >= kSkinnyMinWeights) return ConvPath::gemm_skinny;
   if (needs_grad(x, weight)) return ConvPath::aten;
   const bool pointwise = weight.size(2) == 1 && stride == 1 && padding == 0 &&

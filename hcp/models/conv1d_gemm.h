@@ -10,8 +10,8 @@
 //   - BLAS path (any case, autograd included): pad + unfold + addmm, differentiable through aten.
 //   - aten: torch::conv1d.
 // `ConvImpl::automatic` follows a rule measured on the 2-core EPYC (docs/benchmarks.md), by shape
-// only, so that a run's numbers never depend on timing noise (conv1d_path). `gemm` never calls
-// torch::conv1d. The result equals aten's to float32 rounding.
+// only, so that a run's numbers never depend on timing noise (conv1d_path); off the CPU it is
+// aten. `gemm` never calls torch::conv1d. The result equals aten's to float32 rounding.
 #pragma once
 
 #include <torch/torch.h>

@@ -119,6 +119,13 @@ TEST_CASE("conv1d_path: skinny only without autograd and at <= 8 columns, auto's
     CHECK(m::conv1d_path(torch::randn({1, 8, 4}), w_small, 1, 2, ConvImpl::automatic) == ConvPath::aten);
     const torch::Tensor pointwise = torch::randn({1024, 1024, 1});
     CHECK(m::conv1d_path(torch::randn({8, 1024, 4}), pointwise, 1, 0, ConvImpl::automatic) == ConvPath::gemm_blas);
+    // Off the CPU (a meta tensor stands in for a CUDA one) auto is aten's convolution; gemm stays
+    // the BLAS path through aten's ops.
+    const auto meta = torch::TensorOptions().device(torch::kMeta);
+    CHECK(m::conv1d_path(torch::empty({8, 1024, 4}, meta), torch::empty({1024, 1024, 1}, meta), 1,
+                         0, ConvImpl::automatic) == ConvPath::aten);
+    CHECK(m::conv1d_path(torch::empty({1, 256, 4}, meta), torch::empty({256, 256, 5}, meta), 1, 2,
+                         ConvImpl::gemm) == ConvPath::gemm_blas);
   }
   const torch::Tensor w_grad = w_big.clone().requires_grad_(true);
   CHECK(m::conv1d_path(x4, w_grad, 1, 2, ConvImpl::gemm) == ConvPath::gemm_blas);
