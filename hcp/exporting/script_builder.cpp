@@ -52,10 +52,15 @@ TensorSource::TensorSource(const torch::nn::Module& module) {
 }
 
 at::Tensor TensorSource::take(const std::string& name) {
+  const at::Tensor& tensor = peek(name);
+  taken_->insert(prefix_ + name);
+  return tensor;
+}
+
+const at::Tensor& TensorSource::peek(const std::string& name) const {
   const std::string full = prefix_ + name;
   const auto it = tensors_->find(full);
   HCP_CHECK(it != tensors_->end(), "export: the model has no tensor '" << full << "'");
-  taken_->insert(full);
   return it->second;
 }
 

@@ -30,6 +30,8 @@ class TensorSource {
 
   /// The tensor `prefix + name` (detached, contiguous); hcp::Error naming it when absent.
   at::Tensor take(const std::string& name);
+  /// The same tensor without recording it as taken (to decide how to export it).
+  const at::Tensor& peek(const std::string& name) const;
   /// A view of the names under `prefix` ("unet." gives "unet.down_modules...").
   TensorSource under(const std::string& prefix) const;
   /// Names never taken (for the check that an export is complete).

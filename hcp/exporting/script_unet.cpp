@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "hcp/models/conv1d_gemm.h"
+
 namespace hcp::exporting {
 namespace {
 
@@ -17,8 +19,7 @@ def forward(self, x: Tensor) -> Tensor:
 )JIT";
 
 // The same with conv_impl: gemm (models/conv1d_gemm.h's BLAS path in aten ops: pad, unfold,
-// addmm), so that the archive runs the kernel the eager policy was configured with. The skinny
-// kernel of auto is not an aten op, so auto exports as aten.
+// addmm), so that the archive runs the kernel the eager policy was configured with.
 constexpr const char* kConv1dBlockGemm = R"JIT(
 def forward(self, x: Tensor) -> Tensor:
     b = x.size(0)
@@ -31,17 +32,50 @@ def forward(self, x: Tensor) -> Tensor:
     return torch.mish(x)
 )JIT";
 
+// conv_impl: auto, as far as aten ops can follow it: eager auto's BLAS rule (conv1d_gemm.h), the
+// gemm path for a layer of >= kBlasMinWeights weights at <= kBlasMaxColumns columns (B x T), and
+// aten's conv1d otherwise. Eager auto's skinny kernel is not an aten op: where it runs (<= 8
+// columns) the archive takes the BLAS path on the large layers and conv1d on the others.
+// Only the large blocks get this type (auto_blas_block); `gemm_columns` is kBlasMaxColumns.
+constexpr const char* kConv1dBlockAuto = R"JIT(
+def forward(self, x: Tensor) -> Tensor:
+    b = x.size(0)
+    t = x.size(2)
+    if b * t <= self.gemm_columns:
+        cols = torch.constant_pad_nd(x, [self.padding, self.padding]).unfold(2, self.kernel, 1)
+        cols = cols.permute(0, 2, 1, 3).reshape(b * t, -1)
+        w = self.conv_weight.reshape(self.conv_weight.size(0), -1)
+        y = torch.addmm(self.conv_bias, cols, w.t()).view(b, t, -1).permute(0, 2, 1)
+    else:
+        y = torch.conv1d(x, self.conv_weight, self.conv_bias, [1], [self.padding])
+    y = torch.group_norm(y, self.groups, self.norm_weight, self.norm_bias, 1e-05, True)
+    return torch.mish(y)
+)JIT";
+
+// Whether auto's BLAS rule can take this block's conv (>= kBlasMinWeights weights); the other
+// blocks of auto export as aten's, without the branch.
+bool auto_blas_block(TensorSource t, models::ConvImpl impl) {
+  return impl == models::ConvImpl::automatic &&
+         t.peek("block.0.weight").numel() >= models::kBlasMinWeights;
+}
+
 jit::Module conv1d_block(ScriptBuilder& b, TensorSource t, std::int64_t kernel, std::int64_t groups,
-                         bool gemm) {
-  jit::Module m = b.instance(gemm ? "Conv1dBlockGemm" : "Conv1dBlock");
-  add_parameter(m, "conv_weight", t.take("block.0.weight"));
+                         models::ConvImpl impl) {
+  const bool gemm = impl == models::ConvImpl::gemm;
+  const bool automatic = auto_blas_block(t, impl);
+  jit::Module m = b.instance(gemm        ? "Conv1dBlockGemm"
+                             : automatic ? "Conv1dBlockAuto"
+                                         : "Conv1dBlock");
+  const torch::Tensor weight = t.take("block.0.weight");
+  add_parameter(m, "conv_weight", weight);
   add_parameter(m, "conv_bias", t.take("block.0.bias"));
   add_parameter(m, "norm_weight", t.take("block.1.weight"));
   add_parameter(m, "norm_bias", t.take("block.1.bias"));
   add_int(m, "padding", kernel / 2);
   add_int(m, "groups", groups);
-  if (gemm) add_int(m, "kernel", kernel);
-  b.define_once(m, gemm ? kConv1dBlockGemm : kConv1dBlock);
+  if (gemm || automatic) add_int(m, "kernel", kernel);
+  if (automatic) add_int(m, "gemm_columns", models::kBlasMaxColumns);
+  b.define_once(m, gemm ? kConv1dBlockGemm : automatic ? kConv1dBlockAuto : kConv1dBlock);
   return m;
 }
 
@@ -70,12 +104,27 @@ def forward(self, x: Tensor, cond: Tensor) -> Tensor:
 jit::Module residual_block(ScriptBuilder& b, TensorSource t, std::int64_t in, std::int64_t out,
                            const models::UnetSettings& s) {
   const bool projection = in != out;
-  const bool gemm = s.conv_impl == models::ConvImpl::gemm;
-  const std::string type = std::string(projection ? "ConditionalResidualBlock1DProj" : "ConditionalResidualBlock1D") +
-                           (gemm ? "Gemm" : "");
+  // The 1x1 projection's product: gemm's, or auto's pointwise rule (>= kBlasMinWeights / 4
+  // weights, any columns), else conv1d.
+  const bool automatic = s.conv_impl == models::ConvImpl::automatic;
+  const bool gemm = s.conv_impl == models::ConvImpl::gemm ||
+                    (automatic && projection && in * out >= models::kBlasMinWeights / 4);
+  // A class per combination of its blocks' classes: auto's blocks are Conv1dBlockAuto ("B") or
+  // Conv1dBlock ("C") each, by size.
+  std::string variant;
+  if (automatic) {
+    variant = std::string("Auto") +
+              (auto_blas_block(t.under("blocks.0."), s.conv_impl) ? "B" : "C") +
+              (auto_blas_block(t.under("blocks.1."), s.conv_impl) ? "B" : "C");
+  }
+  const std::string type =
+      std::string(projection ? "ConditionalResidualBlock1DProj" : "ConditionalResidualBlock1D") +
+      variant + (gemm ? "Gemm" : "");
   jit::Module m = b.instance(type);
-  m.register_module("block0", conv1d_block(b, t.under("blocks.0."), s.kernel_size, s.n_groups, gemm));
-  m.register_module("block1", conv1d_block(b, t.under("blocks.1."), s.kernel_size, s.n_groups, gemm));
+  m.register_module("block0",
+                    conv1d_block(b, t.under("blocks.0."), s.kernel_size, s.n_groups, s.conv_impl));
+  m.register_module("block1",
+                    conv1d_block(b, t.under("blocks.1."), s.kernel_size, s.n_groups, s.conv_impl));
   add_parameter(m, "cond_weight", t.take("cond_encoder.1.weight"));
   add_parameter(m, "cond_bias", t.take("cond_encoder.1.bias"));
   if (projection) {
@@ -155,8 +204,8 @@ def forward(self, sample: Tensor, timestep: Tensor, global_cond: Tensor) -> Tens
     src += "    x = torch.conv_transpose1d(x, self." + name + "_up_weight, self." + name +
            "_up_bias, [2], [1], [0], 1, [1])\n";
   }
-  m.register_module("final_block", conv1d_block(b, t.under("final_conv.0."), s.kernel_size, 8,
-                                                s.conv_impl == models::ConvImpl::gemm));
+  m.register_module("final_block",
+                    conv1d_block(b, t.under("final_conv.0."), s.kernel_size, 8, s.conv_impl));
   add_parameter(m, "final_weight", t.take("final_conv.1.weight"));
   add_parameter(m, "final_bias", t.take("final_conv.1.bias"));
   src += "    x = torch.conv1d(self.final_block.forward(x), self.final_weight, self.final_bias)\n";

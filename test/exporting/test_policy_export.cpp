@@ -39,12 +39,15 @@ struct ExportFixture {
 
   // with_image: an rgb key [3, 24, 24] (center crop 20 x 20, 4 keypoints) beside "state" [3].
   // three_levels: a 3-level UNet; film: cond_predict_scale.
+  // down_dims: replaces the UNet's widths when given.
   explicit ExportFixture(bool with_image, bool three_levels = true, bool film = true,
-                         models::ConvImpl conv_impl = models::ConvImpl::automatic) {
+                         models::ConvImpl conv_impl = models::ConvImpl::automatic,
+                         std::vector<std::int64_t> down_dims = {}) {
     const experiment::Experiment e =
         experiment::load_experiment_text(test::tiny_teacher_yaml("unused.h5"), "toy.yaml", {});
     models.policy = e.settings.policy;  // horizon 8, To 2, Ta 4, K = 20
     if (three_levels) models.policy.unet.down_dims = {16, 32, 64};
+    if (!down_dims.empty()) models.policy.unet.down_dims = down_dims;
     models.policy.unet.cond_predict_scale = film;
     models.policy.unet.conv_impl = conv_impl;
     models.policy.encoder.crop_height = 20;
@@ -150,6 +153,35 @@ TEST_CASE("every conv_impl exports to an archive with the eager actions", "[expo
     exporting::ScriptedPolicy loaded = export_and_load(eager, dir.path() / "policy.pt");
     at::Generator g1 = policy::make_generator(3), g2 = policy::make_generator(3);
     CHECK(max_diff(eager.predict_action(f.obs, g1).action, loaded.predict_action(f.obs, g2).action) <= 1e-5);
+  }
+}
+
+TEST_CASE("auto exports the BLAS path of its large layers, and conv1d at many columns",
+          "[export][conv1d_gemm]") {
+  test::TempDir dir;
+  // 640 x 640 x 3 = 1.2 M weights per conv at level 1 (T = 4): the BLAS path up to 32 columns,
+  // that is B <= 8.
+  ExportFixture f(false, false, true, models::ConvImpl::automatic, {16, 640});
+  policy::HybridPolicy eager(f.models, f.normalizer, sampler("hcp", 0, 3));
+  const exporting::ExportedPolicy exported = exporting::export_policy(eager, {});
+  const torch::jit::Module mid =
+      exported.module.attr("teacher").toModule().attr("unet").toModule().attr("mid0").toModule();
+  CHECK(mid.attr("block0").toModule().attr("gemm_columns").toInt() == 32);
+  const torch::jit::Module small = exported.module.attr("teacher")
+                                       .toModule()
+                                       .attr("unet")
+                                       .toModule()
+                                       .attr("down0_res0")
+                                       .toModule();
+  CHECK_FALSE(small.attr("block0").toModule().hasattr("gemm_columns"));  // a plain conv1d block
+  exporting::save_exported_policy(exported, dir.path() / "auto.pt");
+  exporting::ScriptedPolicy loaded = exporting::ScriptedPolicy::load(dir.path() / "auto.pt");
+  for (const std::int64_t batch : {1, 8, 9}) {  // 4, 32 and 36 columns at level 1
+    INFO("batch " << batch);
+    const policy::ObsBatch obs{{"state", torch::randn({batch, 2, 3})}};
+    at::Generator g1 = policy::make_generator(6), g2 = policy::make_generator(6);
+    CHECK(max_diff(eager.predict_action(obs, g1).action, loaded.predict_action(obs, g2).action) <=
+          1e-5);
   }
 }
 
