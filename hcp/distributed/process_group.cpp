@@ -39,8 +39,6 @@ bool nccl_available() {
 #endif
 }
 
-const char* backend_name(Backend backend) { return backend == Backend::nccl ? "nccl" : "gloo"; }
-
 Backend choose_backend(const std::string& setting, bool device_is_cuda) {
   if (setting == "auto") return device_is_cuda && nccl_available() ? Backend::nccl : Backend::gloo;
   if (setting == "gloo") return Backend::gloo;

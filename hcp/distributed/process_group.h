@@ -30,7 +30,6 @@ bool nccl_available();
 /// The c10d backend of a group: Gloo (CPU tensors, and CUDA ones where Gloo was built with
 /// CUDA), or NCCL (CUDA tensors, one GPU per rank).
 enum class Backend { gloo, nccl };
-const char* backend_name(Backend backend);
 
 /// runtime.dist_backend ("auto", "gloo" or "nccl") for training on `device_is_cuda`: auto is
 /// NCCL on CUDA where this build has it, else Gloo. ConfigError "runtime.dist_backend: ..." for

@@ -18,39 +18,43 @@ def forward(self, x: Tensor) -> Tensor:
     return torch.mish(x)
 )JIT";
 
-// The same with conv_impl: gemm (models/conv1d_gemm.h's BLAS path in aten ops: pad, unfold,
-// addmm), so that the archive runs the kernel the eager policy was configured with.
-constexpr const char* kConv1dBlockGemm = R"JIT(
+// models/conv1d_gemm.h's BLAS path in aten ops (pad, unfold, addmm) from x [B, C, T] into y, each
+// line indented by `indent`: what the gemm and auto blocks share.
+std::string gemm_conv_lines(const std::string& indent) {
+  return indent +
+         "cols = torch.constant_pad_nd(x, [self.padding, self.padding]).unfold(2, self.kernel, "
+         "1)\n" +
+         indent + "cols = cols.permute(0, 2, 1, 3).reshape(b * t, -1)\n" + indent +
+         "w = self.conv_weight.reshape(self.conv_weight.size(0), -1)\n" + indent +
+         "y = torch.addmm(self.conv_bias, cols, w.t()).view(b, t, -1).permute(0, 2, 1)\n";
+}
+
+constexpr const char* kBlockHead = R"JIT(
 def forward(self, x: Tensor) -> Tensor:
     b = x.size(0)
     t = x.size(2)
-    cols = torch.constant_pad_nd(x, [self.padding, self.padding]).unfold(2, self.kernel, 1)
-    cols = cols.permute(0, 2, 1, 3).reshape(b * t, -1)
-    w = self.conv_weight.reshape(self.conv_weight.size(0), -1)
-    x = torch.addmm(self.conv_bias, cols, w.t()).view(b, t, -1).permute(0, 2, 1)
-    x = torch.group_norm(x, self.groups, self.norm_weight, self.norm_bias, 1e-05, True)
-    return torch.mish(x)
 )JIT";
+constexpr const char* kNormMish =
+    R"JIT(    y = torch.group_norm(y, self.groups, self.norm_weight, self.norm_bias, 1e-05, True)
+    return torch.mish(y)
+)JIT";
+
+// The same with conv_impl: gemm, so that the archive runs the kernel the eager policy was
+// configured with.
+std::string conv1d_block_gemm_source() { return kBlockHead + gemm_conv_lines("    ") + kNormMish; }
 
 // conv_impl: auto, as far as aten ops can follow it: eager auto's BLAS rule (conv1d_gemm.h), the
 // gemm path for a layer of >= kBlasMinWeights weights at <= kBlasMaxColumns columns (B x T), and
 // aten's conv1d otherwise. Eager auto's skinny kernel is not an aten op: where it runs (<= 8
 // columns) the archive takes the BLAS path on the large layers and conv1d on the others.
 // Only the large blocks get this type (auto_blas_block); `gemm_columns` is kBlasMaxColumns.
-constexpr const char* kConv1dBlockAuto = R"JIT(
-def forward(self, x: Tensor) -> Tensor:
-    b = x.size(0)
-    t = x.size(2)
-    if b * t <= self.gemm_columns:
-        cols = torch.constant_pad_nd(x, [self.padding, self.padding]).unfold(2, self.kernel, 1)
-        cols = cols.permute(0, 2, 1, 3).reshape(b * t, -1)
-        w = self.conv_weight.reshape(self.conv_weight.size(0), -1)
-        y = torch.addmm(self.conv_bias, cols, w.t()).view(b, t, -1).permute(0, 2, 1)
-    else:
-        y = torch.conv1d(x, self.conv_weight, self.conv_bias, [1], [self.padding])
-    y = torch.group_norm(y, self.groups, self.norm_weight, self.norm_bias, 1e-05, True)
-    return torch.mish(y)
-)JIT";
+std::string conv1d_block_auto_source() {
+  return std::string(kBlockHead) + "    if b * t <= self.gemm_columns:\n" +
+         gemm_conv_lines("        ") +
+         "    else:\n"
+         "        y = torch.conv1d(x, self.conv_weight, self.conv_bias, [1], [self.padding])\n" +
+         kNormMish;
+}
 
 // Whether auto's BLAS rule can take this block's conv (>= kBlasMinWeights weights); the other
 // blocks of auto export as aten's, without the branch.
@@ -75,7 +79,9 @@ jit::Module conv1d_block(ScriptBuilder& b, TensorSource t, std::int64_t kernel, 
   add_int(m, "groups", groups);
   if (gemm || automatic) add_int(m, "kernel", kernel);
   if (automatic) add_int(m, "gemm_columns", models::kBlasMaxColumns);
-  b.define_once(m, gemm ? kConv1dBlockGemm : automatic ? kConv1dBlockAuto : kConv1dBlock);
+  b.define_once(m, gemm        ? conv1d_block_gemm_source()
+                   : automatic ? conv1d_block_auto_source()
+                               : std::string(kConv1dBlock));
   return m;
 }
 
