@@ -101,6 +101,7 @@ hcp_add_module(diffusion
   SOURCES
     diffusion/noise_schedule_settings.cpp
   TORCH_SOURCES
+    diffusion/affine_relabel.cpp
     diffusion/apply_step.cpp
     diffusion/beta_schedule.cpp
     diffusion/ddim_scheduler.cpp
@@ -160,6 +161,7 @@ if(HCP_WITH_HDF5)
       train/distill_validation.cpp
       train/policy_loader.cpp
       train/teacher_trainer.cpp
+      train/teacher_trajectories.cpp
       train/training_data.cpp
       train/training_loop.cpp
     DEPS hcp::policy hcp::models hcp::diffusion hcp::data hcp::distributed hcp::core)

@@ -17,6 +17,7 @@ add_executable(hcp_tests
   data/test_normalizer.cpp
   data/test_pickle_reader.cpp
   data/test_sequence_sampler.cpp
+  diffusion/test_affine_relabel.cpp
   diffusion/test_beta_schedule.cpp
   diffusion/test_ddim_scheduler.cpp
   diffusion/test_ddpm_scheduler.cpp
@@ -58,6 +59,7 @@ if(HCP_WITH_HDF5)
     train/test_consistency_loss.cpp
     train/test_distill_trainer.cpp
     train/test_teacher_trainer.cpp
+    train/test_teacher_trajectories.cpp
     exporting/test_policy_export.cpp)
   target_link_libraries(hcp_tests PRIVATE hdf5::hdf5 hcp::exporting hcp::train hcp::policy)
   target_compile_definitions(hcp_tests PRIVATE HCP_DEPLOY_POLICY_PATH="$<TARGET_FILE:deploy_policy>")

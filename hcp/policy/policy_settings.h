@@ -94,6 +94,10 @@ struct SamplerSettings {
   std::string type = "ddpm";             ///< a registered sampler type (`hcp export --help`)
   std::int64_t num_inference_steps = 0;  ///< N <= K steps of the teacher's chain; 0 = K
   PrefixSteps prefix_steps;              ///< N_s ancestral teacher steps before the switch, or auto
+  /// -1: off. Otherwise a jump (or hcp_ode / hcp_denoise's hand-over) from a switch time above
+  /// this grid index starts here instead, after the affine relabel of the top of the ODE
+  /// (hcp/diffusion/affine_relabel.h); switch times at or below it are unchanged.
+  std::int64_t relabel_to = -1;
   SamplerOptions options;                ///< the keys of `type`'s own section
 };
 
@@ -106,6 +110,7 @@ void visit_fields(V& v, SamplerSettings& s) {
   v.field("type", s.type);
   v.field("num_inference_steps", s.num_inference_steps, Rule().min(0));
   v.field("prefix_steps", s.prefix_steps);
+  v.field("relabel_to", s.relabel_to, Rule().min(-1));
   visit_sampler_options(v, s);  // after type: the keys depend on it
 }
 

@@ -7,6 +7,7 @@
 #include <set>
 
 #include "hcp/core/text.h"
+#include "hcp/diffusion/affine_relabel.h"
 #include "hcp/diffusion/apply_step.h"
 
 namespace hcp::policy {
@@ -70,18 +71,21 @@ torch::Tensor Sampler::sample(const SamplerConditioning& cond, std::int64_t batc
 //   eps_det = (x_prev - x0) / sigma_prev,  then x0 = g(x_tau, tau, c).
 // The noise draws follow SamplerPlan's order; the export's sample() runs the same loop.
 torch::Tensor Sampler::run(const SamplerConditioning& cond, std::int64_t batch,
-                           const NoiseSource& noise) const {
+                           const NoiseSource& noise, const StepObserver& observe) const {
   torch::NoGradGuard no_grad;
   DiffusionModel teacher = models_.teacher;  // handles: the networks' forward is not const
   ConsistencyModel student = models_.student;
   const auto index_options = torch::TensorOptions().dtype(torch::kInt64).device(models_.device);
   std::int64_t draw = 0;
   torch::Tensor x = noise(draw++);
-  for (const diffusion::StepCoefficients& c : plan_.teacher_steps) {
+  for (size_t i = 0; i < plan_.teacher_steps.size(); ++i) {
+    const diffusion::StepCoefficients& c = plan_.teacher_steps[i];
+    if (observe) observe(i, x);
     const torch::Tensor timestep = torch::full({batch}, c.timestep, index_options);
     const torch::Tensor eps = teacher->predict_eps(x, timestep, cond.teacher);
     x = diffusion::apply_step(c, x, eps, noise(draw++));
   }
+  if (observe) observe(plan_.teacher_steps.size(), x);
   if (plan_.jump_timestep < 0) return plan_.clamp_output ? x.clamp(-1.0, 1.0) : x;
 
   const diffusion::SigmaSchedule& sigmas = student->sigmas();
@@ -105,14 +109,19 @@ SamplerContext::SamplerContext(const SamplerModels& models, const SamplerSetting
     : models_(models),
       settings_(settings),
       ddpm_(models.policy.noise_scheduler),
-      ddim_(models.policy.noise_scheduler) {
-  HCP_CHECK(models_.teacher, "a sampler needs the teacher model");
+      ddim_(models.policy.noise_scheduler),
+      sigmas_(ddpm_) {
   const std::int64_t K = train_timesteps();
   chain_length_ = resolved_inference_steps(settings_, models_.policy.noise_scheduler);
   if (chain_length_ > K) {
     throw error("num_inference_steps", std::to_string(chain_length_) + " exceeds the " +
                                            std::to_string(K) +
                                            " training steps of the noise scheduler");
+  }
+  if (settings_.relabel_to < -1 || settings_.relabel_to > K - 2) {
+    throw error("relabel_to", std::to_string(settings_.relabel_to) +
+                                  " is not -1 (off) or a grid index in [0, " + std::to_string(K - 2) +
+                                  "] below the top of the K = " + std::to_string(K) + " grid");
   }
 }
 
@@ -149,6 +158,28 @@ diffusion::StepCoefficients SamplerContext::denoise_step(std::int64_t t) const {
   return c;
 }
 
+std::int64_t SamplerContext::hand_over(SamplerPlan& plan) const {
+  const std::int64_t t_s = switch_timestep();
+  const std::int64_t t_c = settings_.relabel_to;
+  if (t_s < 0 || t_c < 0 || t_s <= t_c) return t_s;
+  const diffusion::AffineRelabel relabel = diffusion::affine_relabel(ddpm_, t_s, t_c);
+  if (plan.teacher_steps.empty()) {
+    plan.teacher_steps.push_back(diffusion::relabel_step(ddpm_, relabel));
+  } else {
+    plan.teacher_steps.back() = diffusion::then_relabel(plan.teacher_steps.back(), relabel);
+  }
+  plan.relabelled_from = t_s;
+  return t_c;
+}
+
+std::vector<diffusion::StepCoefficients> SamplerContext::ode_to_zero(std::int64_t t) const {
+  std::vector<diffusion::StepCoefficients> out;
+  for (std::int64_t k = t; k >= 0; --k) {
+    out.push_back(ddim_.step_coefficients(k, train_timesteps(), 0.0));
+  }
+  return out;
+}
+
 void SamplerContext::require_student() const {
   if (!models_.student) {
     throw error("type", "'" + settings_.type +
@@ -182,6 +213,18 @@ std::unique_ptr<Sampler> SamplerRegistry::create(const SamplerModels& models,
   const SamplerContext context(models, settings);
   if (e.traits.needs_student) context.require_student();
   return std::make_unique<Sampler>(models, e.build(context, settings.options.value()));
+}
+
+SamplerPlan SamplerRegistry::plan(const SamplerModels& models,
+                                  const SamplerSettings& settings) const {
+  const Entry& e = entry(settings.type);
+  return e.build(SamplerContext(models, settings), settings.options.value());
+}
+
+SamplerPlan sampler_plan(const SamplerSettings& sampler, const DiffusionPolicySettings& policy) {
+  SamplerModels models;
+  models.policy = policy;
+  return sampler_registry().plan(models, sampler);
 }
 
 std::vector<std::string> SamplerRegistry::types() const {

@@ -38,6 +38,7 @@
 #include "hcp/core/error.h"
 #include "hcp/diffusion/ddim_scheduler.h"
 #include "hcp/diffusion/ddpm_scheduler.h"
+#include "hcp/diffusion/sigma_schedule.h"
 #include "hcp/policy/consistency_model.h"
 #include "hcp/policy/diffusion_model.h"
 #include "hcp/policy/policy_settings.h"
@@ -69,6 +70,20 @@ struct SamplerPlan {
   std::vector<double> chain_det_scale;    ///< per tau: sqrt(1 - gamma^2) sigma_tau
   std::vector<double> chain_noise_scale;  ///< per tau: gamma sigma_tau
   bool clamp_output = false;              ///< the result is clipped to [-1, 1]
+  /// sampler.relabel_to took effect: the switch time before the relabel (-1: none). The plan's
+  /// jump (or hand-over) is then at the relabelled time, and its last teacher step carries the
+  /// relabel (hcp/diffusion/affine_relabel.h).
+  std::int64_t relabelled_from = -1;
+
+  /// The grid indices the student jumps from, in order: the jump at t_s, then each chain time
+  /// (distillation trains exactly these; empty for a teacher-only plan).
+  std::vector<std::int64_t> jump_times() const {
+    std::vector<std::int64_t> out;
+    if (jump_timestep < 0) return out;
+    out.push_back(jump_timestep);
+    out.insert(out.end(), chain_times.begin(), chain_times.end());
+    return out;
+  }
 
   std::int64_t noise_draws() const {
     return 1 + static_cast<std::int64_t>(teacher_steps.size() + chain_times.size());
@@ -103,10 +118,14 @@ class Sampler {
   /// The k-th N(0, I) draw of one call (k = 0 .. plan().noise_draws() - 1, asked for in that
   /// order), noise_shape(B) on the models' device.
   using NoiseSource = std::function<torch::Tensor(std::int64_t k)>;
+  /// Called with the state x before teacher step i (i = 0 .. teacher_steps.size() - 1) and once
+  /// more after the last one (i = teacher_steps.size(): what the jump starts from).
+  using StepObserver = std::function<void(std::size_t i, const torch::Tensor& x)>;
   /// The plan's loop with its noise from `noise`: what sample() and the CUDA-graph replay
-  /// (cuda_graph_sampler.h, whose draws are slices of a static buffer) both run.
-  torch::Tensor run(const SamplerConditioning& cond, std::int64_t batch,
-                    const NoiseSource& noise) const;
+  /// (cuda_graph_sampler.h, whose draws are slices of a static buffer) both run. `observe`, when
+  /// set, sees every state of the teacher's steps (the distillation's trajectories record them).
+  torch::Tensor run(const SamplerConditioning& cond, std::int64_t batch, const NoiseSource& noise,
+                    const StepObserver& observe = {}) const;
   /// [B, T, Da]: the shape of x_T and of every noise draw.
   std::vector<std::int64_t> noise_shape(std::int64_t batch) const;
   /// The noise source of sample(): each draw cpu_randn(noise_shape(batch), generator, device).
@@ -128,6 +147,7 @@ class SamplerContext {
   const SamplerModels& models() const { return models_; }
   const SamplerSettings& settings() const { return settings_; }
   const diffusion::DdpmScheduler& ddpm() const { return ddpm_; }
+  const diffusion::SigmaSchedule& sigmas() const { return sigmas_; }  ///< the teacher's grid
   std::int64_t train_timesteps() const { return ddpm_.num_train_timesteps(); }  ///< K
   std::int64_t chain_length() const { return chain_length_; }                   ///< N
 
@@ -141,6 +161,14 @@ class SamplerContext {
   std::int64_t switch_timestep() const;
   /// x0_hat at grid index t as a chain step: x_prev = 1 * x0_hat + 0 * eps, no noise.
   diffusion::StepCoefficients denoise_step(std::int64_t t) const;
+  /// Where `plan` (whose teacher_steps are the prefix so far) leaves the ancestral chain: the
+  /// switch time t_s, or, when sampler.relabel_to = t_c >= 0 and t_s > t_c, t_c after the affine
+  /// relabel, folded into the prefix's last step (or added as one teacher step at t_s when there
+  /// is no prefix) and recorded in plan.relabelled_from. -1: the prefix is the whole chain.
+  std::int64_t hand_over(SamplerPlan& plan) const;
+  /// The teacher's clipped DDIM (eta = 0) over every grid step from t down to 0: the
+  /// probability-flow ODE that hcp_ode and the distillation targets follow after a relabel.
+  std::vector<diffusion::StepCoefficients> ode_to_zero(std::int64_t t) const;
   /// ConfigError "sampler.type: 'x' needs a consistency student ..." when there is none.
   void require_student() const;
   /// ConfigError "sampler.<key>: <message>".
@@ -151,6 +179,7 @@ class SamplerContext {
   const SamplerSettings& settings_;
   diffusion::DdpmScheduler ddpm_;
   diffusion::DdimScheduler ddim_;
+  diffusion::SigmaSchedule sigmas_;
   std::int64_t chain_length_ = 0;
 };
 
@@ -204,6 +233,9 @@ class SamplerRegistry {
 
   /// Throws ConfigError "sampler.type: unknown sampler 'x' (known: ...)", or the type's own.
   std::unique_ptr<Sampler> create(const SamplerModels& models, const SamplerSettings& settings) const;
+  /// The plan `settings` would run, without networks (models.policy is all it reads): what
+  /// the pipeline and distillation ask for the jump times. The same errors as create().
+  SamplerPlan plan(const SamplerModels& models, const SamplerSettings& settings) const;
   bool has(const std::string& type) const { return entries_.count(type) > 0; }
   /// Whether `type` needs a student checkpoint (ConfigError for an unknown type).
   bool needs_student(const std::string& type) const { return traits(type).needs_student; }
@@ -238,6 +270,10 @@ void register_builtin_samplers(SamplerRegistry& registry);
 
 /// The process-wide registry, filled with the builtin samplers on first use. Tests may add types.
 SamplerRegistry& sampler_registry();
+
+/// The plan of `sampler` under `policy`'s schedule and shapes, without networks
+/// (SamplerRegistry::plan): its jump times, teacher steps and relabel.
+SamplerPlan sampler_plan(const SamplerSettings& sampler, const DiffusionPolicySettings& policy);
 
 /// N of a sampler: num_inference_steps, or K when it is 0.
 std::int64_t resolved_inference_steps(const SamplerSettings& sampler,

@@ -105,7 +105,7 @@ TEST_CASE("each sampler type reads its own keys of the sampler section", "[polic
     CHECK(written["gamma"].as<double>() == 0.5);
     CHECK_FALSE(written["eta"]);
     const YAML::Node ddpm = settings_to_yaml(parse_sampler("{type: ddpm}"));
-    CHECK(ddpm.size() == 3);  // type, num_inference_steps, prefix_steps
+    CHECK(ddpm.size() == 4);  // type, num_inference_steps, prefix_steps, relabel_to
     // and they read back to the same settings
     YAML::Node root;
     root["sampler"] = written;

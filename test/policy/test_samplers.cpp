@@ -234,8 +234,46 @@ TEST_CASE("sampler settings the samplers cannot honour are refused", "[policy][s
   refused(f.chain_sampler(5, {4, 6}), "sampler.chain_times");
   // t_s = 14 after 5 of 20 steps: not below it
   refused(f.chain_sampler(5, {14}), "sampler.chain_times: expected grid timesteps in [0, 14)");
+  policy::SamplerSettings top = f.sampler("consistency");
+  top.relabel_to = 19;  // K - 1: nothing above it to relabel from
+  refused(top, "sampler.relabel_to: 19 is not -1 (off) or a grid index in [0, 18]");
   // A well-formed observation is required, as for the teacher.
   policy::HybridPolicy p(f.models, f.normalizer, f.sampler("hcp", 0, 5));
   at::Generator g = policy::make_generator(0);
   CHECK_THROWS_AS(p.predict_action({{"state", torch::zeros({5, 3, 1})}}, g), Error);
+}
+
+TEST_CASE("sampler.relabel_to moves the jump down the ODE's ray and declares it", "[policy][sampler]") {
+  const Fixture f;  // K = 20
+  const auto plan = [&](policy::SamplerSettings s, std::int64_t relabel_to) {
+    s.relabel_to = relabel_to;
+    return policy::sampler_registry().create(f.models, s)->plan();
+  };
+  // hcp after 5 steps (t_s = 14) relabelled to 10: the same five teacher steps, the last one
+  // carrying the relabel, and the jump at 10; no extra NFE.
+  const policy::SamplerPlan hcp = plan(f.sampler("hcp", 0, 5), 10);
+  CHECK(hcp.jump_timestep == 10);
+  CHECK(hcp.relabelled_from == 14);
+  CHECK(hcp.jump_times() == std::vector<std::int64_t>{10});
+  CHECK(hcp.nfe().total() == 6);
+  CHECK(hcp.teacher_steps.back().timestep == 15);
+  // consistency relabelled: one teacher step at t = 19 gives the ray's mean, then the jump.
+  const policy::SamplerPlan top = plan(f.sampler("consistency"), 10);
+  CHECK(top.nfe().teacher == 1);
+  CHECK(top.nfe().student == 1);
+  CHECK(top.teacher_steps.front().timestep == 19);
+  CHECK(top.jump_timestep == 10);
+  // At or below the relabel's time, nothing changes.
+  const policy::SamplerPlan low = plan(f.sampler("hcp", 0, 10), 12);
+  CHECK(low.jump_timestep == 9);
+  CHECK(low.relabelled_from == -1);
+  // The ceiling follows the relabel, then the teacher's DDIM over every grid step from 10.
+  const policy::SamplerPlan ode = plan(f.sampler("hcp_ode", 0, 5), 10);
+  CHECK(ode.teacher_steps.size() == 5 + 11);
+  CHECK(ode.teacher_steps[5].timestep == 10);
+  // The chain declares each of its jumps.
+  policy::SamplerSettings chain = f.chain_sampler(5, {6, 3});
+  CHECK(plan(chain, 10).jump_times() == std::vector<std::int64_t>{10, 6, 3});
+  // Plans need no networks: what the pipeline asks for the jump times.
+  CHECK(policy::sampler_plan(chain, f.models.policy).jump_times() == std::vector<std::int64_t>{14, 6, 3});
 }

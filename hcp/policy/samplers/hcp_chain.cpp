@@ -25,7 +25,7 @@ SamplerPlan chain_plan(const SamplerContext& c, const HcpChainOptions& o) {
   }
   plan.chain_times = o.chain_times;
   for (const std::int64_t tau : o.chain_times) {
-    const double sigma_tau = c.models().student->sigmas().sigma(tau);
+    const double sigma_tau = c.sigmas().sigma(tau);
     plan.chain_det_scale.push_back(std::sqrt(1.0 - o.gamma * o.gamma) * sigma_tau);
     plan.chain_noise_scale.push_back(o.gamma * sigma_tau);
   }

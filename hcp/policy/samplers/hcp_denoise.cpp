@@ -13,7 +13,7 @@ void register_hcp_denoise(SamplerRegistry& registry) {
       [](const SamplerContext& c, const NoSamplerOptions&) {
         SamplerPlan plan;
         plan.teacher_steps = c.chain_steps(0, c.prefix());
-        const std::int64_t t_s = c.switch_timestep();
+        const std::int64_t t_s = c.hand_over(plan);  // relabelled when relabel_to says so
         if (t_s < 0) return plan;  // the prefix is the whole chain
         plan.teacher_steps.push_back(c.denoise_step(t_s));
         plan.clamp_output = true;
