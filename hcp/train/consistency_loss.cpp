@@ -109,12 +109,16 @@ ConsistencyLossTerms ConsistencyLoss::operator()(policy::ConsistencyModel& stude
   const DistillSettings& d = settings_;
   const torch::Tensor& t = b.times.t;
   const torch::Tensor& u = b.times.u;
-  const torch::Tensor x_t = ddim_.schedule().add_noise(b.x0, b.noise, t);  // q(x_t | x0)
+  const bool given = b.x_t.defined();  // a teacher trajectory's states (targets: trajectories)
+  const torch::Tensor x_t = given ? b.x_t : ddim_.schedule().add_noise(b.x0, b.noise, t);  // q(x_t | x0)
   const bool need_pair = d.alpha > 0;
   policy::DiffusionModel teacher = teacher_;  // a handle to the same frozen module
-  const torch::Tensor x_u =
-      need_pair ? solve_teacher_ode(teacher, ddim_, sigmas_, d.solver, x_t, t, u, d.ode_steps, b.teacher_cond)
-                : torch::Tensor();
+  torch::Tensor x_u;
+  if (given) {
+    x_u = b.x_u;
+  } else if (need_pair) {
+    x_u = solve_teacher_ode(teacher, ddim_, sigmas_, d.solver, x_t, t, u, d.ode_steps, b.teacher_cond);
+  }
   // The bootstrap target network: the EMA copy, or the online student under stop-gradient.
   const auto target_jump = [&](const torch::Tensor& x_vp, const torch::Tensor& index) {
     torch::NoGradGuard no_grad;
@@ -124,38 +128,46 @@ ConsistencyLossTerms ConsistencyLoss::operator()(policy::ConsistencyModel& stude
   const bool all_at_zero = need_pair && (u == 0).all().item<bool>();
 
   ConsistencyLossTerms out;
-  out.ctm = torch::zeros({}, b.x0.options());
+  const auto options = x_t.options();
+  out.ctm = torch::zeros({}, options);
   torch::Tensor jump_t;  // f(x_t, t) with autograd, when computed
   if (need_pair) {
     switch (d.ctm_gradient) {
       case CtmGradient::noisier: {
         jump_t = jump(student, sigmas_, x_t, t, b.student_cond);
-        // At u = 0, f(x, sigma_min) = x exactly: the target is the ODE endpoint itself.
-        const torch::Tensor reference = all_at_zero ? sigmas_.to_ve(x_u, u) : target_jump(x_u, u);
-        out.ctm = (loss_weight(d, sigmas_, t, b.x0) * sample_distance(d, jump_t, reference)).mean();
+        // At u = 0, f(x, sigma_min) = x exactly: the target is the ODE endpoint itself (a given
+        // trajectory's clamped clean end; the forward ODE's state at grid index 0, clamped as
+        // every jump is).
+        const torch::Tensor at_zero = given ? b.endpoint : sigmas_.to_ve(x_u, u).clamp(-1.0, 1.0);
+        torch::Tensor reference = at_zero;
+        if (!all_at_zero) {
+          const torch::Tensor zero = (u == 0).to(x_t.device()).view({-1, 1, 1});
+          reference = torch::where(zero, at_zero, target_jump(x_u, u.clamp_min(1)));
+        }
+        out.ctm = (loss_weight(d, sigmas_, t, x_t) * sample_distance(d, jump_t, reference)).mean();
         break;
       }
       case CtmGradient::less_noisy: {
         const torch::Tensor online = jump(student, sigmas_, x_u, u, b.student_cond);
         const torch::Tensor reference = target_jump(x_t, t);
-        out.ctm = (loss_weight(d, sigmas_, u, b.x0) * sample_distance(d, online, reference)).mean();
+        out.ctm = (loss_weight(d, sigmas_, u, x_t) * sample_distance(d, online, reference)).mean();
         break;
       }
       case CtmGradient::both: {
         jump_t = jump(student, sigmas_, x_t, t, b.student_cond);
         const torch::Tensor other = jump(student, sigmas_, x_u, u, b.student_cond);
-        out.ctm = (loss_weight(d, sigmas_, t, b.x0) * sample_distance(d, jump_t, other)).mean();
+        out.ctm = (loss_weight(d, sigmas_, t, x_t) * sample_distance(d, jump_t, other)).mean();
         break;
       }
     }
   }
   // L_DSM only at low noise (t < dsm_below K), where E[x0 | x_t] is one mode.
-  out.dsm = torch::zeros({}, b.x0.options());
+  out.dsm = torch::zeros({}, options);
   const double dsm_limit = d.dsm_below * static_cast<double>(sigmas_.size());
-  const torch::Tensor dsm_mask = (t.to(torch::kFloat64) < dsm_limit).to(b.x0.scalar_type()).to(b.x0.device());
-  if (d.beta > 0 && dsm_mask.sum().item<double>() > 0) {
+  const torch::Tensor dsm_mask = (t.to(torch::kFloat64) < dsm_limit).to(x_t.scalar_type()).to(x_t.device());
+  if (d.beta > 0 && b.x0.defined() && dsm_mask.sum().item<double>() > 0) {
     if (!jump_t.defined()) jump_t = jump(student, sigmas_, x_t, t, b.student_cond);
-    out.dsm = (dsm_mask * loss_weight(d, sigmas_, t, b.x0) * sample_distance(d, jump_t, b.x0)).mean();
+    out.dsm = (dsm_mask * loss_weight(d, sigmas_, t, x_t) * sample_distance(d, jump_t, b.x0)).mean();
   }
   out.total = d.alpha * out.ctm + d.beta * out.dsm;  // Eq. 10
   return out;

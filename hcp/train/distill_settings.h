@@ -38,6 +38,11 @@ enum class JumpWindows {
   experiment,  ///< every jump time of the task's methods: one student for all of them
   sampler,     ///< the method's own jump time: one student per jump time
 };
+/// Where the training pairs and their targets come from.
+enum class DistillTargets {
+  trajectories,  ///< the teacher's clipped DDIM trajectories from the samplers' own starts, made once (teacher_trajectories.h): exact ceiling targets
+  forward,       ///< per batch: x_t from the forward process, x_u by up to ode_steps unclipped DDIM / Heun steps (the targets before issue 30)
+};
 /// Per-sample weight of both losses.
 enum class LossWeighting {
   none,  ///< 1 (uniform inside the windows)
@@ -56,14 +61,17 @@ struct DistillSettings {
   double dsm_below = 0.1;  ///< L_DSM only for t < dsm_below * K (1 = everywhere, Eq. 10 as printed): its minimiser E[x0 | x_t] averages the modes higher up
   CtmGradient ctm_gradient = CtmGradient::noisier;  ///< the branch of L_CTM with the gradient
   double target_decay = 0.0;  ///< bootstrapped targets: f_target = EMA of the student with this decay; 0 = the online student under stop-gradient (CP)
-  OdeSolver solver = OdeSolver::ddim;  ///< the teacher's PF-ODE for x_t -> x_u
+  DistillTargets targets = DistillTargets::trajectories;  ///< where the pairs come from
+  std::int64_t trajectories = 4096;     ///< targets: trajectories: how many (split evenly over the jump sources)
+  std::int64_t trajectory_batch = 256;  ///< targets: trajectories: trajectories per teacher batch while making them
+  OdeSolver solver = OdeSolver::ddim;  ///< targets: forward: the teacher's PF-ODE for x_t -> x_u
   std::int64_t ode_steps = 8;   ///< at most this many solver steps per segment t -> u, spread evenly over its grid steps (one per grid step when shorter)
   double to_zero_share = 1.0;   ///< share of the pairs with u = 0 (the teacher's ODE endpoint as target); the rest have u = t - n, n ~ U{1..min(max_gap, t - 1)}
   std::int64_t max_gap = 10;    ///< bootstrapped pairs: the largest n (grid steps)
   TimeSampling t_sampling = TimeSampling::windows;  ///< the distribution of t
   std::vector<std::int64_t> jump_times;  ///< windows: their centres (grid indices); empty = the experiment's (hcp run) or the sampler section's jump time
   JumpWindows jump_windows = JumpWindows::experiment;  ///< hcp run with empty jump_times: one student for all the task's jump times, or one per method
-  std::int64_t window_half_width = 3;  ///< windows: t in [centre - w, centre + w] (clipped to 1..K-1), uniform inside
+  std::int64_t window_half_width = 3;  ///< windows: t in [centre - w, centre + w] (targets: trajectories: [centre - w, centre], the part of the trajectory below the jump), clipped to 1..K-1, uniform inside
   double window_share = 0.9;           ///< windows: share of each batch drawn from the windows (centres equally likely), the rest uniform
   LossWeighting weighting = LossWeighting::cout;  ///< per-sample weight
   double sigma_data = 0.5;             ///< sd of the cout weighting (CP's sigma_data)
@@ -81,6 +89,9 @@ void visit_fields(V& v, DistillSettings& s) {
   v.field("dsm_below", s.dsm_below, Rule().min(0).max(1));
   v.field("ctm_gradient", s.ctm_gradient);
   v.field("target_decay", s.target_decay, Rule().min(0).max(1));
+  v.field("targets", s.targets);
+  v.field("trajectories", s.trajectories, Rule().min(1));
+  v.field("trajectory_batch", s.trajectory_batch, Rule().min(1));
   v.field("solver", s.solver);
   v.field("ode_steps", s.ode_steps, Rule().min(1));
   v.field("to_zero_share", s.to_zero_share, Rule().min(0).max(1));
@@ -132,6 +143,11 @@ template <>
 struct EnumNames<train::JumpWindows> {
   static constexpr std::pair<train::JumpWindows, const char*> values[] = {
       {train::JumpWindows::experiment, "experiment"}, {train::JumpWindows::sampler, "sampler"}};
+};
+template <>
+struct EnumNames<train::DistillTargets> {
+  static constexpr std::pair<train::DistillTargets, const char*> values[] = {
+      {train::DistillTargets::trajectories, "trajectories"}, {train::DistillTargets::forward, "forward"}};
 };
 template <>
 struct EnumNames<train::LossWeighting> {

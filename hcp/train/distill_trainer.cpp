@@ -22,6 +22,7 @@
 #include "hcp/train/data_parallel.h"
 #include "hcp/train/distill_validation.h"
 #include "hcp/train/policy_loader.h"
+#include "hcp/train/teacher_trajectories.h"
 #include "hcp/train/training_data.h"
 #include "hcp/train/training_loop.h"
 
@@ -30,22 +31,75 @@ namespace fs = std::filesystem;
 namespace hcp::train {
 
 std::vector<std::int64_t> resolved_jump_times(const DistillSettings& d,
-                                              const policy::SamplerSettings& sampler,
-                                              const diffusion::NoiseScheduleSettings& schedule) {
+                                              const std::vector<policy::SamplerSettings>& samplers,
+                                              const policy::DiffusionPolicySettings& policy) {
   std::vector<std::int64_t> out = d.jump_times;
   if (out.empty() && d.t_sampling == TimeSampling::windows) {
-    const std::int64_t t_s = policy::switch_timestep(sampler, schedule);
-    if (t_s < 1) {
-      throw ConfigError("distill.jump_times: empty, and the sampler (type '" + sampler.type +
-                        "') has no jump time to train around; set distill.jump_times, a sampler "
+    std::string types;
+    for (const policy::SamplerSettings& sampler : samplers) {
+      for (const std::int64_t t : policy::sampler_plan(sampler, policy).jump_times()) {
+        if (t >= 1) out.push_back(t);
+      }
+      types += (types.empty() ? "'" : ", '") + sampler.type + "'";
+    }
+    if (out.empty()) {
+      throw ConfigError("distill.jump_times: empty, and the sampler (type " + types +
+                        ") has no jump time to train around; set distill.jump_times, a sampler "
                         "with a jump (sampler.type: hcp), or distill.t_sampling: uniform");
     }
-    out.push_back(t_s);
   }
   std::sort(out.begin(), out.end());
   out.erase(std::unique(out.begin(), out.end()), out.end());
   return out;
 }
+
+namespace {
+
+// Where the teacher's trajectories start: the plan of every jump sampler (distinct plans once),
+// then for each window centre no plan jumps from, the plain DDPM prefix from t = K - 1 down to it.
+std::vector<TrajectorySource> trajectory_sources(const std::vector<policy::SamplerSettings>& samplers,
+                                                 const std::vector<std::int64_t>& jump_times,
+                                                 const policy::DiffusionPolicySettings& policy) {
+  std::vector<TrajectorySource> out;
+  std::vector<std::int64_t> covered;
+  const auto same_plan = [](const policy::SamplerPlan& a, const policy::SamplerPlan& b) {
+    if (a.jump_times() != b.jump_times() || a.teacher_steps.size() != b.teacher_steps.size()) return false;
+    for (size_t i = 0; i < a.teacher_steps.size(); ++i) {
+      const auto& x = a.teacher_steps[i];
+      const auto& y = b.teacher_steps[i];
+      if (x.timestep != y.timestep || x.x0_weight != y.x0_weight || x.carry_weight != y.carry_weight ||
+          x.noise_scale != y.noise_scale || x.carry_eps != y.carry_eps || x.add_noise != y.add_noise) {
+        return false;
+      }
+    }
+    return true;
+  };
+  const auto add = [&](const policy::SamplerPlan& plan, const std::string& label) {
+    if (plan.jump_timestep < 1) return;
+    for (const TrajectorySource& s : out) {
+      if (same_plan(s.plan, plan)) return;
+    }
+    out.push_back({plan, label});
+    for (const std::int64_t t : plan.jump_times()) covered.push_back(t);
+  };
+  for (const policy::SamplerSettings& sampler : samplers) {
+    const policy::SamplerPlan plan = policy::sampler_plan(sampler, policy);
+    std::string label = sampler.type + " from t = " + std::to_string(plan.jump_timestep);
+    if (plan.relabelled_from >= 0) label += " (relabelled from " + std::to_string(plan.relabelled_from) + ")";
+    add(plan, label);
+  }
+  const std::int64_t K = policy.noise_scheduler.num_train_timesteps;
+  for (const std::int64_t t : jump_times) {
+    if (std::find(covered.begin(), covered.end(), t) != covered.end()) continue;
+    policy::SamplerSettings hcp;
+    hcp.type = "hcp";
+    hcp.prefix_steps.steps = K - 1 - t;  // the K-step chain's timesteps are K - 1 .. 0
+    add(policy::sampler_plan(hcp, policy), "ddpm prefix to t = " + std::to_string(t));
+  }
+  return out;
+}
+
+}  // namespace
 
 DistillResult distill_student(const DistillInputs& in) {
   const DistillSettings& ds = in.distill;
@@ -67,8 +121,9 @@ DistillResult distill_student(const DistillInputs& in) {
   const diffusion::SigmaSchedule sigmas(ddpm);
   const std::string shape_json = policy::policy_shape_json(shape);
 
-  const std::vector<std::int64_t> jump_times =
-      resolved_jump_times(ds, in.sampler, in.policy.noise_scheduler);
+  const std::vector<policy::SamplerSettings> jump_samplers =
+      in.jump_samplers.empty() ? std::vector<policy::SamplerSettings>{in.sampler} : in.jump_samplers;
+  const std::vector<std::int64_t> jump_times = resolved_jump_times(ds, jump_samplers, in.policy);
 
   // ---- teacher, student, target, EMA, optimizer ------------------------------------------------
   seed_torch(derive_seed(in.seed, "distill.init"));
@@ -135,11 +190,17 @@ DistillResult distill_student(const DistillInputs& in) {
     for (const std::int64_t x : v) out += (out.empty() ? "" : ", ") + std::to_string(x);
     return "[" + out + "]";
   };
-  spdlog::info("distilling: K = {}, t {} around {}, u = 0 for {:.0f}% of pairs, solver {} ({} steps at "
-               "most), gradient on the {} branch, alpha {}, beta {} (t < {:.0f}), {}, device {}",
-               K, enum_name(ds.t_sampling), list(jump_times), 100.0 * ds.to_zero_share,
-               enum_name(ds.solver), ds.ode_steps, enum_name(ds.ctm_gradient), ds.alpha, ds.beta,
-               ds.dsm_below * static_cast<double>(K), enum_name(ds.metric), in.device.str());
+  const std::string targets_text =
+      ds.targets == DistillTargets::trajectories
+          ? "targets from " + std::to_string(ds.trajectories) +
+                " teacher trajectories (clipped DDIM over every grid step; no L_DSM)"
+          : "targets by the forward process and solver " + std::string(enum_name(ds.solver)) + " (" +
+                std::to_string(ds.ode_steps) + " steps at most)";
+  spdlog::info("distilling: K = {}, t {} around {}, u = 0 for {:.0f}% of pairs, {}, gradient on the "
+               "{} branch, alpha {}, beta {} (t < {:.0f}), {}, device {}",
+               K, enum_name(ds.t_sampling), list(jump_times), 100.0 * ds.to_zero_share, targets_text,
+               enum_name(ds.ctm_gradient), ds.alpha, ds.beta, ds.dsm_below * static_cast<double>(K),
+               enum_name(ds.metric), in.device.str());
 
   // Every rank starts from rank 0's networks (the teacher too: it makes the targets).
   parallel.broadcast({teacher.ptr().get(), student.ptr().get(), ema.ptr().get(),
@@ -171,7 +232,8 @@ DistillResult distill_student(const DistillInputs& in) {
   policy::ConsistencyModel& sampling_model = ts.use_ema ? ema : student;  // what sampling uses
   if (parallel.is_main()) {
     validation.emplace(DistillValidationSpec{resolved_val_times(ds, jump_times, K), ts.val_batches,
-                                             ts.batch_size, in.seed, in.device},
+                                             ts.batch_size, in.seed, in.device,
+                                             ds.targets == DistillTargets::forward ? &ds : nullptr},
                        *val_windows, shape, in.policy, normalizer, teacher);
     result.val_times = validation->times();
     result.denoiser_ode_mse = validation->denoiser_ode_mse();
@@ -184,11 +246,41 @@ DistillResult distill_student(const DistillInputs& in) {
     }
   }
 
+  // ---- the teacher's trajectories (targets: trajectories), made once, the same on every rank -----
+  std::optional<TeacherTrajectories> trajectories;
+  if (ds.targets == DistillTargets::trajectories) {
+    std::vector<std::int64_t> centres = jump_times;
+    if (centres.empty()) centres.push_back(K - 1);  // t_sampling: uniform, no jump time: the whole grid
+    trajectories.emplace(TrajectoryCacheSpec{ds.trajectories, ds.trajectory_batch, in.seed, in.device},
+                         *training.train, shape, in.policy, normalizer, teacher,
+                         trajectory_sources(jump_samplers, centres, in.policy));
+    result.trajectories = trajectories->size();
+    result.trajectory_seconds = trajectories->seconds();
+  }
+
   // ---- the loop ----------------------------------------------------------------------------------
   const ConsistencyLoss consistency_loss(ds, teacher, ddim, sigmas);
   student->train();
   TrainingLoopHooks hooks;
   hooks.loss = [&](std::int64_t, at::Generator& g) {
+    if (trajectories) {
+      const TrajectoryPairs pairs = trajectories->draw(ds, ts.batch_size, g, shard);
+      const policy::ObsBatch obs = policy::prepare_obs(
+          policy::to_policy_obs(training.train->batch(pairs.windows).obs, shape), shape, in.policy,
+          normalizer, in.device);
+      ConsistencyBatch b;
+      b.times = {pairs.t, pairs.u};
+      b.x_t = pairs.x_t;
+      b.x_u = pairs.x_u;
+      b.endpoint = pairs.endpoint;
+      if (target) {
+        torch::NoGradGuard no_grad;
+        b.target_cond = target->encode(obs);
+      }
+      b.student_cond = student->encode(obs);
+      const ConsistencyLossTerms terms = consistency_loss(student, target ? &target : nullptr, b);
+      return StepLoss{terms.total, {{"loss_ctm", terms.ctm.detach()}, {"loss_dsm", terms.dsm.detach()}}};
+    }
     const auto batch = draw_batch(*training.train, ts.batch_size, g, shard);
     const policy::ObsBatch obs = policy::prepare_obs(policy::to_policy_obs(batch.obs, shape), shape,
                                                      in.policy, normalizer, in.device);

@@ -2,7 +2,9 @@
 // reads them): the student g_phi (ConsistencyModel, initialised from the teacher's EMA
 // weights) learns to jump from x_t at the times it will be used from (windows around the
 // experiment's jump times) to the end of the frozen teacher's probability-flow ODE from the same
-// x_t; the loss is ConsistencyLoss (consistency_loss.h): L = alpha L_CTM + beta L_DSM.
+// x_t, which is the ceiling's map (hcp_ode from x_t); the pairs come from the teacher's
+// trajectories, made once from the samplers' own starts (teacher_trajectories.h), and the loss
+// is ConsistencyLoss (consistency_loss.h): L = alpha L_CTM + beta L_DSM.
 // Validation writes the one-jump error against that ODE endpoint (the teacher's own answer) at
 // several t to metrics.csv, beside the teacher's one-step denoiser's error (the floor).
 //
@@ -38,7 +40,12 @@ namespace hcp::train {
 struct DistillInputs {
   data::DatasetSettings dataset;            ///< ground-truth actions and observations (x0, c)
   policy::DiffusionPolicySettings policy;   ///< must describe the teacher
-  policy::SamplerSettings sampler;          ///< the experiment's sampler (its t_s when distill.jump_times is empty)
+  policy::SamplerSettings sampler;          ///< the experiment's sampler (its jumps when jump_samplers and distill.jump_times are empty)
+  /// The samplers the student serves (hcp run: every student row of the task, `auto` resolved):
+  /// their plans' jump times are the windows' centres when distill.jump_times is empty, and
+  /// their plans' starts are where the teacher's trajectories begin (targets: trajectories).
+  /// Empty: {sampler}.
+  std::vector<policy::SamplerSettings> jump_samplers;
   DistillSettings distill;
   c10::Device device{c10::kCPU};
   std::uint64_t seed = 0;
@@ -64,16 +71,19 @@ struct DistillResult {
   std::vector<double> initial_val_ode_mse;   ///< before training (fresh runs)
   std::vector<double> final_val_ode_mse;     ///< after the last step
   std::vector<double> denoiser_ode_mse;      ///< the teacher's x0_hat (Tweedie) against the same endpoint: the floor
+  std::int64_t trajectories = 0;             ///< targets: trajectories: how many were made
+  double trajectory_seconds = 0;             ///< and the time they took
   std::filesystem::path checkpoint;  ///< the final checkpoint (also published as student.ckpt)
 };
 
 DistillResult distill_student(const DistillInputs& inputs);
 
-/// The window centres of a distillation: distill.jump_times, or else the sampler's switch_timestep
-/// (ConfigError when that sampler has none and t_sampling is windows); empty for t_sampling: uniform
-/// with no jump_times.
+/// The window centres of a distillation: distill.jump_times, or else every jump time the
+/// samplers' plans declare (SamplerPlan::jump_times: the jump, after a relabel, and each chain
+/// time); ConfigError when none jumps and t_sampling is windows; empty for t_sampling: uniform with
+/// no jump_times. Sorted, distinct.
 std::vector<std::int64_t> resolved_jump_times(const DistillSettings& distill,
-                                              const policy::SamplerSettings& sampler,
-                                              const diffusion::NoiseScheduleSettings& schedule);
+                                              const std::vector<policy::SamplerSettings>& samplers,
+                                              const policy::DiffusionPolicySettings& policy);
 
 }  // namespace hcp::train

@@ -4,6 +4,7 @@
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/policy/sampler.h"
 #include "hcp/train/consistency_loss.h"
+#include "hcp/train/teacher_trajectories.h"
 #include "hcp/train/training_data.h"
 
 namespace hcp::train {
@@ -16,10 +17,10 @@ DistillValidation::DistillValidation(const DistillValidationSpec& spec,
     : spec_(spec), sigmas_(diffusion::DdpmScheduler(policy.noise_scheduler)) {
   torch::NoGradGuard no_grad;
   const diffusion::DdpmScheduler ddpm(policy.noise_scheduler);
-  const diffusion::DdimScheduler ddim(policy.noise_scheduler);
-  const std::int64_t K = ddpm.num_train_timesteps();
   const double n = static_cast<double>(spec.batches);
   denoiser_.assign(spec.times.size(), 0.0);
+  if (spec.forward_targets) target_.assign(spec.times.size(), 0.0);
+  const diffusion::DdimScheduler ddim(policy.noise_scheduler);
   for (std::int64_t b = 0; b < spec.batches; ++b) {
     at::Generator g = step_generator(spec.seed, "distill.val", b);  // the same batches every time
     const auto batch = draw_batch(windows, spec.batch_size, g);
@@ -31,11 +32,16 @@ DistillValidation::DistillValidation(const DistillValidationSpec& spec,
     for (size_t j = 0; j < spec.times.size(); ++j) {
       const std::int64_t k = spec.times[j];
       const torch::Tensor index = torch::full({x0.size(0)}, k, torch::kInt64);
-      const torch::Tensor zero = torch::zeros_like(index);
       Case c{obs, x0, ddpm.add_noise(x0, noise, index), {}, j};
-      const torch::Tensor end =
-          solve_teacher_ode(teacher, ddim, sigmas_, OdeSolver::ddim, c.x_t, index, zero, K, cond);
-      c.endpoint = sigmas_.to_ve(end, zero).clamp(-1.0, 1.0);
+      // The ceiling's map: the teacher's clipped DDIM over every grid step, clamped (hcp_ode).
+      c.endpoint = teacher_ode_endpoint(teacher, policy, c.x_t, k, cond);
+      if (spec.forward_targets) {  // what targets: forward trains on from x_k, clamped
+        const DistillSettings& d = *spec.forward_targets;
+        const torch::Tensor zero = torch::zeros_like(index);
+        const torch::Tensor end = solve_teacher_ode(teacher, ddim, sigmas_, d.solver, c.x_t, index,
+                                                    zero, d.ode_steps, cond);
+        target_[j] += torch::mse_loss(sigmas_.to_ve(end, zero).clamp(-1.0, 1.0), c.endpoint).item<double>() / n;
+      }
       const torch::Tensor eps = teacher->predict_eps(c.x_t, index.to(spec.device), cond);
       denoiser_[j] +=
           torch::mse_loss(ddpm.predict_x0(eps, k, c.x_t).clamp(-1.0, 1.0), c.endpoint).item<double>() / n;
@@ -70,6 +76,9 @@ std::vector<Metric> DistillValidation::row(const DistillScores& scores, bool wit
   for (size_t j = 0; j < spec_.times.size(); ++j) out.push_back({column("val_x0_mse", spec_.times[j]), scores.x0[j]});
   for (size_t j = 0; with_denoiser && j < spec_.times.size(); ++j) {
     out.push_back({column("denoiser_ode_mse", spec_.times[j]), denoiser_[j]});
+  }
+  for (size_t j = 0; with_denoiser && j < target_.size(); ++j) {
+    out.push_back({column("target_ode_mse", spec_.times[j]), target_[j]});
   }
   return out;
 }

@@ -1,7 +1,8 @@
 // The distillation's validation (docs/method.md, "Validation"): the student's one jump against the
 // teacher's own answer. For each validation time k, fixed batches of windows are noised to x_k
-// once; their reference is the endpoint of the teacher's DDIM (eta = 0) over every grid step from
-// k down to 0, clipped as a sampler's output, and the floor is the teacher's one-step x0_hat.
+// once; their reference is the ceiling's map from x_k, the teacher's clipped DDIM over every grid
+// step down to 0, clamped (teacher_ode_endpoint: what hcp_ode returns from x_k, the target the
+// distillation trains on), and the floor is the teacher's one-step clipped x0_hat.
 //
 // Tensor contracts: the cached x_k, x0 and endpoints are [B, T, Da] on the training device.
 #pragma once
@@ -20,6 +21,7 @@
 #include "hcp/policy/consistency_model.h"
 #include "hcp/policy/diffusion_model.h"
 #include "hcp/policy/policy_settings.h"
+#include "hcp/train/distill_settings.h"
 
 namespace hcp::train {
 
@@ -30,6 +32,10 @@ struct DistillValidationSpec {
   std::int64_t batch_size = 64;
   std::uint64_t seed = 0;
   c10::Device device{c10::kCPU};
+  /// targets: forward: the teacher's ODE of the forward targets (solver, at most ode_steps steps),
+  /// whose u = 0 target from x_k is scored against the ceiling's map (target_ode_mse_t<k>).
+  /// Unset (targets: trajectories): the targets are the ceiling's map itself.
+  const DistillSettings* forward_targets = nullptr;
 };
 
 /// Per validation time, means over the batches.
@@ -49,6 +55,9 @@ class DistillValidation {
   DistillScores score(policy::ConsistencyModel& student) const;
   /// The teacher's one-step x0_hat against the same endpoints, per time: the floor.
   const std::vector<double>& denoiser_ode_mse() const { return denoiser_; }
+  /// targets: forward: the MSE of the clamped training target from x_k to the ceiling's endpoint
+  /// (empty with targets: trajectories, where they are the same map, tested).
+  const std::vector<double>& target_ode_mse() const { return target_; }
   const std::vector<std::int64_t>& times() const { return spec_.times; }
   /// metrics.csv columns val_ode_mse_t<k>, val_x0_mse_t<k> (and denoiser_ode_mse_t<k>).
   std::vector<Metric> row(const DistillScores& scores, bool with_denoiser) const;
@@ -63,6 +72,7 @@ class DistillValidation {
   diffusion::SigmaSchedule sigmas_;
   std::vector<Case> cases_;
   std::vector<double> denoiser_;
+  std::vector<double> target_;
 };
 
 }  // namespace hcp::train

@@ -19,6 +19,15 @@ void visit_fields(V& v, PolicySection& s) {
   v.section("policy", s.policy);
 }
 
+struct DistillSection {
+  DistillSettings distill;
+};
+
+template <class V>
+void visit_fields(V& v, DistillSection& s) {
+  v.section("distill", s.distill);
+}
+
 void freeze(torch::nn::Module& module) {
   module.eval();
   for (auto& p : module.parameters()) p.set_requires_grad(false);
@@ -50,6 +59,31 @@ policy::DiffusionPolicySettings policy_settings_of(const Checkpoint& checkpoint)
   if (stored.IsMap() && stored["policy"]) root["policy"] = stored["policy"];
   const Config config(root, {}, checkpoint.path().string() + " (stored config)");
   return parse_settings<PolicySection>(config).policy;
+}
+
+std::vector<std::int64_t> untrained_jump_times(const Checkpoint& checkpoint,
+                                               const std::vector<std::int64_t>& times) {
+  DistillSettings d;
+  try {
+    const YAML::Node stored = YAML::Load(checkpoint.info().config_yaml);
+    if (!stored.IsMap() || !stored["distill"]) return {};
+    YAML::Node root(YAML::NodeType::Map);
+    root["distill"] = stored["distill"];
+    d = parse_settings<DistillSection>(Config(root, {}, checkpoint.path().string())).distill;
+  } catch (const std::exception&) {
+    return {};  // a config of another version: nothing to compare with
+  }
+  if (d.t_sampling == TimeSampling::uniform || d.jump_times.empty()) return {};
+  const std::int64_t above = d.targets == DistillTargets::trajectories ? 0 : d.window_half_width;
+  std::vector<std::int64_t> out;
+  for (const std::int64_t t : times) {
+    bool trained = false;
+    for (const std::int64_t c : d.jump_times) {
+      trained = trained || (t >= c - d.window_half_width && t <= c + above);
+    }
+    if (!trained) out.push_back(t);
+  }
+  return out;
 }
 
 policy::DiffusionModel load_teacher_model(Checkpoint& checkpoint, const policy::PolicyShape& shape,

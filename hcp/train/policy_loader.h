@@ -46,6 +46,13 @@ policy::DiffusionModel load_teacher_model(Checkpoint& checkpoint, const policy::
 LoadedModels load_models(const PolicyCheckpoints& checkpoints, c10::Device device,
                          const policy::DiffusionPolicySettings* architecture = nullptr);
 
+/// The jump times among `times` that the student of `checkpoint` (kind student) was not
+/// distilled for, read from its stored distill section: outside every window [c - w, c + w]
+/// (targets: trajectories: [c - w, c]) around its jump_times c. Empty when it was trained on the
+/// whole grid (t_sampling: uniform) or the stored config does not say.
+std::vector<std::int64_t> untrained_jump_times(const Checkpoint& checkpoint,
+                                               const std::vector<std::int64_t>& times);
+
 /// load_models + HybridPolicy for any sampler type (ConfigError for an hcp / consistency /
 /// hcp_chain sampler without a student checkpoint, or an unknown type).
 std::unique_ptr<policy::HybridPolicy> load_policy(const PolicyCheckpoints& checkpoints,

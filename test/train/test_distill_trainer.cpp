@@ -283,3 +283,60 @@ TEST_CASE("distillation resumes exactly and refuses bad input", "[train][distill
         Catch::Contains("distill.jump_times: empty"));
   }
 }
+
+// The one-step row on the toy (K = 20): x_19 ~ N(0, I) is relabelled along the top of the ODE to
+// t_c = 14 (one teacher step: its x0_hat is the mean of the ray), then one student jump, distilled
+// on the teacher's trajectories from exactly those relabelled starts.
+TEST_CASE("one jump from t = K - 1 through the relabel lands on both toy modes",
+          "[train][distill][slow]") {
+  const ToyTeacher& toy = toy_teacher();
+  const fs::path run = toy.dir.path() / "student_top";
+  const experiment::Experiment e = experiment::load_experiment_text(
+      toy_yaml(toy.dataset), "toy.yaml",
+      {"distill.steps=400", "distill.val_every=200", "distill.checkpoint_every=400",
+       "distill.log_every=50", "sampler.type=consistency", "sampler.relabel_to=14"});
+  const train::DistillResult result = train::distill_student(toy_distill_inputs(e, toy.teacher, run));
+  CHECK(result.jump_times == std::vector<std::int64_t>{14});
+  CHECK(result.trajectories == 4096);
+  const auto sample = [&](const std::string& type, std::int64_t relabel_to) {
+    policy::SamplerSettings s = e.settings.sampler;
+    s.type = type;
+    s.prefix_steps.steps = 0;
+    s.relabel_to = relabel_to;
+    const auto policy = train::load_policy({"", run / "student.ckpt"}, s, torch::kCPU);
+    at::Generator g = policy::make_generator(321);
+    return std::make_pair(policy->nfe().total(),
+                          mode_share(policy->predict_action({{"state", torch::zeros({512, 2, 1})}}, g).action_pred));
+  };
+  const auto [nfe, student] = sample("consistency", 14);
+  const auto ceiling = sample("hcp_ode", -1).second;     // the teacher's DDIM from x_19
+  const auto relabelled = sample("hcp_ode", 14).second;  // ... from the relabelled x_14
+  const auto floor = sample("hcp_denoise", -1).second;   // its x0_hat at t = 19
+  INFO("student " << student.at_mode << " (" << student.upper << " / " << student.lower << "), ceiling "
+                  << ceiling.at_mode << ", relabelled ceiling " << relabelled.at_mode << ", floor "
+                  << floor.at_mode);
+  CHECK(nfe == 2);  // the relabel's teacher step and the jump
+  CHECK(student.at_mode >= 0.9);
+  CHECK(student.upper >= 0.3);
+  CHECK(student.lower >= 0.3);
+  CHECK(relabelled.at_mode >= 0.9);
+  CHECK(floor.at_mode < 0.5);
+
+  SECTION("a sampler that jumps from times the student was not trained for is named") {
+    const train::Checkpoint ckpt = train::Checkpoint::open(run / "student.ckpt");
+    CHECK(train::untrained_jump_times(ckpt, {14, 11, 19, 5}) == std::vector<std::int64_t>{19, 5});
+  }
+}
+
+TEST_CASE("distillation's new settings are range-checked", "[train][distill]") {
+  const auto load = [](const std::string& o) {
+    return experiment::load_experiment_text(toy_yaml("toy.h5"), "toy.yaml", {o});
+  };
+  CHECK_THROWS_WITH(load("distill.trajectories=0"), Catch::Contains("distill.trajectories"));
+  CHECK_THROWS_WITH(load("distill.trajectory_batch=0"), Catch::Contains("distill.trajectory_batch"));
+  CHECK_THROWS_WITH(load("distill.targets=cached"), Catch::Contains("distill.targets"));
+  CHECK_THROWS_WITH(load("sampler.relabel_to=-2"), Catch::Contains("sampler.relabel_to"));
+  const experiment::Experiment no_loss = load("distill.alpha=0");
+  CHECK_THROWS_WITH(train::validate_distill_settings(no_loss.settings.distill, 20),
+                    Catch::Contains("distill.alpha"));
+}
