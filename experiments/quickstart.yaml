@@ -44,14 +44,22 @@ tasks:
 methods:
   - {name: DP-ddpm, set: {sampler: {type: ddpm, num_inference_steps: 0}}}          # NFE 80
   - {name: DP-ddim, set: {sampler: {type: ddim, num_inference_steps: 50, eta: 0.0}}}  # NFE 50
-  - {name: HCP w/o t_s*, set: {sampler: {type: hcp, num_inference_steps: 0, prefix_steps: 5}}}
+  # The high-noise rows jump from t_c = 54 after the affine relabel of the top of the ODE
+  # (sampler.relabel_to; docs/method.md, "The jump from high noise"): the 5-step prefix's x_74
+  # (folded into its last step, NFE 6) and x_79 (one teacher step for the ray's mean, NFE 2).
+  - {name: HCP w/o t_s* (t_c = 54), set: {sampler: {type: hcp, num_inference_steps: 0, prefix_steps: 5, relabel_to: 54}}}
   - {name: HCP, set: {sampler: {type: hcp, num_inference_steps: 0, prefix_steps: 25}}}
   - {name: HCP t_s* auto, set: {sampler: {type: hcp, num_inference_steps: 0, prefix_steps: auto}}}  # N_s selected by the switch-time rule (docs/switch_time.md)
-  - {name: Consistency, set: {sampler: {type: consistency}}}                        # NFE 1
-  # The bounds of HCP at the same t_s and seeds (docs/method.md): the teacher's own deterministic
-  # ODE from x_{t_s} (what a perfect student returns) and its one-step denoiser (what a
-  # mode-averaging student returns).
+  - {name: Consistency (t_c = 54), set: {sampler: {type: consistency, relabel_to: 54}}}   # NFE 2
+  # Two jumps (CTM's gamma = 0 move along the student's own estimate): 5 steps, relabel, jump
+  # from 54, back to t = 28 on the line through x_54 and that estimate, jump again. NFE 7.
+  - {name: HCP 5+1+1, set: {sampler: {type: hcp_chain, num_inference_steps: 0, prefix_steps: 5, relabel_to: 54, chain_times: [28], gamma: 0.0}}}
+  # The bounds of every student row at the same t_s and seeds (docs/method.md): the teacher's own
+  # clipped DDIM from x_{t_s} (what a perfect student returns) and its one-step denoiser there
+  # (what a mode-averaging student returns); the table's "Gap closed" is measured between them.
   - {name: HCP ODE ceiling, set: {sampler: {type: hcp_ode, num_inference_steps: 0, prefix_steps: 25}}}    # NFE 80
   - {name: HCP denoiser floor, set: {sampler: {type: hcp_denoise, num_inference_steps: 0, prefix_steps: 25}}}  # NFE 26
   - {name: HCP w/o t_s* ODE ceiling, set: {sampler: {type: hcp_ode, num_inference_steps: 0, prefix_steps: 5}}}
   - {name: HCP w/o t_s* denoiser floor, set: {sampler: {type: hcp_denoise, num_inference_steps: 0, prefix_steps: 5}}}
+  - {name: Consistency ODE ceiling, set: {sampler: {type: hcp_ode, num_inference_steps: 0, prefix_steps: 0}}}    # DDIM from x_79
+  - {name: Consistency denoiser floor, set: {sampler: {type: hcp_denoise, num_inference_steps: 0, prefix_steps: 0}}}  # x0_hat at 79

@@ -228,7 +228,7 @@ Overall overall_of(const std::vector<const MethodResult*>& cells) {
 
 const char* const kResultFields =
     "method,task,nfe,episodes,successes,success_rate,entropy_bits,entropy_d3il,modes,ms_median,"
-    "ms_p90,batch,episode_s,success_rate_low,success_rate_high";
+    "ms_p90,batch,episode_s,success_rate_low,success_rate_high,gap_closed,untrained_jump_times";
 
 /// A bound of the 95% Wilson interval as a fraction; "nan" without episodes.
 std::string csv_bound(const MethodResult& r, double WilsonInterval::*bound) {
@@ -236,7 +236,7 @@ std::string csv_bound(const MethodResult& r, double WilsonInterval::*bound) {
   return csv_number(interval ? (*interval).*bound : std::nan(""));
 }
 
-std::string csv_fields(const MethodResult& r) {
+std::string csv_fields(const MethodResult& r, const ResultsTable* table = nullptr) {
   std::vector<std::string> cells = {csv_text(r.method),
                                     csv_text(r.task),
                                     csv_number(r.nfe),
@@ -252,10 +252,69 @@ std::string csv_fields(const MethodResult& r) {
                                     csv_number(r.episode_s),
                                     csv_bound(r, &WilsonInterval::low),
                                     csv_bound(r, &WilsonInterval::high)};
+  std::string gap;
+  if (table) {
+    std::string why;
+    const std::optional<double> g = gap_closed(*table, r, &why);
+    gap = g ? csv_number(*g) : (why == "-" ? "" : "undefined");
+  }
+  cells.push_back(gap);
+  cells.push_back(csv_text(r.untrained_jump_times));
   return join(cells, ",");
 }
 
+/// The method column: the name, with a dagger when the row jumps from untrained times.
+std::string method_label(const ResultsTable& table, const std::string& method) {
+  for (const MethodResult& c : table.cells) {
+    if (c.method == method && !c.untrained_jump_times.empty()) return method + " \u2020";
+  }
+  return method;
+}
+
+/// The footnote under a table with marked rows.
+std::string untrained_note(const ResultsTable& table) {
+  std::string out;
+  std::vector<std::string> seen;
+  for (const MethodResult& c : table.cells) {
+    if (c.untrained_jump_times.empty() ||
+        std::find(seen.begin(), seen.end(), c.method) != seen.end()) {
+      continue;
+    }
+    seen.push_back(c.method);
+    out += (out.empty() ? "" : "; ") + c.method + " from t = " + c.untrained_jump_times;
+  }
+  return out.empty() ? out : "\u2020 jumps from times its student was not distilled for: " + out + ".";
+}
+
+bool any_bounds(const ResultsTable& table) {
+  return std::any_of(table.cells.begin(), table.cells.end(),
+                     [](const MethodResult& c) { return !c.ceiling.empty() || !c.floor.empty(); });
+}
+
+std::string format_gap(const ResultsTable& table, const MethodResult* cell) {
+  if (!cell) return "-";
+  std::string why;
+  const std::optional<double> g = gap_closed(table, *cell, &why);
+  if (!g) return why;
+  return printf_string("%.2f", round_to(*g, 2));
+}
+
 }  // namespace
+
+std::optional<double> gap_closed(const ResultsTable& table, const MethodResult& cell, std::string* why) {
+  const MethodResult* ceiling = cell.ceiling.empty() ? nullptr : table.find(cell.ceiling, cell.task);
+  const MethodResult* floor = cell.floor.empty() ? nullptr : table.find(cell.floor, cell.task);
+  if (!ceiling || !floor) {
+    if (why) *why = "-";
+    return std::nullopt;
+  }
+  const double span = ceiling->success_rate - floor->success_rate;
+  if (!(span > 0)) {
+    if (why) *why = "undefined (ceiling <= floor)";
+    return std::nullopt;
+  }
+  return (cell.success_rate - floor->success_rate) / span;
+}
 
 const MethodResult* ResultsTable::find(const std::string& method, const std::string& task) const {
   for (const MethodResult& cell : cells) {
@@ -275,14 +334,14 @@ std::string results_csv(const ResultsTable& table) {
     for (const std::string& task : layout.tasks) {
       for (size_t i = 0; i < table.cells.size(); ++i) {
         if (!written[i] && table.cells[i].method == method && table.cells[i].task == task) {
-          out << csv_fields(table.cells[i]) << "\n";
+          out << csv_fields(table.cells[i], &table) << "\n";
           written[i] = true;
         }
       }
     }
   }
   for (size_t i = 0; i < table.cells.size(); ++i) {
-    if (!written[i]) out << csv_fields(table.cells[i]) << "\n";
+    if (!written[i]) out << csv_fields(table.cells[i], &table) << "\n";
   }
   return out.str();
 }
@@ -292,10 +351,12 @@ std::string results_markdown(const ResultsTable& table) {
   std::ostringstream out;
   if (!table.caption.empty()) out << "*" << markdown_text(table.caption) << "*\n\n";
 
+  const bool gaps = any_bounds(table);
   std::vector<std::string> header = {"Method", "NFE", "ms/seq (median)"};
   for (const std::string& task : layout.tasks) {
     const std::string name = markdown_text(task);
     header.insert(header.end(), {name + " Acc.", name + " Entropy", name + " Mode"});
+    if (gaps) header.push_back(name + " Gap closed");
   }
   header.insert(header.end(), {"Overall Acc.", "Overall Entropy"});
   out << "| " << join(header, " | ") << " |\n";
@@ -307,7 +368,7 @@ std::string results_markdown(const ResultsTable& table) {
   for (const std::string& method : layout.methods) {
     const auto cells = layout.cells_of(table, method);
     std::vector<std::string> row = {
-        markdown_text(method),
+        markdown_text(method_label(table, method)),
         row_value(cells, [](const MethodResult& r) { return format_nfe(r.nfe); }),
         row_value(cells, [](const MethodResult& r) { return format_ms(r.ms_median); })};
     for (const std::string& task : layout.tasks) {
@@ -317,6 +378,7 @@ std::string results_markdown(const ResultsTable& table) {
       } else {
         row.insert(row.end(), {"-", "-", "-"});
       }
+      if (gaps) row.push_back(format_gap(table, table.find(method, task)));
     }
     const Overall overall = overall_of(cells);
     row.push_back(overall.any
@@ -325,11 +387,15 @@ std::string results_markdown(const ResultsTable& table) {
     row.push_back(overall.any ? format_entropy(overall.entropy_bits) : "-");
     out << "| " << join(row, " | ") << " |\n";
   }
+  const std::string note = untrained_note(table);
+  if (!note.empty()) out << "\n" << note << "\n";
   return out.str();
 }
 
 std::string results_latex(const ResultsTable& table) {
   const Layout layout(table);
+  const bool gaps = any_bounds(table);
+  const size_t per_task = gaps ? 4 : 3;  // Acc., Entropy, Mode (, Gap)
   std::ostringstream out;
   out << "% needs \\usepackage{booktabs}\n";
   out << "\\begin{table*}[t]\n";
@@ -339,20 +405,20 @@ std::string results_latex(const ResultsTable& table) {
   out << "  \\small\n";
   // Methods, NFE, Time; three columns per task; two for Overall.
   out << "  \\begin{tabular}{lcc";
-  for (size_t t = 0; t < layout.tasks.size(); ++t) out << " ccc";
+  for (size_t t = 0; t < layout.tasks.size(); ++t) out << (gaps ? " cccc" : " ccc");
   out << " cc}\n";
   out << "    \\toprule\n";
 
   // Group header: the task names over their three columns, Overall over its two.
   out << "     & &";
   for (const std::string& task : layout.tasks) {
-    out << " & \\multicolumn{3}{c}{" << latex_name(task) << "}";
+    out << " & \\multicolumn{" << per_task << "}{c}{" << latex_name(task) << "}";
   }
   out << " & \\multicolumn{2}{c}{Overall} \\\\\n";
   out << "    ";
   size_t first = 4;  // 1-based column of the first task's Acc.
   for (size_t t = 0; t <= layout.tasks.size(); ++t) {
-    const size_t width = t < layout.tasks.size() ? 3 : 2;
+    const size_t width = t < layout.tasks.size() ? per_task : 2;
     out << (t ? " " : "") << "\\cmidrule(lr){" << first << "-" << first + width - 1 << "}";
     first += width;
   }
@@ -361,6 +427,7 @@ std::string results_latex(const ResultsTable& table) {
   std::vector<std::string> header = {"Methods", "NFE$\\downarrow$", "Time (ms)$\\downarrow$"};
   for (size_t t = 0; t < layout.tasks.size(); ++t) {
     header.insert(header.end(), {"Acc.$\\uparrow$", "Entropy$\\uparrow$", "Mode$\\uparrow$"});
+    if (gaps) header.push_back("Gap$\\uparrow$");
   }
   header.insert(header.end(), {"Acc.$\\uparrow$", "Entropy$\\uparrow$"});
   out << "    " << join(header, " & ") << " \\\\\n";
@@ -372,7 +439,7 @@ std::string results_latex(const ResultsTable& table) {
   for (const std::string& method : layout.methods) {
     const auto cells = layout.cells_of(table, method);
     std::vector<std::string> row = {
-        latex_name(method),
+        latex_name(method) + (method_label(table, method) == method ? "" : "$^\\dagger$"),
         row_value(cells, [](const MethodResult& r) { return format_nfe(r.nfe); }),
         row_value(cells, [](const MethodResult& r) { return format_ms(r.ms_median); })};
     for (const std::string& task : layout.tasks) {
@@ -381,6 +448,10 @@ std::string results_latex(const ResultsTable& table) {
                                format_entropy(cell->entropy_bits), std::to_string(cell->modes)});
       } else {
         row.insert(row.end(), {"-", "-", "-"});
+      }
+      if (gaps) {
+        const std::string gap = format_gap(table, table.find(method, task));
+        row.push_back(gap.rfind("undefined", 0) == 0 ? "undef." : gap);
       }
     }
     const Overall overall = overall_of(cells);
@@ -392,6 +463,8 @@ std::string results_latex(const ResultsTable& table) {
   }
   out << "    \\bottomrule\n";
   out << "  \\end{tabular}\n";
+  const std::string note = untrained_note(table);
+  if (!note.empty()) out << "  \\par\\footnotesize $^\\dagger$" << latex_escape(note.substr(note.find(' '))) << "\n";
   out << "\\end{table*}\n";
   return out.str();
 }

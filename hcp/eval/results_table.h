@@ -9,6 +9,7 @@
 // std only: callers fill MethodResult from eval::RolloutMetrics.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,12 @@ struct MethodResult {
   double ms_p90 = 0;        ///< 90th percentile of the same
   double batch = 1;         ///< envs served per timed call
   double episode_s = 0;     ///< mean wall time (s) of one episode
+  /// A student row's bounds at the same t_s and seeds (docs/method.md): the methods of the
+  /// teacher's ODE from its x_{t_s} (ceiling) and its one-step denoiser there (floor), empty
+  /// when the row has none. They give its gap closed (gap_closed()).
+  std::string ceiling, floor;
+  /// Jump times its student was not distilled for ("74, 79"); the row is marked with a dagger.
+  std::string untrained_jump_times;
 };
 
 struct ResultsTable {
@@ -41,15 +48,23 @@ struct ResultsTable {
   const MethodResult* find(const std::string& method, const std::string& task) const;
 };
 
+/// (student - floor) / (ceiling - floor) in success rate for `cell`, from the cells of its
+/// ceiling and floor methods on the same task. nullopt with `why` "undefined (ceiling <= floor)"
+/// when the ceiling is not above the floor, or "-" when the cell has no bounds in the table.
+std::optional<double> gap_closed(const ResultsTable& table, const MethodResult& cell, std::string* why);
+
 /// Header, then one row per cell (in row order, task order; cells of unlisted methods or tasks
 /// last), every MethodResult field, then success_rate_low and success_rate_high: the 95% Wilson
 /// interval of successes / episodes as fractions like success_rate ("nan" for 0 episodes; last,
-/// so that the earlier columns keep their positions). Text fields are quoted per RFC 4180 when
+/// so that the earlier columns keep their positions), gap_closed (a number, "undefined" or empty)
+/// and untrained_jump_times. Text fields are quoted per RFC 4180 when
 /// they contain a comma, a quote or a line break; numbers are written with up to 10 significant
 /// digits, "nan" and "inf" as they are. Lines end in "\n".
 std::string results_csv(const ResultsTable& table);
 
-/// A GitHub markdown table, preceded by the caption in italics when there is one:
+/// A GitHub markdown table, preceded by the caption in italics when there is one (with a
+/// "<task> Gap closed" column after each task's Mode when any cell has bounds, and a dagger on the
+/// rows with untrained jump times, explained under the table):
 ///   | Method | NFE | ms/seq (median) | <task> Acc. | <task> Entropy | <task> Mode | ... |
 ///   Overall Acc. | Overall Entropy |
 /// Acc. in percent with at most one decimal ("89%", "87.5%"), followed by its 95% Wilson interval

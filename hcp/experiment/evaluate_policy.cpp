@@ -23,6 +23,7 @@ struct PolicyEvaluation::Impl {
   std::unique_ptr<task::ModeLabeller> labeller;
   std::unique_ptr<task::Env> figure_env;
   eval::PolicyChunking chunking;
+  std::vector<std::int64_t> jump_times, untrained;
 };
 
 PolicyEvaluation::PolicyEvaluation(const ExperimentSettings& settings,
@@ -31,6 +32,18 @@ PolicyEvaluation::PolicyEvaluation(const ExperimentSettings& settings,
   impl_->settings = settings;
   impl_->policy =
       train::load_policy({checkpoints.teacher, checkpoints.student}, settings.sampler, device);
+  impl_->jump_times = impl_->policy->plan().jump_times();
+  if (!checkpoints.student.empty() && !impl_->jump_times.empty()) {
+    impl_->untrained = train::untrained_jump_times(train::Checkpoint::open(checkpoints.student),
+                                                   impl_->jump_times);
+    if (!impl_->untrained.empty()) {
+      std::string list;
+      for (const std::int64_t t : impl_->untrained) list += (list.empty() ? "" : ", ") + std::to_string(t);
+      spdlog::warn("sampler '{}' jumps from t = {}, which its student {} was not distilled for "
+                   "(distill.jump_times); it runs, and its table row is marked",
+                   settings.sampler.type, list, checkpoints.student.string());
+    }
+  }
   impl_->policy->set_allow_nonfinite_obs(settings.runtime.allow_nonfinite_obs);
   impl_->policy->set_cuda_graph(settings.runtime.cuda_graph);
   impl_->labeller = envs::make_labeller(settings.env);
@@ -61,6 +74,8 @@ EvaluationOutcome PolicyEvaluation::run(const std::filesystem::path& out_dir,
   const int num_modes = impl_->labeller->num_modes();
   outcome.metrics = eval::summarize_rollouts(result, num_modes);
   outcome.wall_s = result.wall_s;
+  outcome.jump_times = impl_->jump_times;
+  outcome.untrained_jump_times = impl_->untrained;
 
   // Batch 1: one more episode (its own seed) in a single env, cut after latency_calls decisions
   // plus the two warm-up calls summarize_rollouts leaves out.
@@ -82,6 +97,8 @@ EvaluationOutcome PolicyEvaluation::run(const std::filesystem::path& out_dir,
   report["nfe"] = impl_->policy->nfe().total();
   report["env"] = s.env.type;
   report["wall_s"] = result.wall_s;
+  report["jump_times"] = outcome.jump_times;
+  report["untrained_jump_times"] = outcome.untrained_jump_times;
   report["metrics"] = eval::metrics_to_json(outcome.metrics);
   report["latency_batch1"] = eval::latency_to_json(outcome.latency);
   report["episodes"] = eval::episodes_to_json(result);

@@ -23,6 +23,9 @@ struct EvaluationOutcome {
   eval::RolloutMetrics metrics;        ///< over settings.eval.episodes
   eval::SingleEnvLatency latency;      ///< batch 1 (eval.latency_calls)
   double wall_s = 0.0;                 ///< the batched rollouts
+  /// The plan's jump times (SamplerPlan::jump_times) and those its student was not distilled
+  /// for (train::untrained_jump_times): the table marks such a row.
+  std::vector<std::int64_t> jump_times, untrained_jump_times;
 };
 
 /// The checkpoints a policy is built from (train::load_policy): a teacher, or a student (which

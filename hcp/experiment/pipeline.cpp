@@ -633,20 +633,23 @@ Experiment Pipeline::with_switch_time(const Node& node, Experiment e) const {
 
 void Pipeline::run_student(Node& node, bool resume) {
   Experiment e = with_switch_time(node, on_dataset(node));
+  std::vector<policy::SamplerSettings> jump_samplers;
   if (!node.jump_samplers.empty()) {  // the windows' centres, `auto` resolved by the switch stage
-    std::vector<std::int64_t> times;
     for (policy::SamplerSettings sampler : node.jump_samplers) {
       if (sampler.prefix_steps.automatic) {
         sampler.prefix_steps.steps = nodes_[static_cast<size_t>(node.switch_time)]
                                          .summary.at("prefix_steps").get<std::int64_t>();
         sampler.prefix_steps.automatic = false;
       }
-      const std::int64_t t_s = policy::switch_timestep(sampler, e.settings.policy.noise_scheduler);
-      if (t_s >= 1) times.push_back(t_s);
+      jump_samplers.push_back(sampler);
     }
-    e.settings.distill.jump_times = times;
+    // Every jump time the samplers' plans declare (after a relabel, and each chain time), so
+    // that the student's config records what it was trained for.
+    e.settings.distill.jump_times =
+        train::resolved_jump_times(e.settings.distill, jump_samplers, e.settings.policy);
   }
   train::DistillInputs in = distill_inputs(e, runtime_.device);
+  in.jump_samplers = jump_samplers;
   in.group = group_;
   in.dist_verify = base_.settings.runtime.dist_verify;
   in.run = RunDir{node.folder};
@@ -665,7 +668,9 @@ void Pipeline::run_student(Node& node, bool resume) {
                   {"val_times", r.val_times},
                   {"initial_val_ode_mse", r.initial_val_ode_mse},
                   {"final_val_ode_mse", r.final_val_ode_mse},
-                  {"denoiser_ode_mse", r.denoiser_ode_mse}};
+                  {"denoiser_ode_mse", r.denoiser_ode_mse},
+                  {"trajectories", r.trajectories},
+                  {"trajectory_seconds", r.trajectory_seconds}};
 }
 
 void Pipeline::run_eval(Node& node) {
@@ -703,6 +708,18 @@ EvaluatedMethod Pipeline::evaluated(const Row& row) const {
   out.folder = node.folder;
   out.sampler_type = node.summary.at("sampler").get<std::string>();
   out.nfe = node.summary.at("nfe").get<int>();
+  const policy::SamplerSettings sampler = with_switch_time(node, node.experiment).settings.sampler;
+  if (!sampler.prefix_steps.automatic) {
+    out.switch_time = policy::switch_timestep(sampler, node.experiment.settings.policy.noise_scheduler);
+  }
+  out.relabelled = sampler.relabel_to >= 0 && out.switch_time > sampler.relabel_to;
+  out.student = policy::sampler_registry().needs_student(sampler.type);
+  if (node.summary.contains("untrained_jump_times")) {
+    for (const auto& t : node.summary.at("untrained_jump_times")) {
+      out.untrained_jump_times += (out.untrained_jump_times.empty() ? "" : ", ") +
+                                  std::to_string(t.get<std::int64_t>());
+    }
+  }
   out.outcome.metrics = eval::metrics_from_json(node.summary.at("metrics"));
   out.outcome.latency = eval::latency_from_json(node.summary.at("latency_batch1"));
   out.outcome.wall_s = node.summary.at("wall_s").get<double>();

@@ -45,7 +45,21 @@ eval::MethodResult cell_of(const EvaluatedMethod& m) {
     c.batch = r.mean_batch;
   }
   c.episode_s = r.episode_s_mean;
+  c.untrained_jump_times = m.untrained_jump_times;
   return c;
+}
+
+// A student row's bounds: the task's hcp_ode and hcp_denoise rows at the same t_s (before any
+// relabel) that do not relabel themselves, so that every jump is bracketed by the teacher from
+// the very x_{t_s} the sampler reached.
+void set_bounds(eval::MethodResult& cell, const EvaluatedMethod& m,
+                const std::vector<EvaluatedMethod>& results) {
+  if (!m.student || m.switch_time < 0) return;
+  for (const EvaluatedMethod& other : results) {
+    if (other.task != m.task || other.switch_time != m.switch_time || other.relabelled) continue;
+    if (other.sampler_type == "hcp_ode" && cell.ceiling.empty()) cell.ceiling = other.method;
+    if (other.sampler_type == "hcp_denoise" && cell.floor.empty()) cell.floor = other.method;
+  }
 }
 
 #ifdef HCP_WITH_OPENCV
@@ -131,7 +145,11 @@ eval::ResultsTable results_table(const PipelineResult& result, const std::string
   table.caption = caption;
   table.methods = result.methods;
   table.tasks = result.tasks;
-  for (const EvaluatedMethod& m : result.results) table.cells.push_back(cell_of(m));
+  for (const EvaluatedMethod& m : result.results) {
+    eval::MethodResult cell = cell_of(m);
+    set_bounds(cell, m, result.results);
+    table.cells.push_back(cell);
+  }
   return table;
 }
 

@@ -75,12 +75,13 @@ TEST_CASE("results_table: find returns the cell or nullptr", "[results_table]") 
 TEST_CASE("results_table: CSV has every field, rows in table order", "[results_table]") {
   CHECK(hcp::eval::results_csv(two_by_two()) ==
         "method,task,nfe,episodes,successes,success_rate,entropy_bits,entropy_d3il,modes,"
-        "ms_median,ms_p90,batch,episode_s,success_rate_low,success_rate_high\n"
-        "DP-ddpm,Push-T-Sim,80,100,69,0.69,0.99,0.5,2,244.4,250,10,1.5,0.593739442,0.7722030285\n"
+        "ms_median,ms_p90,batch,episode_s,success_rate_low,success_rate_high,gap_closed,"
+        "untrained_jump_times\n"
+        "DP-ddpm,Push-T-Sim,80,100,69,0.69,0.99,0.5,2,244.4,250,10,1.5,0.593739442,0.7722030285,,\n"
         "DP-ddpm,Avoiding-Sim,100,100,89,0.89,2.52,0.55,6,31.25,40,10,2.25,0.8136870343,"
-        "0.9374580367\n"
+        "0.9374580367,,\n"
         "HCP w/o t_s*,Avoiding-Sim,5,40,35,0.875,1.5,0.33,3,3.431,4,10,0.5,0.7388788003,"
-        "0.9454049978\n");
+        "0.9454049978,,\n");
 }
 
 TEST_CASE("results_table: CSV quotes text per RFC 4180 and keeps NaN visible", "[results_table]") {
@@ -91,7 +92,7 @@ TEST_CASE("results_table: CSV quotes text per RFC 4180 and keeps NaN visible", "
   const std::vector<std::string> lines = lines_of(hcp::eval::results_csv(table));
   REQUIRE(lines.size() == 3);  // the quoted line break splits the row in two text lines
   CHECK(lines[1] == "\"HCP, \"\"fast\"\"\",\"Push-T");
-  CHECK(lines[2] == "Sim\",25,10,0,0,nan,0,0,1,2,10,3,0,0.277532803");
+  CHECK(lines[2] == "Sim\",25,10,0,0,nan,0,0,1,2,10,3,0,0.277532803,,");
 }
 
 TEST_CASE("results_table: markdown is Table I with a missing cell and Overall means",
@@ -188,9 +189,10 @@ TEST_CASE("results_table: sweep CSV and markdown", "[results_table]") {
                   {"25", cell("HCP", "Avoiding-Sim", 26, 8, 6, 1.25, 0.2, 3, 10.25, 11, 2)}};
   CHECK(hcp::eval::sweep_csv(sweep) ==
         "sampler.prefix_steps,method,task,nfe,episodes,successes,success_rate,entropy_bits,"
-        "entropy_d3il,modes,ms_median,ms_p90,batch,episode_s,success_rate_low,success_rate_high\n"
-        "5,HCP,Avoiding-Sim,6,8,7,0.875,0.5,0.1,2,2.5,3,10,1,0.5291118149,0.9775825088\n"
-        "25,HCP,Avoiding-Sim,26,8,6,0.75,1.25,0.2,3,10.25,11,10,2,0.4092754279,0.9285207879\n");
+        "entropy_d3il,modes,ms_median,ms_p90,batch,episode_s,success_rate_low,success_rate_high,"
+        "gap_closed,untrained_jump_times\n"
+        "5,HCP,Avoiding-Sim,6,8,7,0.875,0.5,0.1,2,2.5,3,10,1,0.5291118149,0.9775825088,,\n"
+        "25,HCP,Avoiding-Sim,26,8,6,0.75,1.25,0.2,3,10.25,11,10,2,0.4092754279,0.9285207879,,\n");
   CHECK(hcp::eval::sweep_markdown(sweep) ==
         "*Avoiding-Sim*\n"
         "\n"
@@ -250,7 +252,7 @@ TEST_CASE("results_table: Acc. cells carry the interval in markdown, LaTeX and C
   REQUIRE(csv.size() == 2);
   CHECK(csv[1] ==
         "DP-ddpm,Avoiding-Sim,80,100,70,0.7,4.13,0.9,20,205,210,10,3,0.6041514529,"
-        "0.7810511476");
+        "0.7810511476,,");
 }
 
 TEST_CASE("results_table: a cell without episodes prints the rate alone",
@@ -267,7 +269,7 @@ TEST_CASE("results_table: a cell without episodes prints the rate alone",
             "HCP & 26 & 50.0 & 50\\% & 1.00 & 2 & 50\\% & 1.00 \\\\") != std::string::npos);
   const std::vector<std::string> csv = lines_of(hcp::eval::results_csv(table));
   REQUIRE(csv.size() == 2);
-  CHECK(csv[1] == "HCP,Push-T-Sim,26,0,0,0.5,1,0.5,2,50,60,10,2,nan,nan");
+  CHECK(csv[1] == "HCP,Push-T-Sim,26,0,0,0.5,1,0.5,2,50,60,10,2,nan,nan,,");
 }
 
 TEST_CASE("results_table: Overall Acc.'s interval pools episodes and successes over the tasks",
@@ -279,4 +281,45 @@ TEST_CASE("results_table: Overall Acc.'s interval pools episodes and successes o
   REQUIRE(md.size() == 6);
   CHECK(md[4].find("| 79% [73, 84] | 1.76 |") != std::string::npos);
   CHECK(hcp::eval::results_latex(table).find("& 79\\% [73, 84] & 1.76 \\\\") != std::string::npos);
+}
+
+TEST_CASE("results_table: a student row's gap closed between its floor and ceiling", "[results_table]") {
+  ResultsTable table;
+  table.tasks = {"Avoiding-Sim"};
+  MethodResult student = cell("HCP", "Avoiding-Sim", 26, 100, 74, 4.28, 0.9, 22, 26.7, 30, 1);
+  student.ceiling = "HCP ODE ceiling";
+  student.floor = "HCP denoiser floor";
+  MethodResult flipped = cell("HCP 5+1", "Avoiding-Sim", 6, 100, 30, 3.0, 0.7, 10, 6, 7, 1);
+  flipped.ceiling = "5+1 ODE ceiling";
+  flipped.floor = "5+1 denoiser floor";
+  flipped.untrained_jump_times = "74";
+  table.cells = {student, flipped,
+                 cell("HCP ODE ceiling", "Avoiding-Sim", 80, 100, 92, 4.26, 0.9, 21, 77, 80, 2),
+                 cell("HCP denoiser floor", "Avoiding-Sim", 26, 100, 62, 3.87, 0.8, 17, 25, 26, 1),
+                 cell("5+1 ODE ceiling", "Avoiding-Sim", 80, 100, 40, 4.0, 0.9, 20, 77, 80, 2),
+                 cell("5+1 denoiser floor", "Avoiding-Sim", 6, 100, 40, 2.5, 0.5, 7, 6, 6, 1)};
+  std::string why;
+  const auto gap = hcp::eval::gap_closed(table, table.cells[0], &why);
+  REQUIRE(gap.has_value());
+  CHECK(*gap == Approx((0.74 - 0.62) / (0.92 - 0.62)));
+  CHECK_FALSE(hcp::eval::gap_closed(table, table.cells[1], &why).has_value());
+  CHECK(why == "undefined (ceiling <= floor)");
+  CHECK_FALSE(hcp::eval::gap_closed(table, table.cells[2], &why).has_value());
+  CHECK(why == "-");
+
+  const std::string md = hcp::eval::results_markdown(table);
+  CHECK_THAT(md, Catch::Contains("| Avoiding-Sim Gap closed |"));
+  CHECK_THAT(md, Catch::Contains("| HCP | 26 | 26.7 | 74% [65, 82] | 4.28 | 22 | 0.40 |"));
+  CHECK_THAT(md, Catch::Contains("| HCP 5+1 \u2020 | 6 | 6.00 | 30% [22, 40] | 3.00 | 10 | undefined (ceiling <= floor) |"));
+  CHECK_THAT(md, Catch::Contains("\u2020 jumps from times its student was not distilled for: HCP 5+1 from t = 74."));
+  CHECK_THAT(md, Catch::Contains("| HCP ODE ceiling | 80 | 77.0 | 92% [85, 96] | 4.26 | 21 | - |"));
+  const std::string csv = hcp::eval::results_csv(table);
+  CHECK_THAT(csv, Catch::Contains(",0.4,\n"));
+  CHECK_THAT(csv, Catch::Contains(",undefined,74\n"));
+  const std::string tex = hcp::eval::results_latex(table);
+  CHECK_THAT(tex, Catch::Contains("\\multicolumn{4}{c}{Avoiding-Sim}"));
+  CHECK_THAT(tex, Catch::Contains("Gap$\\uparrow$"));
+  CHECK_THAT(tex, Catch::Contains("& 0.40 "));
+  CHECK_THAT(tex, Catch::Contains("undef."));
+  CHECK_THAT(tex, Catch::Contains("HCP 5+1$^\\dagger$"));
 }
