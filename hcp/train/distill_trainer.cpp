@@ -1,6 +1,7 @@
 #include "hcp/train/distill_trainer.h"
 
 #include <spdlog/spdlog.h>
+#include <yaml-cpp/yaml.h>
 #include <torch/torch.h>
 
 #include <algorithm>
@@ -97,6 +98,27 @@ std::vector<TrajectorySource> trajectory_sources(const std::vector<policy::Sampl
     add(policy::sampler_plan(hcp, policy), "ddpm prefix to t = " + std::to_string(t));
   }
   return out;
+}
+
+// `config_yaml` with distill.jump_times set to `times` when it has a distill section whose
+// jump_times are empty (unparsable text is returned as it is).
+std::string with_jump_times(const std::string& config_yaml, const std::vector<std::int64_t>& times) {
+  if (times.empty() || config_yaml.empty()) return config_yaml;
+  try {
+    YAML::Node root = YAML::Load(config_yaml);
+    if (!root.IsMap() || !root["distill"] || !root["distill"].IsMap()) return config_yaml;
+    const YAML::Node given = root["distill"]["jump_times"];
+    if (given && given.IsSequence() && given.size() > 0) return config_yaml;
+    YAML::Node list(YAML::NodeType::Sequence);
+    for (const std::int64_t t : times) list.push_back(t);
+    list.SetStyle(YAML::EmitterStyle::Flow);
+    root["distill"]["jump_times"] = list;
+    YAML::Emitter out;
+    out << root;
+    return std::string(out.c_str()) + "\n";
+  } catch (const YAML::Exception&) {
+    return config_yaml;
+  }
 }
 
 }  // namespace
@@ -209,6 +231,9 @@ DistillResult distill_student(const DistillInputs& in) {
   MetricsWriter metrics(parallel.is_main() ? run.metrics() : fs::path());
   if (start > 0) metrics.restore("step", static_cast<double>(start));
 
+  // The checkpoint's config records the jump times trained for (what an evaluation compares its
+  // sampler's jumps with, train::untrained_jump_times), also when the config left them empty.
+  const std::string stored_config = with_jump_times(in.config_yaml, jump_times);
   const auto save = [&](std::int64_t step) {
     const fs::path path = checkpoint_path(run, step);
     if (!parallel.is_main()) return path;  // only rank 0 writes
@@ -219,7 +244,7 @@ DistillResult distill_student(const DistillInputs& in) {
     contents.normalizer = &normalizer;
     contents.modules.push_back({"teacher", teacher.ptr().get()});
     if (target) contents.modules.push_back({"target", target.ptr().get()});
-    save_checkpoint(path, contents, CheckpointInfo{"student", step, in.config_yaml, shape_json});
+    save_checkpoint(path, contents, CheckpointInfo{"student", step, stored_config, shape_json});
     prune_checkpoints(path.parent_path(), ts.keep_last);
     return path;
   };

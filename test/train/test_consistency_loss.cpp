@@ -179,6 +179,9 @@ TEST_CASE("no gradient reaches the target branch", "[train][distill][loss]") {
       {
         torch::NoGradGuard no_grad;
         target = n.student->forward(n.sigmas.to_ve(x_u, b.times.u), b.times.u, b.student_cond);
+        // At u = 0 the target is the endpoint, clamped as every jump's output is.
+        target = torch::where((b.times.u == 0).view({-1, 1, 1}),
+                              n.sigmas.to_ve(x_u, b.times.u).clamp(-1.0, 1.0), target);
       }
       const torch::Tensor online = n.student->forward(n.sigmas.to_ve(x_t, b.times.t), b.times.t, b.student_cond);
       loss = (train::loss_weight(d, n.sigmas, b.times.t, b.x0) * train::sample_distance(d, online, target)).mean();
@@ -203,7 +206,7 @@ TEST_CASE("no gradient reaches the target branch", "[train][distill][loss]") {
   CHECK(norm > 0);
   // Without the stop-gradient (Eq. 8 as printed) the target branch does get gradient.
   CHECK(differ(grads(settings({"distill.beta=0", "distill.ctm_gradient=both"}), false), reference) > 1e-6);
-  // At u = 0 the target is the ODE endpoint itself: the loss is a regression onto it.
+  // At u = 0 the target is the ODE endpoint itself, clamped: the loss is a regression onto it.
   SECTION("u = 0: the loss is d(f(x_t, t), endpoint), with no network on the target side") {
     const auto d = settings({"distill.beta=0"});
     b.times.u = torch::zeros({6}, kLong);
@@ -214,7 +217,8 @@ TEST_CASE("no gradient reaches the target branch", "[train][distill][loss]") {
                                                        b.times.u, d.ode_steps, n.cond);
     const torch::Tensor jump = n.student->forward(n.sigmas.to_ve(x_t, b.times.t), b.times.t, b.student_cond);
     const torch::Tensor w = train::loss_weight(d, n.sigmas, b.times.t, b.x0);
-    const torch::Tensor per_sample = (jump - n.sigmas.to_ve(end, b.times.u)).pow(2).flatten(1).mean(1);
+    const torch::Tensor per_sample =
+        (jump - n.sigmas.to_ve(end, b.times.u).clamp(-1.0, 1.0)).pow(2).flatten(1).mean(1);
     CHECK(loss.item<double>() == Approx((w * per_sample).mean().item<double>()).epsilon(1e-5));
   }
 }
