@@ -27,13 +27,13 @@ train:                 # measured settings (docs/experiments.md): batch 128 buys
   warmup_steps: 150
   val_every: 1000
   checkpoint_every: 1000
-distill:
-  steps: 800
-  batch_size: 64
+distill:              # the targets are the teacher's trajectories, made once (docs/method.md):
+  steps: 2000          # a step costs no teacher NFE, so 2000 steps and the 4096 trajectories fit
+  batch_size: 64       # the time 800 steps with 8 teacher NFE each took before (measured)
   lr: 3.0e-4
   warmup_steps: 50
-  val_every: 200
-  checkpoint_every: 200
+  val_every: 400
+  checkpoint_every: 400
 eval:
   episodes: 100        # the paper's trials per task
   num_envs: 10         # envs per batched policy call

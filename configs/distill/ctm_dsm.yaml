@@ -1,7 +1,9 @@
 # Consistency distillation with the defaults of docs/method.md: the student regresses onto the
-# teacher's own probability-flow ODE endpoint (u = 0, DDIM, at most 8 solver steps) from windows
-# around every jump time the experiment uses, with the gradient on the noisy branch (CM / CTM /
-# CP's direction) and L_DSM only at low noise (t < 0.1 K), where it cannot average the modes.
+# ceiling's map (u = 0: the teacher's clipped DDIM over every grid step, clamped) from windows
+# below every jump time the experiment's samplers declare, on the teacher's trajectories made once
+# from those samplers' own starts (targets: trajectories), with the gradient on the noisy branch
+# (CM / CTM / CP's direction). targets: forward keeps the targets of before (the forward process,
+# at most 8 unclipped DDIM strides) and with them L_DSM at low noise (t < 0.1 K).
 distill:
   steps: 5000
   batch_size: 256
@@ -12,6 +14,9 @@ distill:
   dsm_below: 0.1
   ctm_gradient: noisier
   target_decay: 0.0
+  targets: trajectories
+  trajectories: 4096
+  trajectory_batch: 256
   solver: ddim
   ode_steps: 8
   to_zero_share: 1.0

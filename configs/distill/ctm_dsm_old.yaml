@@ -3,6 +3,7 @@
 # the c_out weighting and L_DSM everywhere with the same weight as L_CTM. Compose it after
 # distill/ctm_dsm, e.g. `defaults: [quickstart.yaml, distill/ctm_dsm_old]`.
 distill:
+  targets: forward     # the forward process and the ODE per batch (with L_DSM)
   beta: 1.0
   dsm_below: 1.0
   ctm_gradient: less_noisy

@@ -204,7 +204,7 @@ TEST_CASE("the old distillation defaults fail the toy's mode test", "[.old_defau
   const ToyTeacher& toy = toy_teacher();
   const ToyDistillation d =
       distill_toy(toy, toy.dir.path() / "student_old",
-                  {"distill.beta=1", "distill.dsm_below=1", "distill.ctm_gradient=less_noisy", "distill.ode_steps=1",
+                  {"distill.targets=forward", "distill.beta=1", "distill.dsm_below=1", "distill.ctm_gradient=less_noisy", "distill.ode_steps=1",
                    "distill.to_zero_share=0", "distill.max_gap=1", "distill.t_sampling=uniform",
                    "distill.weighting=cout"});
   INFO("student: " << d.student.at_mode << " at a mode (" << d.student.upper << " / " << d.student.lower
