@@ -9,8 +9,9 @@ namespace hcp::diffusion {
 
 AffineRelabel affine_relabel(const DdpmScheduler& schedule, std::int64_t from, std::int64_t to) {
   const std::int64_t K = schedule.num_train_timesteps();
-  HCP_CHECK(0 <= to && to < from && from < K,
-            "affine relabel from t = " << from << " to " << to << ": expected 0 <= to < from < " << K);
+  HCP_CHECK(
+      0 <= to && to < from && from < K,
+      "affine relabel from t = " << from << " to " << to << ": expected 0 <= to < from < " << K);
   const double ac_from = schedule.alpha_cumprod(from);
   const double ac_to = schedule.alpha_cumprod(to);
   const double sigma_from = std::sqrt((1.0 - ac_from) / ac_from);

@@ -283,7 +283,8 @@ std::string untrained_note(const ResultsTable& table) {
     seen.push_back(c.method);
     out += (out.empty() ? "" : "; ") + c.method + " from t = " + c.untrained_jump_times;
   }
-  return out.empty() ? out : "\u2020 jumps from times its student was not distilled for: " + out + ".";
+  return out.empty() ? out
+                     : "\u2020 jumps from times its student was not distilled for: " + out + ".";
 }
 
 bool any_bounds(const ResultsTable& table) {
@@ -301,8 +302,10 @@ std::string format_gap(const ResultsTable& table, const MethodResult* cell) {
 
 }  // namespace
 
-std::optional<double> gap_closed(const ResultsTable& table, const MethodResult& cell, std::string* why) {
-  const MethodResult* ceiling = cell.ceiling.empty() ? nullptr : table.find(cell.ceiling, cell.task);
+std::optional<double> gap_closed(const ResultsTable& table, const MethodResult& cell,
+                                 std::string* why) {
+  const MethodResult* ceiling =
+      cell.ceiling.empty() ? nullptr : table.find(cell.ceiling, cell.task);
   const MethodResult* floor = cell.floor.empty() ? nullptr : table.find(cell.floor, cell.task);
   if (!ceiling || !floor) {
     if (why) *why = "-";
@@ -464,7 +467,8 @@ std::string results_latex(const ResultsTable& table) {
   out << "    \\bottomrule\n";
   out << "  \\end{tabular}\n";
   const std::string note = untrained_note(table);
-  if (!note.empty()) out << "  \\par\\footnotesize $^\\dagger$" << latex_escape(note.substr(note.find(' '))) << "\n";
+  if (!note.empty())
+    out << "  \\par\\footnotesize $^\\dagger$" << latex_escape(note.substr(note.find(' '))) << "\n";
   out << "\\end{table*}\n";
   return out.str();
 }

@@ -51,7 +51,8 @@ struct ResultsTable {
 /// (student - floor) / (ceiling - floor) in success rate for `cell`, from the cells of its
 /// ceiling and floor methods on the same task. nullopt with `why` "undefined (ceiling <= floor)"
 /// when the ceiling is not above the floor, or "-" when the cell has no bounds in the table.
-std::optional<double> gap_closed(const ResultsTable& table, const MethodResult& cell, std::string* why);
+std::optional<double> gap_closed(const ResultsTable& table, const MethodResult& cell,
+                                 std::string* why);
 
 /// Header, then one row per cell (in row order, task order; cells of unlisted methods or tasks
 /// last), every MethodResult field, then success_rate_low and success_rate_high: the 95% Wilson

@@ -38,10 +38,12 @@ PolicyEvaluation::PolicyEvaluation(const ExperimentSettings& settings,
                                                    impl_->jump_times);
     if (!impl_->untrained.empty()) {
       std::string list;
-      for (const std::int64_t t : impl_->untrained) list += (list.empty() ? "" : ", ") + std::to_string(t);
-      spdlog::warn("sampler '{}' jumps from t = {}, which its student {} was not distilled for "
-                   "(distill.jump_times); it runs, and its table row is marked",
-                   settings.sampler.type, list, checkpoints.student.string());
+      for (const std::int64_t t : impl_->untrained)
+        list += (list.empty() ? "" : ", ") + std::to_string(t);
+      spdlog::warn(
+          "sampler '{}' jumps from t = {}, which its student {} was not distilled for "
+          "(distill.jump_times); it runs, and its table row is marked",
+          settings.sampler.type, list, checkpoints.student.string());
     }
   }
   impl_->policy->set_allow_nonfinite_obs(settings.runtime.allow_nonfinite_obs);

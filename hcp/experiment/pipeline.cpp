@@ -710,14 +710,15 @@ EvaluatedMethod Pipeline::evaluated(const Row& row) const {
   out.nfe = node.summary.at("nfe").get<int>();
   const policy::SamplerSettings sampler = with_switch_time(node, node.experiment).settings.sampler;
   if (!sampler.prefix_steps.automatic) {
-    out.switch_time = policy::switch_timestep(sampler, node.experiment.settings.policy.noise_scheduler);
+    out.switch_time =
+        policy::switch_timestep(sampler, node.experiment.settings.policy.noise_scheduler);
   }
   out.relabelled = sampler.relabel_to >= 0 && out.switch_time > sampler.relabel_to;
   out.student = policy::sampler_registry().needs_student(sampler.type);
   if (node.summary.contains("untrained_jump_times")) {
     for (const auto& t : node.summary.at("untrained_jump_times")) {
-      out.untrained_jump_times += (out.untrained_jump_times.empty() ? "" : ", ") +
-                                  std::to_string(t.get<std::int64_t>());
+      out.untrained_jump_times +=
+          (out.untrained_jump_times.empty() ? "" : ", ") + std::to_string(t.get<std::int64_t>());
     }
   }
   out.outcome.metrics = eval::metrics_from_json(node.summary.at("metrics"));

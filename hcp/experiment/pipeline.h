@@ -56,9 +56,9 @@ struct EvaluatedMethod {
   std::string method;
   std::string sweep_value;  ///< set for the points of a sweep
   std::string sampler_type;
-  std::int64_t switch_time = -1;  ///< t_s of its sampler before any relabel (-1: none)
-  bool relabelled = false;        ///< its sampler relabels the switch (sampler.relabel_to)
-  bool student = false;           ///< its sampler runs the student
+  std::int64_t switch_time = -1;     ///< t_s of its sampler before any relabel (-1: none)
+  bool relabelled = false;           ///< its sampler relabels the switch (sampler.relabel_to)
+  bool student = false;              ///< its sampler runs the student
   std::string untrained_jump_times;  ///< jump times its student was not distilled for, "74, 79"
   int nfe = 0;
   EvaluationOutcome outcome;

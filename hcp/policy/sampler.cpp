@@ -120,7 +120,8 @@ SamplerContext::SamplerContext(const SamplerModels& models, const SamplerSetting
   }
   if (settings_.relabel_to < -1 || settings_.relabel_to > K - 2) {
     throw error("relabel_to", std::to_string(settings_.relabel_to) +
-                                  " is not -1 (off) or a grid index in [0, " + std::to_string(K - 2) +
+                                  " is not -1 (off) or a grid index in [0, " +
+                                  std::to_string(K - 2) +
                                   "] below the top of the K = " + std::to_string(K) + " grid");
   }
 }

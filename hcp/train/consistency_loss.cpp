@@ -110,14 +110,16 @@ ConsistencyLossTerms ConsistencyLoss::operator()(policy::ConsistencyModel& stude
   const torch::Tensor& t = b.times.t;
   const torch::Tensor& u = b.times.u;
   const bool given = b.x_t.defined();  // a teacher trajectory's states (targets: trajectories)
-  const torch::Tensor x_t = given ? b.x_t : ddim_.schedule().add_noise(b.x0, b.noise, t);  // q(x_t | x0)
+  const torch::Tensor x_t =
+      given ? b.x_t : ddim_.schedule().add_noise(b.x0, b.noise, t);  // q(x_t | x0)
   const bool need_pair = d.alpha > 0;
   policy::DiffusionModel teacher = teacher_;  // a handle to the same frozen module
   torch::Tensor x_u;
   if (given) {
     x_u = b.x_u;
   } else if (need_pair) {
-    x_u = solve_teacher_ode(teacher, ddim_, sigmas_, d.solver, x_t, t, u, d.ode_steps, b.teacher_cond);
+    x_u = solve_teacher_ode(teacher, ddim_, sigmas_, d.solver, x_t, t, u, d.ode_steps,
+                            b.teacher_cond);
   }
   // The bootstrap target network: the EMA copy, or the online student under stop-gradient.
   const auto target_jump = [&](const torch::Tensor& x_vp, const torch::Tensor& index) {
@@ -164,10 +166,12 @@ ConsistencyLossTerms ConsistencyLoss::operator()(policy::ConsistencyModel& stude
   // L_DSM only at low noise (t < dsm_below K), where E[x0 | x_t] is one mode.
   out.dsm = torch::zeros({}, options);
   const double dsm_limit = d.dsm_below * static_cast<double>(sigmas_.size());
-  const torch::Tensor dsm_mask = (t.to(torch::kFloat64) < dsm_limit).to(x_t.scalar_type()).to(x_t.device());
+  const torch::Tensor dsm_mask =
+      (t.to(torch::kFloat64) < dsm_limit).to(x_t.scalar_type()).to(x_t.device());
   if (d.beta > 0 && b.x0.defined() && dsm_mask.sum().item<double>() > 0) {
     if (!jump_t.defined()) jump_t = jump(student, sigmas_, x_t, t, b.student_cond);
-    out.dsm = (dsm_mask * loss_weight(d, sigmas_, t, x_t) * sample_distance(d, jump_t, b.x0)).mean();
+    out.dsm =
+        (dsm_mask * loss_weight(d, sigmas_, t, x_t) * sample_distance(d, jump_t, b.x0)).mean();
   }
   out.total = d.alpha * out.ctm + d.beta * out.dsm;  // Eq. 10
   return out;

@@ -78,7 +78,7 @@ struct ConsistencyBatch {
   torch::Tensor noise;         ///< [B, T, Da] N(0, I): x_t = sqrt(ac_t) x0 + sqrt(1 - ac_t) noise
   torch::Tensor x_t;           ///< [B, T, Da] VP, given: a state on a teacher trajectory at t
   torch::Tensor x_u;           ///< [B, T, Da] VP, given: the same trajectory's state at u
-  torch::Tensor endpoint;      ///< [B, T, Da] given: the trajectory's clamped end (the u = 0 target)
+  torch::Tensor endpoint;  ///< [B, T, Da] given: the trajectory's clamped end (the u = 0 target)
   TimePairs times;             ///< [B] each
   torch::Tensor teacher_cond;  ///< [B, G] the teacher's encoding (no autograd)
   torch::Tensor student_cond;  ///< [B, G] the student's encoding (with autograd)

@@ -20,8 +20,9 @@ void validate_distill_settings(const DistillSettings& s, std::int64_t K) {
     }
   };
   if (s.targets == DistillTargets::trajectories && s.alpha == 0) {
-    throw ConfigError("distill.alpha: 0 with distill.targets: trajectories leaves no loss (L_DSM "
-                      "needs ground truth: use distill.targets: forward)");
+    throw ConfigError(
+        "distill.alpha: 0 with distill.targets: trajectories leaves no loss (L_DSM "
+        "needs ground truth: use distill.targets: forward)");
   }
   check_grid("val_times", s.val_times, 0);
   check_grid("jump_times", s.jump_times, 1);

@@ -40,8 +40,10 @@ enum class JumpWindows {
 };
 /// Where the training pairs and their targets come from.
 enum class DistillTargets {
-  trajectories,  ///< the teacher's clipped DDIM trajectories from the samplers' own starts, made once (teacher_trajectories.h): exact ceiling targets
-  forward,       ///< per batch: x_t from the forward process, x_u by up to ode_steps unclipped DDIM / Heun steps (the targets before issue 30)
+  trajectories,  ///< the teacher's clipped DDIM trajectories from the samplers' own starts, made
+                 ///< once (teacher_trajectories.h): exact ceiling targets
+  forward,  ///< per batch: x_t from the forward process, x_u by up to ode_steps unclipped DDIM /
+            ///< Heun steps (the targets before issue 30)
 };
 /// Per-sample weight of both losses.
 enum class LossWeighting {
@@ -62,8 +64,10 @@ struct DistillSettings {
   CtmGradient ctm_gradient = CtmGradient::noisier;  ///< the branch of L_CTM with the gradient
   double target_decay = 0.0;  ///< bootstrapped targets: f_target = EMA of the student with this decay; 0 = the online student under stop-gradient (CP)
   DistillTargets targets = DistillTargets::trajectories;  ///< where the pairs come from
-  std::int64_t trajectories = 4096;     ///< targets: trajectories: how many (split evenly over the jump sources)
-  std::int64_t trajectory_batch = 256;  ///< targets: trajectories: trajectories per teacher batch while making them
+  std::int64_t trajectories =
+      4096;  ///< targets: trajectories: how many (split evenly over the jump sources)
+  std::int64_t trajectory_batch =
+      256;  ///< targets: trajectories: trajectories per teacher batch while making them
   OdeSolver solver = OdeSolver::ddim;  ///< targets: forward: the teacher's PF-ODE for x_t -> x_u
   std::int64_t ode_steps = 8;   ///< at most this many solver steps per segment t -> u, spread evenly over its grid steps (one per grid step when shorter)
   double to_zero_share = 1.0;   ///< share of the pairs with u = 0 (the teacher's ODE endpoint as target); the rest have u = t - n, n ~ U{1..min(max_gap, t - 1)}
@@ -71,7 +75,9 @@ struct DistillSettings {
   TimeSampling t_sampling = TimeSampling::windows;  ///< the distribution of t
   std::vector<std::int64_t> jump_times;  ///< windows: their centres (grid indices); empty = the experiment's (hcp run) or the sampler section's jump time
   JumpWindows jump_windows = JumpWindows::experiment;  ///< hcp run with empty jump_times: one student for all the task's jump times, or one per method
-  std::int64_t window_half_width = 3;  ///< windows: t in [centre - w, centre + w] (targets: trajectories: [centre - w, centre], the part of the trajectory below the jump), clipped to 1..K-1, uniform inside
+  std::int64_t window_half_width =
+      3;  ///< windows: t in [centre - w, centre + w] (targets: trajectories: [centre - w, centre],
+          ///< the part of the trajectory below the jump), clipped to 1..K-1, uniform inside
   double window_share = 0.9;           ///< windows: share of each batch drawn from the windows (centres equally likely), the rest uniform
   LossWeighting weighting = LossWeighting::cout;  ///< per-sample weight
   double sigma_data = 0.5;             ///< sd of the cout weighting (CP's sigma_data)
@@ -147,7 +153,8 @@ struct EnumNames<train::JumpWindows> {
 template <>
 struct EnumNames<train::DistillTargets> {
   static constexpr std::pair<train::DistillTargets, const char*> values[] = {
-      {train::DistillTargets::trajectories, "trajectories"}, {train::DistillTargets::forward, "forward"}};
+      {train::DistillTargets::trajectories, "trajectories"},
+      {train::DistillTargets::forward, "forward"}};
 };
 template <>
 struct EnumNames<train::LossWeighting> {

@@ -1,8 +1,8 @@
 #include "hcp/train/distill_trainer.h"
 
 #include <spdlog/spdlog.h>
-#include <yaml-cpp/yaml.h>
 #include <torch/torch.h>
+#include <yaml-cpp/yaml.h>
 
 #include <algorithm>
 #include <cmath>
@@ -58,18 +58,20 @@ namespace {
 
 // Where the teacher's trajectories start: the plan of every jump sampler (distinct plans once),
 // then for each window centre no plan jumps from, the plain DDPM prefix from t = K - 1 down to it.
-std::vector<TrajectorySource> trajectory_sources(const std::vector<policy::SamplerSettings>& samplers,
-                                                 const std::vector<std::int64_t>& jump_times,
-                                                 const policy::DiffusionPolicySettings& policy) {
+std::vector<TrajectorySource> trajectory_sources(
+    const std::vector<policy::SamplerSettings>& samplers,
+    const std::vector<std::int64_t>& jump_times, const policy::DiffusionPolicySettings& policy) {
   std::vector<TrajectorySource> out;
   std::vector<std::int64_t> covered;
   const auto same_plan = [](const policy::SamplerPlan& a, const policy::SamplerPlan& b) {
-    if (a.jump_times() != b.jump_times() || a.teacher_steps.size() != b.teacher_steps.size()) return false;
+    if (a.jump_times() != b.jump_times() || a.teacher_steps.size() != b.teacher_steps.size())
+      return false;
     for (size_t i = 0; i < a.teacher_steps.size(); ++i) {
       const auto& x = a.teacher_steps[i];
       const auto& y = b.teacher_steps[i];
-      if (x.timestep != y.timestep || x.x0_weight != y.x0_weight || x.carry_weight != y.carry_weight ||
-          x.noise_scale != y.noise_scale || x.carry_eps != y.carry_eps || x.add_noise != y.add_noise) {
+      if (x.timestep != y.timestep || x.x0_weight != y.x0_weight ||
+          x.carry_weight != y.carry_weight || x.noise_scale != y.noise_scale ||
+          x.carry_eps != y.carry_eps || x.add_noise != y.add_noise) {
         return false;
       }
     }
@@ -86,7 +88,8 @@ std::vector<TrajectorySource> trajectory_sources(const std::vector<policy::Sampl
   for (const policy::SamplerSettings& sampler : samplers) {
     const policy::SamplerPlan plan = policy::sampler_plan(sampler, policy);
     std::string label = sampler.type + " from t = " + std::to_string(plan.jump_timestep);
-    if (plan.relabelled_from >= 0) label += " (relabelled from " + std::to_string(plan.relabelled_from) + ")";
+    if (plan.relabelled_from >= 0)
+      label += " (relabelled from " + std::to_string(plan.relabelled_from) + ")";
     add(plan, label);
   }
   const std::int64_t K = policy.noise_scheduler.num_train_timesteps;
@@ -102,7 +105,8 @@ std::vector<TrajectorySource> trajectory_sources(const std::vector<policy::Sampl
 
 // `config_yaml` with distill.jump_times set to `times` when it has a distill section whose
 // jump_times are empty (unparsable text is returned as it is).
-std::string with_jump_times(const std::string& config_yaml, const std::vector<std::int64_t>& times) {
+std::string with_jump_times(const std::string& config_yaml,
+                            const std::vector<std::int64_t>& times) {
   if (times.empty() || config_yaml.empty()) return config_yaml;
   try {
     YAML::Node root = YAML::Load(config_yaml);
@@ -144,7 +148,8 @@ DistillResult distill_student(const DistillInputs& in) {
   const std::string shape_json = policy::policy_shape_json(shape);
 
   const std::vector<policy::SamplerSettings> jump_samplers =
-      in.jump_samplers.empty() ? std::vector<policy::SamplerSettings>{in.sampler} : in.jump_samplers;
+      in.jump_samplers.empty() ? std::vector<policy::SamplerSettings>{in.sampler}
+                               : in.jump_samplers;
   const std::vector<std::int64_t> jump_times = resolved_jump_times(ds, jump_samplers, in.policy);
 
   // ---- teacher, student, target, EMA, optimizer ------------------------------------------------
@@ -216,13 +221,14 @@ DistillResult distill_student(const DistillInputs& in) {
       ds.targets == DistillTargets::trajectories
           ? "targets from " + std::to_string(ds.trajectories) +
                 " teacher trajectories (clipped DDIM over every grid step; no L_DSM)"
-          : "targets by the forward process and solver " + std::string(enum_name(ds.solver)) + " (" +
-                std::to_string(ds.ode_steps) + " steps at most)";
-  spdlog::info("distilling: K = {}, t {} around {}, u = 0 for {:.0f}% of pairs, {}, gradient on the "
-               "{} branch, alpha {}, beta {} (t < {:.0f}), {}, device {}",
-               K, enum_name(ds.t_sampling), list(jump_times), 100.0 * ds.to_zero_share, targets_text,
-               enum_name(ds.ctm_gradient), ds.alpha, ds.beta, ds.dsm_below * static_cast<double>(K),
-               enum_name(ds.metric), in.device.str());
+          : "targets by the forward process and solver " + std::string(enum_name(ds.solver)) +
+                " (" + std::to_string(ds.ode_steps) + " steps at most)";
+  spdlog::info(
+      "distilling: K = {}, t {} around {}, u = 0 for {:.0f}% of pairs, {}, gradient on the "
+      "{} branch, alpha {}, beta {} (t < {:.0f}), {}, device {}",
+      K, enum_name(ds.t_sampling), list(jump_times), 100.0 * ds.to_zero_share, targets_text,
+      enum_name(ds.ctm_gradient), ds.alpha, ds.beta, ds.dsm_below * static_cast<double>(K),
+      enum_name(ds.metric), in.device.str());
 
   // Every rank starts from rank 0's networks (the teacher too: it makes the targets).
   parallel.broadcast({teacher.ptr().get(), student.ptr().get(), ema.ptr().get(),
@@ -271,14 +277,17 @@ DistillResult distill_student(const DistillInputs& in) {
     }
   }
 
-  // ---- the teacher's trajectories (targets: trajectories), made once, the same on every rank -----
+  // ---- the teacher's trajectories (targets: trajectories), made once, the same on every rank
+  // -----
   std::optional<TeacherTrajectories> trajectories;
   if (ds.targets == DistillTargets::trajectories) {
     std::vector<std::int64_t> centres = jump_times;
-    if (centres.empty()) centres.push_back(K - 1);  // t_sampling: uniform, no jump time: the whole grid
-    trajectories.emplace(TrajectoryCacheSpec{ds.trajectories, ds.trajectory_batch, in.seed, in.device},
-                         *training.train, shape, in.policy, normalizer, teacher,
-                         trajectory_sources(jump_samplers, centres, in.policy));
+    if (centres.empty())
+      centres.push_back(K - 1);  // t_sampling: uniform, no jump time: the whole grid
+    trajectories.emplace(
+        TrajectoryCacheSpec{ds.trajectories, ds.trajectory_batch, in.seed, in.device},
+        *training.train, shape, in.policy, normalizer, teacher,
+        trajectory_sources(jump_samplers, centres, in.policy));
     result.trajectories = trajectories->size();
     result.trajectory_seconds = trajectories->seconds();
   }
@@ -304,7 +313,8 @@ DistillResult distill_student(const DistillInputs& in) {
       }
       b.student_cond = student->encode(obs);
       const ConsistencyLossTerms terms = consistency_loss(student, target ? &target : nullptr, b);
-      return StepLoss{terms.total, {{"loss_ctm", terms.ctm.detach()}, {"loss_dsm", terms.dsm.detach()}}};
+      return StepLoss{terms.total,
+                      {{"loss_ctm", terms.ctm.detach()}, {"loss_dsm", terms.dsm.detach()}}};
     }
     const auto batch = draw_batch(*training.train, ts.batch_size, g, shard);
     const policy::ObsBatch obs = policy::prepare_obs(policy::to_policy_obs(batch.obs, shape), shape,

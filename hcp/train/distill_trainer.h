@@ -40,7 +40,8 @@ namespace hcp::train {
 struct DistillInputs {
   data::DatasetSettings dataset;            ///< ground-truth actions and observations (x0, c)
   policy::DiffusionPolicySettings policy;   ///< must describe the teacher
-  policy::SamplerSettings sampler;          ///< the experiment's sampler (its jumps when jump_samplers and distill.jump_times are empty)
+  policy::SamplerSettings sampler;  ///< the experiment's sampler (its jumps when jump_samplers and
+                                    ///< distill.jump_times are empty)
   /// The samplers the student serves (hcp run: every student row of the task, `auto` resolved):
   /// their plans' jump times are the windows' centres when distill.jump_times is empty, and
   /// their plans' starts are where the teacher's trajectories begin (targets: trajectories).

@@ -40,7 +40,9 @@ DistillValidation::DistillValidation(const DistillValidationSpec& spec,
         const torch::Tensor zero = torch::zeros_like(index);
         const torch::Tensor end = solve_teacher_ode(teacher, ddim, sigmas_, d.solver, c.x_t, index,
                                                     zero, d.ode_steps, cond);
-        target_[j] += torch::mse_loss(sigmas_.to_ve(end, zero).clamp(-1.0, 1.0), c.endpoint).item<double>() / n;
+        target_[j] +=
+            torch::mse_loss(sigmas_.to_ve(end, zero).clamp(-1.0, 1.0), c.endpoint).item<double>() /
+            n;
       }
       const torch::Tensor eps = teacher->predict_eps(c.x_t, index.to(spec.device), cond);
       denoiser_[j] +=

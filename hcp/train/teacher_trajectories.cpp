@@ -19,7 +19,8 @@ policy::SamplerPlan ode_twin(const policy::SamplerPlan& jumping,
   policy::SamplerPlan twin;
   twin.teacher_steps = jumping.teacher_steps;
   for (std::int64_t k = jumping.jump_timestep; k >= 0; --k) {
-    twin.teacher_steps.push_back(ddim.step_coefficients(k, K, 0.0));  // as SamplerContext::ode_to_zero
+    twin.teacher_steps.push_back(
+        ddim.step_coefficients(k, K, 0.0));  // as SamplerContext::ode_to_zero
   }
   twin.clamp_output = true;
   twin.relabelled_from = jumping.relabelled_from;
@@ -29,7 +30,8 @@ policy::SamplerPlan ode_twin(const policy::SamplerPlan& jumping,
 TrajectoryBatch run_trajectories(const policy::Sampler& twin, std::int64_t jump_time,
                                  const torch::Tensor& cond, std::int64_t batch,
                                  const policy::Sampler::NoiseSource& noise) {
-  const std::size_t first_ode = twin.plan().teacher_steps.size() - static_cast<std::size_t>(jump_time + 1);
+  const std::size_t first_ode =
+      twin.plan().teacher_steps.size() - static_cast<std::size_t>(jump_time + 1);
   std::vector<torch::Tensor> states(static_cast<std::size_t>(jump_time + 1));
   const auto observe = [&](std::size_t step, const torch::Tensor& x) {
     if (step < first_ode || step >= twin.plan().teacher_steps.size()) return;
@@ -45,7 +47,8 @@ TrajectoryBatch run_trajectories(const policy::Sampler& twin, std::int64_t jump_
 
 torch::Tensor teacher_ode_endpoint(const policy::DiffusionModel& teacher,
                                    const policy::DiffusionPolicySettings& policy,
-                                   const torch::Tensor& x_t, std::int64_t t, const torch::Tensor& cond) {
+                                   const torch::Tensor& x_t, std::int64_t t,
+                                   const torch::Tensor& cond) {
   policy::SamplerPlan jump;
   jump.jump_timestep = t;
   policy::SamplerModels models;
@@ -70,9 +73,9 @@ TeacherTrajectories::TeacherTrajectories(const TrajectoryCacheSpec& spec,
   HCP_CHECK(spec.batch >= 1, "teacher trajectories: batch " << spec.batch << " must be >= 1");
   torch::NoGradGuard no_grad;
   const auto started = std::chrono::steady_clock::now();
-  const std::int64_t per_source =
-      std::max<std::int64_t>(1, (spec.trajectories + static_cast<std::int64_t>(sources.size()) - 1) /
-                                    static_cast<std::int64_t>(sources.size()));
+  const std::int64_t per_source = std::max<std::int64_t>(
+      1, (spec.trajectories + static_cast<std::int64_t>(sources.size()) - 1) /
+             static_cast<std::int64_t>(sources.size()));
   std::int64_t longest = 0;
   for (const TrajectorySource& s : sources) {
     HCP_CHECK(s.plan.jump_timestep >= 1, s.label << ": a trajectory source must jump from t >= 1");
@@ -94,18 +97,20 @@ TeacherTrajectories::TeacherTrajectories(const TrajectoryCacheSpec& spec,
       const std::int64_t b = std::min(spec.batch, per_source - done);
       at::Generator g = step_generator(spec.seed, "distill.trajectories", chunk);
       const torch::Tensor idx =
-          torch::randint(static_cast<std::int64_t>(windows.size()), {b}, g, torch::kInt64).contiguous();
-      const std::vector<std::int64_t> picked(idx.data_ptr<std::int64_t>(), idx.data_ptr<std::int64_t>() + b);
+          torch::randint(static_cast<std::int64_t>(windows.size()), {b}, g, torch::kInt64)
+              .contiguous();
+      const std::vector<std::int64_t> picked(idx.data_ptr<std::int64_t>(),
+                                             idx.data_ptr<std::int64_t>() + b);
       const data::SequenceBatch batch = windows.batch(picked);
-      const policy::ObsBatch obs = policy::prepare_obs(policy::to_policy_obs(batch.obs, shape), shape,
-                                                       policy, normalizer, spec.device);
+      const policy::ObsBatch obs = policy::prepare_obs(policy::to_policy_obs(batch.obs, shape),
+                                                       shape, policy, normalizer, spec.device);
       policy::DiffusionModel net = teacher;
       const torch::Tensor cond = net->encode(obs);
       TrajectoryBatch run = run_trajectories(twin, t_j, cond, b, twin.draws_from(g, b));
       if (run.states.size(1) < longest) {  // pad to L rows; rows above t_j are never read
         run.states = torch::cat({run.states, run.states.narrow(1, 0, 1).expand(
-                                                 {b, longest - run.states.size(1), run.states.size(2),
-                                                  run.states.size(3)})},
+                                                 {b, longest - run.states.size(1),
+                                                  run.states.size(2), run.states.size(3)})},
                                 1);
       }
       states.push_back(run.states.to(torch::kCPU));
@@ -126,8 +131,8 @@ TeacherTrajectories::TeacherTrajectories(const TrajectoryCacheSpec& spec,
                windows_.size(), per_source, labels, nfe_per_trajectory_, seconds_);
 }
 
-TrajectoryPairs TeacherTrajectories::draw(const DistillSettings& d, std::int64_t B, at::Generator& g,
-                                          const BatchShard& shard) const {
+TrajectoryPairs TeacherTrajectories::draw(const DistillSettings& d, std::int64_t B,
+                                          at::Generator& g, const BatchShard& shard) const {
   const auto kInt64 = torch::TensorOptions().dtype(torch::kInt64);
   // Every draw is made whatever the settings (as sample_time_pairs), then cut to the shard.
   const torch::Tensor which = torch::randint(size(), {B}, g, kInt64);
@@ -141,7 +146,8 @@ TrajectoryPairs TeacherTrajectories::draw(const DistillSettings& d, std::int64_t
 
   const auto longs = [](const torch::Tensor& x) {
     const torch::Tensor c = x.to(torch::kInt64).contiguous();
-    return std::vector<std::int64_t>(c.data_ptr<std::int64_t>(), c.data_ptr<std::int64_t>() + c.numel());
+    return std::vector<std::int64_t>(c.data_ptr<std::int64_t>(),
+                                     c.data_ptr<std::int64_t>() + c.numel());
   };
   const auto doubles = [](const torch::Tensor& x) {
     const torch::Tensor c = x.to(torch::kFloat64).contiguous();
@@ -149,7 +155,8 @@ TrajectoryPairs TeacherTrajectories::draw(const DistillSettings& d, std::int64_t
   };
   const std::vector<std::int64_t> which_v = longs(which), offset_v = longs(offset),
                                   window_v = longs(in_window), zero_v = longs(to_zero);
-  const std::vector<double> pick_v = doubles(jump_pick), uniform_v = doubles(uniform), gap_v = doubles(gap_draw);
+  const std::vector<double> pick_v = doubles(jump_pick), uniform_v = doubles(uniform),
+                            gap_v = doubles(gap_draw);
   const std::int64_t begin = shard.end == 0 ? 0 : shard.begin;
   const std::int64_t end = shard.end == 0 ? B : shard.end;
   std::vector<std::int64_t> n(static_cast<size_t>(end - begin)), t(n.size()), u(n.size());
@@ -161,10 +168,12 @@ TrajectoryPairs TeacherTrajectories::draw(const DistillSettings& d, std::int64_t
     std::int64_t ti = 0;
     if (window_v[at] != 0) {
       const auto j = std::min<std::size_t>(
-          jumps.size() - 1, static_cast<std::size_t>(pick_v[at] * static_cast<double>(jumps.size())));
+          jumps.size() - 1,
+          static_cast<std::size_t>(pick_v[at] * static_cast<double>(jumps.size())));
       ti = std::clamp<std::int64_t>(jumps[j] - offset_v[at], 1, top);
     } else {
-      ti = 1 + std::min<std::int64_t>(top - 1, static_cast<std::int64_t>(uniform_v[at] * static_cast<double>(top)));
+      ti = 1 + std::min<std::int64_t>(
+                   top - 1, static_cast<std::int64_t>(uniform_v[at] * static_cast<double>(top)));
     }
     const std::int64_t span = std::clamp<std::int64_t>(ti - 1, 0, d.max_gap);
     const std::int64_t gap = 1 + static_cast<std::int64_t>(gap_v[at] * static_cast<double>(span));
@@ -180,8 +189,9 @@ TrajectoryPairs TeacherTrajectories::draw(const DistillSettings& d, std::int64_t
   out.u = torch::tensor(u, kInt64);
   const torch::Tensor picked = states_.index_select(0, rows);  // [b, L, T, Da]
   const auto at_time = [&](const torch::Tensor& times) {
-    const torch::Tensor index = times.to(states_.device()).view({-1, 1, 1, 1}).expand(
-        {picked.size(0), 1, picked.size(2), picked.size(3)});
+    const torch::Tensor index = times.to(states_.device())
+                                    .view({-1, 1, 1, 1})
+                                    .expand({picked.size(0), 1, picked.size(2), picked.size(3)});
     return picked.gather(1, index).squeeze(1);
   };
   out.x_t = at_time(out.t);

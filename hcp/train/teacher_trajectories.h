@@ -52,7 +52,8 @@ TrajectoryBatch run_trajectories(const policy::Sampler& twin, std::int64_t jump_
 /// to 0, clamped: the ceiling's map, the target of a jump from x_t. No autograd.
 torch::Tensor teacher_ode_endpoint(const policy::DiffusionModel& teacher,
                                    const policy::DiffusionPolicySettings& policy,
-                                   const torch::Tensor& x_t, std::int64_t t, const torch::Tensor& cond);
+                                   const torch::Tensor& x_t, std::int64_t t,
+                                   const torch::Tensor& cond);
 
 /// Where the cache's trajectories start: the plan of a sampler that jumps (its jump times are
 /// trained), under a label for the log.
@@ -81,7 +82,8 @@ class TeacherTrajectories {
   /// Runs spec.trajectories trajectories of the teacher (eval, frozen), conditions drawn from
   /// `windows`. Logs the time it took.
   TeacherTrajectories(const TrajectoryCacheSpec& spec, const data::SequenceSampler& windows,
-                      const policy::PolicyShape& shape, const policy::DiffusionPolicySettings& policy,
+                      const policy::PolicyShape& shape,
+                      const policy::DiffusionPolicySettings& policy,
                       const data::Normalizer& normalizer, const policy::DiffusionModel& teacher,
                       const std::vector<TrajectorySource>& sources);
 
@@ -98,11 +100,11 @@ class TeacherTrajectories {
   double nfe_per_trajectory() const { return nfe_per_trajectory_; }
 
  private:
-  torch::Tensor states_;                 ///< [N, L, T, Da]
-  torch::Tensor endpoints_;              ///< [N, T, Da]
-  std::vector<std::int64_t> windows_;    ///< [N]
-  std::vector<int> source_of_;           ///< [N]
-  std::vector<std::int64_t> top_;        ///< [N] t_j of the trajectory's source
+  torch::Tensor states_;                                 ///< [N, L, T, Da]
+  torch::Tensor endpoints_;                              ///< [N, T, Da]
+  std::vector<std::int64_t> windows_;                    ///< [N]
+  std::vector<int> source_of_;                           ///< [N]
+  std::vector<std::int64_t> top_;                        ///< [N] t_j of the trajectory's source
   std::vector<std::vector<std::int64_t>> source_jumps_;  ///< per source: its jump times
   double seconds_ = 0;
   double nfe_per_trajectory_ = 0;

@@ -283,7 +283,8 @@ TEST_CASE("results_table: Overall Acc.'s interval pools episodes and successes o
   CHECK(hcp::eval::results_latex(table).find("& 79\\% [73, 84] & 1.76 \\\\") != std::string::npos);
 }
 
-TEST_CASE("results_table: a student row's gap closed between its floor and ceiling", "[results_table]") {
+TEST_CASE("results_table: a student row's gap closed between its floor and ceiling",
+          "[results_table]") {
   ResultsTable table;
   table.tasks = {"Avoiding-Sim"};
   MethodResult student = cell("HCP", "Avoiding-Sim", 26, 100, 74, 4.28, 0.9, 22, 26.7, 30, 1);
@@ -293,7 +294,8 @@ TEST_CASE("results_table: a student row's gap closed between its floor and ceili
   flipped.ceiling = "5+1 ODE ceiling";
   flipped.floor = "5+1 denoiser floor";
   flipped.untrained_jump_times = "74";
-  table.cells = {student, flipped,
+  table.cells = {student,
+                 flipped,
                  cell("HCP ODE ceiling", "Avoiding-Sim", 80, 100, 92, 4.26, 0.9, 21, 77, 80, 2),
                  cell("HCP denoiser floor", "Avoiding-Sim", 26, 100, 62, 3.87, 0.8, 17, 25, 26, 1),
                  cell("5+1 ODE ceiling", "Avoiding-Sim", 80, 100, 40, 4.0, 0.9, 20, 77, 80, 2),
@@ -310,8 +312,11 @@ TEST_CASE("results_table: a student row's gap closed between its floor and ceili
   const std::string md = hcp::eval::results_markdown(table);
   CHECK_THAT(md, Catch::Contains("| Avoiding-Sim Gap closed |"));
   CHECK_THAT(md, Catch::Contains("| HCP | 26 | 26.7 | 74% [65, 82] | 4.28 | 22 | 0.40 |"));
-  CHECK_THAT(md, Catch::Contains("| HCP 5+1 \u2020 | 6 | 6.00 | 30% [22, 40] | 3.00 | 10 | undefined (ceiling <= floor) |"));
-  CHECK_THAT(md, Catch::Contains("\u2020 jumps from times its student was not distilled for: HCP 5+1 from t = 74."));
+  CHECK_THAT(md, Catch::Contains("| HCP 5+1 \u2020 | 6 | 6.00 | 30% [22, 40] | 3.00 | 10 | "
+                                 "undefined (ceiling <= floor) |"));
+  CHECK_THAT(
+      md, Catch::Contains(
+              "\u2020 jumps from times its student was not distilled for: HCP 5+1 from t = 74."));
   CHECK_THAT(md, Catch::Contains("| HCP ODE ceiling | 80 | 77.0 | 92% [85, 96] | 4.26 | 21 | - |"));
   const std::string csv = hcp::eval::results_csv(table);
   CHECK_THAT(csv, Catch::Contains(",0.4,\n"));

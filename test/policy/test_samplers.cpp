@@ -243,7 +243,8 @@ TEST_CASE("sampler settings the samplers cannot honour are refused", "[policy][s
   CHECK_THROWS_AS(p.predict_action({{"state", torch::zeros({5, 3, 1})}}, g), Error);
 }
 
-TEST_CASE("sampler.relabel_to moves the jump down the ODE's ray and declares it", "[policy][sampler]") {
+TEST_CASE("sampler.relabel_to moves the jump down the ODE's ray and declares it",
+          "[policy][sampler]") {
   const Fixture f;  // K = 20
   const auto plan = [&](policy::SamplerSettings s, std::int64_t relabel_to) {
     s.relabel_to = relabel_to;
@@ -275,5 +276,6 @@ TEST_CASE("sampler.relabel_to moves the jump down the ODE's ray and declares it"
   policy::SamplerSettings chain = f.chain_sampler(5, {6, 3});
   CHECK(plan(chain, 10).jump_times() == std::vector<std::int64_t>{10, 6, 3});
   // Plans need no networks: what the pipeline asks for the jump times.
-  CHECK(policy::sampler_plan(chain, f.models.policy).jump_times() == std::vector<std::int64_t>{14, 6, 3});
+  CHECK(policy::sampler_plan(chain, f.models.policy).jump_times() ==
+        std::vector<std::int64_t>{14, 6, 3});
 }

@@ -202,11 +202,11 @@ TEST_CASE("distillation on the two-mode toy task: one jump from 0.7 K lands on b
 // on them: `build/test/hcp_tests "[.old_defaults]"` (docs/method.md has the figures).
 TEST_CASE("the old distillation defaults fail the toy's mode test", "[.old_defaults]") {
   const ToyTeacher& toy = toy_teacher();
-  const ToyDistillation d =
-      distill_toy(toy, toy.dir.path() / "student_old",
-                  {"distill.targets=forward", "distill.beta=1", "distill.dsm_below=1", "distill.ctm_gradient=less_noisy", "distill.ode_steps=1",
-                   "distill.to_zero_share=0", "distill.max_gap=1", "distill.t_sampling=uniform",
-                   "distill.weighting=cout"});
+  const ToyDistillation d = distill_toy(
+      toy, toy.dir.path() / "student_old",
+      {"distill.targets=forward", "distill.beta=1", "distill.dsm_below=1",
+       "distill.ctm_gradient=less_noisy", "distill.ode_steps=1", "distill.to_zero_share=0",
+       "distill.max_gap=1", "distill.t_sampling=uniform", "distill.weighting=cout"});
   INFO("student: " << d.student.at_mode << " at a mode (" << d.student.upper << " / " << d.student.lower
                    << "); ceiling " << d.ode.at_mode << ", floor " << d.denoiser.at_mode);
   CHECK(d.student.at_mode >= 0.9);
@@ -295,7 +295,8 @@ TEST_CASE("one jump from t = K - 1 through the relabel lands on both toy modes",
       toy_yaml(toy.dataset), "toy.yaml",
       {"distill.steps=400", "distill.val_every=200", "distill.checkpoint_every=400",
        "distill.log_every=50", "sampler.type=consistency", "sampler.relabel_to=14"});
-  const train::DistillResult result = train::distill_student(toy_distill_inputs(e, toy.teacher, run));
+  const train::DistillResult result =
+      train::distill_student(toy_distill_inputs(e, toy.teacher, run));
   CHECK(result.jump_times == std::vector<std::int64_t>{14});
   CHECK(result.trajectories == 4096);
   const auto sample = [&](const std::string& type, std::int64_t relabel_to) {
@@ -305,16 +306,17 @@ TEST_CASE("one jump from t = K - 1 through the relabel lands on both toy modes",
     s.relabel_to = relabel_to;
     const auto policy = train::load_policy({"", run / "student.ckpt"}, s, torch::kCPU);
     at::Generator g = policy::make_generator(321);
-    return std::make_pair(policy->nfe().total(),
-                          mode_share(policy->predict_action({{"state", torch::zeros({512, 2, 1})}}, g).action_pred));
+    return std::make_pair(
+        policy->nfe().total(),
+        mode_share(policy->predict_action({{"state", torch::zeros({512, 2, 1})}}, g).action_pred));
   };
   const auto [nfe, student] = sample("consistency", 14);
   const auto ceiling = sample("hcp_ode", -1).second;     // the teacher's DDIM from x_19
   const auto relabelled = sample("hcp_ode", 14).second;  // ... from the relabelled x_14
   const auto floor = sample("hcp_denoise", -1).second;   // its x0_hat at t = 19
-  INFO("student " << student.at_mode << " (" << student.upper << " / " << student.lower << "), ceiling "
-                  << ceiling.at_mode << ", relabelled ceiling " << relabelled.at_mode << ", floor "
-                  << floor.at_mode);
+  INFO("student " << student.at_mode << " (" << student.upper << " / " << student.lower
+                  << "), ceiling " << ceiling.at_mode << ", relabelled ceiling "
+                  << relabelled.at_mode << ", floor " << floor.at_mode);
   CHECK(nfe == 2);  // the relabel's teacher step and the jump
   CHECK(student.at_mode >= 0.9);
   CHECK(student.upper >= 0.3);
@@ -333,7 +335,8 @@ TEST_CASE("distillation's new settings are range-checked", "[train][distill]") {
     return experiment::load_experiment_text(toy_yaml("toy.h5"), "toy.yaml", {o});
   };
   CHECK_THROWS_WITH(load("distill.trajectories=0"), Catch::Contains("distill.trajectories"));
-  CHECK_THROWS_WITH(load("distill.trajectory_batch=0"), Catch::Contains("distill.trajectory_batch"));
+  CHECK_THROWS_WITH(load("distill.trajectory_batch=0"),
+                    Catch::Contains("distill.trajectory_batch"));
   CHECK_THROWS_WITH(load("distill.targets=cached"), Catch::Contains("distill.targets"));
   CHECK_THROWS_WITH(load("sampler.relabel_to=-2"), Catch::Contains("sampler.relabel_to"));
   const experiment::Experiment no_loss = load("distill.alpha=0");

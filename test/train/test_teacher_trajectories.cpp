@@ -16,7 +16,8 @@ using namespace hcp;
 namespace {
 
 // The state a sampler's jump starts from (after its teacher steps), for seed `seed`.
-torch::Tensor jump_input(const test::SamplerFixture& f, const policy::SamplerSettings& s, std::uint64_t seed) {
+torch::Tensor jump_input(const test::SamplerFixture& f, const policy::SamplerSettings& s,
+                         std::uint64_t seed) {
   const auto sampler = policy::sampler_registry().create(f.models, s);
   at::Generator g = policy::make_generator(seed);
   torch::Tensor seen;
@@ -39,7 +40,8 @@ TEST_CASE("a trajectory's endpoint is the hcp_ode ceiling from the same x_t and 
   const test::SamplerFixture f;  // K = 20
   policy::SamplerSettings relabelled = f.sampler("hcp", 0, 2);
   relabelled.relabel_to = 12;
-  for (const policy::SamplerSettings& s : {f.sampler("hcp", 0, 5), f.sampler("consistency"), relabelled}) {
+  for (const policy::SamplerSettings& s :
+       {f.sampler("hcp", 0, 5), f.sampler("consistency"), relabelled}) {
     policy::SamplerSettings ceiling = s;
     ceiling.type = "hcp_ode";
     const policy::SamplerPlan plan = policy::sampler_plan(s, f.models.policy);
@@ -47,16 +49,18 @@ TEST_CASE("a trajectory's endpoint is the hcp_ode ceiling from the same x_t and 
                 << ": jump from t = " << plan.jump_timestep);
     policy::SamplerModels teacher_only = f.models;
     teacher_only.student = policy::ConsistencyModel(nullptr);
-    const policy::Sampler twin(teacher_only, train::ode_twin(plan, f.models.policy.noise_scheduler));
+    const policy::Sampler twin(teacher_only,
+                               train::ode_twin(plan, f.models.policy.noise_scheduler));
     at::Generator g = policy::make_generator(17);
     torch::NoGradGuard no_grad;
-    const train::TrajectoryBatch run =
-        train::run_trajectories(twin, plan.jump_timestep, f.teacher_cond(), 5, twin.draws_from(g, 5));
+    const train::TrajectoryBatch run = train::run_trajectories(
+        twin, plan.jump_timestep, f.teacher_cond(), 5, twin.draws_from(g, 5));
     REQUIRE(run.states.sizes() == torch::IntArrayRef({5, plan.jump_timestep + 1, 8, 1}));
 
     // Where the sampler's jump starts: the trajectory's state at t_s.
     if (s.type != "consistency") {
-      CHECK(torch::allclose(run.states.select(1, plan.jump_timestep), jump_input(f, s, 17), 0.0, 1e-6));
+      CHECK(torch::allclose(run.states.select(1, plan.jump_timestep), jump_input(f, s, 17), 0.0,
+                            1e-6));
     }
     // hcp_ode of the same settings (for the consistency row: the one from x_{K-1}, DDIM over
     // every grid step) returns the endpoint, with the sampler's own executor and generator.
@@ -69,8 +73,8 @@ TEST_CASE("a trajectory's endpoint is the hcp_ode ceiling from the same x_t and 
     }
     // The ceiling's map from any state of the trajectory ends at the same endpoint.
     for (const std::int64_t t : {plan.jump_timestep, plan.jump_timestep / 2, std::int64_t{1}}) {
-      const torch::Tensor end = train::teacher_ode_endpoint(f.models.teacher, f.models.policy,
-                                                            run.states.select(1, t), t, f.teacher_cond());
+      const torch::Tensor end = train::teacher_ode_endpoint(
+          f.models.teacher, f.models.policy, run.states.select(1, t), t, f.teacher_cond());
       CHECK(torch::allclose(end, run.endpoint, 0.0, 1e-5));
     }
     CHECK(run.endpoint.abs().max().item<double>() <= 1.0);
@@ -115,7 +119,8 @@ TEST_CASE("the cache's pairs are states of their trajectories at the drawn times
     CHECK(t[i] <= 14);
     CHECK(u[i] < t[i]);
     CHECK(u[i] >= 0);
-    const bool windowed = (t[i] >= 12 && t[i] <= 14) || (t[i] >= 4 && t[i] <= 6) || (t[i] >= 7 && t[i] <= 9);
+    const bool windowed =
+        (t[i] >= 12 && t[i] <= 14) || (t[i] >= 4 && t[i] <= 6) || (t[i] >= 7 && t[i] <= 9);
     in_window += windowed ? 1 : 0;
     at_zero += u[i] == 0 ? 1 : 0;
   }
