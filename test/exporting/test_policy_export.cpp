@@ -86,6 +86,10 @@ std::vector<std::pair<std::string, policy::SamplerSettings>> all_samplers() {
   ddim_noisy.options = policy::DdimOptions{0.5};
   auto chain = sampler("hcp_chain", 10, 4);
   chain.options = policy::HcpChainOptions{{8, 3}, 0.6};
+  auto relabelled = sampler("hcp", 0, 3);  // the relabel is a plan step: exported as one
+  relabelled.relabel_to = 9;
+  auto top_relabelled = sampler("consistency");
+  top_relabelled.relabel_to = 9;
   return {{"ddpm K", sampler("ddpm")},
           {"ddpm N=10", sampler("ddpm", 10)},
           {"ddim eta 0", sampler("ddim", 5)},
@@ -96,7 +100,9 @@ std::vector<std::pair<std::string, policy::SamplerSettings>> all_samplers() {
           {"consistency", sampler("consistency")},
           {"hcp_chain", chain},
           {"hcp_ode", sampler("hcp_ode", 0, 7)},
-          {"hcp_denoise", sampler("hcp_denoise", 0, 7)}};
+          {"hcp_denoise", sampler("hcp_denoise", 0, 7)},
+          {"hcp relabelled", relabelled},
+          {"consistency relabelled", top_relabelled}};
 }
 
 double max_diff(const at::Tensor& a, const at::Tensor& b) { return (a - b).abs().max().item<double>(); }
