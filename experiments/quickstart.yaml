@@ -1,8 +1,9 @@
 # Quickstart (`scripts/run.sh`, or `build/hcp run`): HCP on Avoiding-Sim end to end on a CPU.
-#   dataset   96 scripted expert demonstrations, 4 per mode (collected in about a second)
+#   dataset   480 scripted expert demonstrations, 20 per mode (collected in seconds)
 #   teacher   DDPM, K = 80, a small 1-D UNet, short training
 #   student   consistency distillation from the teacher (docs/method.md): one student for every
-#             jump time of the methods below (t_s = 79, 74, 54 and the switch-time rule's)
+#             jump time the methods below declare (54, the relabelled 74 and 79 among them; the
+#             chain's 28; the switch-time rule's), on the teacher's trajectories from their starts
 #   eval      100 episodes (fixed seeds) per method; the table is printed at the end
 # Budget: at most 15 minutes after the build on a 2-core CPU (docs/experiments.md has the
 # measured times). The teacher is far shorter than the paper's: read the numbers as what this
