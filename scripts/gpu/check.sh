@@ -1,17 +1,17 @@
 #!/usr/bin/env bash
 # The GPU checks of issues 18 and 21, on a machine with a CUDA GPU whose python3 has a CUDA torch
-# (docs/benchmarks.md, "GPU"). Prepared where there is no GPU: run scripts/gpu/prepare.sh here,
-# then through the device tool, from the repository root, two calls back to back (a machine
-# stays warm 30 s, and keeps build-gpu/ between calls):
-#   device run  carry [".gpu"]  timeout_s 480  command: HCP_GPU_PHASES="env deps configure build test" scripts/gpu/check.sh
-#   device run  carry [".gpu"]  timeout_s 400  command: HCP_GPU_PHASES="deps bench train" scripts/gpu/check.sh
+# (docs/benchmarks.md, "GPU"). Prepared where there is no GPU: run scripts/gpu/prepare.sh there,
+# copy the repository with .gpu/ to the GPU machine, and run from its root, in two steps that
+# share build-gpu/ (about 8 and 7 minutes):
+#   HCP_GPU_PHASES="env deps configure build test" scripts/gpu/check.sh
+#   HCP_GPU_PHASES="deps bench train" scripts/gpu/check.sh
 # Phases: env (versions), deps (the carried Debian packages unpacked into /tmp/hcp-deps, never
 # into /), configure and build (against that torch; MuJoCo, Box2D and OpenCV off), test (the
 # CUDA cases: sampler graphs against the CPU to 1e-4), bench (the samplers eager / TorchScript /
 # CUDA graph, the quickstart's and DP's UNets), train (steps/s on the GPU: 1 GPU, and 1 GPU in an
 # NCCL group of one, then DP's UNet at batch 256). Default: all of them, in that order.
 # Writes under $OUT (or the folder given): summary.txt (each step's exit and last lines),
-# bench.json, env.txt and logs.tar.gz (every log in full); the device tool brings back 8 files.
+# bench.json, env.txt and logs.tar.gz (every log in full): 8 files to copy back.
 # HCP_TORCH_PREFIX replaces the Python torch's CMake prefix; HCP_GPU_CMAKE_ARGS adds CMake
 # options (e.g. -DHCP_GLOO=OFF where the torch's Gloo headers do not build). For a dry run of
 # the bench and training phases on a CPU: HCP_GPU_DEVICE=cpu HCP_GPU_DIST_BACKEND=gloo

@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
-# Prepares .gpu/ (git-ignored), on this machine, for a GPU run of scripts/gpu/check.sh through
-# the device tool (docs/benchmarks.md, "GPU"): the Debian packages of scripts/gpu/debs.txt
+# Prepares .gpu/ (git-ignored), on a machine without a GPU, for a run of scripts/gpu/check.sh on
+# a GPU machine (docs/benchmarks.md, "GPU"): the Debian packages of scripts/gpu/debs.txt
 # (about 14 MB), and, with a built build/hcp, the quickstart's Avoiding dataset for the training
-# timings (480 scripted demonstrations, 5 MB). Then: device run, carry [".gpu"], command
-# scripts/gpu/check.sh.
+# timings (480 scripted demonstrations, 5 MB). Then copy the repository with .gpu/ to the GPU
+# machine and run scripts/gpu/check.sh there.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 mkdir -p .gpu/debs
