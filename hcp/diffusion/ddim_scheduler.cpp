@@ -49,6 +49,12 @@ StepCoefficients DdimScheduler::step_coefficients(int64_t t, int64_t num_inferen
   return c;
 }
 
+std::vector<StepCoefficients> DdimScheduler::ode_steps_to_zero(int64_t t) const {
+  std::vector<StepCoefficients> out;
+  for (int64_t k = t; k >= 0; --k) out.push_back(step_coefficients(k, num_train_timesteps(), 0.0));
+  return out;
+}
+
 at::Tensor DdimScheduler::step(const at::Tensor& eps, int64_t t, const at::Tensor& x_t,
                                int64_t num_inference_steps, double eta,
                                const at::Tensor& noise) const {

@@ -53,6 +53,9 @@ class DdimScheduler {
                   const at::Tensor& noise = at::Tensor()) const;
   /// The scalars step() applies at t with `eta` (step_coefficients.h).
   StepCoefficients step_coefficients(int64_t t, int64_t num_inference_steps, double eta) const;
+  /// The probability-flow ODE from grid index t down to 0 as chain steps: DDIM with eta = 0 over
+  /// every grid step (N = K), x0_hat clipped as clip_sample says.
+  std::vector<StepCoefficients> ode_steps_to_zero(int64_t t) const;
 
   /// The deterministic (eta = 0) DDIM update from timestep t to any s <= t on the training grid,
   /// 0 <= s <= t < K: the exact solution of the probability-flow ODE when eps is constant along

@@ -22,6 +22,12 @@ struct StepCoefficients {
   bool carry_eps = false;     ///< DDIM: the direction term uses eps; DDPM: x_t
   double noise_scale = 0.0;
   bool add_noise = false;
+
+  bool operator==(const StepCoefficients& o) const {
+    return timestep == o.timestep && eps_scale == o.eps_scale && x0_divisor == o.x0_divisor &&
+           clip == o.clip && x0_weight == o.x0_weight && carry_weight == o.carry_weight &&
+           carry_eps == o.carry_eps && noise_scale == o.noise_scale && add_noise == o.add_noise;
+  }
 };
 
 }  // namespace hcp::diffusion

@@ -173,14 +173,6 @@ std::int64_t SamplerContext::hand_over(SamplerPlan& plan) const {
   return t_c;
 }
 
-std::vector<diffusion::StepCoefficients> SamplerContext::ode_to_zero(std::int64_t t) const {
-  std::vector<diffusion::StepCoefficients> out;
-  for (std::int64_t k = t; k >= 0; --k) {
-    out.push_back(ddim_.step_coefficients(k, train_timesteps(), 0.0));
-  }
-  return out;
-}
-
 void SamplerContext::require_student() const {
   if (!models_.student) {
     throw error("type", "'" + settings_.type +

@@ -168,7 +168,9 @@ class SamplerContext {
   std::int64_t hand_over(SamplerPlan& plan) const;
   /// The teacher's clipped DDIM (eta = 0) over every grid step from t down to 0: the
   /// probability-flow ODE that hcp_ode and the distillation targets follow after a relabel.
-  std::vector<diffusion::StepCoefficients> ode_to_zero(std::int64_t t) const;
+  std::vector<diffusion::StepCoefficients> ode_to_zero(std::int64_t t) const {
+    return ddim_.ode_steps_to_zero(t);
+  }
   /// ConfigError "sampler.type: 'x' needs a consistency student ..." when there is none.
   void require_student() const;
   /// ConfigError "sampler.<key>: <message>".

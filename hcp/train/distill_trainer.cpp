@@ -64,18 +64,7 @@ std::vector<TrajectorySource> trajectory_sources(
   std::vector<TrajectorySource> out;
   std::vector<std::int64_t> covered;
   const auto same_plan = [](const policy::SamplerPlan& a, const policy::SamplerPlan& b) {
-    if (a.jump_times() != b.jump_times() || a.teacher_steps.size() != b.teacher_steps.size())
-      return false;
-    for (size_t i = 0; i < a.teacher_steps.size(); ++i) {
-      const auto& x = a.teacher_steps[i];
-      const auto& y = b.teacher_steps[i];
-      if (x.timestep != y.timestep || x.x0_weight != y.x0_weight ||
-          x.carry_weight != y.carry_weight || x.noise_scale != y.noise_scale ||
-          x.carry_eps != y.carry_eps || x.add_noise != y.add_noise) {
-        return false;
-      }
-    }
-    return true;
+    return a.jump_times() == b.jump_times() && a.teacher_steps == b.teacher_steps;
   };
   const auto add = [&](const policy::SamplerPlan& plan, const std::string& label) {
     if (plan.jump_timestep < 1) return;

@@ -14,14 +14,10 @@ namespace hcp::train {
 policy::SamplerPlan ode_twin(const policy::SamplerPlan& jumping,
                              const diffusion::NoiseScheduleSettings& schedule) {
   HCP_CHECK(jumping.jump_timestep >= 0, "a trajectory source must jump (its plan has no jump)");
-  const diffusion::DdimScheduler ddim(schedule);
-  const std::int64_t K = schedule.num_train_timesteps;
   policy::SamplerPlan twin;
   twin.teacher_steps = jumping.teacher_steps;
-  for (std::int64_t k = jumping.jump_timestep; k >= 0; --k) {
-    twin.teacher_steps.push_back(
-        ddim.step_coefficients(k, K, 0.0));  // as SamplerContext::ode_to_zero
-  }
+  const auto ode = diffusion::DdimScheduler(schedule).ode_steps_to_zero(jumping.jump_timestep);
+  twin.teacher_steps.insert(twin.teacher_steps.end(), ode.begin(), ode.end());
   twin.clamp_output = true;
   twin.relabelled_from = jumping.relabelled_from;
   return twin;
