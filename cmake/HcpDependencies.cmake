@@ -16,6 +16,15 @@ hcp_require_package(yaml-cpp libyaml-cpp-dev)
 hcp_require_package(spdlog libspdlog-dev)
 hcp_require_package(CLI11 libcli11-dev)
 hcp_require_package(nlohmann_json nlohmann-json3-dev)
+# Blosc (with zstd), the codec of zarr arrays (hcp import zarr, hcp/data/zarr_array.h).
+find_package(PkgConfig QUIET)
+if(PkgConfig_FOUND)
+  pkg_check_modules(blosc QUIET IMPORTED_TARGET blosc)
+endif()
+if(NOT TARGET PkgConfig::blosc)
+  message(FATAL_ERROR "hcp: blosc not found: install the Debian package 'libblosc-dev' "
+                      "(scripts/setup.sh does), or point PKG_CONFIG_PATH at it.")
+endif()
 
 # CUDA: a LibTorch built with it defines the torch_cuda target (Python torch's CUDA wheels, a
 # CUDA libtorch). Then the sampler loop can be captured as a CUDA graph (cuda_graph_sampler.h).

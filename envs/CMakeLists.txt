@@ -37,6 +37,7 @@ if(HCP_WITH_BOX2D)
     pusht/pusht_sim.cpp
     pusht/pusht_env.cpp
     pusht/pusht_modes.cpp
+    pusht/pusht_state_obs.cpp
     pusht/pusht_expert.cpp)
   if(HCP_WITH_OPENCV)
     target_sources(hcp_envs PRIVATE pusht/pusht_render.cpp)

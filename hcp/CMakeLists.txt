@@ -60,18 +60,20 @@ if(HCP_WITH_NCCL)
 endif()
 
 # ---- data: datasets, the sequence sampler, the normalizer, importers -----------------------------
-set(HCP_DATA_SOURCES data/d3il_demo.cpp data/pickle_reader.cpp data/pickle_value.cpp)
+set(HCP_DATA_SOURCES data/d3il_demo.cpp data/pickle_reader.cpp data/pickle_value.cpp
+    data/zarr_array.cpp)
 set(HCP_DATA_TORCH_SOURCES data/normalizer.cpp data/sequence_sampler.cpp)
 if(HCP_WITH_HDF5)
   list(APPEND HCP_DATA_SOURCES data/dataset_summary.cpp)
   list(APPEND HCP_DATA_TORCH_SOURCES data/dataset_file.cpp data/detail/hdf5_io.cpp
-       data/d3il_import.cpp)
+       data/d3il_import.cpp data/dp_zarr_import.cpp)
 endif()
 hcp_add_module(data
   SOURCES ${HCP_DATA_SOURCES}
   TORCH_SOURCES ${HCP_DATA_TORCH_SOURCES}
   DEPS hcp::core
-  PRIVATE_DEPS nlohmann_json::nlohmann_json $<$<BOOL:${HCP_WITH_HDF5}>:hdf5::hdf5>)
+  PRIVATE_DEPS nlohmann_json::nlohmann_json PkgConfig::blosc
+               $<$<BOOL:${HCP_WITH_HDF5}>:hdf5::hdf5>)
 if(HCP_WITH_HDF5)
   target_compile_definitions(hcp_data PUBLIC HCP_WITH_HDF5=1)
 endif()
@@ -193,7 +195,8 @@ endif()
 
 # ---- eval: the vectorized rollout runner, metrics and figures (docs/evaluation.md) ---------------
 set(HCP_EVAL_SOURCES eval/diversity.cpp eval/eval_json.cpp eval/metrics_csv.cpp eval/results_table.cpp
-                     eval/rollout_metrics.cpp eval/wilson_interval.cpp eval/worker_pool.cpp)
+                     eval/rollout_metrics.cpp eval/wilson_interval.cpp eval/worker_pool.cpp
+                     eval/bootstrap_interval.cpp)
 if(HCP_WITH_OPENCV)
   list(APPEND HCP_EVAL_SOURCES eval/line_plot.cpp eval/rollout_figures.cpp)
 endif()

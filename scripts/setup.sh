@@ -17,7 +17,7 @@ packages=(
   build-essential cmake pkg-config
   libtorch-dev libopenblas0-openmp libgloo-dev
   libyaml-cpp-dev libspdlog-dev libfmt-dev libcli11-dev nlohmann-json3-dev
-  libhdf5-dev libeigen3-dev
+  libhdf5-dev libeigen3-dev libblosc-dev
   libmujoco-dev libqhull-dev libbox2d-dev libopencv-dev
   catch2 ccache clang-format
 )

@@ -44,6 +44,7 @@ if(HCP_WITH_HDF5)
   target_sources(hcp_tests PRIVATE
     data/test_dataset_file.cpp
     data/test_d3il_import.cpp
+    data/test_dp_zarr_import.cpp
     distributed/test_data_parallel.cpp
     distributed/test_process_group.cpp
     cli/test_cli_distill.cpp
@@ -80,7 +81,7 @@ if(HCP_WITH_MUJOCO)
 endif()
 if(HCP_WITH_BOX2D)
   target_sources(hcp_tests PRIVATE envs/pusht/test_pusht_env.cpp envs/pusht/test_pusht_modes.cpp
-                                  envs/pusht/test_pusht_expert.cpp)
+                                  envs/pusht/test_pusht_expert.cpp envs/pusht/test_pusht_dp_data.cpp)
   if(HCP_WITH_OPENCV AND HCP_WITH_HDF5)
     target_sources(hcp_tests PRIVATE eval/test_rollout_pusht_image.cpp)
   endif()
@@ -92,7 +93,7 @@ if(HCP_WITH_OPENCV)
   target_sources(hcp_tests PRIVATE task/test_image_io.cpp eval/test_line_plot.cpp)
   target_link_libraries(hcp_tests PRIVATE hcp::task opencv_core opencv_imgcodecs opencv_videoio)
 endif()
-target_link_libraries(hcp_tests PRIVATE hcp::distributed hcp::envs hcp::switching hcp::experiment hcp::eval hcp::models hcp::diffusion hcp::data hcp::core
+target_link_libraries(hcp_tests PRIVATE PkgConfig::blosc hcp::distributed hcp::envs hcp::switching hcp::experiment hcp::eval hcp::models hcp::diffusion hcp::data hcp::core
                                         Catch2::Catch2 nlohmann_json::nlohmann_json)
 target_include_directories(hcp_tests PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_options(hcp_tests PRIVATE ${HCP_WARNINGS})

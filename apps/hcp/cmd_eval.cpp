@@ -53,6 +53,10 @@ void add_eval_command(CLI::App& root, Commands& commands) {
         "D3IL-normalised entropy %.3f; %d of %d successful; batched calls of %.1f envs on "
         "average; %.1f s in all\n",
         m.diversity.entropy_d3il, m.successes, m.episodes, m.mean_batch, out.wall_s);
+    if (m.scored) {
+      std::printf("score (mean of each episode's max reward, DP's mean_score) %.3f [%.3f, %.3f]\n",
+                  m.score, m.score_low, m.score_high);
+    }
     return finish_run(run);
   }));
 }

@@ -80,6 +80,16 @@ void add_replay_command(CLI::App& root, Commands& commands) {
          if (result.lag_steps > 0) {
            std::printf("lag |des - c|: mean %.4f m, p95 %.4f m\n", result.lag_mean, result.lag_p95);
          }
+         for (const experiment::ReplayStateError& err : result.state_errors) {
+           std::printf("after %2d actions: %-18s median %.4g, p90 %.4g (%d episodes)\n", err.steps,
+                       err.name.c_str(), err.median, err.p90, err.episodes);
+         }
+         for (const experiment::RecordedStateInfo& info : result.recorded_info) {
+           std::printf(
+               "recorded %-9s final median %.4f, mean of episode maxima %.4f, maxima >= 1: "
+               "%d of %d\n",
+               info.name.c_str(), info.final_median, info.max_mean, info.max_at_least_one, total);
+         }
          const eval::ModeDiversity& d = result.diversity;
          std::printf("modes of the successes: %d distinct, entropy %.3f bits, D3IL entropy %.3f\n",
                      d.distinct_modes, d.entropy_bits, d.entropy_d3il);

@@ -6,6 +6,7 @@
 #ifdef HCP_WITH_OPENCV
 #include "envs/pusht/pusht_render.h"
 #endif
+#include "envs/pusht/pusht_state_obs.h"
 #include "hcp/core/error.h"
 #include "hcp/core/seeding.h"
 
@@ -31,14 +32,10 @@ task::ObsArray array(std::vector<std::int64_t> shape, std::vector<float> data) {
   return a;
 }
 
-const task::ObsArray& state_of(const task::Observation& obs) {
+StateObs state_of(const task::Observation& obs) {
   const auto it = obs.find("state");
   if (it == obs.end()) throw Error("pusht: the observation has no 'state'");
-  if (it->second.data.size() != 5) {
-    throw Error("pusht: 'state' has " + std::to_string(it->second.data.size()) +
-                " values, expected 5 [agent x, y, block x, y, angle]");
-  }
-  return it->second;
+  return read_state_obs(it->second.data, "pusht");
 }
 
 }  // namespace
@@ -63,15 +60,17 @@ PushTEnv::PushTEnv(const PushTSettings& settings) : settings_(settings), sim_(se
   with_image_ = o == "image" || o == "all";
 #ifndef HCP_WITH_OPENCV
   if (with_image_) {
-    throw ConfigError("env.pusht.obs: image observations need OpenCV (this build has "
-                      "HCP_WITH_OPENCV=OFF); use obs: state or keypoints");
+    throw ConfigError(
+        "env.pusht.obs: image observations need OpenCV (this build has "
+        "HCP_WITH_OPENCV=OFF); use obs: state or keypoints");
   }
 #endif
 }
 
 std::vector<task::ArraySpec> PushTEnv::observation_spec() const {
   const double w = kWorkspaceSize;
-  std::vector<task::ArraySpec> spec{{"state", {5}, {0, 0, 0, 0, 0}, {w, w, w, w, 2 * kPi}}};
+  std::vector<task::ArraySpec> spec{
+      {"state", {kStateSize}, {0, 0, 0, 0, -1, -1}, {w, w, w, w, 1, 1}}};
   if (with_keypoints_) spec.push_back({"keypoints", {20}, {}, {}});
   if (with_image_) {
     const std::int64_t s = settings_.image_size;
@@ -87,7 +86,8 @@ task::ArraySpec PushTEnv::action_spec() const {
 
 std::map<std::string, task::ObsDescription> PushTEnv::describe_observations() const {
   std::map<std::string, task::ObsDescription> d;
-  d["state"].elements = {"agent_x", "agent_y", "block_x", "block_y", "block_angle"};
+  d["state"].elements = {"agent_x", "agent_y",         "block_x",
+                         "block_y", "cos_block_angle", "sin_block_angle"};
   d["keypoints"].text = "9 block keypoints (x, y), then agent x, y (px)";
   d["image"].text = "RGB, uint8 [H, W, 3]";
   d["agent_pos"].elements = {"agent_x", "agent_y"};
@@ -105,8 +105,7 @@ task::Observation PushTEnv::observation() const {
   const SimState s = sim_.state();
   const auto f = [](double v) { return static_cast<float>(v); };
   task::Observation obs;
-  obs["state"] = array({5}, {f(s.agent.x), f(s.agent.y), f(s.block.x), f(s.block.y),
-                             f(wrap_angle_positive(s.block.angle))});
+  obs["state"] = array({kStateSize}, state_obs_values(s.agent, s.block));
   if (with_keypoints_) {
     std::vector<float> kp;
     kp.reserve(20);
@@ -147,14 +146,16 @@ task::Observation PushTEnv::reset(std::uint64_t seed) {
   return start_episode(draw_initial_state(seed));
 }
 
-std::optional<task::Observation> PushTEnv::reset_to(std::uint64_t, const task::Observation& initial) {
-  const std::vector<float>& v = state_of(initial).data;
-  for (float x : v) {
-    if (!std::isfinite(x)) throw Error("pusht: 'state' of the initial observation is not finite");
+std::optional<task::Observation> PushTEnv::reset_to(std::uint64_t,
+                                                    const task::Observation& initial) {
+  const StateObs v = state_of(initial);
+  if (!std::isfinite(v.agent.x) || !std::isfinite(v.agent.y) || !std::isfinite(v.block.x) ||
+      !std::isfinite(v.block.y) || !std::isfinite(v.block.angle)) {
+    throw Error("pusht: 'state' of the initial observation is not finite");
   }
   SimState s;
-  s.agent = {v[0], v[1]};
-  s.block = {v[2], v[3], v[4]};
+  s.agent = v.agent;
+  s.block = v.block;
   return start_episode(s);
 }
 
@@ -162,7 +163,8 @@ task::StepResult PushTEnv::step(const std::vector<float>& action) {
   if (!started_) throw Error("pusht: step() before reset()");
   if (done_) throw Error("pusht: step() after the episode ended");
   if (action.size() != 2) {
-    throw Error("pusht: an action has 2 values (target x, y), got " + std::to_string(action.size()));
+    throw Error("pusht: an action has 2 values (target x, y), got " +
+                std::to_string(action.size()));
   }
   if (!std::isfinite(action[0]) || !std::isfinite(action[1])) {
     throw Error("pusht: the action is not finite");
@@ -186,9 +188,22 @@ task::StepResult PushTEnv::step(const std::vector<float>& action) {
   return result;
 }
 
+std::map<std::string, double> PushTEnv::state_error(const task::Observation& a,
+                                                    const task::Observation& b) const {
+  const StateObs x = state_of(a), y = state_of(b);
+  return {{"block_position_px", std::hypot(x.block.x - y.block.x, x.block.y - y.block.y)},
+          {"block_angle_rad", std::abs(wrap_angle(x.block.angle - y.block.angle))},
+          {"agent_position_px", std::hypot(x.agent.x - y.agent.x, x.agent.y - y.agent.y)}};
+}
+
+std::map<std::string, double> PushTEnv::state_info(const task::Observation& obs) const {
+  const double cov = pusht::coverage(state_of(obs).block, goal_pose());
+  return {{"coverage", cov}, {"reward", std::clamp(cov / settings_.success_threshold, 0.0, 1.0)}};
+}
+
 std::vector<float> PushTEnv::idle_action(const task::Observation& obs) const {
-  const std::vector<float>& s = state_of(obs).data;
-  return {s[0], s[1]};
+  const StateObs s = state_of(obs);
+  return {static_cast<float>(s.agent.x), static_cast<float>(s.agent.y)};
 }
 
 #ifdef HCP_WITH_OPENCV
@@ -198,7 +213,7 @@ task::Image PushTEnv::render() const {
 }
 
 task::Image PushTEnv::render_paths(const std::vector<task::Path2>& paths,
-                                  const std::vector<int>& groups, int size_px) const {
+                                   const std::vector<int>& groups, int size_px) const {
   return render_pusht_paths(paths, groups, size_px);
 }
 #else
@@ -207,7 +222,7 @@ task::Image PushTEnv::render() const {
 }
 
 task::Image PushTEnv::render_paths(const std::vector<task::Path2>&, const std::vector<int>&,
-                                  int) const {
+                                   int) const {
   throw Error("pusht: rendering needs OpenCV (this build has HCP_WITH_OPENCV=OFF)");
 }
 #endif

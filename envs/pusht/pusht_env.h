@@ -45,6 +45,14 @@ class PushTEnv : public task::Env {
   std::vector<task::ArraySpec> observation_spec() const override;
   task::ArraySpec action_spec() const override;
   int max_steps() const override { return settings_.max_steps; }
+  /// The reward clip(coverage / 0.95, 0, 1) is DP's score: its episode maximum, averaged over
+  /// episodes, is DP's mean_score.
+  bool reward_is_score() const override { return true; }
+  /// block_position_px, block_angle_rad (wrapped to [0, pi]) and agent_position_px.
+  std::map<std::string, double> state_error(const task::Observation& a,
+                                            const task::Observation& b) const override;
+  /// coverage and reward (clip(coverage / threshold, 0, 1)) of the block pose in `state`.
+  std::map<std::string, double> state_info(const task::Observation& obs) const override;
   /// All four keys, whichever env.pusht.obs switches on: "state" and "agent_pos" by element,
   /// "keypoints" and "image" in words.
   std::map<std::string, task::ObsDescription> describe_observations() const override;
@@ -54,7 +62,7 @@ class PushTEnv : public task::Env {
   /// Starts from the "state" of `initial` (agent and block pose, at rest). Throws hcp::Error
   /// for a missing or malformed key.
   std::optional<task::Observation> reset_to(std::uint64_t seed,
-                                           const task::Observation& initial) override;
+                                            const task::Observation& initial) override;
   task::StepResult step(const std::vector<float>& action) override;
   /// The agent's position in `obs` ("state"): a target that keeps it where it is.
   std::vector<float> idle_action(const task::Observation& obs) const override;
@@ -62,7 +70,7 @@ class PushTEnv : public task::Env {
   task::Image render() const override;
   task::Path2 trace() const override { return trace_; }
   task::Image render_paths(const std::vector<task::Path2>& paths, const std::vector<int>& groups,
-                          int size_px) const override;
+                           int size_px) const override;
 
   const PushTSettings& settings() const { return settings_; }
   /// The simulation's current state.

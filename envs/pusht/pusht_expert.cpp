@@ -4,21 +4,22 @@
 #include <cmath>
 #include <limits>
 
+#include "envs/pusht/pusht_state_obs.h"
 #include "hcp/core/error.h"
 #include "hcp/core/seeding.h"
 
 namespace hcp::envs::pusht {
 namespace {
 
-constexpr double kTeeReach = 75.0;        // px, farthest point of the T from its centre of mass
-constexpr double kFirstSweepJitter = 0.5; // rad, per-episode extra of the least first sweep
-constexpr double kReplanMovedPx = 0.3;    // block motion that invalidates a plan while travelling
+constexpr double kTeeReach = 75.0;         // px, farthest point of the T from its centre of mass
+constexpr double kFirstSweepJitter = 0.5;  // rad, per-episode extra of the least first sweep
+constexpr double kReplanMovedPx = 0.3;     // block motion that invalidates a plan while travelling
 constexpr double kReplanMovedRad = 0.005;
-constexpr double kArriveSpeed = 30.0;     // px/s, the agent must be this slow to start a push
-constexpr double kBackOff = 12.0;         // px, step away from the T when every move is blocked
-constexpr int kOrbitTries = 4;            // orbit targets tried, orbit_step * (1, 3/4, 1/2, 1/4)
-constexpr double kReachStep = 0.05;       // rad, resolution of the orbit's reach
-constexpr double kLeastSweep = 0.2;       // rad, least sweep of the first approach
+constexpr double kArriveSpeed = 30.0;  // px/s, the agent must be this slow to start a push
+constexpr double kBackOff = 12.0;      // px, step away from the T when every move is blocked
+constexpr int kOrbitTries = 4;         // orbit targets tried, orbit_step * (1, 3/4, 1/2, 1/4)
+constexpr double kReachStep = 0.05;    // rad, resolution of the orbit's reach
+constexpr double kLeastSweep = 0.2;    // rad, least sweep of the first approach
 
 double dist(Point2 a, Point2 b) { return std::hypot(a.x - b.x, a.y - b.y); }
 
@@ -30,7 +31,8 @@ Point2 clamp_to_workspace(Point2 p) {
 
 double segment_distance(Point2 p, Point2 a, Point2 b) {
   const double dx = b.x - a.x, dy = b.y - a.y;
-  const double t = std::clamp(((p.x - a.x) * dx + (p.y - a.y) * dy) / (dx * dx + dy * dy), 0.0, 1.0);
+  const double t =
+      std::clamp(((p.x - a.x) * dx + (p.y - a.y) * dy) / (dx * dx + dy * dy), 0.0, 1.0);
   return std::hypot(p.x - a.x - t * dx, p.y - a.y - t * dy);
 }
 
@@ -139,8 +141,8 @@ PushTExpert::Push PushTExpert::plan(Point2 agent, const Pose2& block, bool in_mo
     const double c = std::cos(block.angle), s = std::sin(block.angle);
     const Point2 n{c * n_local.x - s * n_local.y, s * n_local.x + c * n_local.y};
     for (double t = sample_phase_ * e.contact_spacing; t < length; t += e.contact_spacing) {
-      const Point2 contact = to_world(block, {a.x + (b.x - a.x) * t / length,
-                                              a.y + (b.y - a.y) * t / length});
+      const Point2 contact =
+          to_world(block, {a.x + (b.x - a.x) * t / length, a.y + (b.y - a.y) * t / length});
       const double off = kAgentRadius + e.pre_push_gap;
       const Point2 pre{contact.x - n.x * off, contact.y - n.y * off};
       if (pre.x < 0 || pre.y < 0 || pre.x > kWorkspaceSize || pre.y > kWorkspaceSize) continue;
@@ -151,8 +153,7 @@ PushTExpert::Push PushTExpert::plan(Point2 agent, const Pose2& block, bool in_mo
         if (turn < 0) turn += 2 * kPi;  // the way round in the requested direction
         if (turn < least_turn || turn > reach) continue;
       }
-      const double travel =
-          orbit * std::abs(turn) + std::abs(agent_radius - dist(pre, com));
+      const double travel = orbit * std::abs(turn) + std::abs(agent_radius - dist(pre, com));
       for (double depth : depths) {
         const Point2 target{pre.x + n.x * (e.pre_push_gap + depth),
                             pre.y + n.y * (e.pre_push_gap + depth)};
@@ -207,8 +208,8 @@ Point2 PushTExpert::travel_target(Point2 agent, Point2 velocity, const Pose2& bl
   const double radius = orbit_radius(e);
   const double here = bearing(com, agent);
   // After the first push a way round blocked by a wall is left for the other one.
-  if (pushed_ && orbit_reach(com, radius, world, here, direction, e.travel_gap) <
-                     std::abs(to_pre)) {
+  if (pushed_ &&
+      orbit_reach(com, radius, world, here, direction, e.travel_gap) < std::abs(to_pre)) {
     direction = -direction;
   }
   // Not past the pre-push point's bearing: from there the straight move in is clear.
@@ -220,18 +221,16 @@ Point2 PushTExpert::travel_target(Point2 agent, Point2 velocity, const Pose2& bl
     if (predicted_gap(agent, velocity, target, block) >= need) return target;
   }
   const double r = std::max(dist(agent, com), 1e-9);
-  return clamp_to_workspace({agent.x + (agent.x - com.x) / r * kBackOff,
-                             agent.y + (agent.y - com.y) / r * kBackOff});
+  return clamp_to_workspace(
+      {agent.x + (agent.x - com.x) / r * kBackOff, agent.y + (agent.y - com.y) / r * kBackOff});
 }
 
 std::vector<float> PushTExpert::act(const task::Observation& obs) {
   const auto it = obs.find("state");
-  if (it == obs.end() || it->second.data.size() != 5) {
-    throw Error("pusht expert: the observation has no 5-value 'state'");
-  }
-  const std::vector<float>& s = it->second.data;
-  const Point2 agent{s[0], s[1]};
-  const Pose2 block{s[2], s[3], s[4]};
+  if (it == obs.end()) throw Error("pusht expert: the observation has no 'state'");
+  const StateObs s = read_state_obs(it->second.data, "pusht expert");
+  const Point2 agent = s.agent;
+  const Pose2 block = s.block;
   if (!started_) {
     started_ = true;
     first_block_ = block;

@@ -29,14 +29,13 @@ Point2 line_intersection(Point2 p, Point2 q, Point2 a, Point2 b) {
 Pose2 goal_pose() { return {256.0, 256.0, kPi / 4.0}; }
 
 const std::array<Polygon, 2>& tee_parts_local() {
-  static const std::array<Polygon, 2> parts{
-      Polygon{{-60, 30}, {60, 30}, {60, 0}, {-60, 0}},
-      Polygon{{-15, 30}, {-15, 120}, {15, 120}, {15, 30}}};
+  static const std::array<Polygon, 2> parts{Polygon{{-60, 30}, {60, 30}, {60, 0}, {-60, 0}},
+                                            Polygon{{-15, 30}, {-15, 120}, {15, 120}, {15, 30}}};
   return parts;
 }
 
 const Polygon& tee_outline_local() {
-  static const Polygon outline{{-60, 0}, {60, 0},   {60, 30},   {15, 30},
+  static const Polygon outline{{-60, 0},  {60, 0},    {60, 30},  {15, 30},
                                {15, 120}, {-15, 120}, {-15, 30}, {-60, 30}};
   return outline;
 }
@@ -112,13 +111,19 @@ double coverage(const Pose2& block, const Pose2& goal) {
 }
 
 const std::array<Point2, 9>& keypoints_local() {
-  static const std::array<Point2, 9> points = [] {
-    std::array<Point2, 9> p{};
-    const Polygon& outline = tee_outline_local();
-    for (size_t i = 0; i < 8; ++i) p[i] = outline[i];
-    p[8] = tee_centre_of_mass();
-    return p;
-  }();
+  // DP's 9 keypoints in the local frame, measured from its dataset (docs/envs_pusht.md,
+  // "Keypoints"): R(-angle) (keypoint - position) over the 12673 frames of
+  // pusht_cchi_v7_replay.zarr where the block is at rest, averaged; every such frame lies
+  // within 2.2e-5 px of these points.
+  static const std::array<Point2, 9> points{{{9.2698, 90.0410},
+                                             {-60.9835, -1.1867},
+                                             {60.9128, -1.3934},
+                                             {-0.2705, 25.5436},
+                                             {-14.0649, 122.8159},
+                                             {39.0027, 32.8574},
+                                             {-39.9664, 32.7297},
+                                             {-16.8243, 62.8632},
+                                             {23.5415, -1.7003}}};
   return points;
 }
 

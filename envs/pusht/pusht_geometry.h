@@ -22,7 +22,7 @@ constexpr double kWorkspaceSize = 512.0;  ///< px, side of the square workspace
 constexpr double kAgentRadius = 15.0;     ///< px, the circular agent
 constexpr double kWallLow = 5.0;          ///< px, the walls are the segments at 5 and 506 ...
 constexpr double kWallHigh = 506.0;
-constexpr double kWallRadius = 2.0;       ///< ... with radius 2
+constexpr double kWallRadius = 2.0;  ///< ... with radius 2
 
 /// The block's pose: its local origin in the world (px) and its rotation (rad).
 struct Pose2 {
@@ -66,9 +66,8 @@ double tee_overlap_area(const Pose2& a, const Pose2& b);
 /// area(goal T intersect block T) / area(goal T), in [0, 1].
 double coverage(const Pose2& block, const Pose2& goal);
 
-/// The 9 keypoints of the keypoint observation in the local frame: the 8 outline vertices and
-/// the centre of mass. (DP samples its 9 from the block's rendered mask; ours are fixed points of
-/// the same rigid body, so they carry the same information.)
+/// The 9 keypoints of the keypoint observation in the local frame: Diffusion Policy's 9, as its
+/// recorded keypoints place them (measured from DP's dataset, docs/envs_pusht.md).
 const std::array<Point2, 9>& keypoints_local();
 
 /// The angle in [0, 2 pi), as DP's state observation reports it.

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "envs/pusht/pusht_geometry.h"
+#include "envs/pusht/pusht_state_obs.h"
 #include "hcp/core/error.h"
 
 namespace hcp::envs::pusht {
@@ -12,7 +13,7 @@ constexpr double kLabelMovedPx = 0.5;
 constexpr double kLabelMovedRad = 0.01;
 constexpr double kNoSweep = 1e-6;
 
-Pose2 block_of(const std::vector<float>& s) { return {s[2], s[3], s[4]}; }
+Pose2 block_of(const std::vector<float>& s) { return read_state_obs(s, "pusht labeller").block; }
 
 }  // namespace
 
@@ -49,10 +50,10 @@ task::ModeLabel PushTModeLabeller::label(const std::vector<task::Observation>& o
   states.reserve(observations.size());
   for (size_t k = 0; k < observations.size(); ++k) {
     const auto it = observations[k].find("state");
-    if (it == observations[k].end() || it->second.data.size() != 5) {
-      throw Error("pusht labeller: observation " + std::to_string(k) +
-                  " has no 5-value 'state' [agent x, y, block x, y, angle]");
+    if (it == observations[k].end()) {
+      throw Error("pusht labeller: observation " + std::to_string(k) + " has no 'state'");
     }
+    read_state_obs(it->second.data, "pusht labeller: observation " + std::to_string(k));
     states.push_back(it->second.data);
   }
   const ApproachSweep sweep = approach_sweep(states);

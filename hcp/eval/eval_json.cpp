@@ -6,6 +6,10 @@ nlohmann::json metrics_to_json(const RolloutMetrics& m) {
   return {{"episodes", m.episodes},
           {"successes", m.successes},
           {"success_rate", m.success_rate},
+          {"scored", m.scored},
+          {"score", m.score},
+          {"score_low", m.score_low},
+          {"score_high", m.score_high},
           {"entropy_bits", m.diversity.entropy_bits},
           {"entropy_d3il", m.diversity.entropy_d3il},
           {"modes", m.diversity.distinct_modes},
@@ -24,6 +28,11 @@ RolloutMetrics metrics_from_json(const nlohmann::json& j) {
   m.episodes = j.at("episodes").get<int>();
   m.successes = j.at("successes").get<int>();
   m.success_rate = j.at("success_rate").get<double>();
+  // Absent from eval.json files written before the Score existed.
+  m.scored = j.value("scored", false);
+  m.score = j.value("score", 0.0);
+  m.score_low = j.value("score_low", 0.0);
+  m.score_high = j.value("score_high", 0.0);
   m.diversity.entropy_bits = j.at("entropy_bits").get<double>();
   m.diversity.entropy_d3il = j.at("entropy_d3il").get<double>();
   m.diversity.distinct_modes = j.at("modes").get<int>();
@@ -58,6 +67,7 @@ nlohmann::json episodes_to_json(const RolloutResult& result) {
                    {"success", e.success},
                    {"timed_out", e.timed_out},
                    {"steps", e.steps},
+                   {"max_reward", e.max_reward},
                    {"mode", e.mode.mode},
                    {"mode_name", e.mode.name},
                    {"policy_calls", e.policy_calls},

@@ -57,6 +57,16 @@ std::string format_accuracy(double rate, int successes, int episodes) {
          ", " + printf_string("%.0f", round_to(100.0 * interval->high, 0)) + "]";
 }
 
+/// Score (a mean of values in 0..1) with two decimals and its 95% bootstrap interval:
+/// "0.82 [0.77, 0.86]"; "-" for a cell without one.
+std::string format_score(const MethodResult* cell) {
+  if (!cell || !cell->scored) return "-";
+  const auto two = [](double v) {
+    return std::isfinite(v) ? printf_string("%.2f", round_to(v, 2)) : non_finite(v);
+  };
+  return two(cell->score) + " [" + two(cell->score_low) + ", " + two(cell->score_high) + "]";
+}
+
 /// Entropy in bits with two decimals.
 std::string format_entropy(double bits) {
   if (!std::isfinite(bits)) return non_finite(bits);
@@ -172,10 +182,17 @@ std::vector<std::string> order_of(const std::vector<std::string>& listed,
 struct Layout {
   std::vector<std::string> methods;
   std::vector<std::string> tasks;
+  std::vector<bool> scored;  ///< per task: a cell has a Score, so the task gets its column
 
   explicit Layout(const ResultsTable& table)
       : methods(order_of(table.methods, table.cells, &MethodResult::method)),
-        tasks(order_of(table.tasks, table.cells, &MethodResult::task)) {}
+        tasks(order_of(table.tasks, table.cells, &MethodResult::task)) {
+    for (const std::string& task : tasks) {
+      scored.push_back(
+          std::any_of(table.cells.begin(), table.cells.end(),
+                      [&](const MethodResult& c) { return c.task == task && c.scored; }));
+    }
+  }
 
   std::vector<const MethodResult*> cells_of(const ResultsTable& table,
                                             const std::string& method) const {
@@ -228,7 +245,8 @@ Overall overall_of(const std::vector<const MethodResult*>& cells) {
 
 const char* const kResultFields =
     "method,task,nfe,episodes,successes,success_rate,entropy_bits,entropy_d3il,modes,ms_median,"
-    "ms_p90,batch,episode_s,success_rate_low,success_rate_high,gap_closed,untrained_jump_times";
+    "ms_p90,batch,episode_s,success_rate_low,success_rate_high,gap_closed,untrained_jump_times,"
+    "score,score_low,score_high";
 
 /// A bound of the 95% Wilson interval as a fraction; "nan" without episodes.
 std::string csv_bound(const MethodResult& r, double WilsonInterval::*bound) {
@@ -260,6 +278,9 @@ std::string csv_fields(const MethodResult& r, const ResultsTable* table = nullpt
   }
   cells.push_back(gap);
   cells.push_back(csv_text(r.untrained_jump_times));
+  for (const double v : {r.score, r.score_low, r.score_high}) {
+    cells.push_back(r.scored ? csv_number(v) : "");
+  }
   return join(cells, ",");
 }
 
@@ -311,12 +332,18 @@ std::optional<double> gap_closed(const ResultsTable& table, const MethodResult& 
     if (why) *why = "-";
     return std::nullopt;
   }
-  const double span = ceiling->success_rate - floor->success_rate;
+  // In Score where the three have one (Push-T: Acc. at 0.95 coverage is near 0 for most rows,
+  // the Score grades every episode), else in Acc.
+  const bool by_score = cell.scored && ceiling->scored && floor->scored;
+  const auto value = [by_score](const MethodResult& r) {
+    return by_score ? r.score : r.success_rate;
+  };
+  const double span = value(*ceiling) - value(*floor);
   if (!(span > 0)) {
     if (why) *why = "undefined (ceiling <= floor)";
     return std::nullopt;
   }
-  return (cell.success_rate - floor->success_rate) / span;
+  return (value(cell) - value(*floor)) / span;
 }
 
 const MethodResult* ResultsTable::find(const std::string& method, const std::string& task) const {
@@ -356,9 +383,11 @@ std::string results_markdown(const ResultsTable& table) {
 
   const bool gaps = any_bounds(table);
   std::vector<std::string> header = {"Method", "NFE", "ms/seq (median)"};
-  for (const std::string& task : layout.tasks) {
-    const std::string name = markdown_text(task);
-    header.insert(header.end(), {name + " Acc.", name + " Entropy", name + " Mode"});
+  for (size_t t = 0; t < layout.tasks.size(); ++t) {
+    const std::string name = markdown_text(layout.tasks[t]);
+    header.push_back(name + " Acc.");
+    if (layout.scored[t]) header.push_back(name + " Score");
+    header.insert(header.end(), {name + " Entropy", name + " Mode"});
     if (gaps) header.push_back(name + " Gap closed");
   }
   header.insert(header.end(), {"Overall Acc.", "Overall Entropy"});
@@ -374,14 +403,17 @@ std::string results_markdown(const ResultsTable& table) {
         markdown_text(method_label(table, method)),
         row_value(cells, [](const MethodResult& r) { return format_nfe(r.nfe); }),
         row_value(cells, [](const MethodResult& r) { return format_ms(r.ms_median); })};
-    for (const std::string& task : layout.tasks) {
-      if (const MethodResult* cell = table.find(method, task)) {
-        row.insert(row.end(), {format_accuracy(cell->success_rate, cell->successes, cell->episodes),
-                               format_entropy(cell->entropy_bits), std::to_string(cell->modes)});
+    for (size_t t = 0; t < layout.tasks.size(); ++t) {
+      const MethodResult* cell = table.find(method, layout.tasks[t]);
+      row.push_back(cell ? format_accuracy(cell->success_rate, cell->successes, cell->episodes)
+                         : "-");
+      if (layout.scored[t]) row.push_back(format_score(cell));
+      if (cell) {
+        row.insert(row.end(), {format_entropy(cell->entropy_bits), std::to_string(cell->modes)});
       } else {
-        row.insert(row.end(), {"-", "-", "-"});
+        row.insert(row.end(), {"-", "-"});
       }
-      if (gaps) row.push_back(format_gap(table, table.find(method, task)));
+      if (gaps) row.push_back(format_gap(table, cell));
     }
     const Overall overall = overall_of(cells);
     row.push_back(overall.any
@@ -398,7 +430,8 @@ std::string results_markdown(const ResultsTable& table) {
 std::string results_latex(const ResultsTable& table) {
   const Layout layout(table);
   const bool gaps = any_bounds(table);
-  const size_t per_task = gaps ? 4 : 3;  // Acc., Entropy, Mode (, Gap)
+  // Acc., (Score,) Entropy, Mode (, Gap) per task.
+  const auto per_task = [&](size_t t) { return 3 + (layout.scored[t] ? 1 : 0) + (gaps ? 1 : 0); };
   std::ostringstream out;
   out << "% needs \\usepackage{booktabs}\n";
   out << "\\begin{table*}[t]\n";
@@ -408,20 +441,20 @@ std::string results_latex(const ResultsTable& table) {
   out << "  \\small\n";
   // Methods, NFE, Time; three columns per task; two for Overall.
   out << "  \\begin{tabular}{lcc";
-  for (size_t t = 0; t < layout.tasks.size(); ++t) out << (gaps ? " cccc" : " ccc");
+  for (size_t t = 0; t < layout.tasks.size(); ++t) out << " " << std::string(per_task(t), 'c');
   out << " cc}\n";
   out << "    \\toprule\n";
 
   // Group header: the task names over their three columns, Overall over its two.
   out << "     & &";
-  for (const std::string& task : layout.tasks) {
-    out << " & \\multicolumn{" << per_task << "}{c}{" << latex_name(task) << "}";
+  for (size_t t = 0; t < layout.tasks.size(); ++t) {
+    out << " & \\multicolumn{" << per_task(t) << "}{c}{" << latex_name(layout.tasks[t]) << "}";
   }
   out << " & \\multicolumn{2}{c}{Overall} \\\\\n";
   out << "    ";
   size_t first = 4;  // 1-based column of the first task's Acc.
   for (size_t t = 0; t <= layout.tasks.size(); ++t) {
-    const size_t width = t < layout.tasks.size() ? per_task : 2;
+    const size_t width = t < layout.tasks.size() ? per_task(t) : 2;
     out << (t ? " " : "") << "\\cmidrule(lr){" << first << "-" << first + width - 1 << "}";
     first += width;
   }
@@ -429,7 +462,9 @@ std::string results_latex(const ResultsTable& table) {
 
   std::vector<std::string> header = {"Methods", "NFE$\\downarrow$", "Time (ms)$\\downarrow$"};
   for (size_t t = 0; t < layout.tasks.size(); ++t) {
-    header.insert(header.end(), {"Acc.$\\uparrow$", "Entropy$\\uparrow$", "Mode$\\uparrow$"});
+    header.push_back("Acc.$\\uparrow$");
+    if (layout.scored[t]) header.push_back("Score$\\uparrow$");
+    header.insert(header.end(), {"Entropy$\\uparrow$", "Mode$\\uparrow$"});
     if (gaps) header.push_back("Gap$\\uparrow$");
   }
   header.insert(header.end(), {"Acc.$\\uparrow$", "Entropy$\\uparrow$"});
@@ -445,15 +480,18 @@ std::string results_latex(const ResultsTable& table) {
         latex_name(method) + (method_label(table, method) == method ? "" : "$^\\dagger$"),
         row_value(cells, [](const MethodResult& r) { return format_nfe(r.nfe); }),
         row_value(cells, [](const MethodResult& r) { return format_ms(r.ms_median); })};
-    for (const std::string& task : layout.tasks) {
-      if (const MethodResult* cell = table.find(method, task)) {
-        row.insert(row.end(), {latex_accuracy(cell->success_rate, cell->successes, cell->episodes),
-                               format_entropy(cell->entropy_bits), std::to_string(cell->modes)});
+    for (size_t t = 0; t < layout.tasks.size(); ++t) {
+      const MethodResult* cell = table.find(method, layout.tasks[t]);
+      row.push_back(cell ? latex_accuracy(cell->success_rate, cell->successes, cell->episodes)
+                         : "-");
+      if (layout.scored[t]) row.push_back(format_score(cell));
+      if (cell) {
+        row.insert(row.end(), {format_entropy(cell->entropy_bits), std::to_string(cell->modes)});
       } else {
-        row.insert(row.end(), {"-", "-", "-"});
+        row.insert(row.end(), {"-", "-"});
       }
       if (gaps) {
-        const std::string gap = format_gap(table, table.find(method, task));
+        const std::string gap = format_gap(table, cell);
         row.push_back(gap.rfind("undefined", 0) == 0 ? "undef." : gap);
       }
     }
@@ -485,14 +523,17 @@ std::string sweep_csv(const SweepTable& table) {
 std::string sweep_markdown(const SweepTable& table) {
   std::ostringstream out;
   if (!table.task.empty()) out << "*" << markdown_text(table.task) << "*\n\n";
-  out << "| " << markdown_text(table.key) << " | NFE | Acc. | Entropy | Mode | ms/seq |\n";
-  out << "|---:|---:|---:|---:|---:|---:|\n";
+  const bool scored = std::any_of(table.points.begin(), table.points.end(),
+                                  [](const SweepPoint& p) { return p.result.scored; });
+  out << "| " << markdown_text(table.key) << " | NFE | Acc. | " << (scored ? "Score | " : "")
+      << "Entropy | Mode | ms/seq |\n";
+  out << (scored ? "|---:|---:|---:|---:|---:|---:|---:|\n" : "|---:|---:|---:|---:|---:|---:|\n");
   for (const SweepPoint& point : table.points) {
     const MethodResult& r = point.result;
     out << "| " << markdown_text(point.value) << " | " << format_nfe(r.nfe) << " | "
         << format_accuracy(r.success_rate, r.successes, r.episodes) << " | "
-        << format_entropy(r.entropy_bits) << " | " << r.modes << " | " << format_ms(r.ms_median)
-        << " |\n";
+        << (scored ? format_score(&r) + " | " : "") << format_entropy(r.entropy_bits) << " | "
+        << r.modes << " | " << format_ms(r.ms_median) << " |\n";
   }
   return out.str();
 }

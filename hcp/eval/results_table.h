@@ -23,6 +23,11 @@ struct MethodResult {
   int episodes = 0;         ///< rollouts run
   int successes = 0;        ///< rollouts that succeeded
   double success_rate = 0;  ///< successes / episodes, 0..1 (the paper's Acc.)
+  /// DP's Score where the task has one (RolloutMetrics::scored): the mean of each episode's
+  /// maximum reward, with its 95% bootstrap interval. A task with a scored cell gets a Score
+  /// column after its Acc.
+  bool scored = false;
+  double score = 0, score_low = 0, score_high = 0;
   double entropy_bits = 0;  ///< Shannon entropy (log2) over the modes of successful rollouts
   double entropy_d3il = 0;  ///< the same with ln, normalised by ln(num modes) (D3IL's figure)
   int modes = 0;            ///< distinct modes among successful rollouts
@@ -48,7 +53,8 @@ struct ResultsTable {
   const MethodResult* find(const std::string& method, const std::string& task) const;
 };
 
-/// (student - floor) / (ceiling - floor) in success rate for `cell`, from the cells of its
+/// (student - floor) / (ceiling - floor) in Score when the cell and both bounds have one (Push-T),
+/// else in success rate, for `cell`, from the cells of its
 /// ceiling and floor methods on the same task. nullopt with `why` "undefined (ceiling <= floor)"
 /// when the ceiling is not above the floor, or "-" when the cell has no bounds in the table.
 std::optional<double> gap_closed(const ResultsTable& table, const MethodResult& cell,

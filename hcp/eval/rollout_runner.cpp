@@ -84,8 +84,8 @@ RolloutResult run_rollouts(const RolloutTask& task, policy::Policy& policy,
   torch::NoGradGuard no_grad;
   const Clock::time_point run_start = Clock::now();
   const int num_slots = std::min(settings.num_envs, settings.episodes);
-  const int threads = settings.threads > 0 ? settings.threads
-                                           : std::min(num_slots, available_cores());
+  const int threads =
+      settings.threads > 0 ? settings.threads : std::min(num_slots, available_cores());
   WorkerPool pool(threads);
   at::Generator generator =
       at::detail::createCPUGenerator(derive_seed(settings.seed, "policy.noise"));
@@ -97,9 +97,11 @@ RolloutResult run_rollouts(const RolloutTask& task, policy::Policy& policy,
     slot.history = ObsHistory(chunking.n_obs_steps);
   }
   const int env_limit = slots.front().env->max_steps();
-  const int step_limit = settings.max_steps > 0 ? std::min(settings.max_steps, env_limit) : env_limit;
+  const int step_limit =
+      settings.max_steps > 0 ? std::min(settings.max_steps, env_limit) : env_limit;
 
   RolloutResult result;
+  result.scored = slots.front().env->reward_is_score();
   result.episodes.resize(static_cast<std::size_t>(settings.episodes));
   int next_episode = 0;
   int finished = 0;
@@ -129,6 +131,7 @@ RolloutResult run_rollouts(const RolloutTask& task, policy::Policy& policy,
       task::StepResult step = slot.env->step(action);
       rec.actions.push_back(std::move(action));
       rec.steps += 1;
+      rec.max_reward = rec.steps == 1 ? step.reward : std::max(rec.max_reward, step.reward);
       rec.reward += step.reward;
       rec.observations.push_back(low_dim(step.obs));
       slot.history.push(step.obs);

@@ -2,8 +2,8 @@
 
 #include <torch/torch.h>
 
+#include <map>
 #include <nlohmann/json.hpp>
-
 #include <numeric>
 #include <optional>
 #include <utility>
@@ -61,12 +61,26 @@ ReplayResult replay_demonstrations(const ReplayRequest& request) {
   std::vector<int> success_modes, groups;
   std::vector<task::Path2> traces;
   std::vector<double> lags;
+  constexpr int kErrorSteps[] = {1, 10, 50};
+  std::map<std::pair<int, std::string>, std::vector<double>> errors;  // (steps, name) -> values
+  std::map<std::string, std::vector<double>> info_final, info_max;
   for (size_t i = 0; i < file.num_episodes(); ++i) {
     const data::Episode episode = file.read_episode(i);
     const std::int64_t n = episode.length();
     std::vector<task::Observation> recorded;
     for (std::int64_t t = 0; t < n; ++t) recorded.push_back(observation_at(episode, t));
     const task::ModeLabel recorded_label = labeller->label(recorded);
+    std::map<std::string, double> best;
+    for (const task::Observation& o : recorded) {
+      for (const auto& [name, value] : e->state_info(o)) {
+        const auto it = best.find(name);
+        best[name] = it == best.end() ? value : std::max(it->second, value);
+      }
+    }
+    for (const auto& [name, value] : e->state_info(recorded.back())) {
+      info_final[name].push_back(value);
+      info_max[name].push_back(best[name]);
+    }
 
     std::optional<task::Observation> first = e->reset_to(0, recorded.front());
     if (!first) first = e->reset(0);  // envs without reset_to start from their own reset
@@ -78,6 +92,12 @@ ReplayResult replay_demonstrations(const ReplayRequest& request) {
       const float* a = actions[t].data_ptr<float>();
       r = e->step(std::vector<float>(a, a + actions.size(1)));
       replayed.push_back(r.obs);
+      for (const int k : kErrorSteps) {
+        if (t + 1 != k || k >= n) continue;  // recorded row k is the state after k actions
+        for (const auto& [name, value] : e->state_error(r.obs, recorded[static_cast<size_t>(k)])) {
+          errors[{k, name}].push_back(value);
+        }
+      }
       if (const auto it = r.info.find("lag"); it != r.info.end()) lags.push_back(it->second);
     }
     const bool collision = r.info.count("collision") && r.info.at("collision") > 0;
@@ -114,6 +134,19 @@ ReplayResult replay_demonstrations(const ReplayRequest& request) {
     result.lag_p95 = quantile(lags, 0.95);
   }
   result.diversity = eval::mode_diversity(success_modes, labeller->num_modes());
+  for (const auto& [key, values] : errors) {
+    result.state_errors.push_back({key.first, key.second, static_cast<int>(values.size()),
+                                   quantile(values, 0.5), quantile(values, 0.9)});
+  }
+  for (const auto& [name, finals] : info_final) {
+    RecordedStateInfo info;
+    info.name = name;
+    info.final_median = quantile(finals, 0.5);
+    const std::vector<double>& maxima = info_max[name];
+    info.max_mean = std::accumulate(maxima.begin(), maxima.end(), 0.0) / maxima.size();
+    for (double m : maxima) info.max_at_least_one += m >= 1.0;
+    result.recorded_info.push_back(info);
+  }
   if (request.draw_figure) result.figure = e->render_paths(traces, groups, 768);
   return result;
 }

@@ -11,9 +11,9 @@
 #include "hcp/core/system_info.h"
 #include "hcp/experiment/stage_cache.h"
 #ifdef HCP_WITH_OPENCV
-#include "hcp/task/image_io.h"
 #include "hcp/eval/line_plot.h"
 #include "hcp/eval/metrics_csv.h"
+#include "hcp/task/image_io.h"
 #endif
 
 namespace fs = std::filesystem;
@@ -30,6 +30,10 @@ eval::MethodResult cell_of(const EvaluatedMethod& m) {
   c.episodes = r.episodes;
   c.successes = r.successes;
   c.success_rate = r.success_rate;
+  c.scored = r.scored;
+  c.score = r.score;
+  c.score_low = r.score_low;
+  c.score_high = r.score_high;
   c.entropy_bits = r.diversity.entropy_bits;
   c.entropy_d3il = r.diversity.entropy_d3il;
   c.modes = r.diversity.distinct_modes;
@@ -156,7 +160,8 @@ eval::ResultsTable results_table(const PipelineResult& result, const std::string
 ReportText write_report(const PipelineResult& r, const Experiment& experiment) {
   const ExperimentSettings& s = experiment.settings;
   const fs::path& dir = r.folder;
-  const eval::ResultsTable table = results_table(r, s.name + (s.description.empty() ? "" : ": " + s.description));
+  const eval::ResultsTable table =
+      results_table(r, s.name + (s.description.empty() ? "" : ": " + s.description));
   write_file_atomic(dir / "results.csv", eval::results_csv(table));
   ReportText text;
   text.results_markdown = eval::results_markdown(table);
@@ -250,23 +255,26 @@ ReportText write_report(const PipelineResult& r, const Experiment& experiment) {
      << ", LibTorch " << info.torch_version << ", " << info.threads << " threads on " << info.cores
      << " cores, BLAS " << info.blas << ".\n\n";
   md << "## Results\n\n" << text.results_markdown << "\n";
-  md << "Acc. = successful episodes of " << s.eval.episodes << " (fixed seeds), [low, high] its 95% "
+  md << "Acc. = successful episodes of " << s.eval.episodes
+     << " (fixed seeds), [low, high] its 95% "
      << "Wilson score interval in percent; Entropy = Shannon "
      << "entropy in bits over the modes of the successful rollouts; Mode = distinct modes among "
      << "them; NFE = network evaluations per action sequence; ms/seq = median time of one policy "
      << "call at batch 1 (observation normalization, encoders, sampler loop), after warm-up.\n\n";
   md << "| task | method | NFE | success | entropy (bits) | D3IL entropy | modes | ms/seq median "
-        "| p90 | batched call ms (batch) | episode s |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "| p90 | batched call ms (batch) | episode s "
+        "|\n|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto* list : {&r.results, &r.sweep}) {
     for (const EvaluatedMethod& m : *list) {
       const eval::RolloutMetrics& x = m.outcome.metrics;
       char line[512];
-      std::snprintf(line, sizeof line,
-                    "| %s | %s | %d | %d/%d | %.3f | %.3f | %d | %.2f | %.2f | %.1f (%.1f) | %.2f |\n",
-                    m.task.c_str(), m.method.c_str(), m.nfe, x.successes, x.episodes,
-                    x.diversity.entropy_bits, x.diversity.entropy_d3il, x.diversity.distinct_modes,
-                    m.outcome.latency.median_ms, m.outcome.latency.p90_ms, x.call_ms_median,
-                    x.mean_batch, x.episode_s_mean);
+      std::snprintf(
+          line, sizeof line,
+          "| %s | %s | %d | %d/%d | %.3f | %.3f | %d | %.2f | %.2f | %.1f (%.1f) | %.2f |\n",
+          m.task.c_str(), m.method.c_str(), m.nfe, x.successes, x.episodes,
+          x.diversity.entropy_bits, x.diversity.entropy_d3il, x.diversity.distinct_modes,
+          m.outcome.latency.median_ms, m.outcome.latency.p90_ms, x.call_ms_median, x.mean_batch,
+          x.episode_s_mean);
       md << line;
     }
   }
@@ -290,7 +298,8 @@ ReportText write_report(const PipelineResult& r, const Experiment& experiment) {
        << (st.folder.empty() ? "" : rel(st.folder, dir)) << " |\n";
   }
   md << "\nA stage's folder holds its config.yaml, log.txt and stage.json (the digests it was "
-        "keyed on, its time and its summary); training stages also metrics.csv and checkpoints/.\n\n";
+        "keyed on, its time and its summary); training stages also metrics.csv and "
+        "checkpoints/.\n\n";
   md << "## Resolved configuration\n\n```yaml\n" << experiment.resolved_yaml() << "```\n";
   write_file_atomic(dir / "report.md", md.str());
   return text;

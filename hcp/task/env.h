@@ -46,8 +46,8 @@ struct ObsDescription {
 struct StepResult {
   Observation obs;
   double reward = 0.0;
-  bool done = false;     ///< the episode is over (success, failure or the step limit)
-  bool success = false;  ///< the task was solved on this step
+  bool done = false;                   ///< the episode is over (success, failure or the step limit)
+  bool success = false;                ///< the task was solved on this step
   std::map<std::string, double> info;  ///< env-specific facts, e.g. "collision" = 1
 };
 
@@ -101,6 +101,26 @@ class Env {
     for (std::int64_t d : action_spec().shape) n *= d;
     return std::vector<float>(static_cast<std::size_t>(n), 0.0f);
   }
+  /// Whether the step reward is a graded score whose maximum over an episode is worth reporting
+  /// beside success: Push-T's clip(coverage / 0.95, 0, 1), whose mean over episodes of that
+  /// maximum is Diffusion Policy's mean_score (the tables' Score, docs/evaluation.md). false (the
+  /// default): the reward only restates success.
+  virtual bool reward_is_score() const { return false; }
+  /// Named differences between two observations of the same task, e.g. a replayed state and the
+  /// recorded one (`hcp replay`): Push-T gives block_position_px, block_angle_rad and
+  /// agent_position_px. Empty (the default): not compared.
+  virtual std::map<std::string, double> state_error(const Observation& a,
+                                                    const Observation& b) const {
+    (void)a;
+    (void)b;
+    return {};
+  }
+  /// Facts of the state that `obs` shows, read from the observation alone (as step() would
+  /// report them there): Push-T gives coverage and reward. Empty (the default): none.
+  virtual std::map<std::string, double> state_info(const Observation& obs) const {
+    (void)obs;
+    return {};
+  }
   /// Applies one action (action_spec().shape elements). Calling step() after done is an error.
   virtual StepResult step(const std::vector<float>& action) = 0;
 
@@ -128,9 +148,9 @@ class Expert {
 
 /// The solution family of an episode, from its observations.
 struct ModeLabel {
-  int mode = -1;                 ///< 0..num_modes()-1, or -1 when the episode has none
-  std::vector<int> choices;      ///< the per-decision choices the mode is made of
-  std::string name;              ///< human-readable, e.g. "R1-L R2-mid R3-2"
+  int mode = -1;             ///< 0..num_modes()-1, or -1 when the episode has none
+  std::vector<int> choices;  ///< the per-decision choices the mode is made of
+  std::string name;          ///< human-readable, e.g. "R1-L R2-mid R3-2"
 };
 
 class ModeLabeller {

@@ -76,12 +76,13 @@ TEST_CASE("results_table: CSV has every field, rows in table order", "[results_t
   CHECK(hcp::eval::results_csv(two_by_two()) ==
         "method,task,nfe,episodes,successes,success_rate,entropy_bits,entropy_d3il,modes,"
         "ms_median,ms_p90,batch,episode_s,success_rate_low,success_rate_high,gap_closed,"
-        "untrained_jump_times\n"
-        "DP-ddpm,Push-T-Sim,80,100,69,0.69,0.99,0.5,2,244.4,250,10,1.5,0.593739442,0.7722030285,,\n"
+        "untrained_jump_times,score,score_low,score_high\n"
+        "DP-ddpm,Push-T-Sim,80,100,69,0.69,0.99,0.5,2,244.4,250,10,1.5,0.593739442,0.7722030285,,"
+        ",,,\n"
         "DP-ddpm,Avoiding-Sim,100,100,89,0.89,2.52,0.55,6,31.25,40,10,2.25,0.8136870343,"
-        "0.9374580367,,\n"
+        "0.9374580367,,,,,\n"
         "HCP w/o t_s*,Avoiding-Sim,5,40,35,0.875,1.5,0.33,3,3.431,4,10,0.5,0.7388788003,"
-        "0.9454049978,,\n");
+        "0.9454049978,,,,,\n");
 }
 
 TEST_CASE("results_table: CSV quotes text per RFC 4180 and keeps NaN visible", "[results_table]") {
@@ -92,7 +93,7 @@ TEST_CASE("results_table: CSV quotes text per RFC 4180 and keeps NaN visible", "
   const std::vector<std::string> lines = lines_of(hcp::eval::results_csv(table));
   REQUIRE(lines.size() == 3);  // the quoted line break splits the row in two text lines
   CHECK(lines[1] == "\"HCP, \"\"fast\"\"\",\"Push-T");
-  CHECK(lines[2] == "Sim\",25,10,0,0,nan,0,0,1,2,10,3,0,0.277532803,,");
+  CHECK(lines[2] == "Sim\",25,10,0,0,nan,0,0,1,2,10,3,0,0.277532803,,,,,");
 }
 
 TEST_CASE("results_table: markdown is Table I with a missing cell and Overall means",
@@ -187,12 +188,13 @@ TEST_CASE("results_table: sweep CSV and markdown", "[results_table]") {
   sweep.task = "Avoiding-Sim";
   sweep.points = {{"5", cell("HCP", "Avoiding-Sim", 6, 8, 7, 0.5, 0.1, 2, 2.5, 3, 1)},
                   {"25", cell("HCP", "Avoiding-Sim", 26, 8, 6, 1.25, 0.2, 3, 10.25, 11, 2)}};
-  CHECK(hcp::eval::sweep_csv(sweep) ==
-        "sampler.prefix_steps,method,task,nfe,episodes,successes,success_rate,entropy_bits,"
-        "entropy_d3il,modes,ms_median,ms_p90,batch,episode_s,success_rate_low,success_rate_high,"
-        "gap_closed,untrained_jump_times\n"
-        "5,HCP,Avoiding-Sim,6,8,7,0.875,0.5,0.1,2,2.5,3,10,1,0.5291118149,0.9775825088,,\n"
-        "25,HCP,Avoiding-Sim,26,8,6,0.75,1.25,0.2,3,10.25,11,10,2,0.4092754279,0.9285207879,,\n");
+  CHECK(
+      hcp::eval::sweep_csv(sweep) ==
+      "sampler.prefix_steps,method,task,nfe,episodes,successes,success_rate,entropy_bits,"
+      "entropy_d3il,modes,ms_median,ms_p90,batch,episode_s,success_rate_low,success_rate_high,"
+      "gap_closed,untrained_jump_times,score,score_low,score_high\n"
+      "5,HCP,Avoiding-Sim,6,8,7,0.875,0.5,0.1,2,2.5,3,10,1,0.5291118149,0.9775825088,,,,,\n"
+      "25,HCP,Avoiding-Sim,26,8,6,0.75,1.25,0.2,3,10.25,11,10,2,0.4092754279,0.9285207879,,,,,\n");
   CHECK(hcp::eval::sweep_markdown(sweep) ==
         "*Avoiding-Sim*\n"
         "\n"
@@ -252,7 +254,7 @@ TEST_CASE("results_table: Acc. cells carry the interval in markdown, LaTeX and C
   REQUIRE(csv.size() == 2);
   CHECK(csv[1] ==
         "DP-ddpm,Avoiding-Sim,80,100,70,0.7,4.13,0.9,20,205,210,10,3,0.6041514529,"
-        "0.7810511476,,");
+        "0.7810511476,,,,,");
 }
 
 TEST_CASE("results_table: a cell without episodes prints the rate alone",
@@ -269,7 +271,7 @@ TEST_CASE("results_table: a cell without episodes prints the rate alone",
             "HCP & 26 & 50.0 & 50\\% & 1.00 & 2 & 50\\% & 1.00 \\\\") != std::string::npos);
   const std::vector<std::string> csv = lines_of(hcp::eval::results_csv(table));
   REQUIRE(csv.size() == 2);
-  CHECK(csv[1] == "HCP,Push-T-Sim,26,0,0,0.5,1,0.5,2,50,60,10,2,nan,nan,,");
+  CHECK(csv[1] == "HCP,Push-T-Sim,26,0,0,0.5,1,0.5,2,50,60,10,2,nan,nan,,,,,");
 }
 
 TEST_CASE("results_table: Overall Acc.'s interval pools episodes and successes over the tasks",
@@ -319,12 +321,53 @@ TEST_CASE("results_table: a student row's gap closed between its floor and ceili
               "\u2020 jumps from times its student was not distilled for: HCP 5+1 from t = 74."));
   CHECK_THAT(md, Catch::Contains("| HCP ODE ceiling | 80 | 77.0 | 92% [85, 96] | 4.26 | 21 | - |"));
   const std::string csv = hcp::eval::results_csv(table);
-  CHECK_THAT(csv, Catch::Contains(",0.4,\n"));
-  CHECK_THAT(csv, Catch::Contains(",undefined,74\n"));
+  CHECK_THAT(csv, Catch::Contains(",0.4,,,,\n"));
+  CHECK_THAT(csv, Catch::Contains(",undefined,74,,,\n"));
   const std::string tex = hcp::eval::results_latex(table);
   CHECK_THAT(tex, Catch::Contains("\\multicolumn{4}{c}{Avoiding-Sim}"));
   CHECK_THAT(tex, Catch::Contains("Gap$\\uparrow$"));
   CHECK_THAT(tex, Catch::Contains("& 0.40 "));
   CHECK_THAT(tex, Catch::Contains("undef."));
   CHECK_THAT(tex, Catch::Contains("HCP 5+1$^\\dagger$"));
+}
+
+TEST_CASE("results_table: a scored task gets a Score column, and its gap is measured in Score",
+          "[results_table]") {
+  ResultsTable table;
+  table.tasks = {"Push-T-Sim", "Avoiding-Sim"};
+  const auto scored = [](MethodResult r, double score, double low, double high) {
+    r.scored = true;
+    r.score = score;
+    r.score_low = low;
+    r.score_high = high;
+    return r;
+  };
+  MethodResult student =
+      scored(cell("HCP", "Push-T-Sim", 26, 100, 10, 1, 1, 2, 20, 21, 1), 0.70, 0.65, 0.75);
+  student.ceiling = "HCP ODE ceiling";
+  student.floor = "HCP denoiser floor";
+  table.cells = {student,
+                 scored(cell("HCP ODE ceiling", "Push-T-Sim", 80, 100, 20, 1, 1, 2, 70, 71, 1),
+                        0.80, 0.76, 0.84),
+                 scored(cell("HCP denoiser floor", "Push-T-Sim", 26, 100, 2, 0, 0, 1, 20, 21, 1),
+                        0.40, 0.35, 0.45),
+                 cell("HCP", "Avoiding-Sim", 26, 100, 74, 4.28, 0.9, 22, 26.7, 30, 1)};
+  // (0.70 - 0.40) / (0.80 - 0.40) in Score; in Acc. it would be (0.10 - 0.02) / (0.20 - 0.02).
+  const auto gap = hcp::eval::gap_closed(table, table.cells[0], nullptr);
+  REQUIRE(gap.has_value());
+  CHECK(*gap == Approx(0.75));
+
+  const std::string md = hcp::eval::results_markdown(table);
+  CHECK_THAT(md, Catch::Contains("| Push-T-Sim Acc. | Push-T-Sim Score | Push-T-Sim Entropy |"));
+  CHECK_THAT(md, Catch::Contains("| Avoiding-Sim Acc. | Avoiding-Sim Entropy |"));
+  CHECK_THAT(md, Catch::Contains("| 10% [6, 17] | 0.70 [0.65, 0.75] | 1.00 | 2 | 0.75 |"));
+  CHECK_THAT(md,
+             Catch::Contains("| HCP ODE ceiling | 80 | 70.0 | 20% [13, 29] | 0.80 [0.76, 0.84] |"));
+  const std::string csv = hcp::eval::results_csv(table);
+  CHECK_THAT(csv, Catch::Contains(",0.75,,0.7,0.65,0.75\n"));
+  const std::string tex = hcp::eval::results_latex(table);
+  CHECK_THAT(tex, Catch::Contains("\\multicolumn{5}{c}{Push-T-Sim}"));
+  CHECK_THAT(tex, Catch::Contains("\\multicolumn{4}{c}{Avoiding-Sim}"));
+  CHECK_THAT(tex, Catch::Contains("Score$\\uparrow$"));
+  CHECK_THAT(tex, Catch::Contains("& 0.70 [0.65, 0.75] &"));
 }

@@ -1,5 +1,4 @@
 #include <catch2/catch.hpp>
-
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -7,6 +6,7 @@
 
 #include "envs/pusht/pusht_env.h"
 #include "envs/pusht/pusht_geometry.h"
+#include "envs/pusht/pusht_state_obs.h"
 #include "hcp/core/error.h"
 
 namespace pt = hcp::envs::pusht;
@@ -208,15 +208,40 @@ TEST_CASE("pusht: resets follow DP's distribution", "[pusht]") {
     CHECK(s[0] <= 450);
     CHECK(s[0] == std::round(s[0]));  // integers (the agent is at rest)
     CHECK(s[1] == std::round(s[1]));
-    CHECK(s[4] >= 0);
-    CHECK(s[4] < 2 * kEnvPi);
-    if (s[4] > 5.5) angles_spread = true;
+    REQUIRE(s.size() == 6);
+    CHECK(s[4] * s[4] + s[5] * s[5] == Approx(1.0).margin(1e-6));  // cos, sin of the angle
+    const double angle = pt::wrap_angle_positive(std::atan2(s[5], s[4]));
+    if (angle > 5.5) angles_spread = true;
     // the block is drawn in [100, 400]; only an agent drawn inside it moves it in the first step
     CHECK(s[2] > 40);
     CHECK(s[2] < 460);
   }
   CHECK(angles_spread);
   CHECK(pt::draw_initial_state(5).block.x == pt::draw_initial_state(5).block.x);
+}
+
+TEST_CASE("pusht: state holds the angle as cos, sin; 6 and DP's 5 values both reset", "[pusht]") {
+  PushTEnv env(settings_with("state"));
+  // An agent far from the block: the reset's physics step leaves the block where it is.
+  for (const float angle : {0.1f, 3.0f, 6.2f, -2.5f}) {
+    INFO("angle " << angle);
+    const auto six = pt::state_obs_values({60, 60}, {300, 300, angle});
+    REQUIRE(six.size() == 6);
+    CHECK(six[4] == Approx(std::cos(angle)));
+    CHECK(six[5] == Approx(std::sin(angle)));
+    const auto a = env.reset_to(0, {{"state", {{6}, six}}}).value().at("state").data;
+    const auto b = env.reset_to(0, state(60, 60, 300, 300, angle)).value().at("state").data;
+    for (size_t k = 0; k < 6; ++k) CHECK(a[k] == Approx(b[k]).margin(1e-6));
+    CHECK(a[4] == Approx(std::cos(angle)).margin(1e-6));
+    CHECK(a[5] == Approx(std::sin(angle)).margin(1e-6));
+  }
+  // No jump at the wrap: states either side of angle 0 are close.
+  const auto below = pt::state_obs_values({60, 60}, {300, 300, -1e-3});
+  const auto above = pt::state_obs_values({60, 60}, {300, 300, 2 * kEnvPi - 2e-3});
+  CHECK(std::abs(below[4] - above[4]) < 1e-5);
+  CHECK(std::abs(below[5] - above[5]) < 2e-3);
+  CHECK_THROWS_WITH(pt::read_state_obs({1, 2, 3, 4}, "here"),
+                    Catch::StartsWith("here: 'state' has 4 values, expected 6"));
 }
 
 TEST_CASE("pusht: observation keys and shapes for every obs type", "[pusht]") {
@@ -252,10 +277,14 @@ TEST_CASE("pusht: observation keys and shapes for every obs type", "[pusht]") {
   const auto& s = obs.at("state").data;
   const auto& kp = obs.at("keypoints").data;
   CHECK(obs.at("keypoints").shape == std::vector<std::int64_t>{20});
-  // the 9th keypoint is the centre of mass; the last two values are the agent
-  const hcp::task::Point2 com = pt::to_world({s[2], s[3], s[4]}, pt::tee_centre_of_mass());
-  CHECK(kp[16] == Approx(com.x).margin(1e-3));
-  CHECK(kp[17] == Approx(com.y).margin(1e-3));
+  CHECK(obs.at("state").shape == std::vector<std::int64_t>{6});
+  // DP's 9 keypoints placed by the block pose; the last two values are the agent
+  const pt::StateObs st = pt::read_state_obs(s, "test");
+  for (size_t j = 0; j < 9; ++j) {
+    const hcp::task::Point2 p = pt::to_world(st.block, pt::keypoints_local()[j]);
+    CHECK(kp[2 * j] == Approx(p.x).margin(1e-3));
+    CHECK(kp[2 * j + 1] == Approx(p.y).margin(1e-3));
+  }
   CHECK(kp[18] == s[0]);
   CHECK(kp[19] == s[1]);
   CHECK(env.action_spec().shape == std::vector<std::int64_t>{2});
