@@ -15,8 +15,9 @@ run:
   stages_of: quickstart
 tasks:
   - {name: Avoiding-Sim}
-  - name: Push-T-Sim   # 200 scripted demos, state observations
-    set: {env.type: pusht, env.pusht.obs: state, collect.episodes: 200}
+  - name: Push-T-Sim   # 200 scripted demos, DP's keypoint observations (as quickstart_pusht)
+    set: {env.type: pusht, env.pusht.obs: keypoints, dataset.obs_keys: [keypoints],
+          collect.episodes: 200}
 methods:
   - {name: DP-ddpm, set: {sampler: {type: ddpm, num_inference_steps: 0}}}
   - {name: HCP, set: {sampler: {type: hcp, num_inference_steps: 0}}}

@@ -2,7 +2,9 @@
 # with K = 80, Diffusion Policy's UNet ([256, 512, 1024]) and training recipe (20000 steps of
 # batch 256), CTM + DSM distillation (5000 steps), 100 trials per task with fixed seeds.
 # Two tasks (the table's columns): Avoiding-Sim (MuJoCo, 96 scripted demos, 4 per mode) and
-# Push-T-Sim (Box2D, 200 scripted demos of both modes, state observations as in the paper's table).
+# Push-T (Box2D) on Diffusion Policy's 206 human demos, as the paper trains it, with DP's keypoint
+# observation; its rows report Acc. and DP's Score (docs/envs_pusht.md). Import them first:
+#   build/hcp import zarr ../shared/data/dp_pusht/pusht_cchi_v7_replay.zarr --out data/pusht_dp.h5 --no-images
 #
 # Expected time: hours on a CPU (docs/experiments.md has the measured rates); a GPU is the
 # intended device (`runtime.device: auto` picks it). The CPU-sized version is quickstart.yaml.
@@ -23,8 +25,9 @@ eval:
   video_episodes: [0]
 tasks:
   - {name: Avoiding-Sim, set: {env.type: avoiding}}
-  - name: Push-T-Sim
-    set: {env.type: pusht, env.pusht.obs: state, collect.episodes: 200}
+  - name: Push-T
+    set: {env.type: pusht, env.pusht.obs: keypoints, dataset.path: data/pusht_dp.h5,
+          dataset.obs_keys: [keypoints], dataset.val_ratio: 0.02}
 methods:
   - {name: DP-ddpm, set: {sampler: {type: ddpm, num_inference_steps: 0}}}
   - {name: DP-ddim, set: {sampler: {type: ddim, num_inference_steps: 50, eta: 0.0}}}

@@ -15,7 +15,7 @@ cd "$(dirname "$0")/.."
 seconds="${1:-30}"
 shift || true
 harnesses=("$@")
-[ ${#harnesses[@]} -eq 0 ] && harnesses=(pickle d3il config zip dataset)
+[ ${#harnesses[@]} -eq 0 ] && harnesses=(pickle d3il config zip zarr dataset)
 
 # clang and its fuzzer runtime (Debian: clang, libclang-rt-14-dev), installed when missing.
 if ! command -v clang++ >/dev/null 2>&1 ||

@@ -15,14 +15,13 @@ namespace {
 
 const fs::path kRepo = HCP_SOURCE_DIR;
 
-
 }  // namespace
 
 TEST_CASE("hcp --help lists the subcommands", "[cli]") {
   const auto r = run_hcp("--help", kRepo);
   CHECK(r.exit_code == 0);
-  CHECK_THAT(r.out, Catch::Contains("run") && Catch::Contains("config") &&
-                        Catch::Contains("version"));
+  CHECK_THAT(r.out,
+             Catch::Contains("run") && Catch::Contains("config") && Catch::Contains("version"));
 }
 
 TEST_CASE("hcp version reports versions, CUDA, BLAS and threads", "[cli]") {
@@ -51,7 +50,8 @@ TEST_CASE("configuration errors exit 2 with one line naming file, line and key",
   SECTION("unknown key") {
     const auto r = run_hcp("config show e.yaml", dir.path());
     CHECK(r.exit_code == 2);
-    check_one_line_error(r, "e.yaml:3: unknown key 'runtime.thread' (did you mean 'runtime.threads'?)");
+    check_one_line_error(
+        r, "e.yaml:3: unknown key 'runtime.thread' (did you mean 'runtime.threads'?)");
   }
   SECTION("wrong type in an override") {
     const auto r = run_hcp("config show experiments/quickstart.yaml runtime.threads=fast", kRepo);
@@ -108,6 +108,43 @@ TEST_CASE("hcp import d3il and hcp info dataset on the real sample", "[cli][data
   CHECK_THAT(info.out, Catch::Contains("obs/state"));
 }
 
+TEST_CASE("hcp import zarr, info dataset and replay on DP's Push-T sample", "[cli][data][shared]") {
+  const fs::path shared = hcp::test::shared_dir();
+  if (shared.empty()) {
+    HCP_SKIP_UNLESS_CI("../shared/data/dp_pusht_sample not found (a fresh clone has no ../shared)");
+  }
+  TempDir dir;
+  const std::string zarr =
+      (shared / "data" / "dp_pusht_sample" / "pusht_cchi_v7_sample.zarr").string();
+  const auto imported = run_hcp("import zarr '" + zarr + "' --out d.h5", dir.path());
+  INFO(imported.err);
+  REQUIRE(imported.exit_code == 0);
+  CHECK_THAT(imported.out, Catch::StartsWith("imported 10 demonstrations, 1280 steps -> d.h5"));
+  const auto info = run_hcp("info dataset d.h5", dir.path());
+  REQUIRE(info.exit_code == 0);
+  CHECK_THAT(info.out, Catch::Contains("env       pusht"));
+  CHECK_THAT(info.out, Catch::Contains("episodes  10, 1280 steps"));
+  for (const char* key : {"obs/state       [6]", "obs/keypoints   [20]",
+                          "obs/image       [96, 96, 3]", "obs/agent_pos", "obs/n_contacts"}) {
+    CHECK_THAT(info.out, Catch::Contains(key));
+  }
+  const auto lowdim = run_hcp("import zarr '" + zarr + "' --out l.h5 --no-images", dir.path());
+  REQUIRE(lowdim.exit_code == 0);
+  CHECK_THAT(lowdim.out, Catch::Contains(", no images -> l.h5"));
+  const auto replay = run_hcp("replay l.h5", dir.path());
+  INFO(replay.err);
+  REQUIRE(replay.exit_code == 0);
+  CHECK_THAT(replay.out, Catch::Contains("in env 'pusht' (default settings)"));
+  CHECK_THAT(replay.out, Catch::Contains("after  1 actions: block_position_px"));
+  CHECK_THAT(replay.out, Catch::Contains("after 50 actions: block_angle_rad"));
+  CHECK_THAT(replay.out, Catch::Contains("recorded reward    final median"));
+
+  const auto missing = run_hcp("import zarr nowhere.zarr --out x.h5", dir.path());
+  CHECK(missing.exit_code == 1);
+  check_one_line_error(missing, "nowhere.zarr/.zgroup: missing zarr group header");
+  CHECK_FALSE(fs::exists(dir.path() / "x.h5"));
+}
+
 TEST_CASE("bad dataset input exits 1 with one line and writes nothing", "[cli][data]") {
   TempDir dir;
   dir.write("notes.h5", "this is not HDF5\n");
@@ -134,8 +171,8 @@ TEST_CASE("hcp info model reports Diffusion Policy's exact parameter counts", "[
   CHECK_THAT(low.out, Catch::Contains("unet ") && Catch::Contains("65,783,298"));
   const auto image = run_hcp("info model experiments/reference/dp_pusht_image.yaml", kRepo);
   REQUIRE(image.exit_code == 0);
-  CHECK_THAT(image.out, Catch::Contains("251,511,938"));        // the UNet
-  CHECK_THAT(image.out, Catch::Contains("11,197,088"));         // the camera encoder
+  CHECK_THAT(image.out, Catch::Contains("251,511,938"));  // the UNet
+  CHECK_THAT(image.out, Catch::Contains("11,197,088"));   // the camera encoder
 }
 
 TEST_CASE("hcp info schedule prints the noise schedule as CSV", "[cli][diffusion]") {
@@ -148,7 +185,8 @@ TEST_CASE("hcp info schedule prints the noise schedule as CSV", "[cli][diffusion
 TEST_CASE("hcp train, resume, and a refused resume that changes nothing", "[cli][train]") {
   TempDir dir;
   hcp::test::write_two_mode_dataset(dir.path() / "toy.h5");
-  dir.write("toy.yaml", hcp::test::tiny_teacher_yaml(dir.path() / "toy.h5") + "run: {root: runs}\n");
+  dir.write("toy.yaml",
+            hcp::test::tiny_teacher_yaml(dir.path() / "toy.h5") + "run: {root: runs}\n");
   const auto trained = run_hcp("train toy.yaml train.steps=10", dir.path());
   INFO(trained.err);
   REQUIRE(trained.exit_code == 0);

@@ -9,6 +9,9 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 get_filename_component(HCP_REPO ${CMAKE_CURRENT_SOURCE_DIR}/../.. ABSOLUTE)
 
 find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(blosc REQUIRED IMPORTED_TARGET blosc)  # the zarr reader's codec
 
 # configs/ and experiments/ embedded, as in the main build (a config's defaults: list reads them).
 file(GLOB_RECURSE HCP_EMBEDDED_YAML CONFIGURE_DEPENDS ${HCP_REPO}/configs/*.yaml
@@ -29,13 +32,14 @@ add_library(hcp_fuzz_readers STATIC
   ${HCP_REPO}/hcp/data/d3il_demo.cpp
   ${HCP_REPO}/hcp/data/pickle_reader.cpp
   ${HCP_REPO}/hcp/data/pickle_value.cpp
+  ${HCP_REPO}/hcp/data/zarr_array.cpp
   ${CMAKE_BINARY_DIR}/generated/embedded_files.cpp)
 target_include_directories(hcp_fuzz_readers PUBLIC ${HCP_REPO})
 target_compile_options(hcp_fuzz_readers PUBLIC ${HCP_FUZZ_FLAGS} PRIVATE -fsanitize=fuzzer-no-link)
 target_link_options(hcp_fuzz_readers PUBLIC -fsanitize=address,undefined)
-target_link_libraries(hcp_fuzz_readers PUBLIC yaml-cpp)
+target_link_libraries(hcp_fuzz_readers PUBLIC yaml-cpp nlohmann_json::nlohmann_json PkgConfig::blosc)
 
-set(HCP_FUZZ_HARNESSES pickle d3il config zip)
+set(HCP_FUZZ_HARNESSES pickle d3il config zip zarr)
 
 # The HDF5 dataset reader: its sources use ATen tensors, so it links LibTorch (not instrumented;
 # only our code is) and the serial HDF5 library.
