@@ -204,6 +204,21 @@ struct Layout {
   }
 };
 
+/// One method's cells of one task: Acc. (with its interval), Score where the task has one,
+/// Entropy and Mode; "-" for each when the method has no cell there. `escape` prepares the Acc.
+/// text for the table's format.
+void append_task_cells(std::vector<std::string>& row, const MethodResult* cell, bool scored,
+                       const std::function<std::string(std::string)>& escape) {
+  row.push_back(cell ? escape(format_accuracy(cell->success_rate, cell->successes, cell->episodes))
+                     : "-");
+  if (scored) row.push_back(format_score(cell));
+  if (cell) {
+    row.insert(row.end(), {format_entropy(cell->entropy_bits), std::to_string(cell->modes)});
+  } else {
+    row.insert(row.end(), {"-", "-"});
+  }
+}
+
 /// One value for the whole row when all tasks agree, else every task's value joined by "/"
 /// (in task order; "-" when the method has no cell at all).
 std::string row_value(const std::vector<const MethodResult*>& cells,
@@ -405,14 +420,7 @@ std::string results_markdown(const ResultsTable& table) {
         row_value(cells, [](const MethodResult& r) { return format_ms(r.ms_median); })};
     for (size_t t = 0; t < layout.tasks.size(); ++t) {
       const MethodResult* cell = table.find(method, layout.tasks[t]);
-      row.push_back(cell ? format_accuracy(cell->success_rate, cell->successes, cell->episodes)
-                         : "-");
-      if (layout.scored[t]) row.push_back(format_score(cell));
-      if (cell) {
-        row.insert(row.end(), {format_entropy(cell->entropy_bits), std::to_string(cell->modes)});
-      } else {
-        row.insert(row.end(), {"-", "-"});
-      }
+      append_task_cells(row, cell, layout.scored[t], [](std::string text) { return text; });
       if (gaps) row.push_back(format_gap(table, cell));
     }
     const Overall overall = overall_of(cells);
@@ -482,14 +490,7 @@ std::string results_latex(const ResultsTable& table) {
         row_value(cells, [](const MethodResult& r) { return format_ms(r.ms_median); })};
     for (size_t t = 0; t < layout.tasks.size(); ++t) {
       const MethodResult* cell = table.find(method, layout.tasks[t]);
-      row.push_back(cell ? latex_accuracy(cell->success_rate, cell->successes, cell->episodes)
-                         : "-");
-      if (layout.scored[t]) row.push_back(format_score(cell));
-      if (cell) {
-        row.insert(row.end(), {format_entropy(cell->entropy_bits), std::to_string(cell->modes)});
-      } else {
-        row.insert(row.end(), {"-", "-"});
-      }
+      append_task_cells(row, cell, layout.scored[t], latex_escape);
       if (gaps) {
         const std::string gap = format_gap(table, cell);
         row.push_back(gap.rfind("undefined", 0) == 0 ? "undef." : gap);
