@@ -21,29 +21,28 @@ std::string shape_text(const std::vector<std::int64_t>& shape) {
   return s + "]";
 }
 
-// The array as a float32 tensor of its shape (int and float64 arrays converted).
-torch::Tensor to_tensor(const ZarrArray& a) {
-  const std::vector<std::int64_t>& shape = a.meta.shape;
-  void* data = const_cast<std::uint8_t*>(a.bytes.data());
-  torch::ScalarType type = torch::kFloat32;
-  switch (a.meta.dtype) {
-    case ZarrDtype::kFloat32:
-      type = torch::kFloat32;
-      break;
+torch::ScalarType torch_type(ZarrDtype dtype) {
+  switch (dtype) {
     case ZarrDtype::kFloat64:
-      type = torch::kFloat64;
-      break;
+      return torch::kFloat64;
     case ZarrDtype::kInt32:
-      type = torch::kInt32;
-      break;
+      return torch::kInt32;
     case ZarrDtype::kInt64:
-      type = torch::kInt64;
-      break;
+      return torch::kInt64;
     case ZarrDtype::kUint8:
-      type = torch::kUInt8;
+      return torch::kUInt8;
+    case ZarrDtype::kFloat32:
       break;
   }
-  return torch::from_blob(data, shape, torch::TensorOptions().dtype(type)).clone();
+  return torch::kFloat32;
+}
+
+// The array as a tensor of its shape and element type (a copy of the decoded bytes).
+torch::Tensor to_tensor(const ZarrArray& a) {
+  void* data = const_cast<std::uint8_t*>(a.bytes.data());
+  return torch::from_blob(data, a.meta.shape,
+                          torch::TensorOptions().dtype(torch_type(a.meta.dtype)))
+      .clone();
 }
 
 void require_shape(const ZarrArray& a, const fs::path& dir, std::vector<std::int64_t> rest) {

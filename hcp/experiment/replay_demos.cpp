@@ -70,16 +70,18 @@ ReplayResult replay_demonstrations(const ReplayRequest& request) {
     std::vector<task::Observation> recorded;
     for (std::int64_t t = 0; t < n; ++t) recorded.push_back(observation_at(episode, t));
     const task::ModeLabel recorded_label = labeller->label(recorded);
-    std::map<std::string, double> best;
+    // The recorded states' facts, each row's computed once: the last row's and the maxima.
+    std::map<std::string, double> best, last;
     for (const task::Observation& o : recorded) {
-      for (const auto& [name, value] : e->state_info(o)) {
-        const auto it = best.find(name);
-        best[name] = it == best.end() ? value : std::max(it->second, value);
+      last = e->state_info(o);
+      for (const auto& [name, value] : last) {
+        const auto [it, first_row] = best.emplace(name, value);
+        if (!first_row) it->second = std::max(it->second, value);
       }
     }
-    for (const auto& [name, value] : e->state_info(recorded.back())) {
+    for (const auto& [name, value] : last) {
       info_final[name].push_back(value);
-      info_max[name].push_back(best[name]);
+      info_max[name].push_back(best.at(name));
     }
 
     std::optional<task::Observation> first = e->reset_to(0, recorded.front());
