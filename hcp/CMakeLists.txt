@@ -31,6 +31,7 @@ hcp_add_module(core
     core/settings_io.cpp
     core/settings_json.cpp
     core/text.cpp
+    core/worker_pool.cpp
     core/zip_integrity.cpp
     ${HCP_GENERATED}/embedded_files.cpp
   TORCH_SOURCES
@@ -161,6 +162,7 @@ if(HCP_WITH_HDF5)
       train/data_parallel.cpp
       train/distill_trainer.cpp
       train/distill_validation.cpp
+      train/gradient_shards.cpp
       train/policy_loader.cpp
       train/teacher_trainer.cpp
       train/teacher_trajectories.cpp
@@ -195,7 +197,7 @@ endif()
 
 # ---- eval: the vectorized rollout runner, metrics and figures (docs/evaluation.md) ---------------
 set(HCP_EVAL_SOURCES eval/diversity.cpp eval/eval_json.cpp eval/metrics_csv.cpp eval/results_table.cpp
-                     eval/rollout_metrics.cpp eval/wilson_interval.cpp eval/worker_pool.cpp
+                     eval/rollout_metrics.cpp eval/wilson_interval.cpp
                      eval/bootstrap_interval.cpp)
 if(HCP_WITH_OPENCV)
   list(APPEND HCP_EVAL_SOURCES eval/line_plot.cpp eval/rollout_figures.cpp)

@@ -59,6 +59,7 @@ if(HCP_WITH_HDF5)
     policy/test_samplers.cpp
     train/test_consistency_loss.cpp
     train/test_distill_trainer.cpp
+    train/test_gradient_shards.cpp
     train/test_teacher_trainer.cpp
     train/test_teacher_trajectories.cpp
     exporting/test_policy_export.cpp)

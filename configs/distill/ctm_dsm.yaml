@@ -7,6 +7,7 @@
 distill:
   steps: 5000
   batch_size: 256
+  shards: 2            # as train.shards: both cores of a 2-core CPU train
   lr: 1.0e-4
   warmup_steps: 500
   alpha: 1.0

@@ -4,6 +4,7 @@
 train:
   steps: 20000
   batch_size: 256
+  shards: 2            # the batch in 2 shards, one thread each: both cores of a 2-core CPU train
   lr: 1.0e-4
   betas: [0.95, 0.999]
   adam_eps: 1.0e-8

@@ -1,9 +1,12 @@
 #include "hcp/core/logging.h"
 
+#include <spdlog/details/os.h>
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/sinks/dist_sink.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
+
+#include <utility>
 
 #include "hcp/core/error.h"
 
@@ -14,6 +17,25 @@ std::shared_ptr<spdlog::sinks::dist_sink_mt>& sinks() {
   static auto dist = std::make_shared<spdlog::sinks::dist_sink_mt>();
   return dist;
 }
+
+// Passes on the messages of one thread only (ScopedLogFile's this_thread_only).
+class ThreadFilterSink : public spdlog::sinks::sink {
+ public:
+  explicit ThreadFilterSink(std::shared_ptr<spdlog::sinks::sink> inner)
+      : inner_(std::move(inner)), thread_(spdlog::details::os::thread_id()) {}
+  void log(const spdlog::details::log_msg& msg) override {
+    if (msg.thread_id == thread_) inner_->log(msg);
+  }
+  void flush() override { inner_->flush(); }
+  void set_pattern(const std::string& pattern) override { inner_->set_pattern(pattern); }
+  void set_formatter(std::unique_ptr<spdlog::formatter> formatter) override {
+    inner_->set_formatter(std::move(formatter));
+  }
+
+ private:
+  std::shared_ptr<spdlog::sinks::sink> inner_;
+  std::size_t thread_;
+};
 
 }  // namespace
 
@@ -43,19 +65,21 @@ void log_to_file(const std::filesystem::path& path) {
   }
 }
 
-ScopedLogFile::ScopedLogFile(const std::filesystem::path& path) {
+ScopedLogFile::ScopedLogFile(const std::filesystem::path& path, bool this_thread_only) {
   try {
     auto file = std::make_shared<spdlog::sinks::basic_file_sink_mt>(path.string(), false);
     file->set_pattern("[%Y-%m-%d %H:%M:%S.%e] [%l] %v");
-    sinks()->add_sink(file);
-    sink_ = file;
+    std::shared_ptr<spdlog::sinks::sink> sink = file;
+    if (this_thread_only) sink = std::make_shared<ThreadFilterSink>(file);
+    sinks()->add_sink(sink);
+    sink_ = sink;
   } catch (const spdlog::spdlog_ex& e) {
     throw Error("cannot open log file '" + path.string() + "': " + e.what());
   }
 }
 
 ScopedLogFile::~ScopedLogFile() {
-  auto sink = std::static_pointer_cast<spdlog::sinks::basic_file_sink_mt>(sink_);
+  auto sink = std::static_pointer_cast<spdlog::sinks::sink>(sink_);
   if (!sink) return;
   sink->flush();
   sinks()->remove_sink(sink);

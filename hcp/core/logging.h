@@ -19,10 +19,12 @@ void log_to_file(const std::filesystem::path& path);
 void close_log_files();
 
 /// A file sink for the lifetime of the object (a pipeline stage's own log.txt): messages go to
-/// `path` as well as to every other sink; the destructor removes only this sink.
+/// `path` as well as to every other sink; the destructor removes only this sink. With
+/// `this_thread_only`, only the messages of the thread that made it go to `path` (stages that
+/// run side by side, each on its own thread).
 class ScopedLogFile {
  public:
-  explicit ScopedLogFile(const std::filesystem::path& path);
+  explicit ScopedLogFile(const std::filesystem::path& path, bool this_thread_only = false);
   ~ScopedLogFile();
   ScopedLogFile(const ScopedLogFile&) = delete;
   ScopedLogFile& operator=(const ScopedLogFile&) = delete;

@@ -33,4 +33,14 @@ Runtime apply_runtime(const RuntimeSettings& settings) {
   return runtime;
 }
 
+ScopedIntraOpThreads::ScopedIntraOpThreads(int threads) : saved_(torch::get_num_threads()) {
+  use_intra_op_threads(threads);
+}
+
+ScopedIntraOpThreads::~ScopedIntraOpThreads() { use_intra_op_threads(saved_); }
+
+void use_intra_op_threads(int threads) {
+  if (torch::get_num_threads() != threads) torch::set_num_threads(threads);
+}
+
 }  // namespace hcp

@@ -23,4 +23,22 @@ Runtime apply_runtime(const RuntimeSettings& settings);
 /// Number of cores usable by this process (sched affinity), at least 1.
 int available_cores();
 
+/// While it lives, the calling thread runs with `threads` intra-op threads (torch, and OpenBLAS
+/// through OpenMP); the destructor restores the count it found. Around work that runs side by
+/// side on several threads, one intra-op thread each (gradient shards, evaluations).
+class ScopedIntraOpThreads {
+ public:
+  explicit ScopedIntraOpThreads(int threads);
+  ~ScopedIntraOpThreads();
+  ScopedIntraOpThreads(const ScopedIntraOpThreads&) = delete;
+  ScopedIntraOpThreads& operator=(const ScopedIntraOpThreads&) = delete;
+
+ private:
+  int saved_;
+};
+
+/// Sets the calling thread's intra-op threads to `threads` unless it has them already (the first
+/// line of an item that runs on a worker thread).
+void use_intra_op_threads(int threads);
+
 }  // namespace hcp

@@ -10,8 +10,8 @@
 #include "hcp/core/error.h"
 #include "hcp/core/runtime.h"
 #include "hcp/core/seeding.h"
+#include "hcp/core/worker_pool.h"
 #include "hcp/eval/obs_history.h"
-#include "hcp/eval/worker_pool.h"
 #include "hcp/policy/policy.h"
 
 namespace hcp::eval {

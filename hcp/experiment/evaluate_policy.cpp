@@ -1,8 +1,7 @@
 #include "hcp/experiment/evaluate_policy.h"
 
-#include <torch/torch.h>
-
 #include <spdlog/spdlog.h>
+#include <torch/torch.h>
 
 #include "envs/env_registry.h"
 #include "hcp/core/atomic_file.h"
@@ -60,7 +59,8 @@ PolicyEvaluation::~PolicyEvaluation() = default;
 int PolicyEvaluation::nfe() const { return impl_->policy->nfe().total(); }
 
 EvaluationOutcome PolicyEvaluation::run(const std::filesystem::path& out_dir,
-                                        const std::string& label, const nlohmann::json& extra) {
+                                        const std::string& label, const nlohmann::json& extra,
+                                        const ProgressSettings& progress_settings) {
   const ExperimentSettings& s = impl_->settings;
   std::filesystem::create_directories(out_dir);
   eval::RolloutTask task;
@@ -68,7 +68,7 @@ EvaluationOutcome PolicyEvaluation::run(const std::filesystem::path& out_dir,
   task.labeller = impl_->labeller.get();
 
   EvaluationOutcome outcome;
-  ProgressReporter progress(label, s.eval.episodes);
+  ProgressReporter progress(label, s.eval.episodes, progress_settings);
   task.on_episode = [&](int done, int) { progress.update(done); };
   const eval::RolloutResult result =
       eval::run_rollouts(task, *impl_->policy, impl_->chunking, s.eval);
@@ -89,7 +89,8 @@ EvaluationOutcome PolicyEvaluation::run(const std::filesystem::path& out_dir,
     single.seed = derive_seed(s.eval.seed, "latency");
     single.max_steps = (s.eval.latency_calls + 2) * impl_->chunking.n_action_steps;
     task.on_episode = nullptr;
-    const eval::RolloutResult one = eval::run_rollouts(task, *impl_->policy, impl_->chunking, single);
+    const eval::RolloutResult one =
+        eval::run_rollouts(task, *impl_->policy, impl_->chunking, single);
     const eval::RolloutMetrics m = eval::summarize_rollouts(one, num_modes);
     outcome.latency = {m.timed_calls, m.call_ms_median, m.call_ms_p90};
   }

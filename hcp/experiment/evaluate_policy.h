@@ -14,15 +14,16 @@
 #include <memory>
 #include <string>
 
+#include "hcp/core/progress.h"
 #include "hcp/eval/eval_json.h"
 #include "hcp/experiment/experiment_settings.h"
 
 namespace hcp::experiment {
 
 struct EvaluationOutcome {
-  eval::RolloutMetrics metrics;        ///< over settings.eval.episodes
-  eval::SingleEnvLatency latency;      ///< batch 1 (eval.latency_calls)
-  double wall_s = 0.0;                 ///< the batched rollouts
+  eval::RolloutMetrics metrics;    ///< over settings.eval.episodes
+  eval::SingleEnvLatency latency;  ///< batch 1 (eval.latency_calls)
+  double wall_s = 0.0;             ///< the batched rollouts
   /// The plan's jump times (SamplerPlan::jump_times) and those its student was not distilled
   /// for (train::untrained_jump_times): the table marks such a row.
   std::vector<std::int64_t> jump_times, untrained_jump_times;
@@ -48,7 +49,8 @@ class PolicyEvaluation {
   /// Rolls out, shows progress under `label`, writes eval.json (with `extra` merged in at the top
   /// level), rollouts.png and videos/ into `out_dir` (created).
   EvaluationOutcome run(const std::filesystem::path& out_dir, const std::string& label,
-                        const nlohmann::json& extra = nlohmann::json::object());
+                        const nlohmann::json& extra = nlohmann::json::object(),
+                        const ProgressSettings& progress = {});
 
  private:
   struct Impl;

@@ -19,6 +19,7 @@
 #include "hcp/core/runtime.h"
 #include "hcp/core/system_info.h"
 #include "hcp/core/text.h"
+#include "hcp/core/worker_pool.h"
 #include "hcp/distributed/process_group.h"
 #include "hcp/experiment/collect_demos.h"
 #include "hcp/experiment/report.h"
@@ -37,11 +38,16 @@ enum class Kind { dataset, teacher, switch_time, student, eval };
 
 const char* kind_name(Kind k) {
   switch (k) {
-    case Kind::dataset: return "dataset";
-    case Kind::teacher: return "teacher";
-    case Kind::switch_time: return "switch_time";
-    case Kind::student: return "student";
-    case Kind::eval: return "eval";
+    case Kind::dataset:
+      return "dataset";
+    case Kind::teacher:
+      return "teacher";
+    case Kind::switch_time:
+      return "switch_time";
+    case Kind::student:
+      return "student";
+    case Kind::eval:
+      return "eval";
   }
   return "?";
 }
@@ -76,14 +82,14 @@ std::string output_digest(const fs::path& output, const std::string& key,
 // One stage instance; methods that need the same one share it.
 struct Node {
   Kind kind = Kind::dataset;
-  std::string key;             ///< digest of the config it depends on
-  fs::path folder;             ///< empty for a dataset given as a file
+  std::string key;  ///< digest of the config it depends on
+  fs::path folder;  ///< empty for a dataset given as a file
   std::string task;
   std::string label;
-  std::string method;          ///< eval: the method's display name (the label is "eval " + it)
-  Experiment experiment;       ///< the first method's experiment that needed it
+  std::string method;     ///< eval: the method's display name (the label is "eval " + it)
+  Experiment experiment;  ///< the first method's experiment that needed it
   int dataset = -1, teacher = -1, student = -1;  ///< upstream nodes
-  int switch_time = -1;        ///< upstream switch_time stage: resolves sampler.prefix_steps: auto
+  int switch_time = -1;  ///< upstream switch_time stage: resolves sampler.prefix_steps: auto
   /// The upstream nodes that exist, in the order dataset, teacher, switch_time, student.
   std::vector<int> upstream() const {
     std::vector<int> out;
@@ -92,15 +98,15 @@ struct Node {
     }
     return out;
   }
-  fs::path file;               ///< a dataset given as a file (dataset.path)
+  fs::path file;  ///< a dataset given as a file (dataset.path)
   /// student: the samplers whose jump times it is trained around (distill.t_sampling: windows
   /// with empty jump_times); `auto` prefixes resolve through switch_time.
   std::vector<policy::SamplerSettings> jump_samplers;
 
   // Filled while running (or from the cache).
   bool done = false;
-  bool pending = false;        ///< dry run: would run, so downstream digests are unknown
-  fs::path output;             ///< the main output file
+  bool pending = false;  ///< dry run: would run, so downstream digests are unknown
+  fs::path output;       ///< the main output file
   std::string output_digest;
   nlohmann::json summary = nlohmann::json::object();
 };
@@ -141,20 +147,31 @@ class Pipeline {
   }
   /// The switch_time stage of e's sampler (prefix_steps: auto) on teacher node t.
   int plan_switch(const std::string& task, const fs::path& task_folder, const Experiment& e, int t);
-  void run_node(Node& node, int index, int total);
+  /// Runs (or reuses) one stage and records its status in result_.
+  void run_node(Node& node, int index, int total) { record(stage(node, index, total, false)); }
+  /// Runs (or reuses) one stage and returns its status. `concurrent`: other stages run beside it
+  /// (the evaluations, run_evaluations), so its log.txt takes only this thread's messages and its
+  /// progress prints plain lines.
+  StageStatus stage(Node& node, int index, int total, bool concurrent);
+  void record(const StageStatus& status);
+  /// The evaluation stages `evals` (nodes_ indices), numbered from index + 1: side by side on
+  /// runtime.threads threads, one intra-op thread each, when there are several threads and the
+  /// device is the CPU (an evaluation's results do not depend on its thread count), else in turn.
+  void run_evaluations(const std::vector<size_t>& evals, int index, int total);
   /// <experiment>/.locks/<task>+<stage>.lock for a stage folder of this experiment or of the one
   /// whose stages it uses (run.stages_of): outside the stage folder, which a rerun clears.
   fs::path stage_lock_path(const fs::path& stage) const;
   std::map<std::string, std::string> inputs_of(const Node& node) const;
   bool forced(Kind kind) const;
-  std::string resume_state(const Node& node, const std::map<std::string, std::string>& inputs) const;
+  std::string resume_state(const Node& node,
+                           const std::map<std::string, std::string>& inputs) const;
   void run_dataset(Node& node);
   /// The node's experiment with dataset.path at the dataset stage's output (stored in checkpoints).
   Experiment on_dataset(const Node& node) const;
   void run_teacher(Node& node, bool resume);
   void run_switch_time(Node& node);
   void run_student(Node& node, bool resume);
-  void run_eval(Node& node);
+  void run_eval(Node& node, bool concurrent);
   /// The node's experiment with sampler.prefix_steps: auto replaced by its switch stage's N_s.
   Experiment with_switch_time(const Node& node, Experiment e) const;
   EvaluatedMethod evaluated(const Row& row) const;
@@ -204,8 +221,9 @@ int Pipeline::plan_switch(const std::string& task, const fs::path& task_folder, 
   sw.experiment = e;
   sw.dataset = nodes_[static_cast<size_t>(t)].dataset;
   sw.teacher = t;
-  const std::string chain = "chain: " + std::to_string(policy::resolved_inference_steps(
-                                            s.sampler, s.policy.noise_scheduler)) + "\n";
+  const std::string chain =
+      "chain: " +
+      std::to_string(policy::resolved_inference_steps(s.sampler, s.policy.noise_scheduler)) + "\n";
   const std::string source =
       s.switch_time.source == "env" ? section_text("env", s.env) : dataset_text(s.dataset);
   sw.key = digest_text("switch_time\n" + nodes_[static_cast<size_t>(t)].key + "\n" + source +
@@ -215,8 +233,8 @@ int Pipeline::plan_switch(const std::string& task, const fs::path& task_folder, 
   return add(sw);
 }
 
-int Pipeline::plan_method(const std::string& task, const fs::path& task_folder,
-                          const Experiment& e, const std::string& method) {
+int Pipeline::plan_method(const std::string& task, const fs::path& task_folder, const Experiment& e,
+                          const std::string& method) {
   const ExperimentSettings& s = e.settings;
   const std::string seed_device = seed_device_text(s);
 
@@ -228,8 +246,8 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder,
     dataset.file = s.dataset.path;
     std::error_code ec;
     if (!fs::is_regular_file(dataset.file, ec)) {
-      throw ConfigError(e.config.origin_of("dataset.path").str() + ": dataset.path: no such file '" +
-                        s.dataset.path +
+      throw ConfigError(e.config.origin_of("dataset.path").str() +
+                        ": dataset.path: no such file '" + s.dataset.path +
                         "' (make it with `hcp import d3il ...` or `hcp collect ...`, or leave "
                         "dataset.path empty to collect expert demos in the pipeline)");
     }
@@ -238,8 +256,8 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder,
   } else {
     dataset.key = digest_text(section_text("env", s.env) + section_text("collect", s.collect));
     dataset.folder = task_folder / ("dataset-" + dataset.key.substr(0, 12));
-    dataset.label = "dataset (" + std::to_string(s.collect.episodes) + " " + s.env.type +
-                    " expert demos)";
+    dataset.label =
+        "dataset (" + std::to_string(s.collect.episodes) + " " + s.env.type + " expert demos)";
   }
   const int d = add(dataset);
 
@@ -248,16 +266,17 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder,
   teacher.task = task;
   teacher.experiment = e;
   teacher.dataset = d;
-  teacher.key = digest_text("teacher\n" + nodes_[d].key + "\n" + dataset_text(s.dataset) +
-                            section_text("policy", s.policy) + section_text("train", s.train) +
-                            seed_device);
+  teacher.key =
+      digest_text("teacher\n" + nodes_[d].key + "\n" + dataset_text(s.dataset) +
+                  section_text("policy", s.policy) + section_text("train", s.train) + seed_device);
   teacher.folder = task_folder / ("teacher-" + teacher.key.substr(0, 12));
   teacher.label = "teacher";
   const int t = add(teacher);
 
   // sampler.prefix_steps: auto -> the teacher's switch time (docs/switch_time.md), selected once
   // per teacher and switch section; the methods and students that use it depend on it.
-  const int switch_node = s.sampler.prefix_steps.automatic ? plan_switch(task, task_folder, e, t) : -1;
+  const int switch_node =
+      s.sampler.prefix_steps.automatic ? plan_switch(task, task_folder, e, t) : -1;
 
   int model = t;
   if (policy::sampler_registry().needs_student(s.sampler.type)) {
@@ -283,9 +302,10 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder,
         if (!sampler.prefix_steps.automatic) continue;
         const int sw = plan_switch(task, task_folder, source, t);
         if (student.switch_time >= 0 && student.switch_time != sw) {
-          throw ConfigError("distill.jump_windows: experiment: the methods' prefix_steps: auto come "
-                            "from different switch-time stages; use distill.jump_windows: sampler "
-                            "or give distill.jump_times");
+          throw ConfigError(
+              "distill.jump_windows: experiment: the methods' prefix_steps: auto come "
+              "from different switch-time stages; use distill.jump_windows: sampler "
+              "or give distill.jump_times");
         }
         student.switch_time = sw;
         sampler_part += "switch: " + nodes_[static_cast<size_t>(sw)].key + "\n";
@@ -306,10 +326,9 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder,
   evaluation.switch_time = switch_node;
   const std::string switch_part =
       switch_node >= 0 ? "switch: " + nodes_[switch_node].key + "\n" : "";
-  evaluation.key = digest_text("eval\n" + nodes_[model].key + "\n" +
-                               section_text("sampler", s.sampler) + switch_part +
-                               section_text("eval", s.eval) + section_text("env", s.env) +
-                               seed_device);
+  evaluation.key = digest_text(
+      "eval\n" + nodes_[model].key + "\n" + section_text("sampler", s.sampler) + switch_part +
+      section_text("eval", s.eval) + section_text("env", s.env) + seed_device);
   // Named by what determines it (the sampler type is in the key), not by the method's display
   // name: another experiment evaluating the same config (an ablation's point) finds it.
   evaluation.folder =
@@ -331,8 +350,8 @@ void Pipeline::plan() {
       if (m.name == s.sweep.method) sweep_base = &m;
     }
     if (!sweep_base) {
-      throw ConfigError(base_.config.origin_of("sweep.method").str() + ": sweep.method: no method '" +
-                        s.sweep.method + "' in methods");
+      throw ConfigError(base_.config.origin_of("sweep.method").str() +
+                        ": sweep.method: no method '" + s.sweep.method + "' in methods");
     }
   }
   for (const MethodSpec& m : methods) methods_.push_back(m.name);
@@ -361,7 +380,8 @@ void Pipeline::plan() {
         extra.insert(extra.end(), more.begin(), more.end());
       }
       extra.push_back(s.sweep.key + "=" + value);
-      planned.push_back({result_.sweep_method + " " + s.sweep.key + "=" + value, value, load(extra)});
+      planned.push_back(
+          {result_.sweep_method + " " + s.sweep.key + "=" + value, value, load(extra)});
     }
     task_student_rows_.clear();
     for (const Planned& p : planned) {
@@ -371,7 +391,8 @@ void Pipeline::plan() {
     }
     for (const Planned& p : planned) {
       const int node = plan_method(task.name, task_folder, p.e, p.name);
-      (p.sweep_value.empty() ? rows_ : sweep_rows_).push_back({task.name, p.name, p.sweep_value, node});
+      (p.sweep_value.empty() ? rows_ : sweep_rows_)
+          .push_back({task.name, p.name, p.sweep_value, node});
     }
   }
 }
@@ -449,7 +470,13 @@ std::vector<int> Pipeline::ancestors(int node) const {
   return out;
 }
 
-void Pipeline::run_node(Node& node, int index, int total) {
+void Pipeline::record(const StageStatus& status) {
+  if (status.state == "cached") ++result_.stages_cached;
+  if (status.state == "ran" || status.state == "resumed") ++result_.stages_run;
+  result_.stages.push_back(status);
+}
+
+StageStatus Pipeline::stage(Node& node, int index, int total, bool concurrent) {
   StageStatus status{stage_id(node), {}, kind_name(node.kind), node.task,
                      node.label,     "", node.folder,          0.0};
   for (int u : node.upstream()) {
@@ -467,8 +494,7 @@ void Pipeline::run_node(Node& node, int index, int total) {
     status.state = "file";
     status.folder = node.file;
     spdlog::info("{}: {} (digest {})", prefix, node.file.string(), node.output_digest);
-    result_.stages.push_back(status);
-    return;
+    return status;
   }
 
   // One process at a time per stage folder (another experiment may share it: run.stages_of).
@@ -498,10 +524,8 @@ void Pipeline::run_node(Node& node, int index, int total) {
     node.done = true;
     status.state = "cached";
     status.seconds = record->seconds;
-    ++result_.stages_cached;
     spdlog::info("{}: cached ({})", prefix, node.folder.string());
-    result_.stages.push_back(status);
-    return;
+    return status;
   }
 
   if (check_only_) {
@@ -523,8 +547,7 @@ void Pipeline::run_node(Node& node, int index, int total) {
       status.state = record ? "would run (inputs changed)" : "would run";
     }
     spdlog::info("{}: {} ({})", prefix, status.state, node.folder.string());
-    result_.stages.push_back(status);
-    return;
+    return status;
   }
 
   std::error_code ec;
@@ -541,29 +564,58 @@ void Pipeline::run_node(Node& node, int index, int total) {
   const auto start = std::chrono::steady_clock::now();
   {
     std::optional<ScopedLogFile> log;
-    if (writes()) log.emplace(node.folder / "log.txt");
+    if (writes()) log.emplace(node.folder / "log.txt", concurrent);
     switch (node.kind) {
-      case Kind::dataset: run_dataset(node); break;
-      case Kind::teacher: run_teacher(node, !resume.empty()); break;
-      case Kind::switch_time: run_switch_time(node); break;
-      case Kind::student: run_student(node, !resume.empty()); break;
-      case Kind::eval: run_eval(node); break;
+      case Kind::dataset:
+        run_dataset(node);
+        break;
+      case Kind::teacher:
+        run_teacher(node, !resume.empty());
+        break;
+      case Kind::switch_time:
+        run_switch_time(node);
+        break;
+      case Kind::student:
+        run_student(node, !resume.empty());
+        break;
+      case Kind::eval:
+        run_eval(node, concurrent);
+        break;
     }
   }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   node.done = true;
-  if (!writes()) return;  // rank 0 records the stage
+  if (!writes()) return status;  // rank 0 records the stage
   node.output_digest = output_digest(node.output, node.key, inputs);
-  StageRecord finished{kind_name(node.kind), node.key, inputs,
-                       fs::relative(node.output, node.folder).string(), node.output_digest,
-                       seconds, node.summary};
+  StageRecord finished{
+      kind_name(node.kind), node.key, inputs,      fs::relative(node.output, node.folder).string(),
+      node.output_digest,   seconds,  node.summary};
   write_stage_record(node.folder, finished);
   status.state = resume.empty() ? "ran" : "resumed";
   status.seconds = seconds;
-  ++result_.stages_run;
   spdlog::info("{}: done in {}", prefix, format_duration(seconds));
-  result_.stages.push_back(status);
+  return status;
+}
+
+void Pipeline::run_evaluations(const std::vector<size_t>& evals, int index, int total) {
+  const int workers = std::min<int>(runtime_.threads, static_cast<int>(evals.size()));
+  if (workers <= 1 || !runtime_.device.is_cpu() || options_.dry_run || group_) {
+    for (size_t i : evals) run_node(nodes_[i], ++index, total);
+    return;
+  }
+  spdlog::info("{} evaluations, {} side by side", evals.size(), workers);
+  std::vector<StageStatus> statuses(evals.size());
+  const int intra = std::max(1, runtime_.threads / workers);
+  {
+    const ScopedIntraOpThreads restore(intra);
+    WorkerPool pool(workers);
+    pool.parallel_for(evals.size(), [&](std::size_t j) {
+      use_intra_op_threads(intra);
+      statuses[j] = stage(nodes_[evals[j]], index + 1 + static_cast<int>(j), total, true);
+    });
+  }
+  for (const StageStatus& status : statuses) record(status);  // in the planned order
 }
 
 void Pipeline::run_dataset(Node& node) {
@@ -578,13 +630,14 @@ void Pipeline::run_dataset(Node& node) {
   const CollectSummary c = collect_demonstrations(request);
   spdlog::info("collected {} demonstrations\n{}", c.kept, format_collect_summary(c));
   node.output = request.out;
-  node.summary = {{"demos", c.kept},
-                  {"attempts", c.attempts},
-                  {"expert_success_rate", static_cast<double>(c.successes) / std::max(1, c.attempts)},
-                  {"modes", c.diversity.distinct_modes},
-                  {"entropy_bits", c.diversity.entropy_bits},
-                  {"mean_steps", c.mean_steps},
-                  {"seconds", c.seconds}};
+  node.summary = {
+      {"demos", c.kept},
+      {"attempts", c.attempts},
+      {"expert_success_rate", static_cast<double>(c.successes) / std::max(1, c.attempts)},
+      {"modes", c.diversity.distinct_modes},
+      {"entropy_bits", c.diversity.entropy_bits},
+      {"mean_steps", c.mean_steps},
+      {"seconds", c.seconds}};
 }
 
 Experiment Pipeline::on_dataset(const Node& node) const {
@@ -638,7 +691,8 @@ void Pipeline::run_student(Node& node, bool resume) {
     for (policy::SamplerSettings sampler : node.jump_samplers) {
       if (sampler.prefix_steps.automatic) {
         sampler.prefix_steps.steps = nodes_[static_cast<size_t>(node.switch_time)]
-                                         .summary.at("prefix_steps").get<std::int64_t>();
+                                         .summary.at("prefix_steps")
+                                         .get<std::int64_t>();
         sampler.prefix_steps.automatic = false;
       }
       jump_samplers.push_back(sampler);
@@ -673,7 +727,7 @@ void Pipeline::run_student(Node& node, bool resume) {
                   {"trajectory_seconds", r.trajectory_seconds}};
 }
 
-void Pipeline::run_eval(Node& node) {
+void Pipeline::run_eval(Node& node, bool concurrent) {
   const Experiment e = with_switch_time(node, node.experiment);
   const ExperimentSettings& s = e.settings;
   write_file_atomic(node.folder / "config.yaml", e.resolved_yaml());
@@ -684,8 +738,10 @@ void Pipeline::run_eval(Node& node) {
   const std::string method = node.method;
   spdlog::info("{} on {}: sampler '{}', NFE {}, {} episodes, {} envs per call", method, node.task,
                s.sampler.type, evaluation.nfe(), s.eval.episodes, s.eval.num_envs);
+  ProgressSettings progress;
+  if (concurrent) progress.terminal = false;  // plain lines: several evaluations print at once
   const EvaluationOutcome out =
-      evaluation.run(node.folder, method, {{"method", method}, {"task", node.task}});
+      evaluation.run(node.folder, method, {{"method", method}, {"task", node.task}}, progress);
   node.output = node.folder / "eval.json";
   node.summary = {{"sampler", s.sampler.type},
                   {"nfe", evaluation.nfe()},
@@ -693,10 +749,11 @@ void Pipeline::run_eval(Node& node) {
                   {"latency_batch1", eval::latency_to_json(out.latency)},
                   {"wall_s", out.wall_s}};
   const eval::RolloutMetrics& m = out.metrics;
-  spdlog::info("{} on {}: success {:.0f}%, entropy {:.2f} bits, {} modes, NFE {}, {:.2f} ms per "
-               "action sequence at batch 1", method, node.task, 100.0 * m.success_rate,
-               m.diversity.entropy_bits, m.diversity.distinct_modes, evaluation.nfe(),
-               out.latency.median_ms);
+  spdlog::info(
+      "{} on {}: success {:.0f}%, entropy {:.2f} bits, {} modes, NFE {}, {:.2f} ms per "
+      "action sequence at batch 1",
+      method, node.task, 100.0 * m.success_rate, m.diversity.entropy_bits,
+      m.diversity.distinct_modes, evaluation.nfe(), out.latency.median_ms);
 }
 
 EvaluatedMethod Pipeline::evaluated(const Row& row) const {
@@ -793,8 +850,8 @@ PipelineResult Pipeline::run() {
                         " by another hcp run (pid " + (holder.empty() ? "unknown" : holder) +
                         "): wait for it to finish, or stop it");
     }
-    std::string header = "# Resolved configuration of experiment '" + s.name + "'\n# from " +
-                         base_.config.source();
+    std::string header =
+        "# Resolved configuration of experiment '" + s.name + "'\n# from " + base_.config.source();
     if (!input_.overrides.empty()) header += " with " + join(input_.overrides, " ");
     write_file_atomic(folder_ / "config.yaml", header + "\n" + base_.resolved_yaml());
     log = std::make_unique<ScopedLogFile>(folder_ / "log.txt");
@@ -812,7 +869,15 @@ PipelineResult Pipeline::run() {
   }
 
   int k = 0;
-  for (size_t i : order) run_node(nodes_[i], ++k, static_cast<int>(nodes_.size()));
+  std::vector<size_t> evals;  // last in the order: every other stage has finished before them
+  for (size_t i : order) {
+    if (nodes_[i].kind == Kind::eval) {
+      evals.push_back(i);
+    } else {
+      run_node(nodes_[i], ++k, static_cast<int>(nodes_.size()));
+    }
+  }
+  run_evaluations(evals, k, static_cast<int>(nodes_.size()));
   if (options_.dry_run) return result_;
 
   result_.tasks = tasks_;
@@ -846,8 +911,8 @@ PipelineResult run_pipeline(const PipelineInput& input, const PipelineOptions& o
   for (const std::string& f : options.force) {
     if (f != "all" && f != "dataset" && f != "teacher" && f != "switch_time" && f != "student" &&
         f != "eval") {
-      throw UsageError("--force: expected dataset, teacher, switch_time, student, eval or all, got '" +
-                       f + "'");
+      throw UsageError(
+          "--force: expected dataset, teacher, switch_time, student, eval or all, got '" + f + "'");
     }
   }
   return Pipeline(input, options).run();

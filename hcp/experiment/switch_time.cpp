@@ -1,21 +1,23 @@
 #include "hcp/experiment/switch_time.h"
 
-#include <torch/torch.h>
-
 #include <spdlog/spdlog.h>
+#include <torch/torch.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <mutex>
 #include <sstream>
 
 #include "envs/env_registry.h"
 #include "hcp/core/atomic_file.h"
 #include "hcp/core/error.h"
 #include "hcp/core/progress.h"
+#include "hcp/core/runtime.h"
 #include "hcp/core/seeding.h"
 #include "hcp/core/settings_json.h"
+#include "hcp/core/worker_pool.h"
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/switching/chain_features.h"
 #include "hcp/switching/selection_seeds.h"
@@ -24,8 +26,8 @@
 #include "hcp/data/dataset_file.h"
 #endif
 #ifdef HCP_WITH_OPENCV
-#include "hcp/task/image_io.h"
 #include "hcp/eval/line_plot.h"
+#include "hcp/task/image_io.h"
 #endif
 
 namespace hcp::experiment {
@@ -155,8 +157,8 @@ task::Image phases_figure(const SwitchTimeOutcome& o, double tau) {
   const auto marker = [&](const std::vector<double>& values, int axis) {
     const auto [lo, hi] = std::minmax_element(values.begin(), values.end());
     const double x = static_cast<double>(o.prefix_steps);
-    const std::string label = o.found ? "t_s* (" + format_switch_range(o) + ")"
-                                      : "fallback " + format_switch_range(o);
+    const std::string label =
+        o.found ? "t_s* (" + format_switch_range(o) + ")" : "fallback " + format_switch_range(o);
     return eval::PlotSeries{label, {x, x}, {*lo, *hi}, axis, false};
   };
   eval::LinePlot a;
@@ -225,22 +227,42 @@ SwitchTimeOutcome SwitchTimeSelection::run(const fs::path& out_dir) {
   std::vector<switching::SwitchCurves> curves_per_seed;
   std::vector<std::string> reasons;
   std::vector<std::int64_t> prefixes;
+  // Every (seed, observation) pair is its own chain, computed side by side on runtime.threads
+  // threads (one intra-op thread each); each pair's result does not depend on the thread count.
+  const std::size_t pairs = static_cast<std::size_t>(st.seeds * observations);
+  std::vector<switching::SwitchCurves> pair_curves(pairs);
   ProgressReporter progress("switch-time", st.seeds * observations);
-  for (int s = 0; s < st.seeds; ++s) {
-    const std::uint64_t seed = switching::selection_seed(st.seed, s);
-    std::vector<switching::SwitchCurves> per_observation;
-    for (std::int64_t b = 0; b < observations; ++b) {
+  std::mutex progress_mutex;
+  std::int64_t pairs_done = 0;
+  const int threads = impl_->loaded.models.device.is_cpu() ? at::get_num_threads() : 1;
+  const int workers =
+      static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(threads), pairs));
+  const int intra = std::max(1, threads / std::max(workers, 1));
+  {
+    const ScopedIntraOpThreads restore(workers > 1 ? intra : at::get_num_threads());
+    WorkerPool pool(workers);
+    pool.parallel_for(pairs, [&](std::size_t i) {
+      if (workers > 1) use_intra_op_threads(intra);
+      const std::int64_t s = static_cast<std::int64_t>(i) / observations;
+      const std::int64_t b = static_cast<std::int64_t>(i) % observations;
       policy::ObsBatch one;
       for (const auto& [key, value] : impl_->observations) one[key] = value.narrow(0, b, 1);
       switching::SwitchTimeSettings per = st;
-      per.seed = derive_seed(seed, "switch.chains." + std::to_string(b));
+      per.seed = derive_seed(switching::selection_seed(st.seed, static_cast<int>(s)),
+                             "switch.chains." + std::to_string(b));
       const switching::ChainFeatures f = switching::teacher_chain_features(
           impl_->loaded.models, impl_->loaded.normalizer, one, impl_->chain_steps, per);
       const std::vector<int> t(f.timesteps.begin(), f.timesteps.end());
-      per_observation.push_back(switching::switch_curves(f.features.front(), t, f.alphas_cumprod,
-                                                         st.k_max, st.window, st.grid_points));
-      progress.update(s * observations + b + 1);
-    }
+      pair_curves[i] = switching::switch_curves(f.features.front(), t, f.alphas_cumprod, st.k_max,
+                                                st.window, st.grid_points);
+      std::lock_guard<std::mutex> lock(progress_mutex);
+      progress.update(++pairs_done);
+    });
+  }
+  for (int s = 0; s < st.seeds; ++s) {
+    const std::uint64_t seed = switching::selection_seed(st.seed, s);
+    std::vector<switching::SwitchCurves> per_observation(
+        pair_curves.begin() + s * observations, pair_curves.begin() + (s + 1) * observations);
     switching::SwitchCurves curves = average_curves(per_observation);
     const switching::SwitchDecision d =
         switching::apply_switch_rule(curves, {st.tau, st.eta, st.gamma, st.window});
@@ -301,18 +323,11 @@ nlohmann::json switch_time_to_json(const SwitchTimeOutcome& o) {
                         {"prefix_steps", r.prefix_steps}});
   }
   const switching::PrefixSpread spread = switching::prefix_spread(seed_prefixes(o));
-  return {{"found", o.found},
-          {"t_switch", o.t_switch},
-          {"prefix_steps", o.prefix_steps},
-          {"reason", o.reason},
-          {"chain_steps", o.chain_steps},
-          {"observations", o.observations},
-          {"samples", o.samples},
-          {"per_seed", per_seed},
-          {"median_seed", o.median_seed},
-          {"prefix_min", spread.min},
-          {"prefix_max", spread.max},
-          {"seconds", o.seconds}};
+  return {
+      {"found", o.found},         {"t_switch", o.t_switch},       {"prefix_steps", o.prefix_steps},
+      {"reason", o.reason},       {"chain_steps", o.chain_steps}, {"observations", o.observations},
+      {"samples", o.samples},     {"per_seed", per_seed},         {"median_seed", o.median_seed},
+      {"prefix_min", spread.min}, {"prefix_max", spread.max},     {"seconds", o.seconds}};
 }
 
 SwitchTimeOutcome switch_time_from_json(const nlohmann::json& j) {
@@ -361,8 +376,8 @@ std::string format_switch_range(const SwitchTimeOutcome& o) {
 std::string format_switch_time(const SwitchTimeOutcome& o) {
   std::ostringstream out;
   if (o.found) {
-    out << "t_s* = " << o.t_switch << ": prefix N_s = " << o.prefix_steps << " of "
-        << o.chain_steps << " steps (" << o.reason << ")";
+    out << "t_s* = " << o.t_switch << ": prefix N_s = " << o.prefix_steps << " of " << o.chain_steps
+        << " steps (" << o.reason << ")";
   } else {
     out << "no step meets the rule (" << o.reason << "); fallback prefix N_s = " << o.prefix_steps
         << " (t_s = " << o.t_switch << ")";

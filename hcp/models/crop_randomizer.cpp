@@ -1,10 +1,23 @@
 #include "hcp/models/crop_randomizer.h"
 
 #include <cmath>
+#include <utility>
 
 #include "hcp/core/error.h"
 
 namespace hcp::models {
+namespace {
+
+thread_local at::Generator* crop_generator = nullptr;  // set by ScopedCropGenerator
+
+}  // namespace
+
+ScopedCropGenerator::ScopedCropGenerator(at::Generator generator)
+    : generator_(std::move(generator)), previous_(crop_generator) {
+  crop_generator = &generator_;
+}
+
+ScopedCropGenerator::~ScopedCropGenerator() { crop_generator = previous_; }
 
 int64_t center_crop_offset(int64_t size, int64_t crop) {
   // (size - crop) / 2 is an integer or a half; nearbyint rounds halves to even in the default
@@ -30,10 +43,12 @@ torch::Tensor CropRandomizerImpl::forward(const torch::Tensor& images) {
   }
   // Random top-left corners, one per image: [N].
   const auto opts = torch::TensorOptions().device(images.device());
+  const c10::optional<at::Generator> g =
+      crop_generator ? c10::optional<at::Generator>(*crop_generator) : c10::nullopt;
   const torch::Tensor top =
-      (torch::rand({n}, opts) * static_cast<double>(h - crop_height_)).to(torch::kLong);
+      (torch::rand({n}, g, opts) * static_cast<double>(h - crop_height_)).to(torch::kLong);
   const torch::Tensor left =
-      (torch::rand({n}, opts) * static_cast<double>(w - crop_width_)).to(torch::kLong);
+      (torch::rand({n}, g, opts) * static_cast<double>(w - crop_width_)).to(torch::kLong);
   const auto lopts = opts.dtype(torch::kLong);
   const torch::Tensor rows = top.unsqueeze(1) + torch::arange(crop_height_, lopts);  // [N, ch]
   const torch::Tensor cols = left.unsqueeze(1) + torch::arange(crop_width_, lopts);  // [N, cw]

@@ -17,7 +17,8 @@ bool PackedLinear::packed_is_current(const torch::Tensor& x) const {
   std::size_t i = 0;
   for (const auto& l : layers_) {
     for (const torch::Tensor* p : {&l->weight, &l->bias}) {
-      if (!(packed_stamps_[i++] == Stamp{p->data_ptr(), static_cast<std::int64_t>(p->_version())})) return false;
+      if (!(packed_stamps_[i++] == Stamp{p->data_ptr(), static_cast<std::int64_t>(p->_version())}))
+        return false;
     }
   }
   return true;
@@ -35,21 +36,29 @@ torch::Tensor PackedLinear::forward(const torch::Tensor& x) {
     }
     return torch::addmm(torch::cat(biases), x, torch::cat(weights).t());
   }
-  if (!packed_is_current(x)) {
-    torch::NoGradGuard no_grad;
-    packed_stamps_.clear();
-    for (const auto& l : layers_) {
-      weights.push_back(l->weight);
-      biases.push_back(l->bias);
-      packed_stamps_.push_back({l->weight.data_ptr(), static_cast<std::int64_t>(l->weight._version())});
-      packed_stamps_.push_back({l->bias.data_ptr(), static_cast<std::int64_t>(l->bias._version())});
+  torch::Tensor weight, bias;
+  {
+    std::lock_guard<std::mutex> lock(*mutex_);
+    if (!packed_is_current(x)) {
+      torch::NoGradGuard no_grad;
+      packed_stamps_.clear();
+      for (const auto& l : layers_) {
+        weights.push_back(l->weight);
+        biases.push_back(l->bias);
+        packed_stamps_.push_back(
+            {l->weight.data_ptr(), static_cast<std::int64_t>(l->weight._version())});
+        packed_stamps_.push_back(
+            {l->bias.data_ptr(), static_cast<std::int64_t>(l->bias._version())});
+      }
+      weight_ = torch::cat(weights);  // [sum out, in]
+      bias_ = torch::cat(biases);
     }
-    weight_ = torch::cat(weights);  // [sum out, in]
-    bias_ = torch::cat(biases);
+    weight = weight_;
+    bias = bias_;
   }
   // One row: a gemv, which OpenBLAS runs ~6x faster than the equivalent 1-row sgemm.
-  if (x.size(0) == 1) return torch::addmv(bias_, weight_, x[0]).unsqueeze(0);
-  return torch::addmm(bias_, x, weight_.t());
+  if (x.size(0) == 1) return torch::addmv(bias, weight, x[0]).unsqueeze(0);
+  return torch::addmm(bias, x, weight.t());
 }
 
 }  // namespace hcp::models

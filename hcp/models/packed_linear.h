@@ -7,11 +7,15 @@
 // checkpoint load all write the parameters in place, which bumps their version counters). Under
 // autograd the weights are concatenated on each call, so gradients reach every layer. A single
 // row runs as a gemv (addmv): OpenBLAS's 1-row sgemm reads the weights several times slower.
+// Inference may run on several threads at once (the switch-time chains side by side): the check
+// and the rebuild of the packed copy hold a mutex, and each call uses its own handle of it.
 #pragma once
 
 #include <torch/torch.h>
 
 #include <cstdint>
+#include <memory>
+#include <mutex>
 #include <vector>
 
 namespace hcp::models {
@@ -39,6 +43,7 @@ class PackedLinear {
   std::vector<std::int64_t> offsets_;
   torch::Tensor weight_, bias_;  // the packed copy, inference only
   std::vector<Stamp> packed_stamps_;
+  std::shared_ptr<std::mutex> mutex_ = std::make_shared<std::mutex>();  // guards the three above
 };
 
 }  // namespace hcp::models

@@ -7,17 +7,24 @@
 
 namespace hcp::train {
 
-BatchShard DataParallel::shard(std::int64_t batch, const std::string& batch_key) const {
+BatchShard DataParallel::shard(std::int64_t batch, const std::string& batch_key, int part,
+                               int parts, const std::string& shards_key) const {
   const std::int64_t world = world_size();
-  if (world == 1) return {};
-  if (batch % world != 0) {
+  const std::int64_t pieces = world * parts;
+  if (pieces == 1) return {};
+  if (batch % pieces != 0) {
+    std::string over = world > 1 ? std::to_string(world) + " ranks" : "";
+    if (parts > 1) {
+      over += (over.empty() ? "" : " x ") + std::to_string(parts) + " gradient shards (" +
+              shards_key + ")";
+    }
     throw ConfigError(batch_key + " = " + std::to_string(batch) + " does not divide evenly over " +
-                      std::to_string(world) +
-                      " ranks (the batch is the global batch: give a multiple of " +
-                      std::to_string(world) + ")");
+                      over + " (the batch is the global batch: give a multiple of " +
+                      std::to_string(pieces) + ")");
   }
-  const std::int64_t per_rank = batch / world;
-  return {rank() * per_rank, (rank() + 1) * per_rank};
+  const std::int64_t per_piece = batch / pieces;
+  const std::int64_t index = rank() * parts + part;
+  return {index * per_piece, (index + 1) * per_piece};
 }
 
 void DataParallel::broadcast(const std::vector<torch::nn::Module*>& modules) const {

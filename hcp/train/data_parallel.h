@@ -29,9 +29,12 @@ struct DataParallel {
   bool is_main() const { return rank() == 0; }
   bool distributed() const { return world_size() > 1; }
 
-  /// This rank's rows of a global batch; throws ConfigError naming `batch_key` and the world
-  /// size when the batch does not divide evenly.
-  BatchShard shard(std::int64_t batch, const std::string& batch_key) const;
+  /// The rows of a global batch that gradient shard `part` of `parts` of this rank computes
+  /// (parts = train.shards; rank r's shards are r * parts .. r * parts + parts - 1 of
+  /// world * parts); throws ConfigError naming `batch_key`, the ranks and `shards_key` when the
+  /// batch does not divide evenly.
+  BatchShard shard(std::int64_t batch, const std::string& batch_key, int part = 0, int parts = 1,
+                   const std::string& shards_key = "") const;
 
   /// Rank 0's parameters and buffers of each module on every rank (at start and on resume).
   void broadcast(const std::vector<torch::nn::Module*>& modules) const;

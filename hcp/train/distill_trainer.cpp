@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <optional>
 
 #include "hcp/core/error.h"
@@ -22,6 +23,7 @@
 #include "hcp/train/consistency_loss.h"
 #include "hcp/train/data_parallel.h"
 #include "hcp/train/distill_validation.h"
+#include "hcp/train/gradient_shards.h"
 #include "hcp/train/policy_loader.h"
 #include "hcp/train/teacher_trajectories.h"
 #include "hcp/train/training_data.h"
@@ -125,12 +127,18 @@ DistillResult distill_student(const DistillInputs& in) {
     throw UsageError("distillation needs the teacher checkpoint (--teacher CKPT)");
   }
   const DataParallel parallel{in.group, in.dist_verify};
-  const BatchShard shard = parallel.shard(ts.batch_size, "distill.batch_size");
+  const int n_shards = static_cast<int>(ts.shards);
+  std::vector<BatchShard> shards;
+  for (int s = 0; s < n_shards; ++s) {
+    shards.push_back(
+        parallel.shard(ts.batch_size, "distill.batch_size", s, n_shards, "distill.shards"));
+  }
 
   // ---- data, schedules -------------------------------------------------------------------------
   const TrainingData training = load_training_data(in.dataset, in.policy, in.seed);
   const policy::PolicyShape& shape = training.shape;
-  const data::SequenceSampler* val_windows = training.val ? training.val.get() : training.train.get();
+  const data::SequenceSampler* val_windows =
+      training.val ? training.val.get() : training.train.get();
   const diffusion::DdpmScheduler ddpm(in.policy.noise_scheduler);
   const diffusion::DdimScheduler ddim(in.policy.noise_scheduler);
   const diffusion::SigmaSchedule sigmas(ddpm);
@@ -188,16 +196,16 @@ DistillResult distill_student(const DistillInputs& in) {
     (*m)->eval();
     for (auto& p : (*m)->parameters()) p.set_requires_grad(false);
   }
-  torch::optim::AdamW optimizer(
-      student->parameters(), torch::optim::AdamWOptions(ts.lr)
-                                 .betas({ts.betas[0], ts.betas[1]})
-                                 .eps(ts.adam_eps)
-                                 .weight_decay(ts.weight_decay));
+  torch::optim::AdamW optimizer(student->parameters(), torch::optim::AdamWOptions(ts.lr)
+                                                           .betas({ts.betas[0], ts.betas[1]})
+                                                           .eps(ts.adam_eps)
+                                                           .weight_decay(ts.weight_decay));
   if (resumed) {
     resumed->load_optimizer(optimizer);
     spdlog::info("resuming distillation from {} at step {}", in.resume_from.string(), start);
     if (start >= ts.steps) {
-      spdlog::warn("the checkpoint is at step {} >= distill.steps {}: nothing to do", start, ts.steps);
+      spdlog::warn("the checkpoint is at step {} >= distill.steps {}: nothing to do", start,
+                   ts.steps);
     }
   }
   resumed.reset();
@@ -281,11 +289,49 @@ DistillResult distill_student(const DistillInputs& in) {
     result.trajectory_seconds = trajectories->seconds();
   }
 
-  // ---- the loop ----------------------------------------------------------------------------------
-  const ConsistencyLoss consistency_loss(ds, teacher, ddim, sigmas);
+  // ---- gradient shards: every shard but the first computes on replicas of the networks -------
+  struct Networks {
+    policy::ConsistencyModel student{nullptr};
+    policy::DiffusionModel teacher{nullptr};
+    policy::ConsistencyModel target{nullptr};
+    std::unique_ptr<ConsistencyLoss> loss;
+  };
+  GradientShards gradient_shards(n_shards, in.device.is_cpu() ? at::get_num_threads() : 1);
+  std::vector<Networks> networks(static_cast<size_t>(n_shards));
+  networks[0] = {student, teacher, target,
+                 std::make_unique<ConsistencyLoss>(ds, teacher, ddim, sigmas)};
+  for (int s = 1; s < n_shards; ++s) {
+    Networks& n = networks[static_cast<size_t>(s)];
+    n.student = policy::ConsistencyModel(shape, in.policy);
+    n.student->to(in.device);
+    n.student->train();
+    n.teacher = policy::DiffusionModel(shape, in.policy);  // the teacher, copied once
+    models::copy_module_state(*n.teacher, *teacher);
+    n.teacher->to(in.device);
+    n.teacher->eval();
+    for (auto& p : n.teacher->parameters()) p.set_requires_grad(false);
+    if (target) {
+      n.target = policy::ConsistencyModel(shape, in.policy);
+      n.target->to(in.device);
+      n.target->eval();
+      for (auto& p : n.target->parameters()) p.set_requires_grad(false);
+    }
+    n.loss = std::make_unique<ConsistencyLoss>(ds, n.teacher, ddim, sigmas);
+  }
+  if (n_shards > 1) {
+    spdlog::info("{} gradient shards of {} pairs on {} thread(s), {} intra-op thread(s) each",
+                 n_shards, ts.batch_size / n_shards / parallel.world_size(),
+                 gradient_shards.workers(), gradient_shards.intra_op_threads());
+  }
+
+  // ---- the loop
+  // ----------------------------------------------------------------------------------
   student->train();
   TrainingLoopHooks hooks;
-  hooks.loss = [&](std::int64_t, at::Generator& g) {
+  hooks.loss = [&](std::int64_t, at::Generator& g, int s) {
+    const BatchShard& shard = shards[static_cast<size_t>(s)];
+    Networks& n = networks[static_cast<size_t>(s)];
+    policy::ConsistencyModel* tgt = n.target ? &n.target : nullptr;
     if (trajectories) {
       const TrajectoryPairs pairs = trajectories->draw(ds, ts.batch_size, g, shard);
       const policy::ObsBatch obs = policy::prepare_obs(
@@ -296,12 +342,12 @@ DistillResult distill_student(const DistillInputs& in) {
       b.x_t = pairs.x_t;
       b.x_u = pairs.x_u;
       b.endpoint = pairs.endpoint;
-      if (target) {
+      if (tgt) {
         torch::NoGradGuard no_grad;
-        b.target_cond = target->encode(obs);
+        b.target_cond = (*tgt)->encode(obs);
       }
-      b.student_cond = student->encode(obs);
-      const ConsistencyLossTerms terms = consistency_loss(student, target ? &target : nullptr, b);
+      b.student_cond = n.student->encode(obs);
+      const ConsistencyLossTerms terms = (*n.loss)(n.student, tgt, b);
       return StepLoss{terms.total,
                       {{"loss_ctm", terms.ctm.detach()}, {"loss_dsm", terms.dsm.detach()}}};
     }
@@ -310,19 +356,28 @@ DistillResult distill_student(const DistillInputs& in) {
                                                      in.policy, normalizer, in.device);
     ConsistencyBatch b;
     b.x0 = normalizer.normalize(data::Normalizer::kActionKey, batch.action.to(in.device));
-    // Drawn for the whole batch, then cut to this rank's rows (as one process draws them).
+    // Drawn for the whole batch, then cut to this shard's rows (as one process draws them).
     const TimePairs times = sample_time_pairs(ds, K, jump_times, ts.batch_size, g);
     b.times = {shard.of(times.t), shard.of(times.u)};
     b.noise =
         shard.of(policy::cpu_randn({ts.batch_size, b.x0.size(1), b.x0.size(2)}, g, in.device));
     {
       torch::NoGradGuard no_grad;
-      b.teacher_cond = teacher->encode(obs);
-      if (target) b.target_cond = target->encode(obs);
+      b.teacher_cond = n.teacher->encode(obs);
+      if (tgt) b.target_cond = (*tgt)->encode(obs);
     }
-    b.student_cond = student->encode(obs);
-    const ConsistencyLossTerms terms = consistency_loss(student, target ? &target : nullptr, b);
-    return StepLoss{terms.total, {{"loss_ctm", terms.ctm.detach()}, {"loss_dsm", terms.dsm.detach()}}};
+    b.student_cond = n.student->encode(obs);
+    const ConsistencyLossTerms terms = (*n.loss)(n.student, tgt, b);
+    return StepLoss{terms.total,
+                    {{"loss_ctm", terms.ctm.detach()}, {"loss_dsm", terms.dsm.detach()}}};
+  };
+  hooks.shard_parameters = [&](int s) {
+    return networks[static_cast<size_t>(s)].student->parameters();
+  };
+  hooks.sync_shard = [&](int s) {
+    Networks& n = networks[static_cast<size_t>(s)];
+    models::copy_module_state(*n.student, *student);
+    if (n.target) models::copy_module_state(*n.target, *target);
   };
   hooks.after_update = [&](std::int64_t step) {
     if (ts.use_ema) models::ema_update(*ema, *student, models::ema_decay(ts.ema, step));
@@ -343,7 +398,7 @@ DistillResult distill_student(const DistillInputs& in) {
   const TrainingLoopResult loop = parallel.run_loop(
       ts,
       {"distill", "distillation", "distill.lr", in.seed, start,
-       start > 0 ? in.resume_from : fs::path()},
+       start > 0 ? in.resume_from : fs::path(), false, &gradient_shards},
       optimizer, student->parameters(), metrics, hooks, run.path / "student.ckpt");
   result.last_loss = loop.last_loss;
   result.checkpoint = loop.checkpoint;

@@ -6,6 +6,7 @@
 #include "hcp/core/error.h"
 #include "hcp/core/settings_io.h"
 #include "hcp/policy/obs_preprocess.h"
+#include "hcp/train/distill_settings.h"
 
 namespace hcp::train {
 namespace {
@@ -90,7 +91,8 @@ policy::DiffusionModel load_teacher_model(Checkpoint& checkpoint, const policy::
                                           const policy::DiffusionPolicySettings& settings) {
   const std::string& file = checkpoint.path().string();
   if (checkpoint.info().kind != "teacher") {
-    throw Error(file + ": a " + checkpoint.info().kind + " checkpoint, not a teacher (hcp train writes those)");
+    throw Error(file + ": a " + checkpoint.info().kind +
+                " checkpoint, not a teacher (hcp train writes those)");
   }
   const std::string shape_json = policy::policy_shape_json(shape);
   if (checkpoint.info().shape_json != shape_json) {
@@ -120,7 +122,8 @@ LoadedModels load_models(const PolicyCheckpoints& paths, c10::Device device,
                   " checkpoint, not a student (hcp distill writes those)");
     }
     out.models.policy = architecture ? *architecture : policy_settings_of(student_file);
-    const policy::PolicyShape shape = policy::policy_shape_from_json(student_file.info().shape_json);
+    const policy::PolicyShape shape =
+        policy::policy_shape_from_json(student_file.info().shape_json);
     policy::ConsistencyModel student(shape, out.models.policy);
     if (student_file.has_ema()) {
       student_file.load_ema(*student);
@@ -133,7 +136,8 @@ LoadedModels load_models(const PolicyCheckpoints& paths, c10::Device device,
     freeze(*teacher);
     if (!paths.teacher.empty()) {
       Checkpoint teacher_file = Checkpoint::open(paths.teacher);
-      const policy::DiffusionModel given = load_teacher_model(teacher_file, shape, out.models.policy);
+      const policy::DiffusionModel given =
+          load_teacher_model(teacher_file, shape, out.models.policy);
       if (!same_weights(*given, *teacher)) {
         throw Error(paths.student.string() + " was distilled from another teacher than " +
                     paths.teacher.string() + " (their weights differ); give only the student");
@@ -145,7 +149,8 @@ LoadedModels load_models(const PolicyCheckpoints& paths, c10::Device device,
   } else {
     Checkpoint teacher_file = Checkpoint::open(paths.teacher);
     out.models.policy = architecture ? *architecture : policy_settings_of(teacher_file);
-    const policy::PolicyShape shape = policy::policy_shape_from_json(teacher_file.info().shape_json);
+    const policy::PolicyShape shape =
+        policy::policy_shape_from_json(teacher_file.info().shape_json);
     out.models.teacher = load_teacher_model(teacher_file, shape, out.models.policy);
     out.normalizer = teacher_file.normalizer();
   }
@@ -155,17 +160,16 @@ LoadedModels load_models(const PolicyCheckpoints& paths, c10::Device device,
   return out;
 }
 
-std::unique_ptr<policy::HybridPolicy> load_policy(const PolicyCheckpoints& checkpoints,
-                                                  const policy::SamplerSettings& sampler,
-                                                  c10::Device device,
-                                                  const policy::DiffusionPolicySettings* architecture) {
+std::unique_ptr<policy::HybridPolicy> load_policy(
+    const PolicyCheckpoints& checkpoints, const policy::SamplerSettings& sampler,
+    c10::Device device, const policy::DiffusionPolicySettings* architecture) {
   if (policy::sampler_registry().needs_student(sampler.type) && checkpoints.student.empty()) {
     throw ConfigError("sampler.type: '" + sampler.type +
                       "' needs a consistency student: give a student checkpoint (hcp distill)");
   }
   LoadedModels loaded = load_models(checkpoints, device, architecture);
-  return std::make_unique<policy::HybridPolicy>(std::move(loaded.models), std::move(loaded.normalizer),
-                                                sampler);
+  return std::make_unique<policy::HybridPolicy>(std::move(loaded.models),
+                                                std::move(loaded.normalizer), sampler);
 }
 
 }  // namespace hcp::train

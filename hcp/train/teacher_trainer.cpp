@@ -20,6 +20,7 @@
 #include "hcp/policy/sampler.h"
 #include "hcp/train/checkpoint.h"
 #include "hcp/train/data_parallel.h"
+#include "hcp/train/gradient_shards.h"
 #include "hcp/train/training_data.h"
 #include "hcp/train/training_loop.h"
 
@@ -68,11 +69,13 @@ fs::path find_checkpoint(const fs::path& run_or_checkpoint) {
   if (fs::is_directory(run_or_checkpoint, ec)) {
     const auto files = run_checkpoints(run_or_checkpoint / "checkpoints");
     if (files.empty()) {
-      throw Error("'" + run_or_checkpoint.string() + "' has no checkpoints/step_*.ckpt to resume from");
+      throw Error("'" + run_or_checkpoint.string() +
+                  "' has no checkpoints/step_*.ckpt to resume from");
     }
     return files.back();
   }
-  throw Error("cannot resume from '" + run_or_checkpoint.string() + "': no such run folder or checkpoint");
+  throw Error("cannot resume from '" + run_or_checkpoint.string() +
+              "': no such run folder or checkpoint");
 }
 
 TrainResult train_teacher(const TeacherTrainInputs& in) {
@@ -80,7 +83,12 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
   if (in.dataset.path.empty()) throw ConfigError("dataset.path: required for training");
   if (ts.betas.size() != 2) throw ConfigError("train.betas: expected two values [beta1, beta2]");
   const DataParallel parallel{in.group, in.dist_verify};
-  const BatchShard shard = parallel.shard(ts.batch_size, "train.batch_size");
+  const int n_shards = static_cast<int>(ts.shards);
+  std::vector<BatchShard> shards;
+  for (int s = 0; s < n_shards; ++s) {
+    shards.push_back(
+        parallel.shard(ts.batch_size, "train.batch_size", s, n_shards, "train.shards"));
+  }
 
   // ---- data ------------------------------------------------------------------------------------
   const TrainingData training = load_training_data(in.dataset, in.policy, in.seed);
@@ -88,7 +96,8 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
   const data::SequenceSampler& train_windows = *training.train;
   const data::SequenceSampler* val_windows = training.val.get();
 
-  // ---- model, EMA, optimizer ---------------------------------------------------------------------
+  // ---- model, EMA, optimizer
+  // ---------------------------------------------------------------------
   seed_torch(derive_seed(in.seed, "train.init"));
   policy::DiffusionModel model(shape, in.policy);
   policy::DiffusionModel ema(shape, in.policy);
@@ -97,11 +106,10 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
   ema->to(in.device);
   ema->eval();
   for (auto& p : ema->parameters()) p.set_requires_grad(false);
-  torch::optim::AdamW optimizer(
-      model->parameters(), torch::optim::AdamWOptions(ts.lr)
-                               .betas({ts.betas[0], ts.betas[1]})
-                               .eps(ts.adam_eps)
-                               .weight_decay(ts.weight_decay));
+  torch::optim::AdamW optimizer(model->parameters(), torch::optim::AdamWOptions(ts.lr)
+                                                         .betas({ts.betas[0], ts.betas[1]})
+                                                         .eps(ts.adam_eps)
+                                                         .weight_decay(ts.weight_decay));
   const diffusion::DdpmScheduler scheduler(in.policy.noise_scheduler);
   const std::string shape_json = policy::policy_shape_json(shape);
 
@@ -114,7 +122,8 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
                   " checkpoint cannot resume teacher training");
     }
     if (checkpoint.info().shape_json != shape_json) {
-      throw Error(in.resume_from.string() + ": the checkpoint was trained on observations/actions " +
+      throw Error(in.resume_from.string() +
+                  ": the checkpoint was trained on observations/actions " +
                   checkpoint.info().shape_json + " but this config and dataset give " + shape_json);
     }
     checkpoint.load_model(*model);
@@ -124,19 +133,21 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
     start = checkpoint.info().step;
     spdlog::info("resuming from {} at step {}", in.resume_from.string(), start);
     if (start >= ts.steps) {
-      spdlog::warn("the checkpoint is at step {} >= train.steps {}: nothing to do", start, ts.steps);
+      spdlog::warn("the checkpoint is at step {} >= train.steps {}: nothing to do", start,
+                   ts.steps);
     }
   } else {
     normalizer = data::Normalizer::fit(training.episodes);
   }
-  spdlog::info("teacher: {} parameters, K = {} ({}), device {}",
-               [&] {
-                 std::int64_t n = 0;
-                 for (const auto& p : model->parameters()) n += p.numel();
-                 return n;
-               }(),
-               in.policy.noise_scheduler.num_train_timesteps,
-               in.policy.noise_scheduler.beta_schedule, in.device.str());
+  spdlog::info(
+      "teacher: {} parameters, K = {} ({}), device {}",
+      [&] {
+        std::int64_t n = 0;
+        for (const auto& p : model->parameters()) n += p.numel();
+        return n;
+      }(),
+      in.policy.noise_scheduler.num_train_timesteps, in.policy.noise_scheduler.beta_schedule,
+      in.device.str());
 
   parallel.broadcast({model.ptr().get(), ema.ptr().get()});  // every rank starts from rank 0's
   const RunDir run = parallel.open_run([&] { return in.open_run ? in.open_run() : in.run; });
@@ -171,18 +182,40 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
     return total / static_cast<double>(ts.val_batches);
   };
 
+  // ---- gradient shards: a replica of the model for every shard but the first ------------------
+  GradientShards gradient_shards(n_shards, in.device.is_cpu() ? at::get_num_threads() : 1);
+  std::vector<policy::DiffusionModel> replicas;
+  for (int s = 1; s < n_shards; ++s) {
+    replicas.emplace_back(shape, in.policy);
+    replicas.back()->to(in.device);
+    replicas.back()->train();
+  }
+  if (n_shards > 1) {
+    spdlog::info("{} gradient shards of {} windows on {} thread(s), {} intra-op thread(s) each",
+                 n_shards, ts.batch_size / n_shards / parallel.world_size(),
+                 gradient_shards.workers(), gradient_shards.intra_op_threads());
+  }
+
   // ---- the loop --------------------------------------------------------------------------------
   TrainResult result;
   result.start_step = start;
   result.last_val_loss = std::numeric_limits<double>::quiet_NaN();
   model->train();
   TrainingLoopHooks hooks;
-  hooks.loss = [&](std::int64_t, at::Generator& g) {
+  hooks.loss = [&](std::int64_t, at::Generator& g, int s) {
+    const BatchShard& shard = shards[static_cast<size_t>(s)];
+    policy::DiffusionModel& net = s == 0 ? model : replicas[static_cast<size_t>(s - 1)];
     const auto batch = draw_batch(train_windows, ts.batch_size, g, shard);
     return StepLoss{
-        diffusion_loss(model, scheduler, normalizer, policy::to_policy_obs(batch.obs, shape),
+        diffusion_loss(net, scheduler, normalizer, policy::to_policy_obs(batch.obs, shape),
                        batch.action, g, in.device, shard, ts.batch_size),
         {}};
+  };
+  hooks.shard_parameters = [&](int s) {
+    return replicas[static_cast<size_t>(s - 1)]->parameters();
+  };
+  hooks.sync_shard = [&](int s) {
+    models::copy_module_state(*replicas[static_cast<size_t>(s - 1)], *model);
   };
   hooks.after_update = [&](std::int64_t step) {
     if (ts.use_ema) models::ema_update(*ema, *model, models::ema_decay(ts.ema, step));
@@ -195,10 +228,11 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
     };
   }
   hooks.save = save;
-  const TrainingLoopResult loop = parallel.run_loop(
-      ts,
-      {"train", "training", "train.lr", in.seed, start, start > 0 ? in.resume_from : fs::path()},
-      optimizer, model->parameters(), metrics, hooks, run.path / "teacher.ckpt");
+  const TrainingLoopResult loop =
+      parallel.run_loop(ts,
+                        {"train", "training", "train.lr", in.seed, start,
+                         start > 0 ? in.resume_from : fs::path(), false, &gradient_shards},
+                        optimizer, model->parameters(), metrics, hooks, run.path / "teacher.ckpt");
   result.last_loss = loop.last_loss;
   result.checkpoint = loop.checkpoint;
   result.steps = std::max(start, ts.steps);

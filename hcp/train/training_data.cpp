@@ -38,15 +38,15 @@ TrainingData load_training_data(const data::DatasetSettings& dataset,
     for (const auto& spec : out.shape.obs) kept[spec.name] = e.obs.at(spec.name);
     e.obs = std::move(kept);
   }
-  const data::EpisodeSplit split =
-      data::split_episodes(static_cast<int>(out.episodes.size()), dataset.val_ratio,
-                           dataset.max_train_episodes, seed);
+  const data::EpisodeSplit split = data::split_episodes(
+      static_cast<int>(out.episodes.size()), dataset.val_ratio, dataset.max_train_episodes, seed);
   data::SequenceSettings seq;
   seq.horizon = static_cast<int>(policy.horizon);
   seq.n_obs_steps = static_cast<int>(policy.n_obs_steps);
   seq.n_action_steps = static_cast<int>(policy.n_action_steps);
   out.train = std::make_unique<data::SequenceSampler>(out.episodes, split.train, seq);
-  if (!split.val.empty()) out.val = std::make_unique<data::SequenceSampler>(out.episodes, split.val, seq);
+  if (!split.val.empty())
+    out.val = std::make_unique<data::SequenceSampler>(out.episodes, split.val, seq);
   spdlog::info("dataset {}: {} episodes ({} train, {} validation), {} training windows",
                dataset.path, out.episodes.size(), split.train.size(), split.val.size(),
                out.train->size());
@@ -107,11 +107,9 @@ void throw_diverged(const std::string& what, std::int64_t step, double loss,
                                  : "The last good checkpoint is " + last_good.string()));
 }
 
-void optimizer_update(torch::optim::Optimizer& optimizer, const torch::Tensor& loss,
+void optimizer_update(torch::optim::Optimizer& optimizer,
                       const std::vector<torch::Tensor>& parameters, double grad_clip,
                       const AverageOverRanks& average) {
-  optimizer.zero_grad();
-  loss.backward();
   if (average) {
     std::vector<torch::Tensor> grads;
     for (const auto& p : parameters) grads.push_back(p.grad());

@@ -58,9 +58,9 @@ data::SequenceBatch draw_batch(const data::SequenceSampler& windows, std::int64_
 /// Replaces tensors by their mean over the ranks of a data-parallel run (empty: one process).
 using AverageOverRanks = std::function<void(const std::vector<torch::Tensor>&)>;
 
-/// One optimizer update: zero_grad, backward, the gradients averaged over the ranks (when
+/// One optimizer update from the gradients in `parameters`: averaged over the ranks (when
 /// `average` is set), gradient-norm clipping when grad_clip > 0, step.
-void optimizer_update(torch::optim::Optimizer& optimizer, const torch::Tensor& loss,
+void optimizer_update(torch::optim::Optimizer& optimizer,
                       const std::vector<torch::Tensor>& parameters, double grad_clip,
                       const AverageOverRanks& average = {});
 
@@ -72,6 +72,7 @@ void prune_checkpoints(const std::filesystem::path& folder, std::int64_t keep_la
 
 /// Publishes `checkpoint` under a stable name (e.g. RUN/teacher.ckpt): a hard link (or a copy)
 /// renamed into place atomically.
-void publish_checkpoint(const std::filesystem::path& checkpoint, const std::filesystem::path& stable);
+void publish_checkpoint(const std::filesystem::path& checkpoint,
+                        const std::filesystem::path& stable);
 
 }  // namespace hcp::train

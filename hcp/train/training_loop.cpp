@@ -2,12 +2,74 @@
 
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <ostream>
 
 #include "hcp/core/progress.h"
+#include "hcp/core/seeding.h"
+#include "hcp/models/crop_randomizer.h"
+#include "hcp/policy/policy.h"
 #include "hcp/train/training_data.h"
 
 namespace hcp::train {
+namespace {
+
+// A step's loss values [loss, parts...] (the mean over the shards) after the backward pass of
+// every shard; the gradients are in `parameters` (the shards' mean). part_names is filled by the
+// first step.
+std::vector<torch::Tensor> shard_losses(const TrainingLoopSpec& spec,
+                                        const TrainingLoopHooks& hooks, std::int64_t step,
+                                        at::Generator& g,
+                                        const std::vector<torch::Tensor>& parameters,
+                                        std::vector<std::string>& part_names) {
+  const auto values_of = [](const StepLoss& loss) {
+    std::vector<torch::Tensor> values{loss.loss.detach().reshape({})};
+    for (const auto& part : loss.parts) {
+      values.push_back(part.second.detach().to(loss.loss.dtype()).reshape({}));
+    }
+    return values;
+  };
+  const auto name_parts = [&](const StepLoss& loss) {
+    if (!part_names.empty()) return;
+    for (const auto& [name, value] : loss.parts) part_names.push_back(name);
+  };
+  const int n = spec.shards ? spec.shards->count() : 1;
+  if (n == 1) {
+    const StepLoss loss = hooks.loss(step, g, 0);
+    name_parts(loss);
+    loss.loss.backward();
+    return values_of(loss);
+  }
+  // Every shard draws from its own copy of the step's generator, made before any of them draws;
+  // random crops inside the networks draw from a generator of their own per shard.
+  std::vector<at::Generator> generators;
+  for (int s = 0; s < n; ++s) generators.push_back(g.clone());
+  std::vector<StepLoss> losses(static_cast<size_t>(n));
+  std::vector<std::vector<torch::Tensor>> shard_params(static_cast<size_t>(n));
+  shard_params[0] = parameters;
+  spec.shards->run([&](int s) {
+    if (s > 0) {
+      hooks.sync_shard(s);
+      shard_params[static_cast<size_t>(s)] = hooks.shard_parameters(s);
+    }
+    models::ScopedCropGenerator crops(policy::make_generator(derive_seed(
+        spec.seed, spec.name + ".crop." + std::to_string(step) + "." + std::to_string(s))));
+    StepLoss& loss = losses[static_cast<size_t>(s)];
+    loss = hooks.loss(step, generators[static_cast<size_t>(s)], s);
+    loss.loss.backward();
+  });
+  GradientShards::reduce(shard_params);
+  name_parts(losses[0]);
+  std::vector<torch::Tensor> mean = values_of(losses[0]);
+  for (int s = 1; s < n; ++s) {
+    const std::vector<torch::Tensor> v = values_of(losses[static_cast<size_t>(s)]);
+    for (size_t j = 0; j < mean.size(); ++j) mean[j] = mean[j] + v[j];
+  }
+  for (auto& m : mean) m = m / static_cast<double>(n);
+  return mean;
+}
+
+}  // namespace
 
 TrainingLoopResult run_training_loop(const TrainSettings& ts, const TrainingLoopSpec& spec,
                                      torch::optim::Optimizer& optimizer,
@@ -16,6 +78,9 @@ TrainingLoopResult run_training_loop(const TrainSettings& ts, const TrainingLoop
   TrainingLoopResult result;
   std::filesystem::path last_good = spec.last_good;
   std::ostream silent(nullptr);  // a stream without a buffer writes nothing
+  // Sharded steps: every thread, this one included, runs with the shards' intra-op threads.
+  std::optional<ScopedIntraOpThreads> intra_op;
+  if (spec.shards && spec.shards->workers() > 1) intra_op.emplace(spec.shards->intra_op_threads());
   ProgressReporter progress = spec.quiet
                                   ? ProgressReporter(spec.name, ts.steps - spec.start, silent)
                                   : ProgressReporter(spec.name, ts.steps - spec.start);
@@ -23,7 +88,7 @@ TrainingLoopResult run_training_loop(const TrainSettings& ts, const TrainingLoop
   // one host transfer per interval instead of one sync per step (on a GPU each .item() waits for
   // the whole step). A non-finite loss is still found at its exact step, and before any
   // checkpoint is written, so a diverged update never reaches a checkpoint.
-  std::vector<torch::Tensor> pending;        // [1 + parts] per step, detached
+  std::vector<torch::Tensor> pending;  // [1 + parts] per step, detached
   std::vector<std::string> part_names;
   double interval_loss = 0.0;
   std::vector<double> interval_parts;
@@ -33,7 +98,8 @@ TrainingLoopResult run_training_loop(const TrainSettings& ts, const TrainingLoop
   auto last_row_time = std::chrono::steady_clock::now();
   auto drain = [&] {
     if (pending.empty()) return;
-    const torch::Tensor values = torch::stack(pending).to(torch::kCPU, torch::kFloat64);  // [n, 1 + parts]
+    const torch::Tensor values =
+        torch::stack(pending).to(torch::kCPU, torch::kFloat64);  // [n, 1 + parts]
     const auto acc = values.accessor<double, 2>();
     for (std::int64_t i = 0; i < acc.size(0); ++i) {
       if (!std::isfinite(acc[i][0])) {
@@ -50,25 +116,22 @@ TrainingLoopResult run_training_loop(const TrainSettings& ts, const TrainingLoop
     const double lr = ts.lr * lr_factor(ts, step);
     for (auto& group : optimizer.param_groups()) group.options().set_lr(lr);
     at::Generator g = step_generator(spec.seed, spec.name + ".step", step);
-    const StepLoss loss = hooks.loss(step, g);
-    if (interval_parts.empty() && part_names.empty()) {
-      interval_parts.assign(loss.parts.size(), 0.0);
-      for (const auto& [name, value] : loss.parts) part_names.push_back(name);
-    }
-    std::vector<torch::Tensor> values{loss.loss.detach().reshape({})};
-    for (const auto& part : loss.parts) values.push_back(part.second.detach().to(loss.loss.dtype()).reshape({}));
+    optimizer.zero_grad();
+    const std::vector<torch::Tensor> values =
+        shard_losses(spec, hooks, step, g, parameters, part_names);
+    if (interval_parts.empty()) interval_parts.assign(part_names.size(), 0.0);
     if (pending.empty()) pending_first = step;
     torch::Tensor stacked = torch::stack(values);
     if (hooks.average) hooks.average({stacked});  // every rank logs and checks the global mean
     pending.push_back(stacked);
     // A loss that is already non-finite is not applied (checked here only where it costs
     // nothing: on the CPU the value is ready).
-    if (!loss.loss.is_cuda()) {
+    if (!stacked.is_cuda()) {
       const double now = stacked[0].item<double>();
       if (!std::isfinite(now)) drain();
       shown_loss = now;
     }
-    optimizer_update(optimizer, loss.loss, parameters, ts.grad_clip, hooks.average);
+    optimizer_update(optimizer, parameters, ts.grad_clip, hooks.average);
     if (hooks.after_update) hooks.after_update(step);
     if (hooks.check_in_sync) hooks.check_in_sync(step);
 
@@ -87,7 +150,8 @@ TrainingLoopResult run_training_loop(const TrainSettings& ts, const TrainingLoop
       const double n = static_cast<double>(interval_steps);
       result.last_loss = interval_loss / n;
       row = {{"step", static_cast<double>(done)}, {"loss", result.last_loss}};
-      for (size_t i = 0; i < part_names.size(); ++i) row.push_back({part_names[i], interval_parts[i] / n});
+      for (size_t i = 0; i < part_names.size(); ++i)
+        row.push_back({part_names[i], interval_parts[i] / n});
       row.push_back({"lr", lr});
       row.push_back({"steps_per_s", seconds > 0 ? n / seconds : 0.0});
       interval_loss = 0.0;

@@ -78,10 +78,10 @@ TEST_CASE("hcp run: every stage of a tiny experiment, then a rerun reuses all of
   }
   CHECK_THAT(first.out, Catch::Contains("Avoiding-Sim Acc."));
   CHECK_THAT(first.out, Catch::Contains("| sampler.prefix_steps |"));
-  for (const char* f : {"results.csv", "results.md", "results.tex", "sweep.csv", "sweep.md",
-                        "report.md", "config.yaml", "log.txt", "figures/sweep_avoiding-sim.png",
-                        "figures/training_avoiding-sim.png",
-                        "figures/rollouts_avoiding-sim_hcp.png"}) {
+  for (const char* f :
+       {"results.csv", "results.md", "results.tex", "sweep.csv", "sweep.md", "report.md",
+        "config.yaml", "log.txt", "figures/sweep_avoiding-sim.png",
+        "figures/training_avoiding-sim.png", "figures/rollouts_avoiding-sim_hcp.png"}) {
     CHECK(fs::is_regular_file(folder / f));
   }
   CHECK_THAT(read_text(folder / "results.tex"), Catch::Contains("\\toprule"));
@@ -131,6 +131,43 @@ TEST_CASE("hcp run: every stage of a tiny experiment, then a rerun reuses all of
       ++compared;
     }
     CHECK(compared == 5);
+  }
+  SECTION("the evaluations side by side on 2 threads give the records of 1 thread") {
+    // The training stages are cached (runtime.threads is not in their keys); the five
+    // evaluations run again, two at a time, one intra-op thread each.
+    const auto r = run_hcp("run e.yaml runtime.threads=2 --force eval", dir.path());
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    CHECK_THAT(r.err, Catch::Contains("5 evaluations, 2 side by side"));
+    CHECK_THAT(r.out, Catch::Contains("5 stage(s) ran, 3 cached"));
+    const fs::path serial = base.dir.path() / "runs" / "tiny_pipeline" / "avoiding-sim";
+    int compared = 0;
+    for (const auto& entry : fs::directory_iterator(folder / "avoiding-sim")) {
+      const std::string name = entry.path().filename().string();
+      if (name.rfind("eval-", 0) != 0) continue;
+      auto a = nlohmann::json::parse(read_text(entry.path() / "eval.json"));
+      auto b = nlohmann::json::parse(read_text(serial / name / "eval.json"));
+      for (auto* e : {&a, &b}) {  // times differ from run to run; nothing else may
+        for (auto& episode : (*e)["episodes"]) episode.erase("wall_s");
+        for (const char* timing : {"call_ms_median", "call_ms_p90", "episode_s_mean"}) {
+          (*e)["metrics"].erase(timing);
+        }
+      }
+      CHECK(a["episodes"] == b["episodes"]);
+      CHECK(a["metrics"] == b["metrics"]);
+      // Each stage's log.txt has its own messages only, though two stages logged at once.
+      const std::string log = read_text(entry.path() / "log.txt");
+      const std::string sampler = a["sampler"].get<std::string>();
+      CHECK_THAT(log, Catch::Contains("sampler '" + sampler + "'"));
+      for (const char* other : {"ddpm", "ddim", "hcp"}) {
+        if (other != sampler)
+          CHECK(log.find(std::string("sampler '") + other + "'") == std::string::npos);
+      }
+      ++compared;
+    }
+    CHECK(compared == 5);
+    CHECK(hcp::test::quality_columns(read_text(folder / "results.csv")) ==
+          hcp::test::quality_columns(read_text(serial.parent_path() / "results.csv")));
   }
   SECTION("a changed distill section retrains only the student and re-evaluates its methods") {
     const auto dry = run_hcp("run e.yaml distill.steps=6 --dry-run", dir.path());
@@ -202,7 +239,8 @@ TEST_CASE("hcp run: bad input fails with one line before anything is written", "
     dir.write("e.yaml", kTinyExperiment);
     const auto r = run_hcp("run e.yaml --force teachr", dir.path());
     CHECK(r.exit_code == 2);
-    hcp::test::check_one_line_error(r, "--force: expected dataset, teacher, switch_time, student, eval or all");
+    hcp::test::check_one_line_error(
+        r, "--force: expected dataset, teacher, switch_time, student, eval or all");
   }
   SECTION("a sweep of an unknown method") {
     std::string text = kTinyExperiment;

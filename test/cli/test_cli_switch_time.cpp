@@ -2,13 +2,11 @@
 // in a stage of its own between the teacher and the evaluations (cached, keyed by the switch
 // section), as the median over switch.seeds (3 here, the default), and `hcp switch-time` does
 // the same for a given teacher checkpoint.
-#include <catch2/catch.hpp>
-
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -65,7 +63,8 @@ TEST_CASE("hcp run: prefix_steps auto selects t_s* in a cached stage and evaluat
 
   const fs::path task = dir.path() / "runs/tiny_switch/avoiding-sim";
   const fs::path sw = only_folder(task, "switch-");
-  for (const char* f : {"switch_time.json", "curves.csv", "phases.png", "config.yaml", "stage.json"}) {
+  for (const char* f :
+       {"switch_time.json", "curves.csv", "phases.png", "config.yaml", "stage.json"}) {
     CHECK(fs::is_regular_file(sw / f));
   }
   const auto result = nlohmann::json::parse(read_text(sw / "switch_time.json"));
@@ -89,8 +88,8 @@ TEST_CASE("hcp run: prefix_steps auto selects t_s* in a cached stage and evaluat
   CHECK(sorted[1] == prefix);
   CHECK(result.at("prefix_min") == sorted.front());
   CHECK(result.at("prefix_max") == sorted.back());
-  CHECK_THAT(first.out, Catch::Contains("Avoiding-Sim N_s = " + std::to_string(prefix) + ", range " +
-                                        std::to_string(sorted.front()) + ".." +
+  CHECK_THAT(first.out, Catch::Contains("Avoiding-Sim N_s = " + std::to_string(prefix) +
+                                        ", range " + std::to_string(sorted.front()) + ".." +
                                         std::to_string(sorted.back()) + " over 3 seeds"));
   // one header and one row per chain step, in sampling order (t = 19 first)
   const std::string csv = read_text(sw / "curves.csv");
@@ -103,7 +102,8 @@ TEST_CASE("hcp run: prefix_steps auto selects t_s* in a cached stage and evaluat
   }
   // the evaluation ran with the selected prefix: NFE = N_s + 1
   const fs::path ev = only_folder(task, "eval-hcp-");
-  CHECK_THAT(read_text(ev / "config.yaml"), Catch::Contains("prefix_steps: " + std::to_string(prefix)));
+  CHECK_THAT(read_text(ev / "config.yaml"),
+             Catch::Contains("prefix_steps: " + std::to_string(prefix)));
   const auto evaluation = nlohmann::json::parse(read_text(ev / "eval.json"));
   CHECK(evaluation.at("metrics").at("nfe").get<double>() == static_cast<double>(prefix + 1));
   CHECK_THAT(read_text(dir.path() / "runs/tiny_switch/report.md"),
@@ -123,9 +123,9 @@ TEST_CASE("hcp run: prefix_steps auto selects t_s* in a cached stage and evaluat
   }
   SECTION("hcp switch-time on the teacher gives the same t_s* (fixed seed)") {
     const fs::path teacher = only_folder(task, "teacher-") / "teacher.ckpt";
-    const std::string command = "switch-time e.yaml --teacher " + teacher.string() +
-                                " dataset.path=" +
-                                (only_folder(task, "dataset-") / "demos.h5").string();
+    const std::string command =
+        "switch-time e.yaml --teacher " + teacher.string() +
+        " dataset.path=" + (only_folder(task, "dataset-") / "demos.h5").string();
     const auto r = run_hcp(command, dir.path());
     INFO(r.err);
     REQUIRE(r.exit_code == 0);
@@ -134,9 +134,22 @@ TEST_CASE("hcp run: prefix_steps auto selects t_s* in a cached stage and evaluat
     CHECK(again.at("prefix_steps") == result.at("prefix_steps"));
     CHECK(again.at("t_switch") == result.at("t_switch"));
     CHECK(again.at("per_seed") == result.at("per_seed"));
-    CHECK_THAT(r.out, Catch::Contains(result.at("found").get<bool>() ? "t_s* = " : "fallback prefix"));
+    CHECK_THAT(r.out,
+               Catch::Contains(result.at("found").get<bool>() ? "t_s* = " : "fallback prefix"));
     CHECK_THAT(r.out, Catch::Contains("; median over 3 seeds, N_s "));
     CHECK(read_text(folder / "curves.csv") == csv);
+
+    // On 2 threads the (seed, observation) chains run side by side: the same curves, byte for byte
+    const auto two = run_hcp(command + " runtime.threads=2", dir.path());
+    INFO(two.err);
+    REQUIRE(two.exit_code == 0);
+    const fs::path parallel = printed_folder(dir.path(), two.out);
+    const auto side_by_side = nlohmann::json::parse(read_text(parallel / "switch_time.json"));
+    CHECK(side_by_side.at("per_seed") == result.at("per_seed"));
+    CHECK(read_text(parallel / "curves.csv") == csv);
+    for (const char* f : {"curves_seed0.csv", "curves_seed1.csv", "curves_seed2.csv"}) {
+      CHECK(read_text(parallel / f) == read_text(sw / f));
+    }
 
     // switch.seeds: 1 is the single selection: seed 0 of the three, its curves byte for byte
     const auto one = run_hcp(command + " switch.seeds=1", dir.path());

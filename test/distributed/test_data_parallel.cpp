@@ -13,8 +13,7 @@
 
 #include "hcp/distributed/launch_env.h"
 #include "hcp/distributed/process_group.h"
-#include "hcp/train/checkpoint.h"
-#include "hcp/train/policy_loader.h"
+#include "test/support/checkpoint_weights.h"
 #include "test/support/run_process.h"
 #include "test/support/skip.h"
 #include "test/support/temp_dir.h"
@@ -54,29 +53,6 @@ struct ParallelToy {
   }
 };
 
-// The trained weights (model, then EMA) of a teacher or student checkpoint.
-std::vector<torch::Tensor> weights(const fs::path& checkpoint, bool student) {
-  hcp::train::PolicyCheckpoints files;
-  (student ? files.student : files.teacher) = checkpoint;
-  hcp::train::LoadedModels loaded = hcp::train::load_models(files, c10::kCPU);
-  torch::nn::Module& ema = student ? static_cast<torch::nn::Module&>(*loaded.models.student)
-                                   : static_cast<torch::nn::Module&>(*loaded.models.teacher);
-  std::vector<torch::Tensor> out;
-  for (const auto& p : ema.parameters()) out.push_back(p.detach().clone());
-  hcp::train::Checkpoint::open(checkpoint).load_model(ema);
-  for (const auto& p : ema.parameters()) out.push_back(p.detach().clone());
-  return out;
-}
-
-double max_difference(const std::vector<torch::Tensor>& a, const std::vector<torch::Tensor>& b) {
-  REQUIRE(a.size() == b.size());
-  double worst = 0;
-  for (size_t i = 0; i < a.size(); ++i) {
-    worst = std::max(worst, (a[i] - b[i]).abs().max().item<double>());
-  }
-  return worst;
-}
-
 bool running(pid_t pid) {
   const std::string stat = read_text("/proc/" + std::to_string(pid) + "/stat");
   const std::size_t close = stat.rfind(')');
@@ -91,8 +67,8 @@ TEST_CASE("2 ranks train the teacher in sync, as one process does, and resume ex
   ParallelToy toy;
   const fs::path one = toy.run("train toy.yaml");
   const fs::path two = toy.run("train toy.yaml --nproc 2 runtime.dist_verify=true");
-  CHECK(max_difference(weights(one / "teacher.ckpt", false), weights(two / "teacher.ckpt", false)) <
-        1e-5);
+  CHECK(max_difference(checkpoint_weights(one / "teacher.ckpt", false),
+                       checkpoint_weights(two / "teacher.ckpt", false)) < 1e-5);
   // Rank 0 wrote the folder; rank 1 only its log.
   CHECK(fs::exists(two / "log.rank1.txt"));
   CHECK_FALSE(fs::exists(two / "log.rank0.txt"));
@@ -104,8 +80,9 @@ TEST_CASE("2 ranks train the teacher in sync, as one process does, and resume ex
   fs::remove(copy / "checkpoints" / "step_00000020.ckpt");
   toy.run("train --nproc 2 --resume '" + (copy / "checkpoints" / "step_00000010.ckpt").string() +
           "'");
-  CHECK(max_difference(weights(two / "checkpoints" / "step_00000020.ckpt", false),
-                       weights(copy / "checkpoints" / "step_00000020.ckpt", false)) == 0.0);
+  CHECK(max_difference(checkpoint_weights(two / "checkpoints" / "step_00000020.ckpt", false),
+                       checkpoint_weights(copy / "checkpoints" / "step_00000020.ckpt", false)) ==
+        0.0);
 }
 
 TEST_CASE("a group of one (runtime.dist_group_of_one) trains as one process does, bit for bit",
@@ -121,8 +98,8 @@ TEST_CASE("a group of one (runtime.dist_group_of_one) trains as one process does
   const std::string out = r.out.substr(0, r.out.find_last_not_of('\n') + 1);
   const fs::path grouped =
       out.substr(out.rfind('\n') == std::string::npos ? 0 : out.rfind('\n') + 1);
-  CHECK(max_difference(weights(plain / "teacher.ckpt", false),
-                       weights(grouped / "teacher.ckpt", false)) == 0.0);
+  CHECK(max_difference(checkpoint_weights(plain / "teacher.ckpt", false),
+                       checkpoint_weights(grouped / "teacher.ckpt", false)) == 0.0);
 }
 
 TEST_CASE("2 ranks distil the student as one process does", "[distributed][distill]") {
@@ -132,8 +109,8 @@ TEST_CASE("2 ranks distil the student as one process does", "[distributed][disti
   const std::string distill = "distill toy.yaml --teacher '" + teacher.string() + "'";
   const fs::path one = toy.run(distill);
   const fs::path two = toy.run(distill + " --nproc 2 runtime.dist_verify=true");
-  CHECK(max_difference(weights(one / "student.ckpt", true), weights(two / "student.ckpt", true)) <
-        1e-5);
+  CHECK(max_difference(checkpoint_weights(one / "student.ckpt", true),
+                       checkpoint_weights(two / "student.ckpt", true)) < 1e-5);
 }
 
 TEST_CASE("a batch that does not divide over the ranks is refused, naming both",

@@ -1,19 +1,18 @@
 // The vectorized rollout runner's bookkeeping on a tiny fake task: the To-step history (padded
 // with the first observation), Ta actions per chunk, refilling slots, step limits, records,
 // determinism, and the worker pool under it.
-#include <catch2/catch.hpp>
-
 #include <torch/torch.h>
 
 #include <atomic>
+#include <catch2/catch.hpp>
 #include <numeric>
 #include <set>
 #include <stdexcept>
 
 #include "hcp/core/error.h"
 #include "hcp/core/seeding.h"
+#include "hcp/core/worker_pool.h"
 #include "hcp/eval/rollout_runner.h"
-#include "hcp/eval/worker_pool.h"
 #include "hcp/policy/policy.h"
 
 namespace {
@@ -26,7 +25,9 @@ class LineEnv : public hcp::task::Env {
  public:
   explicit LineEnv(int fixed_goal = 0) : fixed_goal_(fixed_goal) {}
   std::string name() const override { return "line"; }
-  std::vector<hcp::task::ArraySpec> observation_spec() const override { return {{"pos", {1}, {}, {}}}; }
+  std::vector<hcp::task::ArraySpec> observation_spec() const override {
+    return {{"pos", {1}, {}, {}}};
+  }
   hcp::task::ArraySpec action_spec() const override { return {"action", {1}, {}, {}}; }
   int max_steps() const override { return 50; }
   Observation reset(std::uint64_t seed) override {
@@ -50,7 +51,7 @@ class LineEnv : public hcp::task::Env {
   hcp::task::Image render() const override { return {1, 1, {0, 0, 0}}; }
   hcp::task::Path2 trace() const override { return trace_; }
   hcp::task::Image render_paths(const std::vector<hcp::task::Path2>&, const std::vector<int>&,
-                               int) const override {
+                                int) const override {
     return {};
   }
 
@@ -117,11 +118,11 @@ TEST_CASE("rollout runner: history, chunks and records of one episode", "[eval][
   const hcp::eval::EpisodeRecord& e = result.episodes[0];
   CHECK(e.success);
   CHECK_FALSE(e.timed_out);
-  CHECK(e.steps == 7);                   // goal 7, one unit per step
-  CHECK(e.policy_calls == 3);            // ceil(7 / Ta = 3): only Ta of the 4 actions run
+  CHECK(e.steps == 7);         // goal 7, one unit per step
+  CHECK(e.policy_calls == 3);  // ceil(7 / Ta = 3): only Ta of the 4 actions run
   CHECK(e.nfe == 9);
   CHECK(e.actions.size() == 7);
-  CHECK(e.observations.size() == 8);     // before each step and the final one
+  CHECK(e.observations.size() == 8);  // before each step and the final one
   CHECK(e.call_latency_ms.size() == 3);
   CHECK(e.trace.size() == 8);
   CHECK(e.mode.mode == 7 % 3);
@@ -232,7 +233,7 @@ TEST_CASE("rollout runner: slots refill, every episode once, step limit, determi
 
 TEST_CASE("worker pool: runs every item once, rethrows the first error", "[eval][rollout]") {
   for (const int threads : {1, 2, 4}) {
-    hcp::eval::WorkerPool pool(threads);
+    hcp::WorkerPool pool(threads);
     for (int round = 0; round < 20; ++round) {
       std::vector<int> hits(37, 0);
       pool.parallel_for(hits.size(), [&](std::size_t i) { hits[i] += 1; });

@@ -1,6 +1,6 @@
-#include "hcp/eval/worker_pool.h"
+#include "hcp/core/worker_pool.h"
 
-namespace hcp::eval {
+namespace hcp {
 
 WorkerPool::WorkerPool(int threads) {
   for (int i = 1; i < threads; ++i) workers_.emplace_back([this] { work(); });
@@ -91,4 +91,4 @@ void WorkerPool::parallel_for(std::size_t n, const std::function<void(std::size_
   }
 }
 
-}  // namespace hcp::eval
+}  // namespace hcp

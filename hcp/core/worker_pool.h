@@ -1,5 +1,6 @@
-// A fixed set of worker threads that run one parallel-for at a time (the envs of a rollout are
-// stepped side by side). Threads are started once, not per call: a decision of the policy is
+// A fixed set of worker threads that run one parallel-for at a time: the envs of a rollout stepped
+// side by side (eval/rollout_runner.h), the gradient shards of a training step
+// (train/gradient_shards.h). Threads are started once, not per call: a decision of the policy is
 // followed by Ta env steps per env, often only microseconds of work each.
 #pragma once
 
@@ -11,7 +12,7 @@
 #include <thread>
 #include <vector>
 
-namespace hcp::eval {
+namespace hcp {
 
 class WorkerPool {
  public:
@@ -45,4 +46,4 @@ class WorkerPool {
   std::exception_ptr error_;
 };
 
-}  // namespace hcp::eval
+}  // namespace hcp
