@@ -815,6 +815,9 @@ PipelineResult Pipeline::run_only() {
   for (int u : upstream) run_node(nodes_[static_cast<size_t>(u)], ++k, total);
   check_only_ = false;
   run_node(*target, ++k, total);
+  // No rank leaves before every rank is done with the group: a rank that found the stage cached
+  // would otherwise exit while another still connects (seen as "Connection closed by peer").
+  if (group_) group_->barrier();
   return result_;
 }
 

@@ -17,8 +17,7 @@
 #include "test/support/run_process.h"
 #include "test/support/skip.h"
 #include "test/support/temp_dir.h"
-#include "test/support/tiny_configs.h"
-#include "test/support/toy_dataset.h"
+#include "test/support/toy_cli_run.h"
 
 namespace fs = std::filesystem;
 using namespace hcp::test;
@@ -29,29 +28,6 @@ using namespace hcp::test;
   HCP_SKIP_UNLESS_CI("this build has no c10d Gloo (libgloo-dev; scripts/setup.sh installs it)")
 
 namespace {
-
-// The tiny two-mode experiment: 20 teacher steps of batch 32, checkpoints at 10 and 20.
-struct ParallelToy {
-  TempDir dir;
-  fs::path yaml;
-  ParallelToy() {
-    write_two_mode_dataset(dir.path() / "toy.h5");
-    yaml =
-        dir.write("toy.yaml", tiny_teacher_yaml(dir.path() / "toy.h5") + "run: {root: '" +
-                                  (dir.path() / "runs").string() +
-                                  "'}\n"
-                                  "distill: {steps: 6, batch_size: 16, log_every: 2, val_every: 3, "
-                                  "val_batches: 1, checkpoint_every: 3, jump_times: [14, 19]}\n");
-  }
-  // Runs hcp and returns the run folder it printed last.
-  fs::path run(const std::string& arguments) const {
-    const auto r = run_hcp(arguments, dir.path());
-    INFO(arguments << "\n" << r.err);
-    REQUIRE(r.exit_code == 0);
-    const std::string out = r.out.substr(0, r.out.find_last_not_of('\n') + 1);
-    return out.substr(out.rfind('\n') == std::string::npos ? 0 : out.rfind('\n') + 1);
-  }
-};
 
 bool running(pid_t pid) {
   const std::string stat = read_text("/proc/" + std::to_string(pid) + "/stat");
@@ -64,7 +40,7 @@ bool running(pid_t pid) {
 TEST_CASE("2 ranks train the teacher in sync, as one process does, and resume exactly",
           "[distributed][train]") {
   HCP_SKIP_WITHOUT_GLOO();
-  ParallelToy toy;
+  ToyCliRun toy;
   const fs::path one = toy.run("train toy.yaml");
   const fs::path two = toy.run("train toy.yaml --nproc 2 runtime.dist_verify=true");
   CHECK(max_difference(checkpoint_weights(one / "teacher.ckpt", false),
@@ -88,7 +64,7 @@ TEST_CASE("2 ranks train the teacher in sync, as one process does, and resume ex
 TEST_CASE("a group of one (runtime.dist_group_of_one) trains as one process does, bit for bit",
           "[distributed][train]") {
   HCP_SKIP_WITHOUT_GLOO();
-  ParallelToy toy;
+  ToyCliRun toy;
   const fs::path plain = toy.run("train toy.yaml train.steps=6");
   const auto r =
       run_hcp("train toy.yaml train.steps=6 runtime.dist_group_of_one=true", toy.dir.path());
@@ -104,7 +80,7 @@ TEST_CASE("a group of one (runtime.dist_group_of_one) trains as one process does
 
 TEST_CASE("2 ranks distil the student as one process does", "[distributed][distill]") {
   HCP_SKIP_WITHOUT_GLOO();
-  ParallelToy toy;
+  ToyCliRun toy;
   const fs::path teacher = toy.run("train toy.yaml train.steps=5") / "teacher.ckpt";
   const std::string distill = "distill toy.yaml --teacher '" + teacher.string() + "'";
   const fs::path one = toy.run(distill);
@@ -116,7 +92,7 @@ TEST_CASE("2 ranks distil the student as one process does", "[distributed][disti
 TEST_CASE("a batch that does not divide over the ranks is refused, naming both",
           "[distributed][train]") {
   HCP_SKIP_WITHOUT_GLOO();
-  ParallelToy toy;
+  ToyCliRun toy;
   const auto r = run_hcp("train toy.yaml --nproc 2 train.batch_size=31", toy.dir.path());
   CHECK(r.exit_code == 2);
   CHECK_THAT(r.err, Catch::Contains("train.batch_size = 31 does not divide evenly over 2 ranks"));
@@ -126,7 +102,7 @@ TEST_CASE("a batch that does not divide over the ranks is refused, naming both",
 TEST_CASE("a diverged 2-rank run stops on both ranks, each naming rank 0's last checkpoint",
           "[distributed][train]") {
   HCP_SKIP_WITHOUT_GLOO();
-  ParallelToy toy;
+  ToyCliRun toy;
   const auto r = run_hcp(
       "train toy.yaml --nproc 2 train.lr=1e30 train.lr_schedule=constant train.warmup_steps=0 "
       "train.checkpoint_every=1",
@@ -147,7 +123,7 @@ TEST_CASE("a diverged 2-rank run stops on both ranks, each naming rank 0's last 
 TEST_CASE("when one rank dies the other stops within runtime.dist_timeout_s",
           "[distributed][train]") {
   HCP_SKIP_WITHOUT_GLOO();
-  ParallelToy toy;
+  ToyCliRun toy;
   const std::string env = "WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" +
                           std::to_string(hcp::distributed::free_local_port());
   const std::string train = std::string(" '") + HCP_CLI_PATH +

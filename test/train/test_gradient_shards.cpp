@@ -11,39 +11,10 @@
 #include "hcp/train/gradient_shards.h"
 #include "test/support/checkpoint_weights.h"
 #include "test/support/run_process.h"
-#include "test/support/temp_dir.h"
-#include "test/support/tiny_configs.h"
-#include "test/support/toy_dataset.h"
+#include "test/support/toy_cli_run.h"
 
 namespace fs = std::filesystem;
 using namespace hcp::test;
-
-namespace gradient_shards_test {
-
-// The tiny two-mode experiment: 20 teacher steps of batch 32, checkpoints at 10 and 20.
-struct ShardToy {
-  TempDir dir;
-  ShardToy() {
-    write_two_mode_dataset(dir.path() / "toy.h5");
-    dir.write("toy.yaml", tiny_teacher_yaml(dir.path() / "toy.h5") + "run: {root: '" +
-                              (dir.path() / "runs").string() +
-                              "'}\n"
-                              "distill: {steps: 6, batch_size: 16, log_every: 2, val_every: 3, "
-                              "val_batches: 1, checkpoint_every: 3, jump_times: [14, 19]}\n");
-  }
-  // Runs hcp and returns the run folder it printed last.
-  fs::path run(const std::string& arguments) const {
-    const auto r = run_hcp(arguments, dir.path());
-    INFO(arguments << "\n" << r.err);
-    REQUIRE(r.exit_code == 0);
-    const std::string out = r.out.substr(0, r.out.find_last_not_of('\n') + 1);
-    return out.substr(out.rfind('\n') == std::string::npos ? 0 : out.rfind('\n') + 1);
-  }
-};
-
-}  // namespace gradient_shards_test
-
-using gradient_shards_test::ShardToy;
 
 TEST_CASE("gradient shards: the mean of the shards' gradients, in shard order", "[train]") {
   const torch::Tensor a = torch::zeros({3}, torch::requires_grad());
@@ -80,7 +51,7 @@ TEST_CASE("gradient shards run every shard once, on one intra-op thread each", "
 
 TEST_CASE("2 gradient shards train the teacher the same on 1 and 2 threads, as 1 shard does",
           "[train][cli]") {
-  ShardToy toy;
+  ToyCliRun toy;
   const fs::path one = toy.run("train toy.yaml");
   const fs::path serial = toy.run("train toy.yaml train.shards=2 runtime.threads=1");
   const fs::path parallel = toy.run("train toy.yaml train.shards=2 runtime.threads=2");
@@ -105,7 +76,7 @@ TEST_CASE("2 gradient shards train the teacher the same on 1 and 2 threads, as 1
 
 TEST_CASE("2 gradient shards distil the student the same on 1 and 2 threads, as 1 shard does",
           "[train][cli]") {
-  ShardToy toy;
+  ToyCliRun toy;
   const fs::path teacher = toy.run("train toy.yaml train.steps=5") / "teacher.ckpt";
   const std::string distill = "distill toy.yaml --teacher '" + teacher.string() + "'";
   const fs::path one = toy.run(distill);
@@ -119,7 +90,7 @@ TEST_CASE("2 gradient shards distil the student the same on 1 and 2 threads, as 
 
 TEST_CASE("a batch that does not divide into the gradient shards is refused, naming the key",
           "[train][cli]") {
-  ShardToy toy;
+  ToyCliRun toy;
   const auto r = run_hcp("train toy.yaml train.shards=3", toy.dir.path());
   CHECK(r.exit_code == 2);
   CHECK_THAT(r.err, Catch::Contains("train.batch_size = 32 does not divide evenly over 3 "
