@@ -3,11 +3,13 @@
 #include <sched.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <thread>
 
 #include "hcp/core/device.h"
 #include "hcp/core/heap.h"
 #include "hcp/core/seeding.h"
+#include "hcp/core/worker_pool.h"
 
 namespace hcp {
 
@@ -41,6 +43,22 @@ ScopedIntraOpThreads::~ScopedIntraOpThreads() { use_intra_op_threads(saved_); }
 
 void use_intra_op_threads(int threads) {
   if (torch::get_num_threads() != threads) torch::set_num_threads(threads);
+}
+
+void run_side_by_side(std::size_t n, int threads, const std::function<void(std::size_t)>& fn) {
+  const int workers =
+      static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(std::max(threads, 1)), n));
+  if (workers <= 1) {
+    for (std::size_t i = 0; i < n; ++i) fn(i);
+    return;
+  }
+  const int intra = std::max(1, threads / workers);
+  const ScopedIntraOpThreads restore(intra);
+  WorkerPool pool(workers);
+  pool.parallel_for(n, [&](std::size_t i) {
+    use_intra_op_threads(intra);
+    fn(i);
+  });
 }
 
 }  // namespace hcp

@@ -3,7 +3,9 @@
 
 #include <c10/core/Device.h>
 
+#include <cstddef>
 #include <cstdint>
+#include <functional>
 
 #include "hcp/core/runtime_settings.h"
 
@@ -40,5 +42,11 @@ class ScopedIntraOpThreads {
 /// Sets the calling thread's intra-op threads to `threads` unless it has them already (the first
 /// line of an item that runs on a worker thread).
 void use_intra_op_threads(int threads);
+
+/// Calls fn(i) for i in [0, n) on min(threads, n) threads with threads / workers intra-op threads
+/// each, and waits (the first exception is rethrown). With one worker the items run in turn on
+/// the calling thread, with its thread count unchanged. For items whose results do not depend on
+/// their thread count: evaluation stages, switch-time chains.
+void run_side_by_side(std::size_t n, int threads, const std::function<void(std::size_t)>& fn);
 
 }  // namespace hcp

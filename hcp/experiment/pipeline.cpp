@@ -19,7 +19,6 @@
 #include "hcp/core/runtime.h"
 #include "hcp/core/system_info.h"
 #include "hcp/core/text.h"
-#include "hcp/core/worker_pool.h"
 #include "hcp/distributed/process_group.h"
 #include "hcp/experiment/collect_demos.h"
 #include "hcp/experiment/report.h"
@@ -606,15 +605,9 @@ void Pipeline::run_evaluations(const std::vector<size_t>& evals, int index, int 
   }
   spdlog::info("{} evaluations, {} side by side", evals.size(), workers);
   std::vector<StageStatus> statuses(evals.size());
-  const int intra = std::max(1, runtime_.threads / workers);
-  {
-    const ScopedIntraOpThreads restore(intra);
-    WorkerPool pool(workers);
-    pool.parallel_for(evals.size(), [&](std::size_t j) {
-      use_intra_op_threads(intra);
-      statuses[j] = stage(nodes_[evals[j]], index + 1 + static_cast<int>(j), total, true);
-    });
-  }
+  run_side_by_side(evals.size(), runtime_.threads, [&](std::size_t j) {
+    statuses[j] = stage(nodes_[evals[j]], index + 1 + static_cast<int>(j), total, true);
+  });
   for (const StageStatus& status : statuses) record(status);  // in the planned order
 }
 

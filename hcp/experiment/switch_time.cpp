@@ -17,7 +17,6 @@
 #include "hcp/core/runtime.h"
 #include "hcp/core/seeding.h"
 #include "hcp/core/settings_json.h"
-#include "hcp/core/worker_pool.h"
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/switching/chain_features.h"
 #include "hcp/switching/selection_seeds.h"
@@ -235,30 +234,22 @@ SwitchTimeOutcome SwitchTimeSelection::run(const fs::path& out_dir) {
   std::mutex progress_mutex;
   std::int64_t pairs_done = 0;
   const int threads = impl_->loaded.models.device.is_cpu() ? at::get_num_threads() : 1;
-  const int workers =
-      static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(threads), pairs));
-  const int intra = std::max(1, threads / std::max(workers, 1));
-  {
-    const ScopedIntraOpThreads restore(workers > 1 ? intra : at::get_num_threads());
-    WorkerPool pool(workers);
-    pool.parallel_for(pairs, [&](std::size_t i) {
-      if (workers > 1) use_intra_op_threads(intra);
-      const std::int64_t s = static_cast<std::int64_t>(i) / observations;
-      const std::int64_t b = static_cast<std::int64_t>(i) % observations;
-      policy::ObsBatch one;
-      for (const auto& [key, value] : impl_->observations) one[key] = value.narrow(0, b, 1);
-      switching::SwitchTimeSettings per = st;
-      per.seed = derive_seed(switching::selection_seed(st.seed, static_cast<int>(s)),
-                             "switch.chains." + std::to_string(b));
-      const switching::ChainFeatures f = switching::teacher_chain_features(
-          impl_->loaded.models, impl_->loaded.normalizer, one, impl_->chain_steps, per);
-      const std::vector<int> t(f.timesteps.begin(), f.timesteps.end());
-      pair_curves[i] = switching::switch_curves(f.features.front(), t, f.alphas_cumprod, st.k_max,
-                                                st.window, st.grid_points);
-      std::lock_guard<std::mutex> lock(progress_mutex);
-      progress.update(++pairs_done);
-    });
-  }
+  run_side_by_side(pairs, threads, [&](std::size_t i) {
+    const std::int64_t s = static_cast<std::int64_t>(i) / observations;
+    const std::int64_t b = static_cast<std::int64_t>(i) % observations;
+    policy::ObsBatch one;
+    for (const auto& [key, value] : impl_->observations) one[key] = value.narrow(0, b, 1);
+    switching::SwitchTimeSettings per = st;
+    per.seed = derive_seed(switching::selection_seed(st.seed, static_cast<int>(s)),
+                           "switch.chains." + std::to_string(b));
+    const switching::ChainFeatures f = switching::teacher_chain_features(
+        impl_->loaded.models, impl_->loaded.normalizer, one, impl_->chain_steps, per);
+    const std::vector<int> t(f.timesteps.begin(), f.timesteps.end());
+    pair_curves[i] = switching::switch_curves(f.features.front(), t, f.alphas_cumprod, st.k_max,
+                                              st.window, st.grid_points);
+    std::lock_guard<std::mutex> lock(progress_mutex);
+    progress.update(++pairs_done);
+  });
   for (int s = 0; s < st.seeds; ++s) {
     const std::uint64_t seed = switching::selection_seed(st.seed, s);
     std::vector<switching::SwitchCurves> per_observation(
