@@ -79,25 +79,39 @@ if(HCP_WITH_HDF5)
   target_compile_definitions(hcp_data PUBLIC HCP_WITH_HDF5=1)
 endif()
 
+# ---- ops: the UNet's kernels (skinny GEMM, im2col + BLAS, fused Mish) and their registration as
+# TorchScript operators, one shared library (hcp/models/torch_ops.h) that an archive's user loads.
+# Only LibTorch and these files: Python's torch.ops.load_library opens it without the rest of hcp.
+# build/libhcp_ops.so, next to the program. No PCH: a shared library compiles position-independent.
+add_library(hcp_ops SHARED
+  models/conv1d_gemm.cpp
+  models/mish.cpp
+  models/skinny_gemm.cpp
+  models/torch_ops.cpp)
+add_library(hcp::ops ALIAS hcp_ops)
+target_include_directories(hcp_ops PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
+target_compile_options(hcp_ops PRIVATE ${HCP_WARNINGS})
+target_link_libraries(hcp_ops PUBLIC torch)
+target_link_options(hcp_ops PRIVATE -Wl,--no-undefined)  # nothing of hcp may be left to resolve
+set_target_properties(hcp_ops PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+hcp_use_unity_build(hcp_ops)
+
 # ---- models: ConditionalUnet1D, observation encoders, EMA (docs/teacher.md) ----------------------
 hcp_add_module(models
   SOURCES
     models/ema_settings.cpp
     models/obs_key_spec.cpp
     models/parameter_table.cpp
-    models/skinny_gemm.cpp
   TORCH_SOURCES
     models/conditional_unet1d.cpp
-    models/conv1d_gemm.cpp
     models/crop_randomizer.cpp
     models/ema.cpp
     models/obs_encoder.cpp
-    models/mish.cpp
     models/packed_linear.cpp
     models/parameter_count.cpp
     models/resnet18_gn.cpp
     models/spatial_softmax.cpp
-  DEPS hcp::core)
+  DEPS hcp::core hcp::ops)
 
 # ---- diffusion: DDPM / DDIM schedulers, alpha/sigma alignment (docs/teacher.md, docs/method.md) --
 hcp_add_module(diffusion

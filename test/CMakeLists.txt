@@ -177,6 +177,6 @@ add_test(NAME support/skip_probe_fails_under_ci
 if(HCP_WITH_HDF5)
   add_test(NAME python_torch_jit_load
            COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/python/run_check_export.sh $<TARGET_FILE:hcp_tests>
-                   ${CMAKE_CURRENT_SOURCE_DIR}/python/check_export.py)
+                   ${CMAKE_CURRENT_SOURCE_DIR}/python/check_export.py $<TARGET_FILE:hcp_ops>)
   set_tests_properties(python_torch_jit_load PROPERTIES SKIP_RETURN_CODE 77)
 endif()

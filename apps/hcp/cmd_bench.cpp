@@ -94,10 +94,18 @@ void add_bench_command(CLI::App& root, Commands& commands) {
         "{} threads, weights: {}",
         s.name, entries.size(), s.bench.batch_sizes.size(), s.bench.calls, s.bench.warmup,
         runtime.device.str(), runtime.threads, weights);
-    // Each sampler also as its exported TorchScript module (hcp export), on the same device.
+    // Each sampler also as its exported TorchScript modules (hcp export), on the same device:
+    // the hcp_ops archive ("torchscript") and the aten-only one ("torchscript-aten").
     const policy::BenchExporter exporter = [&](const policy::HybridPolicy& eager) {
-      const exporting::ExportedPolicy e = exporting::export_policy(eager, {});
-      return std::make_unique<exporting::ScriptedPolicy>(e.module, e.metadata_json, runtime.device);
+      std::vector<policy::BenchExport> out;
+      for (const auto kind :
+           {exporting::ArchiveKernels::hcp_ops, exporting::ArchiveKernels::aten}) {
+        const exporting::ExportedPolicy e = exporting::export_policy(eager, {}, kind);
+        out.push_back({kind == exporting::ArchiveKernels::aten ? "torchscript-aten" : "torchscript",
+                       std::make_unique<exporting::ScriptedPolicy>(e.module, e.metadata_json,
+                                                                   runtime.device)});
+      }
+      return out;
     };
     auto rows = policy::run_bench(loaded.models, loaded.normalizer, entries, s.bench, runtime.seed,
                                   exporter);

@@ -5,7 +5,8 @@
 // The sampler is a configs/sampler/ fragment (the help lists them, and the registry's types) with
 // overrides of its section, e.g. `--sampler hcp prefix_steps=30`. After writing, the archive is
 // loaded back and checked against the eager policy on a random observation batch with the same
-// noise.
+// noise. --kernels picks the archive kind (docs/export.md): hcp_ops (default) runs hcp's own
+// kernels through libhcp_ops.so, aten runs on LibTorch alone.
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
@@ -55,6 +56,7 @@ void add_export_command(CLI::App& root, Commands& commands) {
     std::vector<std::string> overrides;
     std::string out;
     bool allow_nonfinite_obs = false;
+    std::string kernels = "hcp_ops";
   };
   auto args = std::make_shared<Args>();
   CLI::App* app = root.add_subcommand(
@@ -72,6 +74,10 @@ void add_export_command(CLI::App& root, Commands& commands) {
   app->add_flag("--allow-nonfinite-obs", args->allow_nonfinite_obs,
                 "the archive passes NaN/Inf observations to the networks (runtime."
                 "allow_nonfinite_obs); without it they are refused with the key and the index");
+  app->add_option("--kernels", args->kernels,
+                  "the archive's operators: hcp_ops (hcp's kernels, as fast as eager; the archive "
+                  "needs libhcp_ops.so where it is loaded) or aten (LibTorch alone)")
+      ->check(CLI::IsMember({"hcp_ops", "aten"}));
   commands.push_back({app, [args] {
     for (const auto& o : args->overrides) {
       if (!is_override(o)) {
@@ -92,7 +98,9 @@ void add_export_command(CLI::App& root, Commands& commands) {
     policy->set_allow_nonfinite_obs(args->allow_nonfinite_obs);
 
     const exporting::ExportedPolicy exported = exporting::export_policy(
-        *policy, {fs::absolute(args->checkpoint).string(), info.kind, info.step, info.config_yaml});
+        *policy, {fs::absolute(args->checkpoint).string(), info.kind, info.step, info.config_yaml},
+        args->kernels == "aten" ? exporting::ArchiveKernels::aten
+                                : exporting::ArchiveKernels::hcp_ops);
     const fs::path out = args->out;
     exporting::save_exported_policy(exported, out);
 
@@ -109,8 +117,10 @@ void add_export_command(CLI::App& root, Commands& commands) {
     }
     std::int64_t parameters = 0;
     for (const auto& p : loaded.module().parameters()) parameters += p.numel();
-    std::printf("wrote %s: sampler %s (NFE %d), %lld trained tensors (%.2f M parameters), %.1f MB\n",
+    std::printf("wrote %s: sampler %s (NFE %d), kernels %s, %lld trained tensors (%.2f M "
+                "parameters), %.1f MB\n",
                 out.string().c_str(), sampler.type.c_str(), loaded.nfe(),
+                exporting::archive_kernels_name(exported.kernels),
                 static_cast<long long>(exported.tensors), static_cast<double>(parameters) / 1e6,
                 static_cast<double>(fs::file_size(out)) / 1e6);
     std::printf("checked: predict_action of the loaded archive equals the eager policy's on a "

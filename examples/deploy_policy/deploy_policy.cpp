@@ -1,8 +1,11 @@
 // deploy_policy POLICY.pt [--steps N] [--seed S] [--threads T] [--warmup W] [--cuda]
 //
-// A robot-side program that runs a policy exported by `hcp export`. It links only LibTorch (no hcp
-// code): it loads the TorchScript archive, keeps the history of the last To observations, and at
-// every control step calls
+// A robot-side program that runs a policy exported by `hcp export`. It links LibTorch and, for an
+// archive of kind hcp_ops (the default of `hcp export`), libhcp_ops.so: hcp's kernels registered
+// as TorchScript operators, the library's only content (no other hcp code). Built without it
+// (CMakeLists.txt), it runs `hcp export --kernels aten` archives, and for an hcp_ops archive it
+// says which library is missing. It loads the TorchScript archive, keeps the history of the last To
+// observations, and at every control step calls
 //     predict_action(obs: Dict[str, Tensor], noise: Optional[Tensor]) -> Tensor [B, Ta, Da]
 // then prints the action chunk and the latency of the call. Replace read_sensors() with your
 // robot's observations (the keys and shapes come from the archive's obs_shapes()), and send the
@@ -84,6 +87,14 @@ int main(int argc, char** argv) {
   try {
     policy = torch::jit::load(path, device, extra);
   } catch (const std::exception& e) {
+    if (std::string(e.what()).find("hcp::") != std::string::npos) {  // Unknown builtin op: hcp::...
+      std::fprintf(stderr,
+                   "deploy_policy: %s is an hcp_ops archive and libhcp_ops.so is not linked: "
+                   "configure with -DHCP_OPS_LIBRARY=/path/to/libhcp_ops.so, or export it with "
+                   "`hcp export --kernels aten`\n",
+                   path.c_str());
+      return 1;
+    }
     std::fprintf(stderr, "deploy_policy: cannot load %s: %s\n", path.c_str(), e.what());
     return 1;
   }

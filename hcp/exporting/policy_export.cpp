@@ -14,6 +14,7 @@
 #include "hcp/exporting/script_builder.h"
 #include "hcp/exporting/script_encoder.h"
 #include "hcp/exporting/script_unet.h"
+#include "hcp/models/torch_ops.h"
 #include "hcp/policy/obs_preprocess.h"
 
 namespace hcp::exporting {
@@ -266,7 +267,7 @@ def predict_action(self, obs: Dict[str, Tensor], noise: Optional[Tensor] = None)
 }
 
 nlohmann::ordered_json metadata(const policy::HybridPolicy& policy, const policy::SamplerPlan& plan,
-                                const ExportProvenance& provenance) {
+                                const ExportProvenance& provenance, ArchiveKernels kernels) {
   const policy::SamplerModels& models = policy.models();
   const policy::DiffusionPolicySettings& s = models.policy;
   const policy::PolicyShape& shape = models.teacher->shape();
@@ -275,7 +276,14 @@ nlohmann::ordered_json metadata(const policy::HybridPolicy& policy, const policy
   nlohmann::ordered_json j;
   j["format"] = "hcp-policy";
   j["format_version"] = 1;
-  j["entry_point"] = "predict_action(obs: Dict[str, Tensor], noise: Optional[Tensor] = None) -> Tensor";
+  j["entry_point"] =
+      "predict_action(obs: Dict[str, Tensor], noise: Optional[Tensor] = None) -> Tensor";
+  j["kernels"] = archive_kernels_name(kernels);
+  if (kernels == ArchiveKernels::hcp_ops) {
+    j["kernel_library"] = models::kTorchOpsLibrary;
+    j["kernel_library_load"] = std::string("Python: torch.ops.load_library(\"") +
+                               models::kTorchOpsLibrary + "\"); C++: link or dlopen it";
+  }
   j["obs"] = nlohmann::ordered_json::array();
   for (const auto& key : shape.obs) {
     nlohmann::ordered_json o;
@@ -329,7 +337,8 @@ void expect_all_taken(const TensorSource& source, const std::string& what) {
 
 }  // namespace
 
-ExportedPolicy export_policy(const policy::HybridPolicy& policy, const ExportProvenance& provenance) {
+ExportedPolicy export_policy(const policy::HybridPolicy& policy, const ExportProvenance& provenance,
+                             ArchiveKernels kernels) {
   const policy::SamplerModels& models = policy.models();
   const policy::DiffusionPolicySettings& s = models.policy;
   const policy::PolicyShape& shape = models.teacher->shape();
@@ -344,7 +353,7 @@ ExportedPolicy export_policy(const policy::HybridPolicy& policy, const ExportPro
     }
   }
   torch::NoGradGuard no_grad;
-  ScriptBuilder b;
+  ScriptBuilder b(kernels);
   jit::Module m = b.instance("HcpPolicy");
   ExportedPolicy out;
 
@@ -412,7 +421,8 @@ ExportedPolicy export_policy(const policy::HybridPolicy& policy, const ExportPro
   m.eval();
   out.module = m;
   out.noise_draws = plan.noise_draws();
-  out.metadata_json = metadata(policy, plan, provenance).dump(2) + "\n";
+  out.kernels = b.uses_hcp_ops() ? ArchiveKernels::hcp_ops : ArchiveKernels::aten;
+  out.metadata_json = metadata(policy, plan, provenance, out.kernels).dump(2) + "\n";
   try {
     out.config_json = provenance.config_yaml.empty()
                           ? "{}\n"
@@ -421,6 +431,23 @@ ExportedPolicy export_policy(const policy::HybridPolicy& policy, const ExportPro
     throw Error(std::string("export: the checkpoint's config is not valid YAML: ") + e.what());
   }
   return out;
+}
+
+ArchiveKernels archive_kernels_of(const std::string& metadata_json, const std::string& where) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(metadata_json);
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(where + ": metadata.json is not JSON (" + e.what() + ")");
+  }
+  if (!j.is_object() || !j.contains("kernels")) return ArchiveKernels::aten;
+  const std::string kind =
+      j["kernels"].is_string() ? j["kernels"].get<std::string>() : j["kernels"].dump();
+  for (const ArchiveKernels k : {ArchiveKernels::hcp_ops, ArchiveKernels::aten}) {
+    if (kind == archive_kernels_name(k)) return k;
+  }
+  throw Error(where + ": the archive's kernels are '" + kind +
+              "', which this hcp cannot serve (it runs hcp_ops and aten archives)");
 }
 
 void save_exported_policy(const ExportedPolicy& exported, const std::filesystem::path& path) {

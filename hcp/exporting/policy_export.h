@@ -17,16 +17,16 @@
 // draws in the eager sampler's order (SamplerPlan); given, the result is deterministic and equals
 // the eager policy's for a generator that draws the same tensors; None draws them on the module's
 // device from torch's global generator.
-// Extra files: metadata.json (keys, shapes, To, Ta, Da, sampler, NFE, noise shape, provenance)
-// and config.json (the checkpoint's resolved config).
+// Extra files: metadata.json (keys, shapes, To, Ta, Da, sampler, NFE, noise shape, provenance,
+// and `kernels`: hcp_ops or aten, the archive kind of script_builder.h) and config.json (the
+// checkpoint's resolved config).
 #pragma once
 
 #include <filesystem>
 #include <map>
 #include <string>
 
-#include <torch/script.h>
-
+#include "hcp/exporting/script_builder.h"
 #include "hcp/policy/hybrid_policy.h"
 
 namespace hcp::exporting {
@@ -43,13 +43,22 @@ struct ExportedPolicy {
   torch::jit::Module module;
   std::string metadata_json;
   std::string config_json;
-  std::int64_t noise_draws = 0;   ///< first dimension of `noise`
-  std::size_t tensors = 0;        ///< trained tensors exported (all of the eager networks')
+  std::int64_t noise_draws = 0;  ///< first dimension of `noise`
+  /// What its code calls: hcp_ops when any method calls torch.ops.hcp (the archive needs
+  /// libhcp_ops.so), else aten (also for an hcp_ops request where conv_impl is aten).
+  ArchiveKernels kernels = ArchiveKernels::aten;
+  std::size_t tensors = 0;  ///< trained tensors exported (all of the eager networks')
 };
 
-/// Builds the module from the policy's networks, normalizer and sampler plan. Throws hcp::Error
-/// when a network tensor would be left out or a generated method does not compile.
-ExportedPolicy export_policy(const policy::HybridPolicy& policy, const ExportProvenance& provenance);
+/// Builds the module from the policy's networks, normalizer and sampler plan, with `kernels`'
+/// operators. Throws hcp::Error when a network tensor would be left out or a generated method
+/// does not compile.
+ExportedPolicy export_policy(const policy::HybridPolicy& policy, const ExportProvenance& provenance,
+                             ArchiveKernels kernels = ArchiveKernels::hcp_ops);
+
+/// The archive kind metadata.json names ("kernels"; an archive without the key is aten's). Throws
+/// hcp::Error naming `where` for a kind this hcp cannot serve.
+ArchiveKernels archive_kernels_of(const std::string& metadata_json, const std::string& where);
 
 /// Writes the archive with its extra files atomically (a temporary file renamed).
 void save_exported_policy(const ExportedPolicy& exported, const std::filesystem::path& path);

@@ -13,6 +13,16 @@ namespace {
 
 namespace jit = torch::jit;
 
+// `torch.ops`: torch.ops.NS.op is the registered operator NS::op, as in Python (the archive's
+// code is serialized as ops.NS.op, which torch.jit.load resolves the same way).
+struct OpsValue : jit::SugaredValue {
+  std::string kind() const override { return "torch.ops"; }
+  std::shared_ptr<jit::SugaredValue> attr(const jit::SourceRange&, jit::GraphFunction&,
+                                          const std::string& field) override {
+    return std::make_shared<jit::BuiltinModule>(field);
+  }
+};
+
 // `torch`: the aten operators, plus the dtypes the exported code names (the C++ front end's own
 // resolver knows no dtypes; Python's serializer writes them as these integer constants).
 struct TorchValue : jit::BuiltinModule {
@@ -25,6 +35,7 @@ struct TorchValue : jit::BuiltinModule {
     if (it != dtypes.end()) {
       return std::make_shared<jit::SimpleValue>(m.graph()->insertConstant(it->second, loc));
     }
+    if (field == "ops") return std::make_shared<OpsValue>();
     return BuiltinModule::attr(loc, m, field);
   }
 };
@@ -80,7 +91,12 @@ std::vector<std::string> TensorSource::untaken() const {
 
 // ---- ScriptBuilder ----------------------------------------------------------------------------
 
-ScriptBuilder::ScriptBuilder() : unit_(std::make_shared<jit::CompilationUnit>()) {}
+const char* archive_kernels_name(ArchiveKernels kernels) {
+  return kernels == ArchiveKernels::hcp_ops ? "hcp_ops" : "aten";
+}
+
+ScriptBuilder::ScriptBuilder(ArchiveKernels kernels)
+    : kernels_(kernels), unit_(std::make_shared<jit::CompilationUnit>()) {}
 
 jit::Module ScriptBuilder::instance(const std::string& type) {
   const auto it = types_.find(type);
@@ -93,6 +109,9 @@ jit::Module ScriptBuilder::instance(const std::string& type) {
 void ScriptBuilder::define_once(jit::Module& m, const std::string& source) {
   const std::string name = m.type()->name()->qualifiedName();
   if (!defined_.insert(name).second) return;
+  HCP_CHECK(kernels_ == ArchiveKernels::hcp_ops || source.find("torch.ops.") == std::string::npos,
+            "export: " << name << " calls a custom operator in an aten-only archive");
+  if (source.find("torch.ops.hcp.") != std::string::npos) uses_hcp_ops_ = true;
   try {
     m.define(source, std::make_shared<ExportResolver>());
   } catch (const std::exception& e) {

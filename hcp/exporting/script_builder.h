@@ -8,8 +8,11 @@
 //     so the teacher's and the student's networks share one set of classes;
 //   - take(name) hands out the eager tensor `name` (a parameter or buffer of the source module)
 //     and records it, so that an export can prove that every trained tensor went in.
-// The resolver knows `torch` (aten operators, plus the dtypes torch.uint8 / float32 / int64) and
-// `RuntimeError`, whose messages read "hcp policy: ...".
+// The resolver knows `torch` (aten operators, torch.ops.<namespace>.<op> for registered custom
+// operators, and the dtypes torch.uint8 / float32 / int64) and `RuntimeError`, whose messages
+// read "hcp policy: ...".
+// The builder also carries the archive's kind (ArchiveKernels): which operators the generated
+// code may call, and whether any code it compiled does call hcp's own (uses_hcp_ops).
 #pragma once
 
 #include <torch/script.h>
@@ -45,9 +48,22 @@ class TensorSource {
   std::string prefix_;
 };
 
+/// The operators an archive runs (docs/export.md, "Archive kinds"). `hcp_ops`: the UNet's
+/// convolutions and Mish call hcp's kernels as custom operators (models/torch_ops.h), as fast as
+/// the eager policy, and the archive needs libhcp_ops.so where it is loaded. `aten`: aten's
+/// operators only, for a runtime that has LibTorch and nothing else.
+enum class ArchiveKernels { hcp_ops, aten };
+
+/// "hcp_ops" | "aten", as metadata.json and `hcp export --kernels` spell them.
+const char* archive_kernels_name(ArchiveKernels kernels);
+
 class ScriptBuilder {
  public:
-  ScriptBuilder();
+  explicit ScriptBuilder(ArchiveKernels kernels = ArchiveKernels::hcp_ops);
+
+  ArchiveKernels kernels() const { return kernels_; }
+  /// Whether a compiled method calls torch.ops.hcp (the archive then needs libhcp_ops.so).
+  bool uses_hcp_ops() const { return uses_hcp_ops_; }
 
   /// A new object of class `__torch__.hcp.<type>`.
   torch::jit::Module instance(const std::string& type);
@@ -57,6 +73,8 @@ class ScriptBuilder {
   const std::shared_ptr<torch::jit::CompilationUnit>& unit() const { return unit_; }
 
  private:
+  ArchiveKernels kernels_;
+  bool uses_hcp_ops_ = false;
   std::shared_ptr<torch::jit::CompilationUnit> unit_;
   std::map<std::string, c10::ClassTypePtr> types_;
   std::set<std::string> defined_;

@@ -5,6 +5,7 @@
 #include "hcp/core/error.h"
 #include "hcp/core/zip_integrity.h"
 #include "hcp/exporting/policy_export.h"
+#include "hcp/models/torch_ops.h"
 #include "hcp/policy/sampler.h"
 
 namespace hcp::exporting {
@@ -40,11 +41,18 @@ ScriptedPolicy ScriptedPolicy::load(const std::filesystem::path& path, c10::Devi
   try {
     module = torch::jit::load(path.string(), c10::kCPU, extra);
   } catch (const std::exception& e) {
-    throw Error(path.string() + ": not a TorchScript archive (" + last_line(e.what()) + ")");
+    const std::string what = e.what();
+    if (what.find("hcp::") != std::string::npos) {  // "Unknown builtin op: hcp::conv1d"
+      throw Error(path.string() +
+                  ": an hcp_ops archive, whose operators are not registered here (" +
+                  models::kTorchOpsLibrary + " is not loaded)");
+    }
+    throw Error(path.string() + ": not a TorchScript archive (" + last_line(what) + ")");
   }
   if (extra[kMetadataFile].empty() || !module.find_method("predict_action")) {
     throw Error(path.string() + ": not an hcp policy archive (no metadata.json or predict_action)");
   }
+  archive_kernels_of(extra[kMetadataFile], path.string());  // a kind this hcp serves
   return ScriptedPolicy(module, extra[kMetadataFile], device);
 }
 

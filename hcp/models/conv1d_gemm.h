@@ -16,7 +16,7 @@
 
 #include <torch/torch.h>
 
-#include "hcp/models/unet_settings.h"
+#include "hcp/models/conv_impl.h"
 
 namespace hcp::models {
 

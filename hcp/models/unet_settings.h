@@ -7,13 +7,9 @@
 #include <vector>
 
 #include "hcp/core/settings_io.h"
+#include "hcp/models/conv_impl.h"
 
 namespace hcp::models {
-
-/// How the UNet runs its convolutions (conv1d_gemm.h) and Mish (mish.h). `automatic` ("auto")
-/// picks the convolution per call by a measured rule; `gemm` is im2col + a matrix product; both
-/// take the fused Mish. `aten` is LibTorch's own conv1d and mish: the stock baseline.
-enum class ConvImpl { automatic, aten, gemm };
 
 struct UnetSettings {
   std::vector<int64_t> down_dims{256, 512, 1024};  ///< channels per U-Net level, coarsest last

@@ -112,10 +112,10 @@ std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normali
   for (const auto& e : entries) {
     auto eager = std::make_unique<HybridPolicy>(models, normalizer, e.sampler);
     const SamplerNfe nfe = eager->nfe();
-    std::unique_ptr<Policy> exported =
-        exporter && settings.torchscript ? exporter(*eager) : nullptr;
+    std::vector<BenchExport> exported;
+    if (exporter && settings.torchscript) exported = exporter(*eager);
     subjects.push_back({&e, "eager", nfe, std::move(eager)});
-    if (exported) subjects.push_back({&e, "torchscript", nfe, std::move(exported)});
+    for (BenchExport& x : exported) subjects.push_back({&e, x.runtime, nfe, std::move(x.policy)});
     if (settings.cuda_graph && models.device.is_cuda()) {
       auto graph = std::make_unique<HybridPolicy>(models, normalizer, e.sampler);
       graph->set_cuda_graph(true);

@@ -29,8 +29,9 @@ struct BenchEntry {
 struct BenchRow {
   std::string label;
   std::string type;
-  /// eager (the C++ policy) | torchscript (its exported module) | cuda-graph (the C++ policy
-  /// replaying its loop as a CUDA graph, runtime.cuda_graph)
+  /// eager (the C++ policy) | torchscript (its exported module, hcp_ops kind) | torchscript-aten
+  /// (the aten-only archive) | cuda-graph (the C++ policy replaying its loop as a CUDA graph,
+  /// runtime.cuda_graph)
   std::string runtime = "eager";
   std::int64_t batch = 1;
   SamplerNfe nfe;
@@ -43,9 +44,15 @@ struct BenchRow {
   double floor_ms_per_nfe = 0.0;  ///< one UNet forward's floor at this batch (network_bench.h)
 };
 
-/// Turns an eager policy into another runtime's policy of the same sampler (the TorchScript
-/// export, hcp/exporting/), timed as an extra row after each eager one.
-using BenchExporter = std::function<std::unique_ptr<Policy>(const HybridPolicy&)>;
+/// Another runtime's policy of the same sampler, timed as an extra row after the eager one.
+struct BenchExport {
+  std::string runtime;  ///< the rows' `runtime`
+  std::unique_ptr<Policy> policy;
+};
+
+/// Turns an eager policy into other runtimes' policies of the same sampler (the TorchScript
+/// archives of hcp/exporting/, one per kind).
+using BenchExporter = std::function<std::vector<BenchExport>(const HybridPolicy&)>;
 
 /// bench.samplers resolved: each "FRAGMENT [key=value ...]" becomes the `sampler:` section of
 /// that configs/ fragment (searched from `base_file`'s folder up, then $HCP_CONFIG_PATH, then the
@@ -55,7 +62,7 @@ std::vector<BenchEntry> resolve_bench_entries(const BenchSettings& settings, con
 
 /// Times every entry at every batch size with the same models (see the header comment). The
 /// baseline is `settings.baseline` (a label) or the first ddpm entry; without one the ratios are
-/// 0. With an `exporter` (and bench.torchscript on) each sampler also gets a torchscript row.
+/// 0. With an `exporter` (and bench.torchscript on) each sampler also gets a row per archive.
 /// Throws ConfigError for a sampler the models cannot run (e.g. hcp without a student).
 std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normalizer& normalizer,
                                 const std::vector<BenchEntry>& entries, const BenchSettings& settings,

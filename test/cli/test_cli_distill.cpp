@@ -121,6 +121,7 @@ TEST_CASE("hcp bench times every sampler and writes bench.json", "[cli][bench]")
                        Catch::Contains("\"nfe\": 6") && Catch::Contains("\"nfe\": 1,"));
   CHECK_THAT(json, Catch::Contains("\"batch\": 8"));
   CHECK_THAT(json, Catch::Contains("\"runtime\": \"torchscript\""));
+  CHECK_THAT(json, Catch::Contains("\"runtime\": \"torchscript-aten\""));
 
   const auto unknown = run_hcp("bench experiments/bench.yaml" + small + " bench.samplers=[sampler/nope]", kRepo);
   CHECK(unknown.exit_code == 2);

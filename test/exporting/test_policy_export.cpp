@@ -1,8 +1,8 @@
 // The TorchScript export (hcp/exporting/): for every sampler of the family the loaded archive
 // computes what the eager policy computes for the same observations and noise; every trained
 // tensor is in it; uint8 camera frames work; bad input at call time names the key and the shape;
-// metadata.json and config.json travel in the archive; the LibTorch-only deployment example
-// loads it in a process without hcp code and reproduces the eager actions.
+// metadata.json and config.json travel in the archive; the deployment example loads both archive
+// kinds in a process whose only hcp code is libhcp_ops.so and reproduces the eager actions.
 #include <torch/torch.h>
 
 #include <catch2/catch.hpp>
@@ -152,24 +152,83 @@ TEST_CASE("other UNet shapes export exactly too (two levels, no FiLM scale)", "[
 
 TEST_CASE("every conv_impl exports to an archive with the eager actions", "[export][conv1d_gemm]") {
   test::TempDir dir;
-  for (const models::ConvImpl impl : {models::ConvImpl::aten, models::ConvImpl::gemm, models::ConvImpl::automatic}) {
-    const ExportFixture f(false, true, true, impl);
-    INFO("conv_impl " << enum_name(impl));
-    policy::HybridPolicy eager(f.models, f.normalizer, sampler("hcp", 0, 5));
-    exporting::ScriptedPolicy loaded = export_and_load(eager, dir.path() / "policy.pt");
-    at::Generator g1 = policy::make_generator(3), g2 = policy::make_generator(3);
-    CHECK(max_diff(eager.predict_action(f.obs, g1).action, loaded.predict_action(f.obs, g2).action) <= 1e-5);
+  using exporting::ArchiveKernels;
+  for (const ArchiveKernels kernels : {ArchiveKernels::hcp_ops, ArchiveKernels::aten}) {
+    for (const models::ConvImpl impl :
+         {models::ConvImpl::aten, models::ConvImpl::gemm, models::ConvImpl::automatic}) {
+      const ExportFixture f(false, true, true, impl);
+      INFO("kernels " << exporting::archive_kernels_name(kernels) << ", conv_impl "
+                      << enum_name(impl));
+      policy::HybridPolicy eager(f.models, f.normalizer, sampler("hcp", 0, 5));
+      const exporting::ExportedPolicy exported = exporting::export_policy(eager, {}, kernels);
+      // hcp's operators exactly where the eager UNet runs hcp's kernels.
+      const bool ops = kernels == ArchiveKernels::hcp_ops && impl != models::ConvImpl::aten;
+      CHECK(exported.kernels == (ops ? ArchiveKernels::hcp_ops : ArchiveKernels::aten));
+      CHECK(nlohmann::json::parse(exported.metadata_json)["kernels"] == (ops ? "hcp_ops" : "aten"));
+      exporting::save_exported_policy(exported, dir.path() / "policy.pt");
+      exporting::ScriptedPolicy loaded = exporting::ScriptedPolicy::load(dir.path() / "policy.pt");
+      for (const std::int64_t batch : {1, 3}) {  // the skinny kernel at batch 1, BLAS or aten at 3
+        INFO("batch " << batch);
+        const policy::ObsBatch obs{{"state", f.obs.at("state").narrow(0, 0, batch)}};
+        at::Generator g1 = policy::make_generator(3), g2 = policy::make_generator(3);
+        const double diff =
+            max_diff(eager.predict_action(obs, g1).action, loaded.predict_action(obs, g2).action);
+        CHECK(diff <= 1e-5);
+        // The same kernels in the same order: the hcp_ops archive computes the eager actions
+        // bit for bit.
+        if (ops) CHECK(diff == 0.0);
+      }
+    }
   }
 }
 
-TEST_CASE("auto exports the BLAS path of its large layers, and conv1d at many columns",
-          "[export][conv1d_gemm]") {
+TEST_CASE("an hcp_ops archive calls hcp::conv1d and hcp::mish; metadata names the library",
+          "[export]") {
+  const ExportFixture f(false);
+  policy::HybridPolicy eager(f.models, f.normalizer, sampler("hcp", 0, 3));
+  const exporting::ExportedPolicy fast = exporting::export_policy(eager, {});
+  const exporting::ExportedPolicy plain =
+      exporting::export_policy(eager, {}, exporting::ArchiveKernels::aten);
+  auto unet_graph = [](const exporting::ExportedPolicy& e) {
+    torch::jit::Module unet = e.module.attr("teacher").toModule().attr("unet").toModule();
+    std::ostringstream text;
+    text << *unet.get_method("forward").graph();
+    for (const auto& child : unet.named_modules()) {
+      for (const auto& method : child.value.get_methods()) text << *method.graph();
+    }
+    return text.str();
+  };
+  const std::string fast_graph = unet_graph(fast), plain_graph = unet_graph(plain);
+  CHECK_THAT(fast_graph, Catch::Contains("hcp::conv1d") && Catch::Contains("hcp::mish"));
+  CHECK_THAT(fast_graph, !Catch::Contains("aten::mish") && !Catch::Contains("aten::conv1d"));
+  CHECK_THAT(plain_graph, !Catch::Contains("hcp::"));
+  CHECK_THAT(plain_graph, Catch::Contains("aten::conv1d") && Catch::Contains("aten::mish"));
+  // Both pack the FiLM Linears into one product (a gemv at batch 1), as the eager UNet does.
+  CHECK_THAT(fast_graph, Catch::Contains("aten::addmv"));
+  CHECK_THAT(plain_graph, Catch::Contains("aten::addmv"));
+  const auto meta = nlohmann::json::parse(fast.metadata_json);
+  CHECK(meta["kernels"] == "hcp_ops");
+  CHECK(meta["kernel_library"] == "libhcp_ops.so");
+  CHECK_FALSE(nlohmann::json::parse(plain.metadata_json).contains("kernel_library"));
+  // A kind this hcp cannot serve is one clear line; an archive from before the key is aten's.
+  using exporting::archive_kernels_of;
+  CHECK(archive_kernels_of(R"({"format": "hcp-policy"})", "p.pt") ==
+        exporting::ArchiveKernels::aten);
+  CHECK_THROWS_WITH(archive_kernels_of(R"({"kernels": "hcp_ops_v9"})", "p.pt"),
+                    "p.pt: the archive's kernels are 'hcp_ops_v9', which this hcp cannot serve (it "
+                    "runs hcp_ops and aten archives)");
+}
+
+TEST_CASE(
+    "an aten archive of auto exports the BLAS path of its large layers, conv1d at many columns",
+    "[export][conv1d_gemm]") {
   test::TempDir dir;
   // 640 x 640 x 3 = 1.2 M weights per conv at level 1 (T = 4): the BLAS path up to 32 columns,
   // that is B <= 8.
   ExportFixture f(false, false, true, models::ConvImpl::automatic, {16, 640});
   policy::HybridPolicy eager(f.models, f.normalizer, sampler("hcp", 0, 3));
-  const exporting::ExportedPolicy exported = exporting::export_policy(eager, {});
+  const exporting::ExportedPolicy exported =
+      exporting::export_policy(eager, {}, exporting::ArchiveKernels::aten);
   const torch::jit::Module mid =
       exported.module.attr("teacher").toModule().attr("unet").toModule().attr("mid0").toModule();
   CHECK(mid.attr("block0").toModule().attr("gemm_columns").toInt() == 32);
@@ -368,12 +427,16 @@ TEST_CASE("the archive carries metadata.json and config.json and is written atom
 
 // The deployment example's observation at control step k: 0.1 * (k + 1) everywhere, the history
 // padded at the start with the first observation (examples/deploy_policy/deploy_policy.cpp).
-TEST_CASE("the LibTorch-only deployment example reproduces the eager actions", "[export][deploy]") {
+TEST_CASE("the deployment example (LibTorch + libhcp_ops) reproduces the eager actions",
+          "[export][deploy]") {
   test::TempDir dir;
   const ExportFixture f(/*with_image=*/false);
   policy::HybridPolicy eager(f.models, f.normalizer, sampler("hcp", 0, 6));
+  const auto kernels =
+      GENERATE(exporting::ArchiveKernels::hcp_ops, exporting::ArchiveKernels::aten);
+  INFO("kernels " << exporting::archive_kernels_name(kernels));
   const fs::path file = dir.path() / "policy.pt";
-  exporting::save_exported_policy(exporting::export_policy(eager, {}), file);
+  exporting::save_exported_policy(exporting::export_policy(eager, {}, kernels), file);
 
   const std::string binary = HCP_DEPLOY_POLICY_PATH;
   const auto r = test::run_process("'" + binary + "' '" + file.string() + "' --steps 2 --seed 5", dir.path());
@@ -409,14 +472,18 @@ TEST_CASE("the LibTorch-only deployment example reproduces the eager actions", "
   CHECK_THAT(bad.err, Catch::StartsWith("deploy_policy: cannot load"));
 }
 
-// Writes an archive and the values it must reproduce for test/python/check_export.py (run by
+// Writes the archives and the values they must reproduce for test/python/check_export.py (run by
 // the ctest entry python_torch_jit_load, which skips when python3 cannot import torch).
 TEST_CASE("python fixture", "[.python_fixture]") {
   const char* out = std::getenv("HCP_PYTHON_FIXTURE_DIR");
   REQUIRE(out != nullptr);
   const ExportFixture f(/*with_image=*/true, false);
   policy::HybridPolicy eager(f.models, f.normalizer, sampler("hcp", 10, 4));
+  // Both archive kinds: policy.pt runs hcp's operators (libhcp_ops.so), policy_aten.pt aten's.
   exporting::save_exported_policy(exporting::export_policy(eager, {}), fs::path(out) / "policy.pt");
+  exporting::save_exported_policy(
+      exporting::export_policy(eager, {}, exporting::ArchiveKernels::aten),
+      fs::path(out) / "policy_aten.pt");
   exporting::ScriptedPolicy loaded = exporting::ScriptedPolicy::load(fs::path(out) / "policy.pt");
   at::Generator g = policy::make_generator(9);
   std::vector<at::Tensor> draws;
