@@ -84,6 +84,7 @@ endif()
 # Only LibTorch and these files: Python's torch.ops.load_library opens it without the rest of hcp.
 # build/libhcp_ops.so, next to the program. No PCH: a shared library compiles position-independent.
 add_library(hcp_ops SHARED
+  models/bf16_weights.cpp
   models/conv1d_gemm.cpp
   models/mish.cpp
   models/skinny_gemm.cpp

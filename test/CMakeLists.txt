@@ -31,6 +31,7 @@ add_executable(hcp_tests
   eval/test_results_table.cpp
   eval/test_rollout_metrics.cpp
   eval/test_rollout_runner.cpp
+  models/test_bf16_weights.cpp
   models/test_conditional_unet1d.cpp
   models/test_conv1d_gemm.cpp
   models/test_ema.cpp

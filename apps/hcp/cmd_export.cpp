@@ -57,6 +57,7 @@ void add_export_command(CLI::App& root, Commands& commands) {
     std::string out;
     bool allow_nonfinite_obs = false;
     std::string kernels = "hcp_ops";
+    std::string weights = "fp32";
   };
   auto args = std::make_shared<Args>();
   CLI::App* app = root.add_subcommand(
@@ -78,6 +79,10 @@ void add_export_command(CLI::App& root, Commands& commands) {
                   "the archive's operators: hcp_ops (hcp's kernels, as fast as eager; the archive "
                   "needs libhcp_ops.so where it is loaded) or aten (LibTorch alone)")
       ->check(CLI::IsMember({"hcp_ops", "aten"}));
+  app->add_option("--weights", args->weights,
+                  "the precision the batch-1 kernels read the weights in: fp32 or bf16 (half the "
+                  "bytes; an hcp_ops archive only; docs/benchmarks.md)")
+      ->check(CLI::IsMember({"fp32", "bf16"}));
   commands.push_back({app, [args] {
     for (const auto& o : args->overrides) {
       if (!is_override(o)) {
@@ -96,11 +101,15 @@ void add_export_command(CLI::App& root, Commands& commands) {
     const c10::Device cpu(c10::kCPU);
     const auto policy = train::load_policy(sources, sampler, cpu);
     policy->set_allow_nonfinite_obs(args->allow_nonfinite_obs);
+    const models::WeightPrecision weights =
+        args->weights == "bf16" ? models::WeightPrecision::bf16 : models::WeightPrecision::fp32;
+    policy::set_weight_precision(policy->models(), weights);  // the eager side of the check
 
     const exporting::ExportedPolicy exported = exporting::export_policy(
         *policy, {fs::absolute(args->checkpoint).string(), info.kind, info.step, info.config_yaml},
         args->kernels == "aten" ? exporting::ArchiveKernels::aten
-                                : exporting::ArchiveKernels::hcp_ops);
+                                : exporting::ArchiveKernels::hcp_ops,
+        weights);
     const fs::path out = args->out;
     exporting::save_exported_policy(exported, out);
 

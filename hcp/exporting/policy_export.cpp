@@ -267,7 +267,8 @@ def predict_action(self, obs: Dict[str, Tensor], noise: Optional[Tensor] = None)
 }
 
 nlohmann::ordered_json metadata(const policy::HybridPolicy& policy, const policy::SamplerPlan& plan,
-                                const ExportProvenance& provenance, ArchiveKernels kernels) {
+                                const ExportProvenance& provenance, ArchiveKernels kernels,
+                                models::WeightPrecision weights) {
   const policy::SamplerModels& models = policy.models();
   const policy::DiffusionPolicySettings& s = models.policy;
   const policy::PolicyShape& shape = models.teacher->shape();
@@ -279,6 +280,7 @@ nlohmann::ordered_json metadata(const policy::HybridPolicy& policy, const policy
   j["entry_point"] =
       "predict_action(obs: Dict[str, Tensor], noise: Optional[Tensor] = None) -> Tensor";
   j["kernels"] = archive_kernels_name(kernels);
+  j["weights"] = enum_name(weights);
   if (kernels == ArchiveKernels::hcp_ops) {
     j["kernel_library"] = models::kTorchOpsLibrary;
     j["kernel_library_load"] = std::string("Python: torch.ops.load_library(\"") +
@@ -338,7 +340,7 @@ void expect_all_taken(const TensorSource& source, const std::string& what) {
 }  // namespace
 
 ExportedPolicy export_policy(const policy::HybridPolicy& policy, const ExportProvenance& provenance,
-                             ArchiveKernels kernels) {
+                             ArchiveKernels kernels, models::WeightPrecision weights) {
   const policy::SamplerModels& models = policy.models();
   const policy::DiffusionPolicySettings& s = models.policy;
   const policy::PolicyShape& shape = models.teacher->shape();
@@ -353,7 +355,12 @@ ExportedPolicy export_policy(const policy::HybridPolicy& policy, const ExportPro
     }
   }
   torch::NoGradGuard no_grad;
-  ScriptBuilder b(kernels);
+  if (weights != models::WeightPrecision::fp32 && kernels != ArchiveKernels::hcp_ops) {
+    throw Error(
+        "export: weights bf16 needs an hcp_ops archive (aten's operators read float32 "
+        "weights only)");
+  }
+  ScriptBuilder b(kernels, weights);
   jit::Module m = b.instance("HcpPolicy");
   ExportedPolicy out;
 
@@ -422,7 +429,10 @@ ExportedPolicy export_policy(const policy::HybridPolicy& policy, const ExportPro
   out.module = m;
   out.noise_draws = plan.noise_draws();
   out.kernels = b.uses_hcp_ops() ? ArchiveKernels::hcp_ops : ArchiveKernels::aten;
-  out.metadata_json = metadata(policy, plan, provenance, out.kernels).dump(2) + "\n";
+  if (weights != models::WeightPrecision::fp32 && !b.uses_hcp_ops()) {
+    throw Error("export: weights bf16 needs hcp's kernels, and policy.unet.conv_impl is aten");
+  }
+  out.metadata_json = metadata(policy, plan, provenance, out.kernels, weights).dump(2) + "\n";
   try {
     out.config_json = provenance.config_yaml.empty()
                           ? "{}\n"

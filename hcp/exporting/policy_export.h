@@ -53,8 +53,11 @@ struct ExportedPolicy {
 /// Builds the module from the policy's networks, normalizer and sampler plan, with `kernels`'
 /// operators. Throws hcp::Error when a network tensor would be left out or a generated method
 /// does not compile.
+/// `weights` bf16: an hcp_ops archive whose batch-1 kernels read bfloat16 copies of the weights
+/// (models/conv_impl.h; hcp::Error for an aten archive, which cannot).
 ExportedPolicy export_policy(const policy::HybridPolicy& policy, const ExportProvenance& provenance,
-                             ArchiveKernels kernels = ArchiveKernels::hcp_ops);
+                             ArchiveKernels kernels = ArchiveKernels::hcp_ops,
+                             models::WeightPrecision weights = models::WeightPrecision::fp32);
 
 /// The archive kind metadata.json names ("kernels"; an archive without the key is aten's). Throws
 /// hcp::Error naming `where` for a kind this hcp cannot serve.

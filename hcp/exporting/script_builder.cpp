@@ -95,8 +95,8 @@ const char* archive_kernels_name(ArchiveKernels kernels) {
   return kernels == ArchiveKernels::hcp_ops ? "hcp_ops" : "aten";
 }
 
-ScriptBuilder::ScriptBuilder(ArchiveKernels kernels)
-    : kernels_(kernels), unit_(std::make_shared<jit::CompilationUnit>()) {}
+ScriptBuilder::ScriptBuilder(ArchiveKernels kernels, models::WeightPrecision weights)
+    : kernels_(kernels), weights_(weights), unit_(std::make_shared<jit::CompilationUnit>()) {}
 
 jit::Module ScriptBuilder::instance(const std::string& type) {
   const auto it = types_.find(type);

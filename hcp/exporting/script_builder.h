@@ -23,6 +23,8 @@
 #include <string>
 #include <vector>
 
+#include "hcp/models/conv_impl.h"
+
 namespace hcp::exporting {
 
 /// The named tensors of an eager module (parameters and buffers, recursive names).
@@ -59,9 +61,12 @@ const char* archive_kernels_name(ArchiveKernels kernels);
 
 class ScriptBuilder {
  public:
-  explicit ScriptBuilder(ArchiveKernels kernels = ArchiveKernels::hcp_ops);
+  /// `weights`: the precision hcp::conv1d streams the weights in (an hcp_ops archive only).
+  explicit ScriptBuilder(ArchiveKernels kernels = ArchiveKernels::hcp_ops,
+                         models::WeightPrecision weights = models::WeightPrecision::fp32);
 
   ArchiveKernels kernels() const { return kernels_; }
+  models::WeightPrecision weights() const { return weights_; }
   /// Whether a compiled method calls torch.ops.hcp (the archive then needs libhcp_ops.so).
   bool uses_hcp_ops() const { return uses_hcp_ops_; }
 
@@ -74,6 +79,7 @@ class ScriptBuilder {
 
  private:
   ArchiveKernels kernels_;
+  models::WeightPrecision weights_;
   bool uses_hcp_ops_ = false;
   std::shared_ptr<torch::jit::CompilationUnit> unit_;
   std::map<std::string, c10::ClassTypePtr> types_;

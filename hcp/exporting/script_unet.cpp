@@ -18,7 +18,8 @@ namespace jit = torch::jit;
 // far as aten ops can: see conv1d_block.
 struct UnetKernels {
   models::ConvImpl impl = models::ConvImpl::automatic;
-  bool ops = false;  ///< torch.ops.hcp
+  models::WeightPrecision weights = models::WeightPrecision::fp32;  ///< hcp_ops archives only
+  bool ops = false;                                                 ///< torch.ops.hcp
 
   std::string mish(const std::string& x) const {
     return (ops ? "torch.ops.hcp.mish(" : "torch.mish(") + x + ")";
@@ -27,17 +28,19 @@ struct UnetKernels {
   static std::string conv(const std::string& x, const std::string& w, const std::string& b,
                           int stride, const std::string& padding) {
     return "torch.ops.hcp.conv1d(" + x + ", self." + w + ", self." + b + ", " +
-           std::to_string(stride) + ", " + padding + ", self.impl)";
+           std::to_string(stride) + ", " + padding + ", self.impl, self.weights)";
   }
 };
 
 UnetKernels unet_kernels(const ScriptBuilder& b, const models::UnetSettings& s) {
-  return {s.conv_impl,
+  return {s.conv_impl, b.weights(),
           b.kernels() == ArchiveKernels::hcp_ops && s.conv_impl != models::ConvImpl::aten};
 }
 
 void add_impl(jit::Module& m, const UnetKernels& k) {
-  if (k.ops) add_str(m, "impl", enum_name(k.impl));
+  if (!k.ops) return;
+  add_str(m, "impl", enum_name(k.impl));
+  add_str(m, "weights", enum_name(k.weights));
 }
 
 // Conv1d(k, padding k / 2) -> GroupNorm -> Mish (models::Conv1dBlock; "block.0" conv, "block.1"
@@ -52,7 +55,7 @@ def forward(self, x: Tensor) -> Tensor:
 // The same through hcp's operators (an hcp_ops archive).
 constexpr const char* kConv1dBlockOps = R"JIT(
 def forward(self, x: Tensor) -> Tensor:
-    x = torch.ops.hcp.conv1d(x, self.conv_weight, self.conv_bias, 1, self.padding, self.impl)
+    x = torch.ops.hcp.conv1d(x, self.conv_weight, self.conv_bias, 1, self.padding, self.impl, self.weights)
     x = torch.group_norm(x, self.groups, self.norm_weight, self.norm_bias, 1e-05, True)
     return torch.ops.hcp.mish(x)
 )JIT";
@@ -217,6 +220,12 @@ def forward(self, sample: Tensor, timestep: Tensor, global_cond: Tensor) -> Tens
   src += "    cond = torch.linear(" + k.mish("emb") + ", self.step_weight2, self.step_bias2)\n";
   if (global_cond) src += "    cond = torch.cat([cond, global_cond], -1)\n";
   src += "    cond = " + k.mish("cond") + "\n";
+  if (k.ops) {
+    return src +
+           "    film = torch.ops.hcp.linear(cond, self.film_weight, self.film_bias, "
+           "self.weights)\n" +
+           "    x = sample.transpose(1, 2)\n";
+  }
   src += R"JIT(    if cond.size(0) == 1:
         film = torch.addmv(self.film_bias, self.film_weight, cond[0]).unsqueeze(0)
     else:

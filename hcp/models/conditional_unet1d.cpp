@@ -48,8 +48,9 @@ Conv1dBlockImpl::Conv1dBlockImpl(int64_t in_channels, int64_t out_channels, int6
 
 torch::Tensor Conv1dBlockImpl::forward(const torch::Tensor& x) {
   const int64_t padding = conv_->weight.size(2) / 2;
-  return models::mish(norm_->forward(conv1d(x, conv_->weight, conv_->bias, 1, padding, conv_impl_)),
-                      conv_impl_);
+  return models::mish(
+      norm_->forward(conv1d(x, conv_->weight, conv_->bias, 1, padding, conv_impl_, weights_)),
+      conv_impl_);
 }
 
 Downsample1dImpl::Downsample1dImpl(int64_t dim, ConvImpl conv_impl) : conv_impl_(conv_impl) {
@@ -57,7 +58,7 @@ Downsample1dImpl::Downsample1dImpl(int64_t dim, ConvImpl conv_impl) : conv_impl_
 }
 
 torch::Tensor Downsample1dImpl::forward(const torch::Tensor& x) {
-  return conv1d(x, conv_->weight, conv_->bias, 2, 1, conv_impl_);
+  return conv1d(x, conv_->weight, conv_->bias, 2, 1, conv_impl_, weights_);
 }
 
 Upsample1dImpl::Upsample1dImpl(int64_t dim) {
@@ -108,7 +109,13 @@ torch::Tensor ConditionalResidualBlock1DImpl::forward_embedded(const torch::Tens
   }
   out = block1_->forward(out);
   if (!residual_conv_) return out + x;
-  return out + conv1d(x, residual_conv_->weight, residual_conv_->bias, 1, 0, conv_impl_);
+  return out + conv1d(x, residual_conv_->weight, residual_conv_->bias, 1, 0, conv_impl_, weights_);
+}
+
+void ConditionalResidualBlock1DImpl::set_weights(WeightPrecision weights) {
+  weights_ = weights;
+  block0_->set_weights(weights);
+  block1_->set_weights(weights);
 }
 
 // ---- ConditionalUnet1D --------------------------------------------------------------------------
@@ -225,6 +232,28 @@ ConditionalUnet1DImpl::ConditionalUnet1DImpl(int64_t input_dim, int64_t global_c
     film_.add(level.res0->cond_linear());
     film_.add(level.res1->cond_linear());
   }
+  set_weight_precision(settings.weights);
+}
+
+void ConditionalUnet1DImpl::set_weight_precision(WeightPrecision weights) {
+  if (weights != WeightPrecision::fp32 && settings_.conv_impl == ConvImpl::aten) {
+    throw ConfigError(
+        "policy.unet.weights: bf16 needs conv_impl auto or gemm (aten runs LibTorch's own "
+        "kernels, on fp32 weights)");
+  }
+  settings_.weights = weights;
+  for (DownLevel& level : down_) {
+    level.res0->set_weights(weights);
+    level.res1->set_weights(weights);
+    if (level.downsample) level.downsample->set_weights(weights);
+  }
+  for (auto& block : mid_) block->set_weights(weights);
+  for (UpLevel& level : up_) {
+    level.res0->set_weights(weights);
+    level.res1->set_weights(weights);
+  }
+  final_block_->set_weights(weights);
+  film_.set_weights(weights);
 }
 
 torch::Tensor ConditionalUnet1DImpl::forward(const torch::Tensor& sample,
@@ -270,6 +299,11 @@ torch::Tensor ConditionalUnet1DImpl::forward(const torch::Tensor& sample,
   const torch::Tensor mish_cond = models::mish(cond, settings_.conv_impl);
   const bool autograd = torch::GradMode::is_enabled() &&
                         (mish_cond.requires_grad() || final_proj_->weight.requires_grad());
+  if (autograd && settings_.weights != WeightPrecision::fp32) {
+    throw ConfigError(
+        "policy.unet.weights: bf16 is for inference only; training (a forward under autograd) "
+        "needs fp32");
+  }
   const torch::Tensor film = autograd ? torch::Tensor() : film_.forward(mish_cond);  // [B, sum 2C]
   std::size_t next_block = 0;
   auto run = [&](ConditionalResidualBlock1D& block, const torch::Tensor& x) {

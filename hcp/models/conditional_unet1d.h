@@ -42,9 +42,12 @@ class Conv1dBlockImpl : public torch::nn::Module {
   Conv1dBlockImpl(int64_t in_channels, int64_t out_channels, int64_t kernel_size, int64_t n_groups,
                   ConvImpl conv_impl = ConvImpl::automatic);
   torch::Tensor forward(const torch::Tensor& x);
+  /// The weights' precision of its convolution's batch-1 kernel (conv_impl.h); fp32 at first.
+  void set_weights(WeightPrecision weights) { weights_ = weights; }
 
  private:
   ConvImpl conv_impl_;
+  WeightPrecision weights_ = WeightPrecision::fp32;
   torch::nn::Conv1d conv_{nullptr};
   torch::nn::GroupNorm norm_{nullptr};
 };
@@ -55,9 +58,11 @@ class Downsample1dImpl : public torch::nn::Module {
  public:
   explicit Downsample1dImpl(int64_t dim, ConvImpl conv_impl = ConvImpl::automatic);
   torch::Tensor forward(const torch::Tensor& x);
+  void set_weights(WeightPrecision weights) { weights_ = weights; }
 
  private:
   ConvImpl conv_impl_;
+  WeightPrecision weights_ = WeightPrecision::fp32;
   torch::nn::Conv1d conv_{nullptr};
 };
 TORCH_MODULE(Downsample1d);
@@ -89,11 +94,14 @@ class ConditionalResidualBlock1DImpl : public torch::nn::Module {
   torch::Tensor forward_embedded(const torch::Tensor& x, const torch::Tensor& embed);
   /// The Linear of cond_encoder (after its Mish), for packing all blocks' encoders into one.
   const torch::nn::Linear& cond_linear() const { return cond_linear_; }
+  /// The weights' precision of its convolutions' batch-1 kernels.
+  void set_weights(WeightPrecision weights);
 
  private:
   int64_t out_channels_;
   bool cond_predict_scale_;
   ConvImpl conv_impl_;
+  WeightPrecision weights_ = WeightPrecision::fp32;
   torch::nn::Linear cond_linear_{nullptr};
   Conv1dBlock block0_{nullptr};
   Conv1dBlock block1_{nullptr};
@@ -126,6 +134,10 @@ class ConditionalUnet1DImpl : public torch::nn::Module {
   int64_t input_dim() const { return input_dim_; }
   int64_t global_cond_dim() const { return global_cond_dim_; }
   const UnetSettings& settings() const { return settings_; }
+  /// settings().weights: the precision the batch-1 kernels read the weights in (conv_impl.h).
+  /// bf16 is for inference: a forward under autograd with it is a ConfigError, and so is bf16
+  /// with conv_impl aten (LibTorch's kernels read fp32 weights).
+  void set_weight_precision(WeightPrecision weights);
 
  private:
   struct DownLevel {

@@ -2,6 +2,7 @@
 
 #include <ATen/Parallel.h>
 
+#include "hcp/models/bf16_weights.h"
 #include "hcp/models/skinny_gemm.h"
 
 namespace hcp::models {
@@ -21,14 +22,14 @@ std::int64_t columns(const torch::Tensor& x, const torch::Tensor& weight, std::i
 }
 
 bool skinny_eligible(const torch::Tensor& x, const torch::Tensor& weight, std::int64_t stride,
-                     std::int64_t padding) {
+                     std::int64_t padding, std::int64_t max_columns = kSkinnyMaxColumns) {
   if (needs_grad(x, weight) || !skinny_gemm_available()) return false;
   if (!x.device().is_cpu() || x.scalar_type() != torch::kFloat32 ||
       weight.scalar_type() != torch::kFloat32 || x.dim() != 3) {
     return false;
   }
   const std::int64_t n = columns(x, weight, stride, padding);
-  return n >= 1 && n <= kSkinnyMaxColumns;
+  return n >= 1 && n <= max_columns;
 }
 
 // im2col in one pass: cols[b T_out + t, c k + j] = x[b, c, t stride - padding + j] (0 outside).
@@ -129,11 +130,13 @@ class Conv1dGemmFunction : public torch::autograd::Function<Conv1dGemmFunction> 
 };
 
 torch::Tensor conv1d_skinny(const torch::Tensor& x, const torch::Tensor& weight,
-                            const torch::Tensor& bias, std::int64_t stride, std::int64_t padding) {
+                            const torch::Tensor& bias, std::int64_t stride, std::int64_t padding,
+                            bool bf16) {
   const std::int64_t B = x.size(0), c_out = weight.size(0), k = weight.size(2);
   const std::int64_t t_out = output_length(x.size(2), k, stride, padding);
   const torch::Tensor cols = im2col_rows(x, k, stride, padding, t_out);  // [N, C_in k]
-  const torch::Tensor w = weight.contiguous();                            // [C_out, C_in k]
+  const torch::Tensor w = weight.contiguous();                           // [C_out, C_in k]
+  const torch::Tensor w16 = bf16 ? bfloat16_copy(w) : torch::Tensor();
   const torch::Tensor b = bias.defined() ? bias.contiguous() : torch::Tensor();
   const std::int64_t N = B * t_out, K = cols.size(1);
   torch::Tensor out = torch::empty({c_out, N}, x.options());
@@ -143,8 +146,13 @@ torch::Tensor conv1d_skinny(const torch::Tensor& x, const torch::Tensor& weight,
   float* C = out.data_ptr<float>();
   // Row blocks of about 1 MB of weights each, spread over LibTorch's intra-op threads.
   const std::int64_t grain = std::max<std::int64_t>(2, (std::int64_t{1} << 18) / std::max<std::int64_t>(K, 1));
-  at::parallel_for(0, c_out, grain, [&](std::int64_t begin, std::int64_t end) {
-    skinny_gemm(A, Bt, bias_ptr, C, c_out, N, K, begin, end);
+  const auto* A16 = bf16 ? reinterpret_cast<const std::uint16_t*>(w16.data_ptr()) : nullptr;
+  at::parallel_for(0, c_out, bf16 ? 2 * grain : grain, [&](std::int64_t begin, std::int64_t end) {
+    if (bf16) {
+      skinny_gemm_bf16(A16, Bt, bias_ptr, C, c_out, N, K, begin, end);
+    } else {
+      skinny_gemm(A, Bt, bias_ptr, C, c_out, N, K, begin, end);
+    }
   });
   if (B == 1) return out.view({1, c_out, t_out});
   return out.view({c_out, B, t_out}).permute({1, 0, 2}).contiguous();
@@ -177,8 +185,11 @@ torch::Tensor conv1d_blas(const torch::Tensor& x, const torch::Tensor& weight,
 
 }  // namespace
 
-ConvPath conv1d_path(const torch::Tensor& x, const torch::Tensor& weight, std::int64_t stride,
-                     std::int64_t padding, ConvImpl impl) {
+namespace {
+
+// The path on float32 weights.
+ConvPath fp32_path(const torch::Tensor& x, const torch::Tensor& weight, std::int64_t stride,
+                   std::int64_t padding, ConvImpl impl) {
   if (impl == ConvImpl::aten) return ConvPath::aten;
   const bool skinny = skinny_eligible(x, weight, stride, padding);
   if (impl == ConvImpl::gemm) return skinny ? ConvPath::gemm_skinny : ConvPath::gemm_blas;
@@ -193,11 +204,27 @@ ConvPath conv1d_path(const torch::Tensor& x, const torch::Tensor& weight, std::i
   return pointwise || large_few ? ConvPath::gemm_blas : ConvPath::aten;
 }
 
+}  // namespace
+
+ConvPath conv1d_path(const torch::Tensor& x, const torch::Tensor& weight, std::int64_t stride,
+                     std::int64_t padding, ConvImpl impl, WeightPrecision weights) {
+  const ConvPath path = fp32_path(x, weight, stride, padding, impl);
+  if (weights != WeightPrecision::bf16 || impl == ConvImpl::aten) return path;
+  // bf16: the skinny kernel wherever float32's rule takes it, and up to kSkinnyMaxColumnsBf16
+  // columns on the layers it would take at fewer.
+  const bool wide = skinny_eligible(x, weight, stride, padding, kSkinnyMaxColumnsBf16) &&
+                    (impl == ConvImpl::gemm || weight.numel() >= kSkinnyMinWeights);
+  return path == ConvPath::gemm_skinny || wide ? ConvPath::gemm_skinny_bf16 : path;
+}
+
 torch::Tensor conv1d(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias,
-                     std::int64_t stride, std::int64_t padding, ConvImpl impl) {
-  switch (conv1d_path(x, weight, stride, padding, impl)) {
+                     std::int64_t stride, std::int64_t padding, ConvImpl impl,
+                     WeightPrecision weights) {
+  switch (conv1d_path(x, weight, stride, padding, impl, weights)) {
     case ConvPath::gemm_skinny:
-      return conv1d_skinny(x, weight, bias, stride, padding);
+      return conv1d_skinny(x, weight, bias, stride, padding, false);
+    case ConvPath::gemm_skinny_bf16:
+      return conv1d_skinny(x, weight, bias, stride, padding, true);
     case ConvPath::gemm_blas:
       return conv1d_blas(x, weight, bias, stride, padding);
     case ConvPath::aten:

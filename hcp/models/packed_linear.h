@@ -9,6 +9,8 @@
 // row runs as a gemv (addmv): OpenBLAS's 1-row sgemm reads the weights several times slower.
 // Inference may run on several threads at once (the switch-time chains side by side): the check
 // and the rebuild of the packed copy hold a mutex, and each call uses its own handle of it.
+// With set_weights(bf16), inference on up to kSkinnyMaxColumns rows streams the packed copy's
+// bfloat16 copy (bf16_weights.h) through skinny_gemm_bf16: half the bytes of the gemv.
 #pragma once
 
 #include <torch/torch.h>
@@ -17,6 +19,8 @@
 #include <memory>
 #include <mutex>
 #include <vector>
+
+#include "hcp/models/conv_impl.h"
 
 namespace hcp::models {
 
@@ -28,6 +32,7 @@ class PackedLinear {
   torch::Tensor forward(const torch::Tensor& x);
   std::int64_t offset(std::size_t layer) const { return offsets_.at(layer); }
   std::size_t size() const { return layers_.size(); }
+  void set_weights(WeightPrecision weights) { weights_ = weights; }
 
  private:
   struct Stamp {
@@ -39,6 +44,7 @@ class PackedLinear {
   /// this runs on every inference call).
   bool packed_is_current(const torch::Tensor& x) const;
 
+  WeightPrecision weights_ = WeightPrecision::fp32;
   std::vector<torch::nn::Linear> layers_;
   std::vector<std::int64_t> offsets_;
   torch::Tensor weight_, bias_;  // the packed copy, inference only

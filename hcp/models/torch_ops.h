@@ -2,9 +2,14 @@
 // policy runs (docs/export.md, "Archive kinds"): the skinny kernel and the BLAS path of
 // conv1d_gemm.h, and the fused Mish of mish.h.
 //
-//   hcp::conv1d(Tensor x, Tensor weight, Tensor? bias, int stride, int padding, str impl) -> Tensor
-//       models::conv1d with impl "auto" | "gemm" | "aten" (conv1d_gemm.h's rule, per call)
+//   hcp::conv1d(Tensor x, Tensor weight, Tensor? bias, int stride, int padding, str impl,
+//               str weights="fp32") -> Tensor
+//       models::conv1d with impl "auto" | "gemm" | "aten" (conv1d_gemm.h's rule, per call) and
+//       weights "fp32" | "bf16" (the skinny kernel on the weight's bfloat16 copy, bf16_weights.h)
 //   hcp::mish(Tensor x) -> Tensor            models::mish (the fused kernel; torch's elsewhere)
+//   hcp::linear(Tensor x, Tensor weight, Tensor bias, str weights="fp32") -> Tensor
+//       the packed FiLM product of packed_linear.h: x W^T + b, a gemv for one row, and with
+//       weights "bf16" linear_bf16 (bf16_weights.h) up to 8 rows
 //
 // They live in one small shared library, libhcp_ops (these kernels and torch_ops.cpp, nothing
 // else of hcp), which registers them when it is loaded: hcp's programs link it, a deployment

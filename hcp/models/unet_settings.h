@@ -18,6 +18,9 @@ struct UnetSettings {
   int64_t diffusion_step_embed_dim = 256;          ///< width of the sinusoidal step embedding
   bool cond_predict_scale = true;                  ///< FiLM: predict scale and bias, not bias only
   ConvImpl conv_impl = ConvImpl::automatic;        ///< conv and Mish kernels; no effect on weights
+  /// The weights' precision in the batch-1 kernels (conv_impl.h): inference only, the trained
+  /// parameters stay float32.
+  WeightPrecision weights = WeightPrecision::fp32;
 };
 
 template <class V>
@@ -28,6 +31,7 @@ void visit_fields(V& v, UnetSettings& s) {
   v.field("step_embed_dim", s.diffusion_step_embed_dim, Rule().min(4));
   v.field("cond_predict_scale", s.cond_predict_scale);
   v.field("conv_impl", s.conv_impl);
+  v.field("weights", s.weights);
 }
 
 }  // namespace hcp::models
@@ -39,5 +43,10 @@ struct EnumNames<models::ConvImpl> {
       {models::ConvImpl::automatic, "auto"},
       {models::ConvImpl::aten, "aten"},
       {models::ConvImpl::gemm, "gemm"}};
+};
+template <>
+struct EnumNames<models::WeightPrecision> {
+  static constexpr std::pair<models::WeightPrecision, const char*> values[] = {
+      {models::WeightPrecision::fp32, "fp32"}, {models::WeightPrecision::bf16, "bf16"}};
 };
 }  // namespace hcp

@@ -22,6 +22,9 @@ struct BenchSettings {
   std::string baseline;      ///< the entry the ratios are relative to; empty = the first ddpm one
   bool torchscript = true;   ///< also time each sampler exported as TorchScript (hcp export)
   bool cuda_graph = true;    ///< on CUDA, also time each sampler replayed as a CUDA graph
+  /// Also time each sampler's eager policy with these weight precisions (policy.unet.weights:
+  /// bf16 -> runtime "eager-bf16"), each row with its actions' RMS difference from fp32's.
+  std::vector<models::WeightPrecision> weights;
 
   // The network bench (network_bench.h): one NFE and one training step per UNet and conv_impl.
   /// UNets to time, each "FRAGMENT [key=value ...]": a configs/policy/ fragment's `policy.unet`
@@ -29,6 +32,9 @@ struct BenchSettings {
   std::vector<std::string> networks;
   std::vector<models::ConvImpl> conv_impls{models::ConvImpl::aten, models::ConvImpl::gemm,
                                            models::ConvImpl::automatic};
+  /// Each network also with these weight precisions (policy.unet.weights): forward rows only
+  /// for bf16, interleaved with the fp32 ones; the training rows are fp32's.
+  std::vector<models::WeightPrecision> network_weights{models::WeightPrecision::fp32};
   std::vector<std::int64_t> network_batch_sizes{1, 8};  ///< forward (one NFE) rows
   std::vector<std::int64_t> train_batch_sizes{64, 256};  ///< training-step rows; empty: none
   std::int64_t train_calls = 3;                          ///< timed steps (after one untimed)
@@ -44,8 +50,10 @@ void visit_fields(V& v, BenchSettings& s) {
   v.field("baseline", s.baseline);
   v.field("torchscript", s.torchscript);
   v.field("cuda_graph", s.cuda_graph);
+  v.field("weights", s.weights);
   v.field("networks", s.networks);
   v.field("conv_impls", s.conv_impls);
+  v.field("network_weights", s.network_weights);
   v.field("network_batch_sizes", s.network_batch_sizes);
   v.field("train_batch_sizes", s.train_batch_sizes);
   v.field("train_calls", s.train_calls, Rule().min(1));

@@ -144,14 +144,39 @@ std::vector<NetworkRow> run_network_bench(const std::vector<NetworkEntry>& entri
   auto floor_ms = [&](double bytes, double flops) {
     return std::max(bytes / (rates.read_gb_s * 1e6), flops / (rates.sgemm_gflop_s * 1e6));
   };
-  const std::size_t n_impl = settings.conv_impls.size();
-  for (const NetworkEntry& entry : entries) {
-    // One network per conv_impl, equal initial weights. Their calls are interleaved (one call of
-    // each in turn), so drift in the machine's speed and allocator warm-up hit every impl alike.
-    std::vector<models::ConditionalUnet1D> nets;
+  // The variants: every conv_impl, and with each of bench.network_weights (fp32 first; bf16 for
+  // auto and gemm); the training rows take the fp32 ones only (bf16 is for inference).
+  struct Variant {
+    models::ConvImpl impl;
+    models::WeightPrecision weights;
+    std::string label;  ///< "auto", "auto bf16"
+  };
+  std::vector<Variant> variants;
+  for (const models::WeightPrecision w : settings.network_weights) {
     for (const models::ConvImpl impl : settings.conv_impls) {
+      const bool fp32 = w == models::WeightPrecision::fp32;
+      if (!fp32 && impl == models::ConvImpl::aten) continue;  // LibTorch's kernels: fp32 only
+      variants.push_back(
+          {impl, w, std::string(enum_name(impl)) + (fp32 ? "" : std::string(" ") + enum_name(w))});
+    }
+  }
+  std::vector<std::size_t> all, trainable;
+  for (std::size_t i = 0; i < variants.size(); ++i) {
+    all.push_back(i);
+    if (variants[i].weights == models::WeightPrecision::fp32) trainable.push_back(i);
+  }
+  for (const NetworkEntry& entry : entries) {
+    if (entry.unet.weights != models::WeightPrecision::fp32) {
+      throw ConfigError("bench.networks: '" + entry.label +
+                        "' sets weights; the network bench takes them from bench.network_weights");
+    }
+    // One network per variant, equal initial weights. Their calls are interleaved (one call of
+    // each in turn), so drift in the machine's speed and allocator warm-up hit every one alike.
+    std::vector<models::ConditionalUnet1D> nets;
+    for (const Variant& v : variants) {
       models::UnetSettings unet = entry.unet;
-      unet.conv_impl = impl;
+      unet.conv_impl = v.impl;
+      unet.weights = v.weights;
       seed_torch(derive_seed(seed, "bench.networks." + entry.label));
       nets.emplace_back(action_dim, global_cond_dim, unet);
     }
@@ -173,17 +198,18 @@ std::vector<NetworkRow> run_network_bench(const std::vector<NetworkEntry>& entri
       return ms;
     };
     auto add_rows = [&](const char* kind, std::int64_t batch, double flops, double floor,
+                        const std::vector<std::size_t>& which,
                         const std::vector<std::vector<double>>& ms) {
-      for (std::size_t i = 0; i < n_impl; ++i) {
+      for (std::size_t j = 0; j < which.size(); ++j) {
         NetworkRow row;
         row.label = entry.label;
-        row.conv_impl = enum_name(settings.conv_impls[i]);
+        row.conv_impl = variants[which[j]].label;
         row.kind = kind;
         row.batch = batch;
         row.parameters = params;
         row.gflop = flops / 1e9;
-        row.median_ms = quantile(ms[i], 0.5);
-        row.p90_ms = quantile(ms[i], 0.9);
+        row.median_ms = quantile(ms[j], 0.5);
+        row.p90_ms = quantile(ms[j], 0.9);
         row.floor_ms = floor;
         rows.push_back(row);
       }
@@ -197,10 +223,12 @@ std::vector<NetworkRow> run_network_bench(const std::vector<NetworkEntry>& entri
       for (auto& net : nets) calls.push_back([&, net]() mutable { (void)net->forward(x, t, cond); });
       const double flops = unet_forward_flops(entry.unet, action_dim, global_cond_dim, entry.horizon, batch);
       add_rows("forward", batch, flops,
-               unet_floor_ms(entry.unet, params, action_dim, global_cond_dim, entry.horizon, batch, rates),
-               interleaved(calls, settings.warmup, settings.calls));
+               unet_floor_ms(entry.unet, params, action_dim, global_cond_dim, entry.horizon, batch,
+                             rates),
+               all, interleaved(calls, settings.warmup, settings.calls));
     }
     for (const std::int64_t batch : settings.train_batch_sizes) {
+      if (trainable.empty()) break;
       const torch::Tensor x = torch::randn({batch, entry.horizon, action_dim});
       const torch::Tensor noise = torch::randn_like(x);
       const torch::Tensor t = torch::randint(0, 100, {batch}, torch::kInt64);
@@ -223,7 +251,7 @@ std::vector<NetworkRow> run_network_bench(const std::vector<NetworkEntry>& entri
         student_step(i);
       };
       std::vector<std::function<void()>> teacher_calls, distill_calls;
-      for (std::size_t i = 0; i < n_impl; ++i) {
+      for (const std::size_t i : trainable) {
         teacher_calls.push_back([&, i] { student_step(i); });
         distill_calls.push_back([&, i] { distill_step(i); });
       }
@@ -232,11 +260,12 @@ std::vector<NetworkRow> run_network_bench(const std::vector<NetworkEntry>& entri
       // weights, their gradients and both moments: ~7 passes over the parameter bytes.
       const double step_floor = floor_ms(7.0 * bytes, 3.0 * flops);
       const std::int64_t warmup = 2;  // the allocator's first large blocks come and go
-      add_rows("teacher step", batch, 3.0 * flops, step_floor,
+      add_rows("teacher step", batch, 3.0 * flops, step_floor, trainable,
                interleaved(teacher_calls, warmup, settings.train_calls));
       if (settings.distill_ode_steps > 0) {
         const double n = static_cast<double>(settings.distill_ode_steps);
-        add_rows("distill step", batch, (3.0 + n) * flops, step_floor + floor_ms(n * bytes, n * flops),
+        add_rows("distill step", batch, (3.0 + n) * flops,
+                 step_floor + floor_ms(n * bytes, n * flops), trainable,
                  interleaved(distill_calls, warmup, settings.train_calls));
       }
     }

@@ -300,4 +300,11 @@ void visit_sampler_options(SettingsWriter& writer, SamplerSettings& settings) {
   sampler_registry().write_options(writer, settings);
 }
 
+void set_weight_precision(const SamplerModels& models, models::WeightPrecision weights) {
+  DiffusionModel teacher = models.teacher;  // handles: the same modules, writable
+  ConsistencyModel student = models.student;
+  if (teacher) teacher->unet->set_weight_precision(weights);
+  if (student) student->net->unet->set_weight_precision(weights);
+}
+
 }  // namespace hcp::policy

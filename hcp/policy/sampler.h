@@ -60,6 +60,10 @@ struct SamplerModels {
   c10::Device device{c10::kCPU};       ///< where the networks live
 };
 
+/// Sets the weights' precision of the batch-1 kernels (policy.unet.weights, models/conv_impl.h)
+/// in the teacher's and the student's UNets; bf16 is for inference only.
+void set_weight_precision(const SamplerModels& models, models::WeightPrecision weights);
+
 /// What a sampler runs, scalar by scalar: the one description of the loop that Sampler::sample
 /// executes and the TorchScript export replays. Every call draws noise_draws() N(0, I) tensors of
 /// [B, T, Da], in this order: x_T, one per teacher step (used or not), one per chain time.

@@ -37,6 +37,29 @@ void synchronize(c10::Device device) {
   if (device.is_cuda()) torch::cuda::synchronize();
 }
 
+// The RMS difference, in normalized action units, between `policy`'s actions with the networks'
+// weights in `weights` and in fp32, over `calls` calls; call c draws its noise from the same
+// generator seed in both.
+double rms_vs_fp32(const SamplerModels& models, const data::Normalizer& normalizer, Policy& policy,
+                   const ObsBatch& obs, std::int64_t calls, models::WeightPrecision weights,
+                   std::uint64_t seed) {
+  double sum = 0.0;
+  std::int64_t count = 0;
+  for (std::int64_t c = 0; c < calls; ++c) {
+    const std::uint64_t call_seed = derive_seed(seed, "call " + std::to_string(c));
+    at::Generator g32 = make_generator(call_seed), g16 = make_generator(call_seed);
+    set_weight_precision(models, models::WeightPrecision::fp32);
+    const torch::Tensor a32 = policy.predict_action(obs, g32).action;
+    set_weight_precision(models, weights);
+    const torch::Tensor a16 = policy.predict_action(obs, g16).action;
+    const torch::Tensor d = normalizer.normalize(data::Normalizer::kActionKey, a16) -
+                            normalizer.normalize(data::Normalizer::kActionKey, a32);
+    sum += d.to(torch::kFloat64).pow(2).sum().item<double>();
+    count += d.numel();
+  }
+  return count > 0 ? std::sqrt(sum / static_cast<double>(count)) : 0.0;
+}
+
 }  // namespace
 
 std::vector<BenchEntry> resolve_bench_entries(const BenchSettings& settings,
@@ -107,6 +130,7 @@ std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normali
     std::string runtime;
     SamplerNfe nfe;
     std::unique_ptr<Policy> policy;
+    models::WeightPrecision weights = models::WeightPrecision::fp32;  ///< set on the models first
   };
   std::vector<Subject> subjects;
   for (const auto& e : entries) {
@@ -116,6 +140,11 @@ std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normali
     if (exporter && settings.torchscript) exported = exporter(*eager);
     subjects.push_back({&e, "eager", nfe, std::move(eager)});
     for (BenchExport& x : exported) subjects.push_back({&e, x.runtime, nfe, std::move(x.policy)});
+    for (const models::WeightPrecision w : settings.weights) {
+      if (w == models::WeightPrecision::fp32) continue;  // the eager row itself
+      subjects.push_back({&e, std::string("eager-") + enum_name(w), nfe,
+                          std::make_unique<HybridPolicy>(models, normalizer, e.sampler), w});
+    }
     if (settings.cuda_graph && models.device.is_cuda()) {
       auto graph = std::make_unique<HybridPolicy>(models, normalizer, e.sampler);
       graph->set_cuda_graph(true);
@@ -129,6 +158,7 @@ std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normali
     const ObsBatch obs = bench_obs(models.teacher->shape(), models.policy.n_obs_steps, batch);
     const size_t first = rows.size();
     for (Subject& subject : subjects) {
+      set_weight_precision(models, subject.weights);  // the networks are shared by the subjects
       // A graph's first call at a batch size captures it: never timed.
       const std::int64_t warmup =
           std::max<std::int64_t>(settings.warmup, subject.runtime == "cuda-graph" ? 1 : 0);
@@ -150,6 +180,11 @@ std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normali
       row.median_ms = quantile(ms, 0.5);
       row.p90_ms = quantile(ms, 0.9);
       row.ms_per_nfe = row.nfe.total() > 0 ? row.median_ms / row.nfe.total() : 0.0;
+      if (subject.weights != models::WeightPrecision::fp32) {
+        row.rms_vs_fp32 = rms_vs_fp32(models, normalizer, *subject.policy, obs, settings.calls,
+                                      subject.weights, derive_seed(seed, "bench.weights"));
+      }
+      set_weight_precision(models, models::WeightPrecision::fp32);
       if (row.runtime != "eager") {  // this sampler's eager row of this batch size
         const auto eager = std::find_if(
             rows.begin() + static_cast<std::ptrdiff_t>(first), rows.end(),
@@ -173,22 +208,26 @@ std::string bench_table(const std::vector<BenchRow>& rows) {
   for (const auto& r : rows) width = std::max(width, r.label.size());
   std::string out;
   char line[512];
-  std::snprintf(line, sizeof line, "%-*s  %-11s  %-11s  %5s  %4s  %10s  %10s  %9s  %9s  %9s  %8s  %8s\n",
+  std::snprintf(line, sizeof line,
+                "%-*s  %-11s  %-16s  %5s  %4s  %10s  %10s  %9s  %9s  %9s  %8s  %8s  %9s\n",
                 static_cast<int>(width), "sampler", "type", "runtime", "batch", "NFE", "median ms",
-                "p90 ms", "ms/NFE", "floor/NFE", "time/base", "speed-up", "vs eager");
+                "p90 ms", "ms/NFE", "floor/NFE", "time/base", "speed-up", "vs eager", "RMS/fp32");
   out += line;
   for (const auto& r : rows) {
-    char vs_eager[32] = "", floor[32] = "-", ratio[32] = "-", speedup[32] = "-";
+    char vs_eager[32] = "", floor[32] = "-", ratio[32] = "-", speedup[32] = "-", rms[32] = "";
     if (r.vs_eager > 0.0) std::snprintf(vs_eager, sizeof vs_eager, "%.3f", r.vs_eager);
+    if (r.rms_vs_fp32 > 0.0) std::snprintf(rms, sizeof rms, "%.2e", r.rms_vs_fp32);
     if (r.floor_ms_per_nfe > 0.0) std::snprintf(floor, sizeof floor, "%.3f", r.floor_ms_per_nfe);
     if (r.time_ratio > 0.0) {  // without a baseline row there is nothing to divide by
       std::snprintf(ratio, sizeof ratio, "%.3f", r.time_ratio);
       std::snprintf(speedup, sizeof speedup, "%.1fx", r.speedup);
     }
-    std::snprintf(line, sizeof line, "%-*s  %-11s  %-11s  %5lld  %4d  %10.3f  %10.3f  %9.3f  %9s  %9s  %8s  %8s\n",
-                  static_cast<int>(width), r.label.c_str(), r.type.c_str(), r.runtime.c_str(),
-                  static_cast<long long>(r.batch), r.nfe.total(), r.median_ms, r.p90_ms,
-                  r.ms_per_nfe, floor, ratio, speedup, vs_eager);
+    std::snprintf(
+        line, sizeof line,
+        "%-*s  %-11s  %-16s  %5lld  %4d  %10.3f  %10.3f  %9.3f  %9s  %9s  %8s  %8s  %9s\n",
+        static_cast<int>(width), r.label.c_str(), r.type.c_str(), r.runtime.c_str(),
+        static_cast<long long>(r.batch), r.nfe.total(), r.median_ms, r.p90_ms, r.ms_per_nfe, floor,
+        ratio, speedup, vs_eager, rms);
     out += line;
   }
   return out;
@@ -215,7 +254,8 @@ std::string bench_json(const std::vector<BenchRow>& rows,
                          {"floor_ms_per_nfe", or_null(r.floor_ms_per_nfe)},
                          {"time_ratio", or_null(r.time_ratio)},
                          {"speedup", or_null(r.speedup)},
-                         {"vs_eager", r.vs_eager}});
+                         {"vs_eager", r.vs_eager},
+                         {"rms_vs_fp32", r.rms_vs_fp32}});
   }
   if (!networks_json.empty()) j["networks"] = nlohmann::ordered_json::parse(networks_json);
   return j.dump(2) + "\n";

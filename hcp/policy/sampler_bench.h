@@ -30,8 +30,8 @@ struct BenchRow {
   std::string label;
   std::string type;
   /// eager (the C++ policy) | torchscript (its exported module, hcp_ops kind) | torchscript-aten
-  /// (the aten-only archive) | cuda-graph (the C++ policy replaying its loop as a CUDA graph,
-  /// runtime.cuda_graph)
+  /// (the aten-only archive) | eager-bf16 (policy.unet.weights: bf16, bench.weights) | cuda-graph
+  /// (the C++ policy replaying its loop as a CUDA graph, runtime.cuda_graph)
   std::string runtime = "eager";
   std::int64_t batch = 1;
   SamplerNfe nfe;
@@ -42,6 +42,9 @@ struct BenchRow {
   double speedup = 0.0;        ///< 1 / time_ratio
   double vs_eager = 0.0;  ///< other runtimes: median_ms / the eager row's (same sampler, batch)
   double floor_ms_per_nfe = 0.0;  ///< one UNet forward's floor at this batch (network_bench.h)
+  /// eager-bf16: the RMS difference of its actions from the fp32 policy's over `calls` calls with
+  /// the same noise, in normalized action units ([-1, 1]); 0 elsewhere.
+  double rms_vs_fp32 = 0.0;
 };
 
 /// Another runtime's policy of the same sampler, timed as an extra row after the eager one.

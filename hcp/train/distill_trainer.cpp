@@ -123,6 +123,11 @@ DistillResult distill_student(const DistillInputs& in) {
   const TrainSettings& ts = ds.optim;
   const std::int64_t K = in.policy.noise_scheduler.num_train_timesteps;
   validate_distill_settings(ds, K);
+  if (in.policy.unet.weights != models::WeightPrecision::fp32) {
+    throw ConfigError(
+        "policy.unet.weights: bf16 is for inference (hcp eval, bench, export); training needs "
+        "fp32");
+  }
   if (in.resume_from.empty() && in.teacher.empty()) {
     throw UsageError("distillation needs the teacher checkpoint (--teacher CKPT)");
   }

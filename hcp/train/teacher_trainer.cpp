@@ -82,6 +82,11 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
   const TrainSettings& ts = in.train;
   if (in.dataset.path.empty()) throw ConfigError("dataset.path: required for training");
   if (ts.betas.size() != 2) throw ConfigError("train.betas: expected two values [beta1, beta2]");
+  if (in.policy.unet.weights != models::WeightPrecision::fp32) {
+    throw ConfigError(
+        "policy.unet.weights: bf16 is for inference (hcp eval, bench, export); training needs "
+        "fp32");
+  }
   const DataParallel parallel{in.group, in.dist_verify};
   const int n_shards = static_cast<int>(ts.shards);
   std::vector<BatchShard> shards;

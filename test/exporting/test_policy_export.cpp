@@ -16,6 +16,7 @@
 #include "hcp/experiment/experiment_settings.h"
 #include "hcp/exporting/policy_export.h"
 #include "hcp/exporting/scripted_policy.h"
+#include "hcp/models/skinny_gemm.h"
 #include "hcp/policy/hybrid_policy.h"
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/policy/sampler_bench.h"
@@ -182,6 +183,34 @@ TEST_CASE("every conv_impl exports to an archive with the eager actions", "[expo
   }
 }
 
+TEST_CASE("a bf16 archive computes the bf16 eager actions; an aten archive cannot be bf16",
+          "[export][bf16]") {
+  test::TempDir dir;
+  const ExportFixture f(false, true, true, models::ConvImpl::automatic, {64, 128});
+  policy::HybridPolicy eager(f.models, f.normalizer, sampler("hcp", 0, 3));
+  const exporting::ExportedPolicy exported = exporting::export_policy(
+      eager, {}, exporting::ArchiveKernels::hcp_ops, models::WeightPrecision::bf16);
+  CHECK(nlohmann::json::parse(exported.metadata_json)["weights"] == "bf16");
+  exporting::save_exported_policy(exported, dir.path() / "bf16.pt");
+  exporting::ScriptedPolicy loaded = exporting::ScriptedPolicy::load(dir.path() / "bf16.pt");
+  // The actions of an untrained net saturate at the clip: compare the teacher's eps, at batch 1.
+  torch::NoGradGuard no_grad;
+  const torch::Tensor x = torch::randn({1, 8, 2}), t = torch::full({1}, 7.0);
+  const torch::Tensor cond = torch::randn({1, f.models.teacher->unet->global_cond_dim()});
+  policy::DiffusionModel teacher = f.models.teacher;
+  const torch::Tensor fp32 = teacher->predict_eps(x, t, cond);
+  policy::set_weight_precision(f.models, models::WeightPrecision::bf16);
+  const torch::Tensor bf16 = teacher->predict_eps(x, t, cond);
+  policy::set_weight_precision(f.models, models::WeightPrecision::fp32);
+  const torch::Tensor archived =
+      loaded.module().attr("teacher").toModule().get_method("predict_eps")({x, t, cond}).toTensor();
+  CHECK(max_diff(archived, bf16) == 0.0);  // the eager bf16 kernels, bit for bit
+  if (models::skinny_gemm_available()) CHECK(max_diff(archived, fp32) > 0.0);
+  CHECK_THROWS_WITH(exporting::export_policy(eager, {}, exporting::ArchiveKernels::aten,
+                                             models::WeightPrecision::bf16),
+                    Catch::Contains("weights bf16 needs an hcp_ops archive"));
+}
+
 TEST_CASE("an hcp_ops archive calls hcp::conv1d and hcp::mish; metadata names the library",
           "[export]") {
   const ExportFixture f(false);
@@ -203,8 +232,9 @@ TEST_CASE("an hcp_ops archive calls hcp::conv1d and hcp::mish; metadata names th
   CHECK_THAT(fast_graph, !Catch::Contains("aten::mish") && !Catch::Contains("aten::conv1d"));
   CHECK_THAT(plain_graph, !Catch::Contains("hcp::"));
   CHECK_THAT(plain_graph, Catch::Contains("aten::conv1d") && Catch::Contains("aten::mish"));
-  // Both pack the FiLM Linears into one product (a gemv at batch 1), as the eager UNet does.
-  CHECK_THAT(fast_graph, Catch::Contains("aten::addmv"));
+  // Both pack the FiLM Linears into one product (a gemv at batch 1), as the eager UNet does:
+  // hcp::linear, or aten's addmv / addmm.
+  CHECK_THAT(fast_graph, Catch::Contains("hcp::linear"));
   CHECK_THAT(plain_graph, Catch::Contains("aten::addmv"));
   const auto meta = nlohmann::json::parse(fast.metadata_json);
   CHECK(meta["kernels"] == "hcp_ops");
