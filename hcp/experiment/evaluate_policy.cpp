@@ -47,6 +47,13 @@ PolicyEvaluation::PolicyEvaluation(const ExperimentSettings& settings,
   }
   impl_->policy->set_allow_nonfinite_obs(settings.runtime.allow_nonfinite_obs);
   impl_->policy->set_cuda_graph(settings.runtime.cuda_graph);
+  // The architecture is the checkpoint's; the weights' precision is this run's (it changes no
+  // weight: policy.unet.weights=bf16 evaluates a float32 checkpoint with bf16 batch-1 kernels).
+  if (settings.policy.unet.weights != models::WeightPrecision::fp32) {
+    spdlog::info("policy.unet.weights: {} (the batch-1 kernels read bfloat16 copies)",
+                 enum_name(settings.policy.unet.weights));
+    policy::set_weight_precision(impl_->policy->models(), settings.policy.unet.weights);
+  }
   impl_->labeller = envs::make_labeller(settings.env);
   impl_->figure_env = envs::make_env(settings.env);
   const policy::DiffusionPolicySettings& architecture = impl_->policy->models().policy;
