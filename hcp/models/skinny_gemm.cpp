@@ -63,74 +63,39 @@ __attribute__((target("avx2,fma"))) inline float horizontal_sum(__m256 v) {
   return _mm_cvtss_f32(s);
 }
 
-// Rows a0, a1 against up to four columns b[0..3] (duplicates pad a short last group); writes
-// out[0..3] for a0 and out[4..7] for a1.
-__attribute__((target("avx2,fma"))) void tile_2x4(const float* a0, const float* a1,
-                                                  const float* const b[4], std::int64_t K,
-                                                  float out[8]) {
-  __m256 c00 = _mm256_setzero_ps(), c01 = c00, c02 = c00, c03 = c00;
-  __m256 c10 = c00, c11 = c00, c12 = c00, c13 = c00;
-  std::int64_t k = 0;
-  for (; k + 8 <= K; k += 8) {
-    // The weights stream from DRAM once: prefetching 2 KB ahead took a 1024 x 5120 product from
-    // 11 to 17 GB/s on the EPYC (the hardware prefetcher alone does not keep up).
-    if ((k & 15) == 0) {
-      _mm_prefetch(reinterpret_cast<const char*>(a0 + k + kPrefetchFloats), _MM_HINT_T0);
-      _mm_prefetch(reinterpret_cast<const char*>(a1 + k + kPrefetchFloats), _MM_HINT_T0);
-    }
-    const __m256 x0 = _mm256_loadu_ps(a0 + k);
-    const __m256 x1 = _mm256_loadu_ps(a1 + k);
-    __m256 y = _mm256_loadu_ps(b[0] + k);
-    c00 = _mm256_fmadd_ps(x0, y, c00);
-    c10 = _mm256_fmadd_ps(x1, y, c10);
-    y = _mm256_loadu_ps(b[1] + k);
-    c01 = _mm256_fmadd_ps(x0, y, c01);
-    c11 = _mm256_fmadd_ps(x1, y, c11);
-    y = _mm256_loadu_ps(b[2] + k);
-    c02 = _mm256_fmadd_ps(x0, y, c02);
-    c12 = _mm256_fmadd_ps(x1, y, c12);
-    y = _mm256_loadu_ps(b[3] + k);
-    c03 = _mm256_fmadd_ps(x0, y, c03);
-    c13 = _mm256_fmadd_ps(x1, y, c13);
-  }
-  out[0] = horizontal_sum(c00);
-  out[1] = horizontal_sum(c01);
-  out[2] = horizontal_sum(c02);
-  out[3] = horizontal_sum(c03);
-  out[4] = horizontal_sum(c10);
-  out[5] = horizontal_sum(c11);
-  out[6] = horizontal_sum(c12);
-  out[7] = horizontal_sum(c13);
-  for (; k < K; ++k) {
-    for (int j = 0; j < 4; ++j) {
-      out[j] += a0[k] * b[j][k];
-      out[4 + j] += a1[k] * b[j][k];
-    }
-  }
+// 8 weights at p as float32: loaded, or for bfloat16 zero-extended to 32 bits and moved to the
+// high half.
+__attribute__((target("avx2,fma"))) inline __m256 load8(const float* p) {
+  return _mm256_loadu_ps(p);
 }
-
-// 8 bfloat16 at p widened to float32: zero-extended to 32 bits, then moved to the high half.
-__attribute__((target("avx2,fma"))) inline __m256 widen_bf16x8(const std::uint16_t* p) {
+__attribute__((target("avx2,fma"))) inline __m256 load8(const std::uint16_t* p) {
   const __m128i h = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
   return _mm256_castsi256_ps(_mm256_slli_epi32(_mm256_cvtepu16_epi32(h), 16));
 }
+inline float weight(const float* p) { return *p; }
+inline float weight(const std::uint16_t* p) { return from_bfloat16(*p); }
 
-// tile_2x4 on bfloat16 rows: each 64-byte line of a row now holds 32 k, so it is prefetched every
-// fourth step.
-__attribute__((target("avx2,fma"))) void tile_2x4_bf16(const std::uint16_t* a0,
-                                                       const std::uint16_t* a1,
-                                                       const float* const b[4], std::int64_t K,
-                                                       float out[8]) {
+// Rows a0, a1 (float32 or bfloat16 weights W) against up to four columns b[0..3] (duplicates pad
+// a short last group); writes out[0..3] for a0 and out[4..7] for a1.
+template <class W>
+__attribute__((target("avx2,fma"))) void tile_2x4(const W* a0, const W* a1,
+                                                  const float* const b[4], std::int64_t K,
+                                                  float out[8]) {
+  // The weights stream from DRAM once: prefetching 2 KB ahead took a 1024 x 5120 float32 product
+  // from 11 to 17 GB/s on the EPYC (the hardware prefetcher alone does not keep up). One
+  // prefetch per 64-byte line; near a row's end, the same row of the next 2-row group.
+  constexpr std::int64_t line = 64 / sizeof(W), distance = 2048 / sizeof(W);
   __m256 c00 = _mm256_setzero_ps(), c01 = c00, c02 = c00, c03 = c00;
   __m256 c10 = c00, c11 = c00, c12 = c00, c13 = c00;
   std::int64_t k = 0;
   for (; k + 8 <= K; k += 8) {
-    if ((k & 31) == 0) {
-      _mm_prefetch(reinterpret_cast<const char*>(a0 + k + kPrefetchBf16), _MM_HINT_T0);
-      _mm_prefetch(reinterpret_cast<const char*>(a1 + k + kPrefetchBf16), _MM_HINT_T0);
+    if (k % line == 0) {
+      const std::int64_t ahead = k + distance < K ? k + distance : k + distance + K;
+      _mm_prefetch(reinterpret_cast<const char*>(a0 + ahead), _MM_HINT_T0);
+      _mm_prefetch(reinterpret_cast<const char*>(a1 + ahead), _MM_HINT_T0);
     }
-    const __m256 x0 = widen_bf16x8(a0 + k);
-    const __m256 x1 = widen_bf16x8(a1 + k);
+    const __m256 x0 = load8(a0 + k);
+    const __m256 x1 = load8(a1 + k);
     __m256 y = _mm256_loadu_ps(b[0] + k);
     c00 = _mm256_fmadd_ps(x0, y, c00);
     c10 = _mm256_fmadd_ps(x1, y, c10);
@@ -153,7 +118,7 @@ __attribute__((target("avx2,fma"))) void tile_2x4_bf16(const std::uint16_t* a0,
   out[6] = horizontal_sum(c12);
   out[7] = horizontal_sum(c13);
   for (; k < K; ++k) {
-    const float x0 = from_bfloat16(a0[k]), x1 = from_bfloat16(a1[k]);
+    const float x0 = weight(a0 + k), x1 = weight(a1 + k);
     for (int j = 0; j < 4; ++j) {
       out[j] += x0 * b[j][k];
       out[4 + j] += x1 * b[j][k];
@@ -387,7 +352,7 @@ void skinny_gemm_bf16(const std::uint16_t* A, const float* Bt, const float* bias
     const std::uint16_t* a1 = a0 + K;
     for (std::int64_t n = 0; n < N; n += 4) {
       column_group(Bt, N, K, n, b, width);
-      tile_2x4_bf16(a0, a1, b, K, tile);
+      tile_2x4(a0, a1, b, K, tile);
       const float bias0 = bias ? bias[m] : 0.0f, bias1 = bias ? bias[m + 1] : 0.0f;
       for (std::int64_t j = 0; j < width; ++j) {
         C[m * N + n + j] = tile[j] + bias0;

@@ -2,7 +2,7 @@
 // skinny_gemm.h): the rounding, the bf16 skinny kernels against a float64 product on the same
 // rounded weights, the copy table's reuse and refresh, the paths conv1d takes, the UNet and the
 // packed FiLM product close to fp32 where bf16 applies and identical where it does not, and the
-// refusal under autograd.
+// refusal under autograd (the settings key: test_conv1d_gemm.cpp).
 #include <torch/torch.h>
 
 #include <catch2/catch.hpp>
@@ -247,21 +247,4 @@ TEST_CASE("PackedLinear with bf16 weights: the rounded product up to 8 rows, fp3
       CHECK(bf16_test::max_rel_diff(y, torch::cat({a->forward(x), b->forward(x)}, 1)) < 1e-6);
     }
   }
-}
-
-TEST_CASE("policy.unet.weights parses fp32 and bf16 and refuses others", "[bf16][settings]") {
-  auto parse = [](const std::string& value) {
-    const hcp::Config config =
-        hcp::load_config_text("unet: {weights: " + value + "}\n", "test.yaml");
-    m::UnetSettings s;
-    hcp::SettingsReader reader(config);
-    reader.section("unet", s);
-    reader.finish();
-    return s.weights;
-  };
-  CHECK(parse("fp32") == WeightPrecision::fp32);
-  CHECK(parse("bf16") == WeightPrecision::bf16);
-  CHECK(m::UnetSettings{}.weights == WeightPrecision::fp32);
-  CHECK_THROWS_WITH(parse("int8"),
-                    Catch::Contains("unet.weights") && Catch::Contains("fp32, bf16"));
 }

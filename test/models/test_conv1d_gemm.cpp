@@ -227,23 +227,27 @@ TEST_CASE("PackedLinear equals separate Linears and repacks after in-place updat
   CHECK(torch::allclose(b->weight.grad(), xg.sum(0).expand({10, 6})));
 }
 
-TEST_CASE("policy.unet.conv_impl parses auto, aten and gemm and refuses others", "[conv1d_gemm][settings]") {
-  struct Section {
-    m::UnetSettings unet;
-  };
-  auto parse = [](const std::string& value) {
-    const hcp::Config config = hcp::load_config_text("unet: {conv_impl: " + value + "}\n", "test.yaml");
+TEST_CASE("policy.unet.conv_impl and .weights parse their names and refuse others",
+          "[conv1d_gemm][bf16][settings]") {
+  auto parse = [](const std::string& section) {
+    const hcp::Config config = hcp::load_config_text("unet: {" + section + "}\n", "test.yaml");
     m::UnetSettings s;
     hcp::SettingsReader reader(config);
     reader.section("unet", s);
     reader.finish();
-    return s.conv_impl;
+    return s;
   };
-  CHECK(parse("auto") == ConvImpl::automatic);
-  CHECK(parse("aten") == ConvImpl::aten);
-  CHECK(parse("gemm") == ConvImpl::gemm);
+  CHECK(parse("conv_impl: auto").conv_impl == ConvImpl::automatic);
+  CHECK(parse("conv_impl: aten").conv_impl == ConvImpl::aten);
+  CHECK(parse("conv_impl: gemm").conv_impl == ConvImpl::gemm);
   CHECK(m::UnetSettings{}.conv_impl == ConvImpl::automatic);
-  CHECK_THROWS_WITH(parse("fast"), Catch::Contains("unet.conv_impl") && Catch::Contains("one of auto, aten, gemm"));
+  CHECK_THROWS_WITH(parse("conv_impl: fast"),
+                    Catch::Contains("unet.conv_impl") && Catch::Contains("one of auto, aten, gemm"));
+  CHECK(parse("weights: fp32").weights == m::WeightPrecision::fp32);
+  CHECK(parse("weights: bf16").weights == m::WeightPrecision::bf16);
+  CHECK(m::UnetSettings{}.weights == m::WeightPrecision::fp32);
+  CHECK_THROWS_WITH(parse("weights: int8"),
+                    Catch::Contains("unet.weights") && Catch::Contains("fp32, bf16"));
 }
 
 TEST_CASE("unet_forward_flops counts every convolution and linear", "[bench]") {
