@@ -6,6 +6,7 @@
 #include "hcp/core/error.h"
 #include "hcp/models/conv1d_gemm.h"
 #include "hcp/models/mish.h"
+#include "hcp/models/skinny_gemm.h"
 
 namespace hcp::models {
 namespace nn = torch::nn;
@@ -240,6 +241,11 @@ void ConditionalUnet1DImpl::set_weight_precision(WeightPrecision weights) {
     throw ConfigError(
         "policy.unet.weights: bf16 needs conv_impl auto or gemm (aten runs LibTorch's own "
         "kernels, on fp32 weights)");
+  }
+  if (weights != WeightPrecision::fp32 && !skinny_gemm_available()) {
+    throw ConfigError(
+        "policy.unet.weights: bf16 needs a CPU with AVX2 and FMA for its kernels, and this one has "
+        "neither: use fp32");
   }
   settings_.weights = weights;
   for (DownLevel& level : down_) {
