@@ -78,9 +78,8 @@ inline float weight(const std::uint16_t* p) { return from_bfloat16(*p); }
 // Rows a0, a1 (float32 or bfloat16 weights W) against up to four columns b[0..3] (duplicates pad
 // a short last group); writes out[0..3] for a0 and out[4..7] for a1.
 template <class W>
-__attribute__((target("avx2,fma"))) void tile_2x4(const W* a0, const W* a1,
-                                                  const float* const b[4], std::int64_t K,
-                                                  float out[8]) {
+__attribute__((target("avx2,fma"))) void tile_2x4(const W* a0, const W* a1, const float* const b[4],
+                                                  std::int64_t K, float out[8]) {
   // The weights stream from DRAM once: prefetching 2 KB ahead took a 1024 x 5120 float32 product
   // from 11 to 17 GB/s on the EPYC (the hardware prefetcher alone does not keep up). One
   // prefetch per 64-byte line; near a row's end, the same row of the next 2-row group.
@@ -189,8 +188,8 @@ __attribute__((target("avx512f"))) inline __m512 widen_bf16x16(const std::uint16
 // halved the speed (-O3, the Release build, unrolls them anyway). On a Zen 4 EPYC a 1024 x 5120
 // product at 4 columns took 0.84 ms against tile_4x4's 1.6 ms: 12.5 GB/s of bfloat16 against
 // 13 GB/s of float32, both near that core's 18 GB/s of plain reads.
-__attribute__((target("avx512f"))) void tile_4x4_bf16(const std::uint16_t* a, std::int64_t K,
-                                                      const float* const b[4], float out[16]) {
+__attribute__((target("avx512f"))) void tile_4x4(const std::uint16_t* a, std::int64_t K,
+                                                 const float* const b[4], float out[16]) {
   __m512 c[4][4];
 #pragma GCC unroll 4
   for (auto& row : c) {
@@ -277,8 +276,13 @@ SkinnyKernel skinny_gemm_kernel() {
 
 bool skinny_gemm_available() { return skinny_gemm_kernel() != SkinnyKernel::none; }
 
-void skinny_gemm(const float* A, const float* Bt, const float* bias, float* C, std::int64_t M,
-                 std::int64_t N, std::int64_t K, std::int64_t row_begin, std::int64_t row_end,
+namespace {
+
+// Rows [row_begin, row_end) of C for weights W (float32 or bfloat16): 4-row AVX-512 tiles where
+// the kernel is avx512, then 2-row AVX2 tiles, then an odd last row.
+template <class W>
+void skinny_rows(const W* A, const float* Bt, const float* bias, float* C, std::int64_t N,
+                 std::int64_t K, std::int64_t row_begin, std::int64_t row_end,
                  SkinnyKernel kernel) {
   std::int64_t m = row_begin;
   const float* b[4];
@@ -299,8 +303,8 @@ void skinny_gemm(const float* A, const float* Bt, const float* bias, float* C, s
   }
   float tile[8];
   for (; m + 2 <= row_end; m += 2) {  // AVX2, or the last rows of the AVX-512 kernel
-    const float* a0 = A + m * K;
-    const float* a1 = a0 + K;
+    const W* a0 = A + m * K;
+    const W* a1 = a0 + K;
     for (std::int64_t n = 0; n < N; n += 4) {
       column_group(Bt, N, K, n, b, width);
       tile_2x4(a0, a1, b, K, tile);
@@ -314,53 +318,30 @@ void skinny_gemm(const float* A, const float* Bt, const float* bias, float* C, s
   for (; m < row_end; ++m) {  // an odd last row
     for (std::int64_t n = 0; n < N; ++n) {
       float s = 0.0f;
-      for (std::int64_t k = 0; k < K; ++k) s += A[m * K + k] * Bt[n * K + k];
+      for (std::int64_t k = 0; k < K; ++k) s += weight(A + m * K + k) * Bt[n * K + k];
       C[m * N + n] = s + (bias ? bias[m] : 0.0f);
     }
   }
+}
+
+}  // namespace
+
+void skinny_gemm(const float* A, const float* Bt, const float* bias, float* C, std::int64_t M,
+                 std::int64_t N, std::int64_t K, std::int64_t row_begin, std::int64_t row_end,
+                 SkinnyKernel kernel) {
   (void)M;
+  skinny_rows(A, Bt, bias, C, N, K, row_begin, row_end, kernel);
 }
 
 void skinny_gemm_bf16(const std::uint16_t* A, const float* Bt, const float* bias, float* C,
                       std::int64_t M, std::int64_t N, std::int64_t K, std::int64_t row_begin,
                       std::int64_t row_end, SkinnyKernel kernel) {
   (void)M;
-  std::int64_t m = row_begin;
   if (kernel == SkinnyKernel::none) {
-    rows_bf16_scalar(A, Bt, bias, C, N, K, m, row_end);
+    rows_bf16_scalar(A, Bt, bias, C, N, K, row_begin, row_end);
     return;
   }
-  const float* b[4];
-  std::int64_t width = 0;
-  if (kernel == SkinnyKernel::avx512) {
-    float tile[16];
-    for (; m + 4 <= row_end; m += 4) {
-      for (std::int64_t n = 0; n < N; n += 4) {
-        column_group(Bt, N, K, n, b, width);
-        tile_4x4_bf16(A + m * K, K, b, tile);
-        for (std::int64_t r = 0; r < 4; ++r) {
-          const float bias_r = bias ? bias[m + r] : 0.0f;
-          for (std::int64_t j = 0; j < width; ++j)
-            C[(m + r) * N + n + j] = tile[4 * r + j] + bias_r;
-        }
-      }
-    }
-  }
-  float tile[8];
-  for (; m + 2 <= row_end; m += 2) {  // AVX2, or the last rows of the AVX-512 kernel
-    const std::uint16_t* a0 = A + m * K;
-    const std::uint16_t* a1 = a0 + K;
-    for (std::int64_t n = 0; n < N; n += 4) {
-      column_group(Bt, N, K, n, b, width);
-      tile_2x4(a0, a1, b, K, tile);
-      const float bias0 = bias ? bias[m] : 0.0f, bias1 = bias ? bias[m + 1] : 0.0f;
-      for (std::int64_t j = 0; j < width; ++j) {
-        C[m * N + n + j] = tile[j] + bias0;
-        C[(m + 1) * N + n + j] = tile[4 + j] + bias1;
-      }
-    }
-  }
-  rows_bf16_scalar(A, Bt, bias, C, N, K, m, row_end);  // an odd last row
+  skinny_rows(A, Bt, bias, C, N, K, row_begin, row_end, kernel);
 }
 
 #else
