@@ -80,6 +80,16 @@ at::Tensor linear_bf16(const at::Tensor& x, const at::Tensor& weight, const at::
   return out.t().contiguous();
 }
 
+at::Tensor packed_product(const at::Tensor& x, const at::Tensor& weight, const at::Tensor& bias,
+                          WeightPrecision weights) {
+  const bool autograd = at::GradMode::is_enabled() && (x.requires_grad() || weight.requires_grad());
+  if (weights == WeightPrecision::bf16 && !autograd && linear_bf16_applies(x)) {
+    return linear_bf16(x, weight, bias);
+  }
+  if (x.dim() == 2 && x.size(0) == 1) return at::addmv(bias, weight, x[0]).unsqueeze(0);
+  return at::addmm(bias, x, weight.t());
+}
+
 std::int64_t bfloat16_copies() {
   Table& t = table();
   std::lock_guard<std::mutex> lock(t.mutex);

@@ -14,6 +14,8 @@
 
 #include <cstdint>
 
+#include "hcp/models/conv_impl.h"
+
 namespace hcp::models {
 
 /// The bfloat16 copy of `weight` (float32, CPU, contiguous), as a contiguous kBFloat16 tensor of
@@ -27,6 +29,12 @@ bool linear_bf16_applies(const at::Tensor& x);
 /// x [B, in] W^T + b with W [out, in] read as its bfloat16 copy through skinny_gemm_bf16 (the
 /// rows of x are the kernel's columns) -> [B, out]; linear_bf16_applies(x) must hold.
 at::Tensor linear_bf16(const at::Tensor& x, const at::Tensor& weight, const at::Tensor& bias);
+
+/// x [B, in] W^T + b as the UNet's packed FiLM product runs it, eager (packed_linear.h) and in an
+/// archive (hcp::linear, torch_ops.h): with `weights` bf16 and without autograd, linear_bf16 where
+/// it applies; else a gemv for one row (OpenBLAS's 1-row sgemm is several times slower) or addmm.
+at::Tensor packed_product(const at::Tensor& x, const at::Tensor& weight, const at::Tensor& bias,
+                          WeightPrecision weights);
 
 /// Copies the table holds now (for tests).
 std::int64_t bfloat16_copies();

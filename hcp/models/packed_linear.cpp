@@ -57,12 +57,7 @@ torch::Tensor PackedLinear::forward(const torch::Tensor& x) {
     weight = weight_;
     bias = bias_;
   }
-  if (weights_ == WeightPrecision::bf16 && linear_bf16_applies(x)) {
-    return linear_bf16(x, weight, bias);
-  }
-  // One row: a gemv, which OpenBLAS runs ~6x faster than the equivalent 1-row sgemm.
-  if (x.size(0) == 1) return torch::addmv(bias, weight, x[0]).unsqueeze(0);
-  return torch::addmm(bias, x, weight.t());
+  return packed_product(x, weight, bias, weights_);
 }
 
 }  // namespace hcp::models

@@ -37,16 +37,10 @@ at::Tensor conv1d_op(const at::Tensor& x, const at::Tensor& weight,
 
 at::Tensor mish_op(const at::Tensor& x) { return models::mish(x); }
 
-// The UNet's packed FiLM product (packed_linear.h): bf16 through linear_bf16 where it applies,
-// else a gemv for one row (OpenBLAS's 1-row sgemm is several times slower) or a matrix product.
+// The UNet's packed FiLM product (packed_linear.h, bf16_weights.h's packed_product).
 at::Tensor linear_op(const at::Tensor& x, const at::Tensor& weight, const at::Tensor& bias,
                      c10::string_view weights) {
-  if (precision_named(std::string(weights)) == WeightPrecision::bf16 && linear_bf16_applies(x) &&
-      !(at::GradMode::is_enabled() && (x.requires_grad() || weight.requires_grad()))) {
-    return linear_bf16(x, weight, bias);
-  }
-  if (x.dim() == 2 && x.size(0) == 1) return at::addmv(bias, weight, x[0]).unsqueeze(0);
-  return at::addmm(bias, x, weight.t());
+  return packed_product(x, weight, bias, precision_named(std::string(weights)));
 }
 
 }  // namespace
