@@ -86,6 +86,8 @@ endif()
 add_library(hcp_ops SHARED
   models/bf16_weights.cpp
   models/conv1d_gemm.cpp
+  models/conv_rule.cpp
+  models/cpu_isa.cpp
   models/mish.cpp
   models/skinny_gemm.cpp
   models/torch_ops.cpp)
@@ -103,6 +105,7 @@ hcp_add_module(models
     models/ema_settings.cpp
     models/obs_key_spec.cpp
     models/parameter_table.cpp
+    models/unet_layers.cpp
   TORCH_SOURCES
     models/conditional_unet1d.cpp
     models/crop_randomizer.cpp
@@ -136,6 +139,7 @@ hcp_add_module(policy
     policy/diffusion_model.cpp
     policy/hybrid_policy.cpp
     policy/obs_preprocess.cpp
+    policy/layer_bench.cpp
     policy/network_bench.cpp
     policy/policy.cpp
     policy/sampler.cpp

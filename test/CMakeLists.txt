@@ -34,6 +34,7 @@ add_executable(hcp_tests
   models/test_bf16_weights.cpp
   models/test_conditional_unet1d.cpp
   models/test_conv1d_gemm.cpp
+  models/test_conv_rule.cpp
   models/test_ema.cpp
   models/test_mish.cpp
   models/test_model_settings.cpp

@@ -16,7 +16,9 @@
 #include "hcp/experiment/training_inputs.h"
 #include "hcp/exporting/policy_export.h"
 #include "hcp/exporting/scripted_policy.h"
+#include "hcp/models/cpu_isa.h"
 #include "hcp/models/parameter_count.h"
+#include "hcp/policy/layer_bench.h"
 #include "hcp/policy/network_bench.h"
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/policy/sampler_bench.h"
@@ -26,16 +28,6 @@ namespace fs = std::filesystem;
 
 namespace hcp::cli {
 namespace {
-
-std::string cpu_model() {
-  std::ifstream in("/proc/cpuinfo");
-  for (std::string line; std::getline(in, line);) {
-    if (line.rfind("model name", 0) == 0 && line.find(':') != std::string::npos) {
-      return line.substr(line.find(':') + 2);
-    }
-  }
-  return "unknown";
-}
 
 // Untrained networks from the policy section (timing only): the student is initialised from
 // the teacher, as distillation starts.
@@ -121,11 +113,19 @@ void add_bench_command(CLI::App& root, Commands& commands) {
                                 unet->global_cond_dim(), s.policy.horizon, row.batch, rates);
     }
     std::vector<policy::NetworkRow> network_rows;
-    if (!networks.empty()) {
+    std::vector<policy::LayerRow> layer_rows;
+    std::vector<std::pair<std::string, std::string>> sections;
+    if (!networks.empty() && s.bench.layers) {
+      spdlog::info("bench: the convolutions of {} networks, aten, gemm and auto (cpu_isa {})",
+                   networks.size(), models::cpu_isa_name(models::cpu_isa()));
+      layer_rows = policy::run_layer_bench(networks, s.bench, unet->input_dim(), runtime.seed);
+      sections.emplace_back("layers", policy::layer_json_rows(layer_rows));
+    } else if (!networks.empty()) {
       spdlog::info("bench: {} networks x {} conv_impls", networks.size(),
                    s.bench.conv_impls.size());
       network_rows = policy::run_network_bench(networks, s.bench, unet->input_dim(),
                                                unet->global_cond_dim(), rates, runtime.seed);
+      sections.emplace_back("networks", policy::network_json_rows(network_rows));
     }
 
     const RunDir run = create_run_dir(s.run, s.name);
@@ -136,7 +136,8 @@ void add_bench_command(CLI::App& root, Commands& commands) {
         policy::bench_json(rows,
                            {{"experiment", s.name},
                             {"device", runtime.device.str()},
-                            {"cpu", cpu_model()},
+                            {"cpu", info.cpu},
+                            {"cpu_isa", models::cpu_isa_name(models::cpu_isa())},
                             {"threads", std::to_string(runtime.threads)},
                             {"blas", info.blas},
                             {"torch", info.torch_version},
@@ -145,9 +146,10 @@ void add_bench_command(CLI::App& root, Commands& commands) {
                             {"warmup", std::to_string(s.bench.warmup)},
                             {"read_gb_s", detail::format_double(rates.read_gb_s)},
                             {"sgemm_gflop_s", detail::format_double(rates.sgemm_gflop_s)}},
-                           network_rows.empty() ? "" : policy::network_json_rows(network_rows)));
+                           sections));
     if (!rows.empty()) std::cout << policy::bench_table(rows);
     if (!network_rows.empty()) std::cout << policy::network_table(network_rows, rates);
+    if (!layer_rows.empty()) std::cout << policy::layer_table(layer_rows);
     return finish_run(run);
   }));
 }

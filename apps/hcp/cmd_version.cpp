@@ -1,9 +1,10 @@
-// hcp version: project and LibTorch versions, CUDA, the BLAS in use, threads.
+// hcp version: project and LibTorch versions, CUDA, the BLAS in use, threads, the CPU.
 #include <iostream>
 
 #include "command.h"
 #include "hcp/core/runtime.h"
 #include "hcp/core/system_info.h"
+#include "hcp/models/cpu_isa.h"
 
 namespace hcp::cli {
 
@@ -24,9 +25,12 @@ void add_version_command(CLI::App& root, Commands& commands) {
                                           : std::string("not available"))
                                   << "\n"
                                   << "BLAS: " << info.blas << "\n"
-                                  << "threads: " << info.threads << " (runtime.threads: auto = "
-                                  << info.cores << " available cores; LibTorch default here "
-                                  << library_default << ")\n";
+                                  << "threads: " << info.threads
+                                  << " (runtime.threads: auto = " << info.cores
+                                  << " available cores; LibTorch default here " << library_default
+                                  << ")\n"
+                                  << "CPU: " << info.cpu << "; hcp's kernels for "
+                                  << models::cpu_isa_name(models::cpu_isa()) << "\n";
                         if (info.reference_blas) {
                           std::cout << "warning: the reference BLAS is ~7x slower; install "
                                        "libopenblas0-openmp (scripts/setup.sh does)\n";

@@ -4,12 +4,14 @@
 
 #include <csignal>
 #include <iostream>
+#include <stdexcept>
 
 #include "command.h"
 #include "hcp/core/error.h"
 #include "hcp/core/logging.h"
 #include "hcp/core/text.h"
 #include "hcp/core/version.h"
+#include "hcp/models/cpu_isa.h"
 
 namespace {
 
@@ -68,6 +70,11 @@ int main(int argc, char** argv) {
 
   try {
     hcp::init_logging(log_level);
+    try {
+      (void)hcp::models::cpu_isa();  // a bad HCP_MAX_CPU_ISA: one line before any work
+    } catch (const std::invalid_argument& e) {
+      return report(e.what(), 2);
+    }
     for (const auto& command : commands) {
       if (command.app->parsed()) return command.run();
     }

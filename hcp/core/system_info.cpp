@@ -7,6 +7,8 @@
 
 #include <climits>
 #include <cstdlib>
+#include <fstream>
+#include <string>
 #include <vector>
 
 #include "hcp/core/runtime.h"
@@ -33,6 +35,16 @@ std::vector<std::string> loaded_blas_libraries() {
   return found;
 }
 
+std::string cpu_model_name() {
+  std::ifstream in("/proc/cpuinfo");
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("model name", 0) == 0 && line.find(':') != std::string::npos) {
+      return line.substr(line.find(':') + 2);
+    }
+  }
+  return "unknown";
+}
+
 }  // namespace
 
 SystemInfo system_info() {
@@ -43,6 +55,7 @@ SystemInfo system_info() {
   info.cuda_devices = info.cuda_available ? static_cast<int>(torch::cuda::device_count()) : 0;
   info.threads = torch::get_num_threads();
   info.cores = available_cores();
+  info.cpu = cpu_model_name();
 
   using ConfigFn = char* (*)();
   if (auto* config = reinterpret_cast<ConfigFn>(dlsym(RTLD_DEFAULT, "openblas_get_config"))) {

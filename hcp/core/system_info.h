@@ -14,6 +14,7 @@ struct SystemInfo {
   bool reference_blas = false;  ///< true when the slow reference BLAS is in use
   int threads = 1;            ///< LibTorch intra-op threads now in effect
   int cores = 1;              ///< cores available to this process
+  std::string cpu;            ///< the CPU's model name (/proc/cpuinfo), or "unknown"
 };
 
 SystemInfo system_info();

@@ -25,6 +25,7 @@
 #include "hcp/experiment/stage_cache.h"
 #include "hcp/experiment/switch_time.h"
 #include "hcp/experiment/training_inputs.h"
+#include "hcp/models/cpu_isa.h"
 #include "hcp/policy/sampler.h"
 #include "hcp/train/training_data.h"
 
@@ -849,6 +850,9 @@ PipelineResult Pipeline::run() {
     std::string header =
         "# Resolved configuration of experiment '" + s.name + "'\n# from " + base_.config.source();
     if (!input_.overrides.empty()) header += " with " + join(input_.overrides, " ");
+    // The kernels of conv_impl: auto follow the CPU's instruction set (conv_rule.h).
+    header += "\n# on " + system_info().cpu + ": hcp's kernels for " +
+              models::cpu_isa_name(models::cpu_isa());
     write_file_atomic(folder_ / "config.yaml", header + "\n" + base_.resolved_yaml());
     log = std::make_unique<ScopedLogFile>(folder_ / "log.txt");
   }
@@ -857,9 +861,9 @@ PipelineResult Pipeline::run() {
                folder_.string(), tasks_.size(), methods_.size(),
                s.sweep.empty() ? "" : " + a sweep of " + std::to_string(s.sweep.values.size()),
                nodes_.size(), options_.dry_run ? " (dry run: nothing runs)" : "");
-  spdlog::info("hcp {} | LibTorch {} | device {} | threads {} | seed {} | BLAS {}",
+  spdlog::info("hcp {} | LibTorch {} | device {} | threads {} | seed {} | BLAS {} | CPU {} ({})",
                info.hcp_version, info.torch_version, runtime_.device.str(), runtime_.threads,
-               runtime_.seed, info.blas);
+               runtime_.seed, info.blas, info.cpu, models::cpu_isa_name(models::cpu_isa()));
   if (info.reference_blas) {
     spdlog::warn("the reference BLAS is in use (about 7x slower): install libopenblas0-openmp");
   }

@@ -3,6 +3,8 @@
 #include <ATen/Parallel.h>
 
 #include "hcp/models/bf16_weights.h"
+#include "hcp/models/conv_rule.h"
+#include "hcp/models/cpu_isa.h"
 #include "hcp/models/skinny_gemm.h"
 
 namespace hcp::models {
@@ -193,15 +195,18 @@ ConvPath fp32_path(const torch::Tensor& x, const torch::Tensor& weight, std::int
   if (impl == ConvImpl::aten) return ConvPath::aten;
   const bool skinny = skinny_eligible(x, weight, stride, padding);
   if (impl == ConvImpl::gemm) return skinny ? ConvPath::gemm_skinny : ConvPath::gemm_blas;
-  // auto: the measured rule of conv1d_gemm.h. It was measured on a CPU: elsewhere (CUDA) auto
-  // keeps aten's convolution (cuDNN) until a GPU measurement says otherwise.
+  // auto: the rule of conv_rule.h. It was measured on CPUs: elsewhere (CUDA) auto keeps aten's
+  // convolution (cuDNN) until a GPU measurement says otherwise.
   if (!x.device().is_cpu()) return ConvPath::aten;
-  if (skinny && weight.numel() >= kSkinnyMinWeights) return ConvPath::gemm_skinny;
-  if (needs_grad(x, weight)) return ConvPath::aten;
-  const bool pointwise = weight.size(2) == 1 && stride == 1 && padding == 0 &&
-                         weight.numel() >= kBlasMinWeights / 4;
-  const bool large_few = weight.numel() >= kBlasMinWeights && columns(x, weight, stride, padding) <= kBlasMaxColumns;
-  return pointwise || large_few ? ConvPath::gemm_blas : ConvPath::aten;
+  ConvShape shape;
+  shape.batch = x.size(0);
+  shape.c_in = x.size(1);
+  shape.c_out = weight.size(0);
+  shape.kernel = weight.size(2);
+  shape.stride = stride;
+  shape.padding = padding;
+  shape.length = x.size(2);
+  return auto_conv_path(shape, needs_grad(x, weight), skinny, cpu_isa());
 }
 
 }  // namespace
@@ -213,7 +218,8 @@ ConvPath conv1d_path(const torch::Tensor& x, const torch::Tensor& weight, std::i
   // bf16: the skinny kernel wherever float32's rule takes it, and up to kSkinnyMaxColumnsBf16
   // columns on the layers it would take at fewer.
   const bool wide = skinny_eligible(x, weight, stride, padding, kSkinnyMaxColumnsBf16) &&
-                    (impl == ConvImpl::gemm || weight.numel() >= kSkinnyMinWeights);
+                    (impl == ConvImpl::gemm || (x.size(1) * weight.size(2) >= kSkinnyMinDepth &&
+                                                weight.numel() >= kSkinnyMinWeights));
   return path == ConvPath::gemm_skinny || wide ? ConvPath::gemm_skinny_bf16 : path;
 }
 

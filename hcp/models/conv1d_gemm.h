@@ -9,9 +9,9 @@
 //     into [B T_out, C_in k] (padding written as zeros, no padded copy), then skinny_gemm.h.
 //   - BLAS path (any case, autograd included): pad + unfold + addmm, differentiable through aten.
 //   - aten: torch::conv1d.
-// `ConvImpl::automatic` follows a rule measured on the 2-core EPYC (docs/benchmarks.md), by shape
-// only, so that a run's numbers never depend on timing noise (conv1d_path); off the CPU it is
-// aten. `gemm` never calls torch::conv1d. The result equals aten's to float32 rounding.
+// `ConvImpl::automatic` follows conv_rule.h's rule, by shape and instruction set only, so that a
+// run's numbers never depend on timing noise (conv1d_path); off the CPU it is aten. `gemm` never
+// calls torch::conv1d. The result equals aten's to float32 rounding.
 // With WeightPrecision::bf16 the skinny path streams the weight's bfloat16 copy (bf16_weights.h,
 // skinny_gemm_bf16); the other paths, which run where the weights' bytes do not bound the time,
 // keep the float32 weight.
@@ -20,25 +20,9 @@
 #include <torch/torch.h>
 
 #include "hcp/models/conv_impl.h"
+#include "hcp/models/conv_rule.h"
 
 namespace hcp::models {
-
-/// The kernels one call can take.
-enum class ConvPath { aten, gemm_blas, gemm_skinny, gemm_skinny_bf16 };
-
-/// Columns (B x T_out) up to which the skinny kernel beats OpenBLAS at batch 1 (measured: 2x at
-/// 4 columns on 1024 x 5120 weights, 1.2x at 8, even at 16).
-constexpr std::int64_t kSkinnyMaxColumns = 8;
-/// The same with bfloat16 weights (weights: bf16), where half the bytes move the break-even.
-constexpr std::int64_t kSkinnyMaxColumnsBf16 = 16;
-/// Weight elements (C_out C_in k) below which auto keeps aten: small layers are overhead-bound.
-constexpr std::int64_t kSkinnyMinWeights = 32768;
-/// Inference with more columns: auto takes the BLAS path for 1x1 convolutions (3x faster than
-/// aten at 1024 channels, batch 8) and for layers of >= kBlasMinWeights weights with at most
-/// kBlasMaxColumns columns (1.1-1.2x); aten wins on the mid-sized layers (256-512 channels,
-/// 64-128 columns). Under autograd auto keeps aten: its backward beat unfold's at batch 64.
-constexpr std::int64_t kBlasMaxColumns = 32;
-constexpr std::int64_t kBlasMinWeights = std::int64_t{1} << 20;
 
 /// The path conv1d(x, weight, ..., impl, weights) takes for this input.
 ConvPath conv1d_path(const torch::Tensor& x, const torch::Tensor& weight, std::int64_t stride,

@@ -16,4 +16,8 @@ enum class ConvImpl { automatic, aten, gemm };
 /// bounds a batch-1 forward. Inference only: under autograd the UNet refuses it.
 enum class WeightPrecision { fp32, bf16 };
 
+/// The kernels one convolution can take (conv1d_gemm.h): aten's conv1d, im2col + BLAS, the skinny
+/// GEMM on float32 or on bfloat16 weights.
+enum class ConvPath { aten, gemm_blas, gemm_skinny, gemm_skinny_bf16 };
+
 }  // namespace hcp::models

@@ -4,6 +4,8 @@
 
 #include <cstdint>
 
+#include "hcp/models/cpu_isa.h"
+
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 #include <immintrin.h>
 #define HCP_MISH_X86 1
@@ -136,8 +138,7 @@ class MishFunction : public torch::autograd::Function<MishFunction> {
 
 bool fused_mish_available() {
 #ifdef HCP_MISH_X86
-  static const bool ok = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  return ok;
+  return cpu_isa() != CpuIsa::none;
 #else
   return false;
 #endif

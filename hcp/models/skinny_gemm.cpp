@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cstring>
 
+#include "hcp/models/cpu_isa.h"
+
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 #include <immintrin.h>
 #define HCP_SKINNY_X86 1
@@ -266,12 +268,15 @@ void column_group(const float* Bt, std::int64_t N, std::int64_t K, std::int64_t 
 }  // namespace
 
 SkinnyKernel skinny_gemm_kernel() {
-  static const SkinnyKernel best = [] {
-    if (__builtin_cpu_supports("avx512f")) return SkinnyKernel::avx512;
-    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return SkinnyKernel::avx2;
-    return SkinnyKernel::none;
-  }();
-  return best;
+  switch (cpu_isa()) {
+    case CpuIsa::avx512:
+      return SkinnyKernel::avx512;
+    case CpuIsa::avx2:
+      return SkinnyKernel::avx2;
+    case CpuIsa::none:
+      break;
+  }
+  return SkinnyKernel::none;
 }
 
 bool skinny_gemm_available() { return skinny_gemm_kernel() != SkinnyKernel::none; }

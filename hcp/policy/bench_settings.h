@@ -39,6 +39,9 @@ struct BenchSettings {
   std::vector<std::int64_t> train_batch_sizes{64, 256};  ///< training-step rows; empty: none
   std::int64_t train_calls = 3;                          ///< timed steps (after one untimed)
   std::int64_t distill_ode_steps = 8;  ///< teacher NFE per distillation step (distill.ode_steps)
+  /// true: time each distinct convolution of bench.networks alone (layer_bench.h) instead of the
+  /// whole UNets, at network_batch_sizes (inference) and train_batch_sizes (with its backward).
+  bool layers = false;
 };
 
 template <class V>
@@ -58,6 +61,7 @@ void visit_fields(V& v, BenchSettings& s) {
   v.field("train_batch_sizes", s.train_batch_sizes);
   v.field("train_calls", s.train_calls, Rule().min(1));
   v.field("distill_ode_steps", s.distill_ode_steps, Rule().min(0));
+  v.field("layers", s.layers);
 }
 
 }  // namespace hcp::policy

@@ -15,6 +15,7 @@
 #include "hcp/core/seeding.h"
 #include "hcp/models/conditional_unet1d.h"
 #include "hcp/models/parameter_count.h"
+#include "hcp/models/unet_layers.h"
 #include "hcp/policy/policy_settings.h"
 
 namespace hcp::policy {
@@ -43,12 +44,23 @@ std::vector<double> time_calls(const std::function<void()>& call, std::int64_t w
   return ms;
 }
 
-double conv_flops(std::int64_t batch, std::int64_t c_in, std::int64_t c_out, std::int64_t k,
-                  std::int64_t t_out) {
-  return 2.0 * static_cast<double>(batch * c_in * c_out * k * t_out);
-}
-
 }  // namespace
+
+std::vector<std::vector<double>> time_interleaved(const std::vector<std::function<void()>>& calls,
+                                                  std::int64_t warmup, std::int64_t timed) {
+  std::vector<std::vector<double>> ms(calls.size());
+  for (std::int64_t w = 0; w < warmup; ++w) {
+    for (const auto& call : calls) call();
+  }
+  for (std::int64_t c = 0; c < timed; ++c) {
+    for (std::size_t i = 0; i < calls.size(); ++i) {
+      const auto t0 = Clock::now();
+      calls[i]();
+      ms[i].push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    }
+  }
+  return ms;
+}
 
 MachineRates measure_machine_rates() {
   torch::NoGradGuard no_grad;
@@ -97,34 +109,18 @@ std::vector<NetworkEntry> resolve_network_entries(const BenchSettings& settings,
 
 double unet_forward_flops(const models::UnetSettings& unet, std::int64_t input_dim,
                           std::int64_t global_cond_dim, std::int64_t horizon, std::int64_t batch) {
-  const std::int64_t k = unet.kernel_size, d = unet.diffusion_step_embed_dim;
+  const std::int64_t d = unet.diffusion_step_embed_dim;
   double f = 2.0 * static_cast<double>(batch * (d * 4 * d + 4 * d * d));  // step encoder
   const std::int64_t cond_dim = d + global_cond_dim;
   const std::int64_t film = unet.cond_predict_scale ? 2 : 1;
-  auto res = [&](std::int64_t in, std::int64_t out, std::int64_t T) {
-    double r = conv_flops(batch, in, out, k, T) + conv_flops(batch, out, out, k, T);
-    if (in != out) r += conv_flops(batch, in, out, 1, T);
-    r += 2.0 * static_cast<double>(batch * cond_dim * film * out);  // its FiLM Linear
-    return r;
-  };
-  std::vector<std::int64_t> dims{input_dim};
-  dims.insert(dims.end(), unet.down_dims.begin(), unet.down_dims.end());
-  const std::size_t levels = unet.down_dims.size();
-  std::int64_t T = horizon;
-  for (std::size_t i = 0; i < levels; ++i) {
-    f += res(dims[i], dims[i + 1], T) + res(dims[i + 1], dims[i + 1], T);
-    if (i + 1 < levels) {
-      T /= 2;
-      f += conv_flops(batch, dims[i + 1], dims[i + 1], 3, T);  // Downsample1d
-    }
+  for (const models::UnetConvLayer& layer : models::unet_conv_layers(unet, input_dim, horizon)) {
+    f += layer.flops(batch);
+    // Every residual block (its second conv: "<level>.resN.conv1", "midN.conv1") has a FiLM Linear.
+    const bool block = layer.where.size() > 6 &&
+                       layer.where.compare(layer.where.size() - 6, 6, ".conv1") == 0 &&
+                       layer.where.rfind("final", 0) != 0;
+    if (block) f += 2.0 * static_cast<double>(batch * cond_dim * film * layer.c_out);
   }
-  f += 2 * res(dims.back(), dims.back(), T);
-  for (std::size_t i = levels - 1; i >= 1; --i) {
-    f += res(2 * dims[i + 1], dims[i], T) + res(dims[i], dims[i], T);
-    f += conv_flops(batch, dims[i], dims[i], 4, T);  // Upsample1d: each input meets k taps
-    T *= 2;
-  }
-  f += conv_flops(batch, dims[1], dims[1], k, T) + conv_flops(batch, dims[1], input_dim, 1, T);
   return f;
 }
 
@@ -182,21 +178,6 @@ std::vector<NetworkRow> run_network_bench(const std::vector<NetworkEntry>& entri
     }
     const std::int64_t params = models::count_parameters(*nets.front());
     const double bytes = 4.0 * static_cast<double>(params);
-    auto interleaved = [&](const std::vector<std::function<void()>>& calls, std::int64_t warmup,
-                           std::int64_t timed) {
-      std::vector<std::vector<double>> ms(calls.size());
-      for (std::int64_t w = 0; w < warmup; ++w) {
-        for (const auto& call : calls) call();
-      }
-      for (std::int64_t c = 0; c < timed; ++c) {
-        for (std::size_t i = 0; i < calls.size(); ++i) {
-          const auto t0 = Clock::now();
-          calls[i]();
-          ms[i].push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
-        }
-      }
-      return ms;
-    };
     auto add_rows = [&](const char* kind, std::int64_t batch, double flops, double floor,
                         const std::vector<std::size_t>& which,
                         const std::vector<std::vector<double>>& ms) {
@@ -225,7 +206,7 @@ std::vector<NetworkRow> run_network_bench(const std::vector<NetworkEntry>& entri
       add_rows("forward", batch, flops,
                unet_floor_ms(entry.unet, params, action_dim, global_cond_dim, entry.horizon, batch,
                              rates),
-               all, interleaved(calls, settings.warmup, settings.calls));
+               all, time_interleaved(calls, settings.warmup, settings.calls));
     }
     for (const std::int64_t batch : settings.train_batch_sizes) {
       if (trainable.empty()) break;
@@ -261,12 +242,12 @@ std::vector<NetworkRow> run_network_bench(const std::vector<NetworkEntry>& entri
       const double step_floor = floor_ms(7.0 * bytes, 3.0 * flops);
       const std::int64_t warmup = 2;  // the allocator's first large blocks come and go
       add_rows("teacher step", batch, 3.0 * flops, step_floor, trainable,
-               interleaved(teacher_calls, warmup, settings.train_calls));
+               time_interleaved(teacher_calls, warmup, settings.train_calls));
       if (settings.distill_ode_steps > 0) {
         const double n = static_cast<double>(settings.distill_ode_steps);
         add_rows("distill step", batch, (3.0 + n) * flops,
                  step_floor + floor_ms(n * bytes, n * flops), trainable,
-                 interleaved(distill_calls, warmup, settings.train_calls));
+                 time_interleaved(distill_calls, warmup, settings.train_calls));
       }
     }
   }

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -25,6 +26,11 @@ struct MachineRates {
   double sgemm_gflop_s = 0.0;
 };
 MachineRates measure_machine_rates();
+
+/// ms[i]: the times of calls[i] after `warmup` untimed rounds, in `timed` rounds of one call of
+/// each in turn (so that drift in a shared machine and allocator warm-up hit all of them alike).
+std::vector<std::vector<double>> time_interleaved(const std::vector<std::function<void()>>& calls,
+                                                  std::int64_t warmup, std::int64_t timed);
 
 struct NetworkEntry {
   std::string label;  ///< the bench.networks entry as written

@@ -235,7 +235,7 @@ std::string bench_table(const std::vector<BenchRow>& rows) {
 
 std::string bench_json(const std::vector<BenchRow>& rows,
                        const std::vector<std::pair<std::string, std::string>>& meta,
-                       const std::string& networks_json) {
+                       const std::vector<std::pair<std::string, std::string>>& sections) {
   auto or_null = [](double v) { return v > 0.0 ? nlohmann::ordered_json(v) : nlohmann::ordered_json(); };
   nlohmann::ordered_json j;
   for (const auto& [key, value] : meta) j["meta"][key] = value;
@@ -257,7 +257,7 @@ std::string bench_json(const std::vector<BenchRow>& rows,
                          {"vs_eager", r.vs_eager},
                          {"rms_vs_fp32", r.rms_vs_fp32}});
   }
-  if (!networks_json.empty()) j["networks"] = nlohmann::ordered_json::parse(networks_json);
+  for (const auto& [name, json] : sections) j[name] = nlohmann::ordered_json::parse(json);
   return j.dump(2) + "\n";
 }
 

@@ -78,7 +78,7 @@ std::string bench_table(const std::vector<BenchRow>& rows);
 /// `networks_json`: network_json_rows() of the network bench, or empty for none.
 std::string bench_json(const std::vector<BenchRow>& rows,
                        const std::vector<std::pair<std::string, std::string>>& meta,
-                       const std::string& networks_json = "");
+                       const std::vector<std::pair<std::string, std::string>>& sections = {});
 
 /// An identity normalizer for every key of `shape` (images [0,1] -> [-1,1]): timing with
 /// untrained weights.

@@ -10,6 +10,7 @@
 #include "envs/pusht/pusht_state_obs.h"
 #include "hcp/data/zarr_array.h"
 #include "test/support/skip.h"
+#include "test/support/temp_dir.h"
 
 namespace fs = std::filesystem;
 namespace pt = hcp::envs::pusht;
