@@ -176,6 +176,7 @@ if(HCP_WITH_HDF5)
       train/distill_settings.cpp
       train/train_settings.cpp
     TORCH_SOURCES
+      train/adamw_step.cpp
       train/checkpoint.cpp
       train/consistency_loss.cpp
       train/data_parallel.cpp

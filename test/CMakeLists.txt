@@ -59,6 +59,7 @@ if(HCP_WITH_HDF5)
     policy/test_sampler_registry.cpp
     policy/test_sampler_cuda.cpp
     policy/test_samplers.cpp
+    train/test_adamw_step.cpp
     train/test_consistency_loss.cpp
     train/test_distill_trainer.cpp
     train/test_gradient_shards.cpp

@@ -1,5 +1,7 @@
 #include "hcp/core/worker_pool.h"
 
+#include <algorithm>
+
 namespace hcp {
 
 WorkerPool::WorkerPool(int threads) {
@@ -89,6 +91,31 @@ void WorkerPool::parallel_for(std::size_t n, const std::function<void(std::size_
     error_ = nullptr;
     std::rethrow_exception(e);
   }
+}
+
+std::vector<std::pair<std::size_t, std::size_t>> balanced_ranges(
+    const std::vector<std::int64_t>& sizes, int parts) {
+  std::vector<std::pair<std::size_t, std::size_t>> ranges;
+  if (sizes.empty()) return ranges;
+  std::int64_t total = 0;
+  for (const std::int64_t s : sizes) total += s;
+  const std::size_t n = sizes.size();
+  const std::size_t count = std::min<std::size_t>(n, static_cast<std::size_t>(std::max(parts, 1)));
+  std::size_t begin = 0;
+  std::int64_t done = 0;
+  for (std::size_t r = 0; r < count; ++r) {
+    // Range r ends where the running total first reaches (r + 1) / count of the whole, leaving
+    // at least one item for each range after it.
+    const double target =
+        static_cast<double>(total) * static_cast<double>(r + 1) / static_cast<double>(count);
+    std::size_t end = begin + 1;
+    done += sizes[begin];
+    while (end < n - (count - r - 1) && static_cast<double>(done) < target) done += sizes[end++];
+    if (r + 1 == count) end = n;
+    ranges.emplace_back(begin, end);
+    begin = end;
+  }
+  return ranges;
 }
 
 }  // namespace hcp

@@ -6,13 +6,20 @@
 
 #include <condition_variable>
 #include <cstddef>
+#include <cstdint>
 #include <exception>
 #include <functional>
 #include <mutex>
 #include <thread>
+#include <utility>
 #include <vector>
 
 namespace hcp {
+
+/// Cuts items of the given sizes, in order, into at most `parts` contiguous ranges [begin, end)
+/// of about equal total size (every range non-empty): one range per thread of a WorkerPool.
+std::vector<std::pair<std::size_t, std::size_t>> balanced_ranges(
+    const std::vector<std::int64_t>& sizes, int parts);
 
 class WorkerPool {
  public:

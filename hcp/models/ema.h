@@ -9,6 +9,10 @@ namespace torch::nn {
 class Module;
 }  // namespace torch::nn
 
+namespace hcp {
+class WorkerPool;
+}  // namespace hcp
+
 namespace hcp::models {
 
 /// One EMA step, under NoGradGuard. Parameters are matched by name (`named_parameters()`):
@@ -18,7 +22,10 @@ namespace hcp::models {
 /// model is the model's current state, not something to average). Values are converted to the
 /// EMA tensor's dtype and device. Throws hcp::Error naming the parameter or buffer when the two
 /// modules do not have the same names and shapes.
-void ema_update(torch::nn::Module& ema, const torch::nn::Module& model, double decay);
+/// With a `pool` of several threads the tensors are updated side by side (the same bits: each
+/// update touches only its own pair of tensors).
+void ema_update(torch::nn::Module& ema, const torch::nn::Module& model, double decay,
+                WorkerPool* pool = nullptr);
 
 /// Copies every parameter and buffer of `source` into `target` by name (the C++ stand-in for DP's
 /// `copy.deepcopy(model)`: build a second model with the same settings, then copy). Same checks

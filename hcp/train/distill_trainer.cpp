@@ -16,6 +16,7 @@
 #include "hcp/diffusion/ddpm_scheduler.h"
 #include "hcp/diffusion/sigma_schedule.h"
 #include "hcp/models/ema.h"
+#include "hcp/models/unet_layers.h"
 #include "hcp/policy/consistency_model.h"
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/policy/sampler.h"
@@ -328,6 +329,12 @@ DistillResult distill_student(const DistillInputs& in) {
                  n_shards, ts.batch_size / n_shards / parallel.world_size(),
                  gradient_shards.workers(), gradient_shards.intra_op_threads());
   }
+  if (in.device.is_cpu()) {
+    spdlog::info("kernels: {}",
+                 models::describe_unet_kernels(
+                     in.policy.unet, student->net->unet->input_dim(), in.policy.horizon,
+                     ts.batch_size / n_shards / parallel.world_size(), true));
+  }
 
   // ---- the loop
   // ----------------------------------------------------------------------------------
@@ -385,8 +392,10 @@ DistillResult distill_student(const DistillInputs& in) {
     if (n.target) models::copy_module_state(*n.target, *target);
   };
   hooks.after_update = [&](std::int64_t step) {
-    if (ts.use_ema) models::ema_update(*ema, *student, models::ema_decay(ts.ema, step));
-    if (target) models::ema_update(*target, *student, ds.target_decay);
+    if (ts.use_ema) {
+      models::ema_update(*ema, *student, models::ema_decay(ts.ema, step), gradient_shards.pool());
+    }
+    if (target) models::ema_update(*target, *student, ds.target_decay, gradient_shards.pool());
   };
   if (validation) {
     hooks.validate = [&](std::int64_t done) {

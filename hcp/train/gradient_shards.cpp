@@ -27,9 +27,9 @@ void GradientShards::run(const std::function<void(int shard)>& fn) {
   });
 }
 
-void GradientShards::reduce(const std::vector<std::vector<torch::Tensor>>& parameters) {
+void GradientShards::reduce(const std::vector<std::vector<torch::Tensor>>& parameters,
+                            WorkerPool* pool) {
   if (parameters.size() <= 1) return;
-  torch::NoGradGuard no_grad;
   const std::vector<torch::Tensor>& main = parameters[0];
   for (size_t s = 1; s < parameters.size(); ++s) {
     HCP_CHECK(parameters[s].size() == main.size(), "gradient shards: shard "
@@ -37,20 +37,32 @@ void GradientShards::reduce(const std::vector<std::vector<torch::Tensor>>& param
                                                        << " parameters, shard 0 " << main.size());
   }
   const double scale = 1.0 / static_cast<double>(parameters.size());
-  for (size_t i = 0; i < main.size(); ++i) {
-    torch::Tensor sum = main[i].grad();
-    for (size_t s = 1; s < parameters.size(); ++s) {
-      torch::Tensor& g = parameters[s][i].mutable_grad();
-      if (!g.defined()) continue;
-      if (!sum.defined()) {
-        sum = torch::zeros_like(main[i]);
-        main[i].mutable_grad() = sum;
+  auto sum_range = [&](std::size_t begin, std::size_t end) {
+    torch::NoGradGuard no_grad;
+    for (size_t i = begin; i < end; ++i) {
+      torch::Tensor sum = main[i].grad();
+      for (size_t s = 1; s < parameters.size(); ++s) {
+        torch::Tensor& g = parameters[s][i].mutable_grad();
+        if (!g.defined()) continue;
+        if (!sum.defined()) {
+          sum = torch::zeros_like(main[i]);
+          main[i].mutable_grad() = sum;
+        }
+        sum.add_(g);
+        g.reset();
       }
-      sum.add_(g);
-      g.reset();
+      if (sum.defined()) sum.mul_(scale);
     }
-    if (sum.defined()) sum.mul_(scale);
+  };
+  if (pool == nullptr || pool->threads() <= 1) {
+    sum_range(0, main.size());
+    return;
   }
+  std::vector<std::int64_t> sizes;
+  for (const auto& p : main) sizes.push_back(p.numel());
+  const auto ranges = balanced_ranges(sizes, pool->threads());
+  pool->parallel_for(ranges.size(),
+                     [&](std::size_t r) { sum_range(ranges[r].first, ranges[r].second); });
 }
 
 }  // namespace hcp::train

@@ -34,7 +34,13 @@ class GradientShards {
 
   /// The gradients of parameters[0] become the mean over the shards of parameters[s]'s (summed
   /// in shard order); those of the other shards are reset. An undefined gradient counts as zero.
-  static void reduce(const std::vector<std::vector<torch::Tensor>>& parameters);
+  /// With a `pool`, the parameters are summed side by side (the same bits: each sum is its own).
+  static void reduce(const std::vector<std::vector<torch::Tensor>>& parameters,
+                     WorkerPool* pool = nullptr);
+
+  /// The shards' threads, for the per-parameter work between two steps (the reduction, the
+  /// optimizer step, the EMA update); nullptr with one thread.
+  WorkerPool* pool() { return pool_.threads() > 1 ? &pool_ : nullptr; }
 
  private:
   int shards_;

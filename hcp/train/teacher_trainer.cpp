@@ -15,6 +15,7 @@
 #include "hcp/data/sequence_sampler.h"
 #include "hcp/diffusion/ddpm_scheduler.h"
 #include "hcp/models/ema.h"
+#include "hcp/models/unet_layers.h"
 #include "hcp/policy/diffusion_model.h"
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/policy/sampler.h"
@@ -200,6 +201,11 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
                  n_shards, ts.batch_size / n_shards / parallel.world_size(),
                  gradient_shards.workers(), gradient_shards.intra_op_threads());
   }
+  if (in.device.is_cpu()) {
+    spdlog::info("kernels: {}", models::describe_unet_kernels(
+                                    in.policy.unet, model->unet->input_dim(), in.policy.horizon,
+                                    ts.batch_size / n_shards / parallel.world_size(), true));
+  }
 
   // ---- the loop --------------------------------------------------------------------------------
   TrainResult result;
@@ -223,7 +229,9 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
     models::copy_module_state(*replicas[static_cast<size_t>(s - 1)], *model);
   };
   hooks.after_update = [&](std::int64_t step) {
-    if (ts.use_ema) models::ema_update(*ema, *model, models::ema_decay(ts.ema, step));
+    if (ts.use_ema) {
+      models::ema_update(*ema, *model, models::ema_decay(ts.ema, step), gradient_shards.pool());
+    }
   };
   if (val_windows && parallel.is_main()) {
     hooks.validate = [&](std::int64_t done) {

@@ -10,6 +10,7 @@
 #include "hcp/core/seeding.h"
 #include "hcp/data/dataset_file.h"
 #include "hcp/policy/obs_preprocess.h"
+#include "hcp/train/adamw_step.h"
 
 namespace fs = std::filesystem;
 
@@ -109,14 +110,18 @@ void throw_diverged(const std::string& what, std::int64_t step, double loss,
 
 void optimizer_update(torch::optim::Optimizer& optimizer,
                       const std::vector<torch::Tensor>& parameters, double grad_clip,
-                      const AverageOverRanks& average) {
+                      const AverageOverRanks& average, WorkerPool* pool) {
   if (average) {
     std::vector<torch::Tensor> grads;
     for (const auto& p : parameters) grads.push_back(p.grad());
     average(grads);
   }
   if (grad_clip > 0) torch::nn::utils::clip_grad_norm_(parameters, grad_clip);
-  optimizer.step();
+  if (auto* adamw = dynamic_cast<torch::optim::AdamW*>(&optimizer)) {
+    adamw_step(*adamw, pool);  // optimizer.step()'s bits, side by side on the pool's threads
+  } else {
+    optimizer.step();
+  }
 }
 
 }  // namespace hcp::train

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "hcp/core/worker_pool.h"
 #include "hcp/data/dataset_settings.h"
 #include "hcp/data/episode.h"
 #include "hcp/data/sequence_sampler.h"
@@ -60,9 +61,10 @@ using AverageOverRanks = std::function<void(const std::vector<torch::Tensor>&)>;
 
 /// One optimizer update from the gradients in `parameters`: averaged over the ranks (when
 /// `average` is set), gradient-norm clipping when grad_clip > 0, step.
+/// An AdamW step runs on `pool`'s threads when one is given (adamw_step.h: the same bits).
 void optimizer_update(torch::optim::Optimizer& optimizer,
                       const std::vector<torch::Tensor>& parameters, double grad_clip,
-                      const AverageOverRanks& average = {});
+                      const AverageOverRanks& average = {}, WorkerPool* pool = nullptr);
 
 /// folder/step_*.ckpt, oldest first.
 std::vector<std::filesystem::path> run_checkpoints(const std::filesystem::path& folder);

@@ -58,7 +58,7 @@ std::vector<torch::Tensor> shard_losses(const TrainingLoopSpec& spec,
     loss = hooks.loss(step, generators[static_cast<size_t>(s)], s);
     loss.loss.backward();
   });
-  GradientShards::reduce(shard_params);
+  GradientShards::reduce(shard_params, spec.shards->pool());
   name_parts(losses[0]);
   std::vector<torch::Tensor> mean = values_of(losses[0]);
   for (int s = 1; s < n; ++s) {
@@ -131,7 +131,8 @@ TrainingLoopResult run_training_loop(const TrainSettings& ts, const TrainingLoop
       if (!std::isfinite(now)) drain();
       shown_loss = now;
     }
-    optimizer_update(optimizer, parameters, ts.grad_clip, hooks.average);
+    optimizer_update(optimizer, parameters, ts.grad_clip, hooks.average,
+                     spec.shards ? spec.shards->pool() : nullptr);
     if (hooks.after_update) hooks.after_update(step);
     if (hooks.check_in_sync) hooks.check_in_sync(step);
 
