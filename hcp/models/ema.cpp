@@ -10,6 +10,13 @@
 #include "hcp/core/worker_pool.h"
 
 namespace hcp::models {
+
+// Every tensor of `target` with its namesake of `source`: the parameters, then the buffers.
+struct EmaPair {
+  torch::Tensor target, source;
+  bool parameter;
+};
+
 namespace {
 
 using NamedTensors = torch::OrderedDict<std::string, torch::Tensor>;
@@ -46,41 +53,35 @@ void check_same_layout(const NamedTensors& ema, const NamedTensors& model, const
   }
 }
 
-// DP EMAModel.step: for each parameter, frozen ones (and BatchNorm's) are copied, trainable ones
-// are averaged as ema.mul_(decay).add_(p, alpha = 1 - decay). With copy_all, everything is copied.
-void blend(torch::nn::Module& ema, const torch::nn::Module& model, double decay, bool copy_all,
-           WorkerPool* pool) {
-  torch::NoGradGuard no_grad;
-  const NamedTensors model_params = model.named_parameters(/*recurse=*/true);
-  const NamedTensors ema_params = ema.named_parameters(/*recurse=*/true);
-  const NamedTensors model_buffers = model.named_buffers(/*recurse=*/true);
-  const NamedTensors ema_buffers = ema.named_buffers(/*recurse=*/true);
-  check_same_layout(ema_params, model_params, "parameter");
-  check_same_layout(ema_buffers, model_buffers, "buffer");
+std::vector<EmaPair> match(torch::nn::Module& target, const torch::nn::Module& source) {
+  const NamedTensors source_params = source.named_parameters(/*recurse=*/true);
+  const NamedTensors target_params = target.named_parameters(/*recurse=*/true);
+  const NamedTensors source_buffers = source.named_buffers(/*recurse=*/true);
+  const NamedTensors target_buffers = target.named_buffers(/*recurse=*/true);
+  check_same_layout(target_params, source_params, "parameter");
+  check_same_layout(target_buffers, source_buffers, "buffer");
+  std::vector<EmaPair> pairs;
+  for (const auto& item : source_params) {
+    if (item.value().defined())
+      pairs.push_back({*target_params.find(item.key()), item.value(), true});
+  }
+  for (const auto& item : source_buffers) {
+    if (item.value().defined())
+      pairs.push_back({*target_buffers.find(item.key()), item.value(), false});
+  }
+  return pairs;
+}
 
-  struct Pair {
-    torch::Tensor target, source;
-    bool average;
-  };
-  std::vector<Pair> pairs;
-  std::vector<std::int64_t> sizes;
-  for (const auto& item : model_params) {
-    const torch::Tensor& p = item.value();
-    if (!p.defined()) continue;
-    pairs.push_back({*ema_params.find(item.key()), p, p.requires_grad() && !copy_all});
-    sizes.push_back(p.numel());
-  }
-  for (const auto& item : model_buffers) {
-    if (!item.value().defined()) continue;
-    pairs.push_back({*ema_buffers.find(item.key()), item.value(), false});
-    sizes.push_back(item.value().numel());
-  }
+// DP EMAModel.step: frozen parameters (and BatchNorm's) are copied, trainable ones are averaged as
+// ema.mul_(decay).add_(p, alpha = 1 - decay); buffers are copied. With copy_all, everything is
+// copied. Each pair touches only its own two tensors, so a pool's cut gives the same bits.
+void blend(const std::vector<EmaPair>& pairs, double decay, bool copy_all, WorkerPool* pool) {
   auto apply = [&](std::size_t begin, std::size_t end) {
-    torch::NoGradGuard worker_no_grad;  // grad mode is per thread
+    torch::NoGradGuard no_grad;  // grad mode is per thread
     for (std::size_t i = begin; i < end; ++i) {
-      torch::Tensor& e = pairs[i].target;
+      torch::Tensor e = pairs[i].target;
       const torch::Tensor source = pairs[i].source.to(e.options());
-      if (pairs[i].average) {
+      if (pairs[i].parameter && pairs[i].source.requires_grad() && !copy_all) {
         e.mul_(decay).add_(source, 1.0 - decay);
       } else {
         e.copy_(source);
@@ -91,7 +92,8 @@ void blend(torch::nn::Module& ema, const torch::nn::Module& model, double decay,
     apply(0, pairs.size());
     return;
   }
-  // Each pair touches only its own two tensors: any cut gives the same bits.
+  std::vector<std::int64_t> sizes;
+  for (const EmaPair& p : pairs) sizes.push_back(p.source.numel());
   const auto ranges = balanced_ranges(sizes, pool->threads());
   pool->parallel_for(ranges.size(),
                      [&](std::size_t r) { apply(ranges[r].first, ranges[r].second); });
@@ -101,11 +103,29 @@ void blend(torch::nn::Module& ema, const torch::nn::Module& model, double decay,
 
 void ema_update(torch::nn::Module& ema, const torch::nn::Module& model, double decay,
                 WorkerPool* pool) {
-  blend(ema, model, decay, /*copy_all=*/false, pool);
+  blend(match(ema, model), decay, /*copy_all=*/false, pool);
 }
 
 void copy_module_state(torch::nn::Module& target, const torch::nn::Module& source) {
-  blend(target, source, 0.0, /*copy_all=*/true, nullptr);
+  blend(match(target, source), 0.0, /*copy_all=*/true, nullptr);
+}
+
+struct ModulePairs::Impl {
+  std::vector<EmaPair> pairs;
+};
+
+ModulePairs::ModulePairs(torch::nn::Module& target, const torch::nn::Module& source)
+    : impl_(std::make_unique<Impl>(Impl{match(target, source)})) {}
+ModulePairs::~ModulePairs() = default;
+ModulePairs::ModulePairs(ModulePairs&&) noexcept = default;
+ModulePairs& ModulePairs::operator=(ModulePairs&&) noexcept = default;
+
+void ModulePairs::ema_update(double decay, WorkerPool* pool) const {
+  blend(impl_->pairs, decay, /*copy_all=*/false, pool);
+}
+
+void ModulePairs::copy(WorkerPool* pool) const {
+  blend(impl_->pairs, 0.0, /*copy_all=*/true, pool);
 }
 
 }  // namespace hcp::models

@@ -3,6 +3,8 @@
 // ema_decay() in ema_settings.h. Torch-free header.
 #pragma once
 
+#include <memory>
+
 #include "hcp/models/ema_settings.h"
 
 namespace torch::nn {
@@ -31,5 +33,26 @@ void ema_update(torch::nn::Module& ema, const torch::nn::Module& model, double d
 /// `copy.deepcopy(model)`: build a second model with the same settings, then copy). Same checks
 /// and errors as ema_update().
 void copy_module_state(torch::nn::Module& target, const torch::nn::Module& source);
+
+/// Two modules' tensors matched by name once, with the checks of ema_update(), for the updates of
+/// every training step without rebuilding four name tables each time: the EMA, the target
+/// network, the gradient shards' replicas. Both modules must outlive it and keep their tensors
+/// (build it after any checkpoint is loaded).
+class ModulePairs {
+ public:
+  ModulePairs(torch::nn::Module& target, const torch::nn::Module& source);
+  ~ModulePairs();
+  ModulePairs(ModulePairs&&) noexcept;
+  ModulePairs& operator=(ModulePairs&&) noexcept;
+
+  /// ema_update(target, source, decay, pool): the same bits.
+  void ema_update(double decay, WorkerPool* pool = nullptr) const;
+  /// copy_module_state(target, source): the same bits.
+  void copy(WorkerPool* pool = nullptr) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 }  // namespace hcp::models

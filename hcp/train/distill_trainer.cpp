@@ -386,16 +386,22 @@ DistillResult distill_student(const DistillInputs& in) {
   hooks.shard_parameters = [&](int s) {
     return networks[static_cast<size_t>(s)].student->parameters();
   };
+  // The tensors matched by name once: every step refreshes the replicas, the EMA and the target
+  // network from them.
+  std::vector<std::vector<models::ModulePairs>> replica_pairs(networks.size());
+  for (size_t s = 1; s < networks.size(); ++s) {
+    replica_pairs[s].emplace_back(*networks[s].student, *student);
+    if (networks[s].target) replica_pairs[s].emplace_back(*networks[s].target, *target);
+  }
+  const models::ModulePairs ema_pairs(*ema, *student);
+  std::optional<models::ModulePairs> target_pairs;
+  if (target) target_pairs.emplace(*target, *student);
   hooks.sync_shard = [&](int s) {
-    Networks& n = networks[static_cast<size_t>(s)];
-    models::copy_module_state(*n.student, *student);
-    if (n.target) models::copy_module_state(*n.target, *target);
+    for (const auto& pairs : replica_pairs[static_cast<size_t>(s)]) pairs.copy();
   };
   hooks.after_update = [&](std::int64_t step) {
-    if (ts.use_ema) {
-      models::ema_update(*ema, *student, models::ema_decay(ts.ema, step), gradient_shards.pool());
-    }
-    if (target) models::ema_update(*target, *student, ds.target_decay, gradient_shards.pool());
+    if (ts.use_ema) ema_pairs.ema_update(models::ema_decay(ts.ema, step), gradient_shards.pool());
+    if (target_pairs) target_pairs->ema_update(ds.target_decay, gradient_shards.pool());
   };
   if (validation) {
     hooks.validate = [&](std::int64_t done) {

@@ -225,13 +225,13 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
   hooks.shard_parameters = [&](int s) {
     return replicas[static_cast<size_t>(s - 1)]->parameters();
   };
-  hooks.sync_shard = [&](int s) {
-    models::copy_module_state(*replicas[static_cast<size_t>(s - 1)], *model);
-  };
+  // The tensors matched by name once: every step refreshes the replicas and the EMA from them.
+  std::vector<models::ModulePairs> replica_pairs;
+  for (auto& replica : replicas) replica_pairs.emplace_back(*replica, *model);
+  const models::ModulePairs ema_pairs(*ema, *model);
+  hooks.sync_shard = [&](int s) { replica_pairs[static_cast<size_t>(s - 1)].copy(); };
   hooks.after_update = [&](std::int64_t step) {
-    if (ts.use_ema) {
-      models::ema_update(*ema, *model, models::ema_decay(ts.ema, step), gradient_shards.pool());
-    }
+    if (ts.use_ema) ema_pairs.ema_update(models::ema_decay(ts.ema, step), gradient_shards.pool());
   };
   if (val_windows && parallel.is_main()) {
     hooks.validate = [&](std::int64_t done) {

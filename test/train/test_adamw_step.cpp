@@ -56,7 +56,8 @@ TEST_CASE("adamw_step gives AdamW::step's bits, on one thread and on three", "[t
   }
 }
 
-TEST_CASE("the EMA update on several threads gives the one-thread bits", "[train]") {
+TEST_CASE("the EMA update on several threads, and from pairs matched once, gives the same bits",
+          "[train]") {
   torch::nn::Sequential model(torch::nn::Linear(40, 30), torch::nn::Linear(30, 5));
   torch::nn::Sequential one(torch::nn::Linear(40, 30), torch::nn::Linear(30, 5));
   torch::nn::Sequential two(torch::nn::Linear(40, 30), torch::nn::Linear(30, 5));
@@ -67,6 +68,22 @@ TEST_CASE("the EMA update on several threads gives the one-thread bits", "[train
   const auto a = one->parameters(), b = two->parameters();
   for (std::size_t i = 0; i < a.size(); ++i) CHECK(torch::equal(a[i], b[i]));
   CHECK_FALSE(torch::equal(a[0], model->parameters()[0]));
+  // Matched once (ModulePairs): the same bits as ema_update and copy_module_state, every step.
+  torch::nn::Sequential three(torch::nn::Linear(40, 30), torch::nn::Linear(30, 5));
+  hcp::models::copy_module_state(*three, *one);
+  const hcp::models::ModulePairs pairs(*three, *model);
+  for (int step = 0; step < 3; ++step) {
+    for (auto& p : model->parameters()) p.data().add_(0.25);
+    hcp::models::ema_update(*one, *model, 0.8);
+    pairs.ema_update(0.8, step == 1 ? &pool : nullptr);
+  }
+  const auto c = three->parameters();
+  for (std::size_t i = 0; i < a.size(); ++i) CHECK(torch::equal(a[i], c[i]));
+  pairs.copy();
+  for (std::size_t i = 0; i < c.size(); ++i) CHECK(torch::equal(c[i], model->parameters()[i]));
+  // The layout is checked when the pairs are made.
+  torch::nn::Sequential other(torch::nn::Linear(40, 31), torch::nn::Linear(31, 5));
+  CHECK_THROWS_WITH(hcp::models::ModulePairs(*other, *model), Catch::Contains("has shape"));
 }
 
 TEST_CASE("balanced_ranges cuts items into contiguous ranges of about equal size", "[train]") {
