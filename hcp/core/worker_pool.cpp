@@ -118,4 +118,14 @@ std::vector<std::pair<std::size_t, std::size_t>> balanced_ranges(
   return ranges;
 }
 
+void for_balanced_ranges(WorkerPool* pool, const std::vector<std::int64_t>& sizes,
+                         const std::function<void(std::size_t, std::size_t)>& fn) {
+  if (pool == nullptr || pool->threads() <= 1) {
+    fn(0, sizes.size());
+    return;
+  }
+  const auto ranges = balanced_ranges(sizes, pool->threads());
+  pool->parallel_for(ranges.size(), [&](std::size_t r) { fn(ranges[r].first, ranges[r].second); });
+}
+
 }  // namespace hcp

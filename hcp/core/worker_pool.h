@@ -21,6 +21,14 @@ namespace hcp {
 std::vector<std::pair<std::size_t, std::size_t>> balanced_ranges(
     const std::vector<std::int64_t>& sizes, int parts);
 
+class WorkerPool;
+
+/// Calls fn(begin, end) over the balanced ranges of `sizes`, one per thread of `pool`, and waits;
+/// with no pool (or one thread) fn(0, sizes.size()) on the calling thread. For per-item work
+/// whose items are independent, so that any cut gives the same result.
+void for_balanced_ranges(WorkerPool* pool, const std::vector<std::int64_t>& sizes,
+                         const std::function<void(std::size_t, std::size_t)>& fn);
+
 class WorkerPool {
  public:
   /// `threads` <= 1 runs everything on the calling thread.

@@ -189,6 +189,20 @@ torch::Tensor conv1d_blas(const torch::Tensor& x, const torch::Tensor& weight,
 
 namespace {
 
+// The conv_rule.h shape of one call.
+ConvShape shape_of(const torch::Tensor& x, const torch::Tensor& weight, std::int64_t stride,
+                   std::int64_t padding) {
+  ConvShape shape;
+  shape.batch = x.size(0);
+  shape.c_in = x.size(1);
+  shape.c_out = weight.size(0);
+  shape.kernel = weight.size(2);
+  shape.stride = stride;
+  shape.padding = padding;
+  shape.length = x.size(2);
+  return shape;
+}
+
 // The path on float32 weights.
 ConvPath fp32_path(const torch::Tensor& x, const torch::Tensor& weight, std::int64_t stride,
                    std::int64_t padding, ConvImpl impl) {
@@ -198,15 +212,8 @@ ConvPath fp32_path(const torch::Tensor& x, const torch::Tensor& weight, std::int
   // auto: the rule of conv_rule.h. It was measured on CPUs: elsewhere (CUDA) auto keeps aten's
   // convolution (cuDNN) until a GPU measurement says otherwise.
   if (!x.device().is_cpu()) return ConvPath::aten;
-  ConvShape shape;
-  shape.batch = x.size(0);
-  shape.c_in = x.size(1);
-  shape.c_out = weight.size(0);
-  shape.kernel = weight.size(2);
-  shape.stride = stride;
-  shape.padding = padding;
-  shape.length = x.size(2);
-  return auto_conv_path(shape, needs_grad(x, weight), skinny, cpu_isa());
+  return auto_conv_path(shape_of(x, weight, stride, padding), needs_grad(x, weight), skinny,
+                        cpu_isa());
 }
 
 }  // namespace
@@ -217,9 +224,9 @@ ConvPath conv1d_path(const torch::Tensor& x, const torch::Tensor& weight, std::i
   if (weights != WeightPrecision::bf16 || impl == ConvImpl::aten) return path;
   // bf16: the skinny kernel wherever float32's rule takes it, and up to kSkinnyMaxColumnsBf16
   // columns on the layers it would take at fewer.
-  const bool wide = skinny_eligible(x, weight, stride, padding, kSkinnyMaxColumnsBf16) &&
-                    (impl == ConvImpl::gemm || (x.size(1) * weight.size(2) >= kSkinnyMinDepth &&
-                                                weight.numel() >= kSkinnyMinWeights));
+  const bool wide =
+      skinny_eligible(x, weight, stride, padding, kSkinnyMaxColumnsBf16) &&
+      (impl == ConvImpl::gemm || skinny_worthwhile(shape_of(x, weight, stride, padding)));
   return path == ConvPath::gemm_skinny || wide ? ConvPath::gemm_skinny_bf16 : path;
 }
 

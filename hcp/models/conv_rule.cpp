@@ -20,7 +20,7 @@ ConvPath auto_conv_path(const ConvShape& s, bool autograd, bool skinny_ok, CpuIs
     return blas ? ConvPath::gemm_blas : ConvPath::aten;
   }
   if (skinny_ok && isa != CpuIsa::none && s.columns() <= kSkinnyMaxColumns &&
-      s.depth() >= kSkinnyMinDepth && s.weights() >= kSkinnyMinWeights) {
+      skinny_worthwhile(s)) {
     return ConvPath::gemm_skinny;
   }
   // AVX2: oneDNN's AVX2 kernels lose to BLAS at T_out <= 4 and on the strided layers at any batch

@@ -54,6 +54,12 @@ constexpr std::int64_t kTrainBlasMinWeights = std::int64_t{1} << 21;
 constexpr std::int64_t kAvx2BlasMaxLength = 4;
 constexpr std::int64_t kTrainBlasMinWeightsAvx2 = std::int64_t{1} << 18;
 
+/// Whether auto lets the skinny kernel take this layer at all (depth and weights; conv1d_gemm.cpp
+/// adds the column limit of the weight precision).
+inline bool skinny_worthwhile(const ConvShape& s) {
+  return s.depth() >= kSkinnyMinDepth && s.weights() >= kSkinnyMinWeights;
+}
+
 /// The kernel auto takes for a CPU convolution of this shape. `skinny_ok`: the tensors allow the
 /// skinny kernel at all (float32, no autograd, a kernel for this CPU; conv1d_gemm.cpp checks them).
 ConvPath auto_conv_path(const ConvShape& shape, bool autograd, bool skinny_ok, CpuIsa isa);

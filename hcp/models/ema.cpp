@@ -88,15 +88,9 @@ void blend(const std::vector<EmaPair>& pairs, double decay, bool copy_all, Worke
       }
     }
   };
-  if (pool == nullptr || pool->threads() <= 1) {
-    apply(0, pairs.size());
-    return;
-  }
   std::vector<std::int64_t> sizes;
   for (const EmaPair& p : pairs) sizes.push_back(p.source.numel());
-  const auto ranges = balanced_ranges(sizes, pool->threads());
-  pool->parallel_for(ranges.size(),
-                     [&](std::size_t r) { apply(ranges[r].first, ranges[r].second); });
+  for_balanced_ranges(pool, sizes, apply);
 }
 
 }  // namespace

@@ -20,7 +20,7 @@ std::vector<UnetConvLayer> unet_conv_layers(const UnetSettings& settings, std::i
   // ConditionalResidualBlock1D: two Conv1dBlocks, and a 1x1 residual conv when in != out.
   auto res = [&](const std::string& where, std::int64_t in, std::int64_t out, std::int64_t T) {
     layers.push_back({where + ".conv0", in, out, k, 1, k / 2, T, false});
-    layers.push_back({where + ".conv1", out, out, k, 1, k / 2, T, false});
+    layers.push_back({where + ".conv1", out, out, k, 1, k / 2, T, false, true});
     if (in != out) layers.push_back({where + ".residual", in, out, 1, 1, 0, T, false});
   };
   std::vector<std::int64_t> dims{input_dim};

@@ -19,6 +19,8 @@ struct UnetConvLayer {
   /// Upsample1d's ConvTranspose1d and the final 1x1 projection run aten's kernels under every
   /// conv_impl; every other layer goes through conv1d_gemm.h's conv1d.
   bool aten_only = false;
+  /// The second conv of a ConditionalResidualBlock1D: its block has a FiLM Linear to c_out.
+  bool ends_block = false;
 
   /// Output length (for the transposed convolution: its upsampled length).
   std::int64_t output_length() const;

@@ -115,11 +115,8 @@ double unet_forward_flops(const models::UnetSettings& unet, std::int64_t input_d
   const std::int64_t film = unet.cond_predict_scale ? 2 : 1;
   for (const models::UnetConvLayer& layer : models::unet_conv_layers(unet, input_dim, horizon)) {
     f += layer.flops(batch);
-    // Every residual block (its second conv: "<level>.resN.conv1", "midN.conv1") has a FiLM Linear.
-    const bool block = layer.where.size() > 6 &&
-                       layer.where.compare(layer.where.size() - 6, 6, ".conv1") == 0 &&
-                       layer.where.rfind("final", 0) != 0;
-    if (block) f += 2.0 * static_cast<double>(batch * cond_dim * film * layer.c_out);
+    // A residual block's FiLM Linear.
+    if (layer.ends_block) f += 2.0 * static_cast<double>(batch * cond_dim * film * layer.c_out);
   }
   return f;
 }

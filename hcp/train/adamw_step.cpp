@@ -19,7 +19,7 @@ struct Update {
 
 // The update of one parameter, as AdamW::step does it.
 void update(const Update& u) {
-  torch::Tensor& p = const_cast<torch::Tensor&>(u.param);
+  torch::Tensor p = u.param;  // a handle: the updates below are in place
   const torch::Tensor& grad = p.grad();
   const torch::optim::AdamWOptions& o = *u.options;
   torch::optim::AdamWParamState& state = *u.state;
@@ -71,14 +71,9 @@ void adamw_step(torch::optim::AdamW& optimizer, WorkerPool* pool) {
       sizes.push_back(p.numel());
     }
   }
-  if (pool == nullptr || pool->threads() <= 1) {
-    for (const Update& u : updates) update(u);
-    return;
-  }
-  const auto ranges = balanced_ranges(sizes, pool->threads());
-  pool->parallel_for(ranges.size(), [&](std::size_t r) {
+  for_balanced_ranges(pool, sizes, [&](std::size_t begin, std::size_t end) {
     torch::NoGradGuard worker_no_grad;  // grad mode is per thread
-    for (std::size_t i = ranges[r].first; i < ranges[r].second; ++i) update(updates[i]);
+    for (std::size_t i = begin; i < end; ++i) update(updates[i]);
   });
 }
 

@@ -54,15 +54,9 @@ void GradientShards::reduce(const std::vector<std::vector<torch::Tensor>>& param
       if (sum.defined()) sum.mul_(scale);
     }
   };
-  if (pool == nullptr || pool->threads() <= 1) {
-    sum_range(0, main.size());
-    return;
-  }
   std::vector<std::int64_t> sizes;
   for (const auto& p : main) sizes.push_back(p.numel());
-  const auto ranges = balanced_ranges(sizes, pool->threads());
-  pool->parallel_for(ranges.size(),
-                     [&](std::size_t r) { sum_range(ranges[r].first, ranges[r].second); });
+  for_balanced_ranges(pool, sizes, sum_range);
 }
 
 }  // namespace hcp::train

@@ -32,6 +32,19 @@ TEST_CASE("hcp version reports versions, CUDA, BLAS and threads", "[cli]") {
   CHECK_THAT(r.out, Catch::Contains("CUDA: "));
   CHECK_THAT(r.out, Catch::Contains("BLAS: "));
   CHECK_THAT(r.out, Catch::Contains("threads: "));
+  CHECK_THAT(r.out, Catch::Contains("CPU: ") && Catch::Contains("hcp's kernels for "));
+}
+
+TEST_CASE("HCP_MAX_CPU_ISA caps hcp's kernels; a bad value is one line before any work", "[cli]") {
+  const auto capped =
+      run_process(std::string("HCP_MAX_CPU_ISA=none '") + HCP_CLI_PATH + "' version", kRepo);
+  REQUIRE(capped.exit_code == 0);
+  CHECK_THAT(capped.out, Catch::Contains("hcp's kernels for none"));
+  const auto bad =
+      run_process(std::string("HCP_MAX_CPU_ISA=sse9 '") + HCP_CLI_PATH + "' version", kRepo);
+  CHECK(bad.exit_code == 2);
+  CHECK(bad.out.empty());
+  CHECK(bad.err == "hcp: error: HCP_MAX_CPU_ISA: expected none, avx2 or avx512, got 'sse9'\n");
 }
 
 TEST_CASE("hcp config show prints the resolved config with overrides applied", "[cli]") {
