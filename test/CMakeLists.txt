@@ -9,6 +9,7 @@ add_executable(hcp_tests
   core/test_config.cpp
   core/test_file_lock.cpp
   core/test_metrics_writer.cpp
+  core/test_numerics.cpp
   core/test_progress.cpp
   core/test_run_dir.cpp
   core/test_seeding.cpp
@@ -79,7 +80,8 @@ if(HCP_WITH_MUJOCO)
     # The Avoiding labeller is built with the env (envs/CMakeLists.txt), so with MuJoCo.
     target_sources(hcp_tests PRIVATE envs/avoiding/test_avoiding_modes.cpp)
     target_sources(hcp_tests PRIVATE cli/test_cli_eval.cpp cli/test_cli_kill_resume.cpp
-                                     cli/test_cli_run.cpp cli/test_cli_slurm.cpp
+                                     cli/test_cli_numerics.cpp cli/test_cli_run.cpp
+                                     cli/test_cli_slurm.cpp
                                      cli/test_cli_switch_time.cpp)
   endif()
 endif()

@@ -9,6 +9,7 @@
 #include "command.h"
 #include "hcp/core/error.h"
 #include "hcp/core/logging.h"
+#include "hcp/core/numerics.h"
 #include "hcp/core/text.h"
 #include "hcp/core/version.h"
 #include "hcp/models/cpu_isa.h"
@@ -27,6 +28,7 @@ int main(int argc, char** argv) {
   // process, so the atomic writers remove their temporary file and the error is one line.
   std::signal(SIGXFSZ, SIG_IGN);
   hcp::cli::set_command_line(argc, argv);
+  hcp::allow_numerics_reexec(argc, argv);  // runtime.numerics: portable may start hcp again
   CLI::App app{"hcp " HCP_VERSION
                ": Hybrid Consistency Policy - diffusion teachers, consistency students, and the "
                "hybrid SDE-prefix + one-jump sampler for robot policies",

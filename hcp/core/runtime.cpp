@@ -25,11 +25,14 @@ int available_cores() {
 
 Runtime apply_runtime(const RuntimeSettings& settings) {
   Runtime runtime;
+  runtime.numerics =
+      apply_numerics(settings.numerics == "portable" ? Numerics::portable : Numerics::native);
   tune_heap_for_tensors();  // freed activations stay in the heap (heap.h)
   runtime.device = resolve_device(settings.device);
   const int threads = settings.threads.value > 0 ? settings.threads.value : available_cores();
-  torch::set_num_threads(threads);  // also sets the OpenMP pool that OpenBLAS-openmp uses
-  runtime.threads = torch::get_num_threads();
+  // Also sets the OpenMP pool that OpenBLAS-openmp uses. Portable: the threads are workers.
+  torch::set_num_threads(portable_numerics() ? 1 : threads);
+  runtime.threads = portable_numerics() ? threads : torch::get_num_threads();
   runtime.seed = settings.seed;
   seed_torch(settings.seed);
   return runtime;
@@ -42,6 +45,7 @@ ScopedIntraOpThreads::ScopedIntraOpThreads(int threads) : saved_(torch::get_num_
 ScopedIntraOpThreads::~ScopedIntraOpThreads() { use_intra_op_threads(saved_); }
 
 void use_intra_op_threads(int threads) {
+  if (portable_numerics()) threads = 1;
   if (torch::get_num_threads() != threads) torch::set_num_threads(threads);
 }
 

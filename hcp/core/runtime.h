@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <functional>
 
+#include "hcp/core/numerics.h"
 #include "hcp/core/runtime_settings.h"
 
 namespace hcp {
@@ -14,11 +15,15 @@ namespace hcp {
 /// What the runtime section resolved to on this machine.
 struct Runtime {
   c10::Device device{c10::kCPU};
-  int threads = 1;         ///< intra-op threads now in effect
+  /// Threads the command may use: intra-op threads, or under portable numerics the workers
+  /// (gradient shards, side-by-side evaluations) that run one intra-op thread each.
+  int threads = 1;
   std::uint64_t seed = 0;  ///< root seed
+  NumericsState numerics;  ///< runtime.numerics as applied (numerics.h)
 };
 
-/// Sets LibTorch's (and OpenBLAS's, through OpenMP) thread count, seeds torch, resolves the
+/// Applies runtime.numerics first (under portable it may re-execute the program: numerics.h),
+/// then sets LibTorch's (and OpenBLAS's, through OpenMP) thread count, seeds torch, resolves the
 /// device, and tunes glibc's heap (heap.h). Throws ConfigError for an unavailable device.
 Runtime apply_runtime(const RuntimeSettings& settings);
 
@@ -40,7 +45,7 @@ class ScopedIntraOpThreads {
 };
 
 /// Sets the calling thread's intra-op threads to `threads` unless it has them already (the first
-/// line of an item that runs on a worker thread).
+/// line of an item that runs on a worker thread). Under portable numerics always 1.
 void use_intra_op_threads(int threads);
 
 /// Calls fn(i) for i in [0, n) on min(threads, n) threads with threads / workers intra-op threads

@@ -33,6 +33,10 @@ struct RuntimeSettings {
   /// Pass observations with NaN or Inf values to the policy's networks instead of refusing them
   /// (the actions then come out NaN). Off: predict_action names the key and the index.
   bool allow_nonfinite_obs = false;
+  /// `native | portable` (numerics.h, docs/reproducibility.md): native takes this CPU's fastest
+  /// kernels; portable pins every choice that changes floats between x86-64 CPUs with AVX2 and
+  /// FMA, so a seed gives the same weights and table on any of them.
+  std::string numerics = "native";
   /// On a CUDA device, the policy replays its sampler loop as one captured CUDA graph per batch
   /// size (hcp/policy/cuda_graph_sampler.h); the same actions for a seed. Ignored on the CPU.
   bool cuda_graph = false;
@@ -56,6 +60,7 @@ void visit_fields(V& v, RuntimeSettings& s) {
   v.field("threads", s.threads);
   v.field("seed", s.seed);
   v.field("allow_nonfinite_obs", s.allow_nonfinite_obs);
+  v.field("numerics", s.numerics, Rule().one_of({"native", "portable"}));
   v.field("cuda_graph", s.cuda_graph);
   v.field("dist_timeout_s", s.dist_timeout_s);
   v.field("dist_backend", s.dist_backend, Rule().one_of({"auto", "gloo", "nccl"}));

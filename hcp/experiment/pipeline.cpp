@@ -22,6 +22,7 @@
 #include "hcp/distributed/process_group.h"
 #include "hcp/experiment/collect_demos.h"
 #include "hcp/experiment/report.h"
+#include "hcp/experiment/run_digest.h"
 #include "hcp/experiment/stage_cache.h"
 #include "hcp/experiment/switch_time.h"
 #include "hcp/experiment/training_inputs.h"
@@ -142,8 +143,11 @@ class Pipeline {
   int plan_method(const std::string& task, const fs::path& task_folder, const Experiment& e,
                   const std::string& method);
   /// The part of a stage key that every trained stage shares: the seed and the device.
+  /// Portable numerics (numerics.h) computes other floats than native, so it is part of the key;
+  /// native adds nothing, which keeps the keys of runs from before the option.
   std::string seed_device_text(const ExperimentSettings& s) const {
-    return "seed: " + std::to_string(s.runtime.seed) + "\ndevice: " + runtime_.device.str() + "\n";
+    return "seed: " + std::to_string(s.runtime.seed) + "\ndevice: " + runtime_.device.str() + "\n" +
+           (s.runtime.numerics == "native" ? "" : "numerics: " + s.runtime.numerics + "\n");
   }
   /// The switch_time stage of e's sampler (prefix_steps: auto) on teacher node t.
   int plan_switch(const std::string& task, const fs::path& task_folder, const Experiment& e, int t);
@@ -175,6 +179,8 @@ class Pipeline {
   /// The node's experiment with sampler.prefix_steps: auto replaced by its switch stage's N_s.
   Experiment with_switch_time(const Node& node, Experiment e) const;
   EvaluatedMethod evaluated(const Row& row) const;
+  /// digest.json (run_digest.h): the trained stages' weights and results.csv, in one digest.
+  void write_digest() const;
 
   const PipelineInput& input_;
   const PipelineOptions& options_;
@@ -236,6 +242,11 @@ int Pipeline::plan_switch(const std::string& task, const fs::path& task_folder, 
 int Pipeline::plan_method(const std::string& task, const fs::path& task_folder, const Experiment& e,
                           const std::string& method) {
   const ExperimentSettings& s = e.settings;
+  if (s.runtime.numerics != base_.settings.runtime.numerics) {
+    throw ConfigError("method '" + method +
+                      "': runtime.numerics is one per run (the experiment's " +
+                      base_.settings.runtime.numerics + "), not per method");
+  }
   const std::string seed_device = seed_device_text(s);
 
   Node dataset;
@@ -815,6 +826,24 @@ PipelineResult Pipeline::run_only() {
   return result_;
 }
 
+void Pipeline::write_digest() const {
+  std::vector<std::pair<std::string, fs::path>> checkpoints, evaluations;
+  std::map<std::string, int> seen;  // "<task> <kind>" -> how many so far
+  for (const Node& n : nodes_) {
+    if (n.kind != Kind::teacher && n.kind != Kind::student && n.kind != Kind::eval) continue;
+    const std::string what = n.task + " " + kind_name(n.kind);
+    const int k = ++seen[what];
+    const std::string name = k == 1 ? what : what + " " + std::to_string(k);
+    (n.kind == Kind::eval ? evaluations : checkpoints).emplace_back(name, n.output);
+  }
+  const RunDigest digest = digest_run(checkpoints, evaluations, folder_ / "results.csv");
+  write_run_digest(folder_ / "digest.json", digest);
+  spdlog::info(
+      "digest {} (numerics {}: the weights of {} trained stage(s), the episodes of {} "
+      "evaluation(s) and results.csv; digest.json)",
+      digest.pipeline, runtime_.numerics.describe(), checkpoints.size(), evaluations.size());
+}
+
 PipelineResult Pipeline::run() {
   base_ = load({});
   const ExperimentSettings& s = base_.settings;
@@ -850,9 +879,11 @@ PipelineResult Pipeline::run() {
     std::string header =
         "# Resolved configuration of experiment '" + s.name + "'\n# from " + base_.config.source();
     if (!input_.overrides.empty()) header += " with " + join(input_.overrides, " ");
-    // The kernels of conv_impl: auto follow the CPU's instruction set (conv_rule.h).
-    header += "\n# on " + system_info().cpu + ": hcp's kernels for " +
-              models::cpu_isa_name(models::cpu_isa());
+    // The kernels of conv_impl: auto follow the CPU's instruction set (conv_rule.h), and under
+    // runtime.numerics: native the floats with them (numerics.h).
+    header += "\n# on " + system_info().cpu + " (" + runtime_.numerics.cpu_flags +
+              "): hcp's kernels for " + models::cpu_isa_name(models::cpu_isa()) + "\n# numerics " +
+              runtime_.numerics.describe();
     write_file_atomic(folder_ / "config.yaml", header + "\n" + base_.resolved_yaml());
     log = std::make_unique<ScopedLogFile>(folder_ / "log.txt");
   }
@@ -864,6 +895,8 @@ PipelineResult Pipeline::run() {
   spdlog::info("hcp {} | LibTorch {} | device {} | threads {} | seed {} | BLAS {} | CPU {} ({})",
                info.hcp_version, info.torch_version, runtime_.device.str(), runtime_.threads,
                runtime_.seed, info.blas, info.cpu, models::cpu_isa_name(models::cpu_isa()));
+  spdlog::info("numerics {} | CPU flags {}", runtime_.numerics.describe(),
+               runtime_.numerics.cpu_flags);
   if (info.reference_blas) {
     spdlog::warn("the reference BLAS is in use (about 7x slower): install libopenblas0-openmp");
   }
@@ -901,6 +934,7 @@ PipelineResult Pipeline::run() {
   }
   const ReportText text = write_report(result_, base_);
   result_.results_markdown = text.results_markdown;
+  write_digest();
   result_.sweep_markdown = text.sweep_markdown;
   return result_;
 }

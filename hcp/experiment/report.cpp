@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "hcp/core/atomic_file.h"
+#include "hcp/core/numerics.h"
 #include "hcp/core/progress.h"
 #include "hcp/core/system_info.h"
 #include "hcp/experiment/stage_cache.h"
@@ -254,6 +255,9 @@ ReportText write_report(const PipelineResult& r, const Experiment& experiment) {
      << (experiment.overrides.empty() ? "" : " with overrides") << ". hcp " << info.hcp_version
      << ", LibTorch " << info.torch_version << ", " << info.threads << " threads on " << info.cores
      << " cores, BLAS " << info.blas << ".\n\n";
+  const NumericsState numerics = numerics_state();
+  md << "CPU " << info.cpu << " (" << numerics.cpu_flags << "); numerics " << numerics.describe()
+     << " (docs/reproducibility.md).\n\n";
   md << "## Results\n\n" << text.results_markdown << "\n";
   md << "Acc. = successful episodes of " << s.eval.episodes
      << " (fixed seeds), [low, high] its 95% "

@@ -1,8 +1,10 @@
 #include "hcp/train/checkpoint.h"
 
+#include <algorithm>
 #include <set>
 
 #include "hcp/core/atomic_file.h"
+#include "hcp/core/digest.h"
 #include "hcp/core/error.h"
 #include "hcp/core/text.h"
 #include "hcp/core/zip_integrity.h"
@@ -167,6 +169,30 @@ void Checkpoint::load_state(const std::string& prefix, torch::nn::Module& module
         (nonfinite.size() > 1 ? " and " + std::to_string(nonfinite.size() - 1) + " more" : "") +
         " hold NaN or Inf values: the file is corrupt or was saved from a diverged run");
   }
+}
+
+std::string Checkpoint::weights_digest() {
+  std::vector<std::string> keys = archive_.keys();
+  std::sort(keys.begin(), keys.end());
+  Digest digest;
+  for (const std::string& key : keys) {
+    if (key.rfind("hcp.", 0) == 0 || key.rfind("optimizer", 0) == 0 ||
+        key.rfind("normalizer", 0) == 0) {
+      continue;
+    }
+    torch::Tensor t;
+    try {
+      if (!archive_.try_read(key, t) || !t.defined()) continue;
+    } catch (const c10::Error&) {
+      continue;  // not a tensor record
+    }
+    const torch::Tensor c = t.contiguous();
+    digest.add(key + " " + std::string(c10::toString(c.scalar_type())) + " " +
+               shape_text(c.sizes()) + "\n");
+    digest.add(std::string_view(static_cast<const char*>(c.data_ptr()),
+                                static_cast<std::size_t>(c.numel()) * c.element_size()));
+  }
+  return digest.hex();
 }
 
 void Checkpoint::load_model(torch::nn::Module& module) { load_state("model", module); }

@@ -57,6 +57,11 @@ class Checkpoint {
 
   const std::filesystem::path& path() const { return path_; }
 
+  /// Digest (core/digest.h) of every stored parameter and buffer of the model, the EMA model and
+  /// the named modules, by name, dtype, shape and bytes; not of the optimizer or the metadata.
+  /// Equal exactly when two trainings gave the same weights bit for bit.
+  std::string weights_digest();
+
  private:
   void load_state(const std::string& prefix, torch::nn::Module& module);
 

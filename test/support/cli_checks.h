@@ -2,10 +2,10 @@
 #pragma once
 
 #include <catch2/catch.hpp>
-#include <sstream>
 #include <string>
 #include <vector>
 
+#include "hcp/experiment/run_digest.h"
 #include "test/support/run_process.h"
 
 namespace hcp::test {
@@ -30,24 +30,7 @@ inline void check_one_line_error(const ProcessResult& r, const std::string& frag
 /// results.csv (or sweep.csv) without the timing columns (ms_median, ms_p90, episode_s differ
 /// run to run): the quality figures, row by row.
 inline std::string quality_columns(const std::string& csv_text) {
-  std::istringstream lines(csv_text);
-  std::string line, header, out;
-  std::getline(lines, header);
-  std::vector<std::string> names;
-  std::istringstream h(header);
-  for (std::string cell; std::getline(h, cell, ',');) names.push_back(cell);
-  while (std::getline(lines, line)) {
-    std::istringstream l(line);
-    std::string cell;
-    for (std::size_t i = 0; std::getline(l, cell, ','); ++i) {
-      const std::string& n = i < names.size() ? names[i] : "";
-      if (n.find("ms") == std::string::npos && n.find("episode_s") == std::string::npos) {
-        out += cell + ",";
-      }
-    }
-    out += "\n";
-  }
-  return out;
+  return hcp::experiment::results_quality_text(csv_text);
 }
 
 }  // namespace hcp::test
