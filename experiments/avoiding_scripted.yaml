@@ -8,6 +8,8 @@
 name: avoiding_scripted
 defaults: [runtime/default, policy/unet_small, diffusion/paper_k80, train/teacher, distill/ctm_dsm,
            env/avoiding, sampler/hcp]
+runtime:
+  numerics: portable  # the same table on any x86-64 CPU with AVX2 + FMA (docs/reproducibility.md)
 dataset:
   path: data/avoiding_scripted.h5
   obs_keys: [state]

@@ -11,6 +11,8 @@ name: pusht_image
 description: Push-T-Sim from 96 x 96 images (DP's ResNet18-GN encoder and image UNet)
 defaults: [runtime/default, policy/unet_dp_image, diffusion/paper_k80, train/teacher,
            distill/ctm_dsm, env/pusht, dataset/pusht_image, sampler/hcp]
+runtime:
+  numerics: portable  # the same table on any x86-64 CPU with AVX2 + FMA (docs/reproducibility.md)
 collect:
   episodes: 200
   seed: 0

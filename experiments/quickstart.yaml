@@ -12,6 +12,8 @@ name: quickstart
 description: HCP on Avoiding-Sim with scripted demos, a small UNet and short training (CPU budget)
 defaults: [runtime/default, policy/unet_small, diffusion/paper_k80, train/teacher, distill/ctm_dsm,
            env/avoiding, sampler/hcp]
+runtime:
+  numerics: portable  # the same table on any x86-64 CPU with AVX2 + FMA (docs/reproducibility.md)
 collect:
   episodes: 480        # 20 per mode; collection takes seconds
   seed: 0

@@ -12,6 +12,8 @@ name: table1_sim
 description: The paper's Table I on simulated tasks (paper settings)
 defaults: [runtime/default, policy/unet_dp, diffusion/paper_k80, train/teacher, distill/ctm_dsm,
            env/avoiding, sampler/hcp]
+runtime:
+  numerics: portable  # the same table on any x86-64 CPU with AVX2 + FMA (docs/reproducibility.md)
 collect:
   episodes: 96         # D3IL's Avoiding data set size (4 demos per mode)
   seed: 0

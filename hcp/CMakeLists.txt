@@ -244,7 +244,7 @@ if(HCP_WITH_HDF5)
        experiment/stage_cache.cpp experiment/training_inputs.cpp)
   list(APPEND HCP_EXPERIMENT_TORCH_SOURCES experiment/collect_demos.cpp
        experiment/evaluate_policy.cpp experiment/pipeline.cpp experiment/replay_demos.cpp
-       experiment/run_digest.cpp
+       experiment/run_digest.cpp experiment/seed_runs.cpp
        experiment/switch_time.cpp)
   list(APPEND HCP_EXPERIMENT_DEPS hcp::train hcp::distributed $<$<BOOL:${HCP_WITH_OPENCV}>:hcp::task>
        nlohmann_json::nlohmann_json)

@@ -53,6 +53,7 @@ if(HCP_WITH_HDF5)
     cli/test_cli_distill.cpp
     cli/test_cli_export.cpp
     experiment/test_pipeline_settings.cpp
+    experiment/test_seed_runs.cpp
     experiment/test_switch_time.cpp
     policy/test_consistency_model.cpp
     policy/test_cuda_graph_sampler.cpp
@@ -81,6 +82,7 @@ if(HCP_WITH_MUJOCO)
     target_sources(hcp_tests PRIVATE envs/avoiding/test_avoiding_modes.cpp)
     target_sources(hcp_tests PRIVATE cli/test_cli_eval.cpp cli/test_cli_kill_resume.cpp
                                      cli/test_cli_numerics.cpp cli/test_cli_run.cpp
+                                     cli/test_cli_seeds.cpp
                                      cli/test_cli_slurm.cpp
                                      cli/test_cli_switch_time.cpp)
   endif()

@@ -7,7 +7,9 @@
 
 #include "command.h"
 #include "hcp/core/error.h"
+#include "hcp/core/progress.h"
 #include "hcp/experiment/pipeline.h"
+#include "hcp/experiment/seed_runs.h"
 #include "hcp/experiment/slurm_jobs.h"
 
 namespace hcp::cli {
@@ -69,6 +71,42 @@ int emit_jobs(const experiment::PipelineInput& input, const experiment::Pipeline
   return 0;
 }
 
+void print_stages(const experiment::PipelineResult& result) {
+  size_t width = 5, task_width = 16, state_width = 5;
+  for (const experiment::StageStatus& s : result.stages) {
+    width = std::max(width, s.label.size());
+    task_width = std::max(task_width, s.task.size());
+    state_width = std::max(state_width, s.state.size());
+  }
+  const int w = static_cast<int>(width), tw = static_cast<int>(task_width),
+            sw = static_cast<int>(state_width);
+  std::printf("%-*s %-*s  %-*s  %s\n", tw, "task", w, "stage", sw, "state", "id (--only)");
+  for (const experiment::StageStatus& s : result.stages) {
+    std::printf("%-*s %-*s  %-*s  %s\n", tw, s.task.c_str(), w, s.label.c_str(), sw,
+                s.state.c_str(), s.id.c_str());
+  }
+}
+
+// run.seeds: each seed's stages (a dry run) or its summary line, then the spread table.
+int print_seed_runs(const experiment::SeedRunsResult& r,
+                    const experiment::PipelineOptions& options) {
+  for (size_t i = 0; i < r.runs.size(); ++i) {
+    const experiment::PipelineResult& run = r.runs[i];
+    if (options.dry_run) {
+      std::printf("seed %lld:\n", static_cast<long long>(r.seeds[i]));
+      print_stages(run);
+      continue;
+    }
+    std::printf("seed %lld: %d stage(s) ran, %d cached. Experiment folder %s (report.md)\n",
+                static_cast<long long>(r.seeds[i]), run.stages_run, run.stages_cached,
+                run.folder.string().c_str());
+  }
+  if (options.dry_run) return 0;
+  std::printf("%zu seeds in %s. Spread table in %s (seeds.md, seeds.csv)\n\n%s", r.seeds.size(),
+              format_duration(r.wall_s).c_str(), r.folder.string().c_str(), r.markdown.c_str());
+  return 0;
+}
+
 }  // namespace
 
 void add_run_command(CLI::App& root, Commands& commands) {
@@ -104,22 +142,18 @@ void add_run_command(CLI::App& root, Commands& commands) {
     resolve_experiment_args(args.experiment, /*file_optional=*/true);
     const experiment::PipelineInput input{
         args.experiment.file, sweep_overrides(args.experiment.file, args.experiment.overrides)};
+    if (!experiment::load_experiment(input.file, input.overrides).settings.run.seeds.empty()) {
+      if (!emit->format.empty()) {
+        throw UsageError(
+            "--emit with run.seeds: emit one seed at a time (runtime.seed=N "
+            "run.seeds=[])");
+      }
+      return print_seed_runs(experiment::run_seeds(input, *options), *options);
+    }
     if (!emit->format.empty()) return emit_jobs(input, *options, *emit);
     const experiment::PipelineResult result = experiment::run_pipeline(input, *options);
     if (options->dry_run || !options->only.empty()) {  // the stages; --only: no table
-      size_t width = 5, task_width = 16, state_width = 5;
-      for (const experiment::StageStatus& s : result.stages) {
-        width = std::max(width, s.label.size());
-        task_width = std::max(task_width, s.task.size());
-        state_width = std::max(state_width, s.state.size());
-      }
-      const int w = static_cast<int>(width), tw = static_cast<int>(task_width),
-                sw = static_cast<int>(state_width);
-      std::printf("%-*s %-*s  %-*s  %s\n", tw, "task", w, "stage", sw, "state", "id (--only)");
-      for (const experiment::StageStatus& s : result.stages) {
-        std::printf("%-*s %-*s  %-*s  %s\n", tw, s.task.c_str(), w, s.label.c_str(), sw,
-                    s.state.c_str(), s.id.c_str());
-      }
+      print_stages(result);
       return 0;
     }
     // The table comes last, so that `scripts/run.sh` ends with it.

@@ -3,8 +3,10 @@
 #pragma once
 
 #include <chrono>
+#include <cstdint>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "hcp/core/settings_io.h"
 
@@ -15,12 +17,16 @@ struct RunDirSettings {
   /// `hcp run`: the experiment whose stage folders this one uses (root/<stages_of>/); empty = its
   /// own. An ablation that sets it to "quickstart" reuses the quickstart's teacher and student.
   std::string stages_of;
+  /// `hcp run`: training seeds; non-empty runs the whole pipeline once per seed (runtime.seed)
+  /// and adds the table of each row's spread over them (experiment/seed_runs.h).
+  std::vector<std::int64_t> seeds;
 };
 
 template <class V>
 void visit_fields(V& v, RunDirSettings& s) {
   v.field("root", s.root);
   v.field("stages_of", s.stages_of);
+  v.field("seeds", s.seeds);
 }
 
 /// The folder of one run and its standard files.

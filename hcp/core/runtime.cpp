@@ -4,6 +4,7 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <atomic>
 #include <thread>
 
 #include "hcp/core/device.h"
@@ -12,6 +13,16 @@
 #include "hcp/core/worker_pool.h"
 
 namespace hcp {
+namespace {
+
+std::atomic<int> g_threads{0};  // runtime.threads as apply_runtime resolved it (0: never ran)
+
+}  // namespace
+
+int worker_threads() {
+  const int applied = g_threads.load();
+  return portable_numerics() && applied > 0 ? applied : torch::get_num_threads();
+}
 
 int available_cores() {
   cpu_set_t set;
@@ -33,6 +44,7 @@ Runtime apply_runtime(const RuntimeSettings& settings) {
   // Also sets the OpenMP pool that OpenBLAS-openmp uses. Portable: the threads are workers.
   torch::set_num_threads(portable_numerics() ? 1 : threads);
   runtime.threads = portable_numerics() ? threads : torch::get_num_threads();
+  g_threads = runtime.threads;
   runtime.seed = settings.seed;
   seed_torch(settings.seed);
   return runtime;

@@ -27,6 +27,11 @@ struct Runtime {
 /// device, and tunes glibc's heap (heap.h). Throws ConfigError for an unavailable device.
 Runtime apply_runtime(const RuntimeSettings& settings);
 
+/// The threads work may spread over (gradient shards, side-by-side chains and evaluations): the
+/// intra-op thread count, or under portable numerics, where every worker runs one intra-op
+/// thread, the runtime.threads that apply_runtime resolved.
+int worker_threads();
+
 /// Number of cores usable by this process (sched affinity), at least 1.
 int available_cores();
 

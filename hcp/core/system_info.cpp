@@ -53,7 +53,7 @@ SystemInfo system_info() {
   info.torch_version = TORCH_VERSION;
   info.cuda_available = torch::cuda::is_available();
   info.cuda_devices = info.cuda_available ? static_cast<int>(torch::cuda::device_count()) : 0;
-  info.threads = torch::get_num_threads();
+  info.threads = worker_threads();
   info.cores = available_cores();
   info.cpu = cpu_model_name();
 

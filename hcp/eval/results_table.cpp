@@ -94,7 +94,8 @@ std::string format_ms(double ms) {
 
 // ---- text escaping ------------------------------------------------------------------------------
 
-/// RFC 4180: a field with a comma, a quote or a line break is quoted, quotes doubled.
+}  // namespace
+
 std::string csv_text(const std::string& text) {
   if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
   std::string quoted = "\"";
@@ -104,6 +105,8 @@ std::string csv_text(const std::string& text) {
   }
   return quoted + "\"";
 }
+
+namespace {
 
 /// A pipe would end the markdown cell.
 std::string markdown_text(const std::string& text) {

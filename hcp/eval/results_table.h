@@ -69,6 +69,10 @@ std::optional<double> gap_closed(const ResultsTable& table, const MethodResult& 
 /// digits, "nan" and "inf" as they are. Lines end in "\n".
 std::string results_csv(const ResultsTable& table);
 
+/// One CSV field (RFC 4180): a text with a comma, a quote or a line break is quoted, quotes
+/// doubled.
+std::string csv_text(const std::string& text);
+
 /// A GitHub markdown table, preceded by the caption in italics when there is one (with a
 /// "<task> Gap closed" column after each task's Mode when any cell has bounds, and a dagger on the
 /// rows with untrained jump times, explained under the table):

@@ -847,6 +847,9 @@ void Pipeline::write_digest() const {
 PipelineResult Pipeline::run() {
   base_ = load({});
   const ExperimentSettings& s = base_.settings;
+  if (!s.run.seeds.empty()) {
+    throw UsageError("run.seeds: the pipeline runs one seed; run_seeds (seed_runs.h) runs several");
+  }
   runtime_ = apply_runtime(s.runtime);
   folder_ = experiment_dir(s.run, s.name);
   stages_folder_ = s.run.stages_of.empty() ? folder_ : experiment_dir(s.run, s.run.stages_of);

@@ -233,7 +233,7 @@ SwitchTimeOutcome SwitchTimeSelection::run(const fs::path& out_dir) {
   ProgressReporter progress("switch-time", st.seeds * observations);
   std::mutex progress_mutex;
   std::int64_t pairs_done = 0;
-  const int threads = impl_->loaded.models.device.is_cpu() ? at::get_num_threads() : 1;
+  const int threads = impl_->loaded.models.device.is_cpu() ? worker_threads() : 1;
   run_side_by_side(pairs, threads, [&](std::size_t i) {
     const std::int64_t s = static_cast<std::int64_t>(i) / observations;
     const std::int64_t b = static_cast<std::int64_t>(i) % observations;

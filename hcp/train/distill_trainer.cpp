@@ -11,6 +11,7 @@
 
 #include "hcp/core/error.h"
 #include "hcp/core/metrics_writer.h"
+#include "hcp/core/runtime.h"
 #include "hcp/core/seeding.h"
 #include "hcp/diffusion/ddim_scheduler.h"
 #include "hcp/diffusion/ddpm_scheduler.h"
@@ -302,7 +303,7 @@ DistillResult distill_student(const DistillInputs& in) {
     policy::ConsistencyModel target{nullptr};
     std::unique_ptr<ConsistencyLoss> loss;
   };
-  GradientShards gradient_shards(n_shards, in.device.is_cpu() ? at::get_num_threads() : 1);
+  GradientShards gradient_shards(n_shards, in.device.is_cpu() ? worker_threads() : 1);
   std::vector<Networks> networks(static_cast<size_t>(n_shards));
   networks[0] = {student, teacher, target,
                  std::make_unique<ConsistencyLoss>(ds, teacher, ddim, sigmas)};

@@ -9,6 +9,7 @@
 
 #include "hcp/core/error.h"
 #include "hcp/core/metrics_writer.h"
+#include "hcp/core/runtime.h"
 #include "hcp/core/seeding.h"
 #include "hcp/data/dataset_file.h"
 #include "hcp/data/normalizer.h"
@@ -189,7 +190,7 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
   };
 
   // ---- gradient shards: a replica of the model for every shard but the first ------------------
-  GradientShards gradient_shards(n_shards, in.device.is_cpu() ? at::get_num_threads() : 1);
+  GradientShards gradient_shards(n_shards, in.device.is_cpu() ? worker_threads() : 1);
   std::vector<policy::DiffusionModel> replicas;
   for (int s = 1; s < n_shards; ++s) {
     replicas.emplace_back(shape, in.policy);
