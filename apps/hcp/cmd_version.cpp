@@ -14,7 +14,7 @@ void add_version_command(CLI::App& root, Commands& commands) {
                         const int library_default = system_info().threads;
                         RuntimeSettings runtime;  // threads: auto, as every command applies it
                         runtime.device.kind = DeviceSpec::Kind::Cpu;
-                        apply_runtime(runtime);
+                        const Runtime applied = apply_runtime(runtime);
                         const SystemInfo info = system_info();
                         std::cout << "hcp " << info.hcp_version << "\n"
                                   << "LibTorch " << info.torch_version << "\n"
@@ -30,7 +30,11 @@ void add_version_command(CLI::App& root, Commands& commands) {
                                   << " available cores; LibTorch default here " << library_default
                                   << ")\n"
                                   << "CPU: " << info.cpu << "; hcp's kernels for "
-                                  << models::cpu_isa_name(models::cpu_isa()) << "\n";
+                                  << models::cpu_isa_name(models::cpu_isa()) << "\n"
+                                  << "CPU flags: " << applied.numerics.cpu_flags << "\n"
+                                  << "numerics: " << applied.numerics.describe()
+                                  << "; runtime.numerics: portable would run ATen avx2, OpenBLAS "
+                                     "Haswell, hcp avx2 (docs/reproducibility.md)\n";
                         if (info.reference_blas) {
                           std::cout << "warning: the reference BLAS is ~7x slower; install "
                                        "libopenblas0-openmp (scripts/setup.sh does)\n";

@@ -257,7 +257,14 @@ ReportText write_report(const PipelineResult& r, const Experiment& experiment) {
      << " cores, BLAS " << info.blas << ".\n\n";
   const NumericsState numerics = numerics_state();
   md << "CPU " << info.cpu << " (" << numerics.cpu_flags << "); numerics " << numerics.describe()
-     << " (docs/reproducibility.md).\n\n";
+     << ". "
+     << (numerics.mode == Numerics::portable
+             ? "The weights, episodes, Acc., Entropy and Mode are the same bit for bit on any "
+               "x86-64 CPU with AVX2 and FMA and at any thread count (digest.json has the run's "
+               "digest to compare)"
+             : "The weights, episodes, Acc., Entropy and Mode are the same bit for bit on reruns "
+               "on this CPU kind, but may differ on another (runtime.numerics: portable pins them)")
+     << "; times never are (docs/reproducibility.md).\n\n";
   md << "## Results\n\n" << text.results_markdown << "\n";
   md << "Acc. = successful episodes of " << s.eval.episodes
      << " (fixed seeds), [low, high] its 95% "
