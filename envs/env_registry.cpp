@@ -92,6 +92,16 @@ void visit_env_sections(SettingsWriter& writer, EnvSettings& settings) {
   }
 }
 
+std::string env_key_yaml(const EnvSettings& settings) {
+  EnvSettings copy = settings;  // the writer takes its values by reference
+  SettingsWriter writer;
+  writer.field("type", copy.type);
+  for (const auto& [type, codec] : registered_sections()) {
+    if (type == copy.type) codec.write(writer, type.c_str(), copy.sections.values()[type]);
+  }
+  return yaml_text(writer.node());
+}
+
 void register_builtin_envs() {
   static std::once_flag once;
   std::call_once(once, [] {

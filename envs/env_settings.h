@@ -92,6 +92,12 @@ void visit_fields(V& v, EnvSettings& s) {
 EnvSettings parse_env_settings(const std::string& yaml_text, const std::string& source,
                                const std::vector<std::string>& overrides = {});
 
+/// What a stage that runs env.type reads of the env section, as YAML text: `type` and the
+/// section of that type only, so that another type's section, a newly registered type or a
+/// changed default of another env leaves the text, and the stage keys built from it
+/// (experiment/pipeline.cpp), unchanged.
+std::string env_key_yaml(const EnvSettings& settings);
+
 /// The settings as a JSON object text ({"type": ..., "avoiding": {...}}), every field present;
 /// parse_env_settings("{\"env\": " + json + "}") reads it back.
 std::string env_settings_json(const EnvSettings& settings);

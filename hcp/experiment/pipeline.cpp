@@ -58,6 +58,12 @@ std::string section_text(const char* name, const S& settings) {
   return std::string(name) + ":\n" + yaml_text(settings_to_yaml(settings)) + "\n";
 }
 
+// The env settings a stage reads: the chosen type and its own section (envs/env_settings.h), so
+// that another env's section or a new env type leaves the stage's key unchanged.
+std::string env_text(const envs::EnvSettings& env) {
+  return "env:\n" + envs::env_key_yaml(env) + "\n";
+}
+
 // The dataset settings a trained model depends on: all but where the file is (its content is an
 // input of its own).
 std::string dataset_text(const data::DatasetSettings& dataset) {
@@ -231,7 +237,7 @@ int Pipeline::plan_switch(const std::string& task, const fs::path& task_folder, 
       "chain: " +
       std::to_string(policy::resolved_inference_steps(s.sampler, s.policy.noise_scheduler)) + "\n";
   const std::string source =
-      s.switch_time.source == "env" ? section_text("env", s.env) : dataset_text(s.dataset);
+      s.switch_time.source == "env" ? env_text(s.env) : dataset_text(s.dataset);
   sw.key = digest_text("switch_time\n" + nodes_[static_cast<size_t>(t)].key + "\n" + source +
                        section_text("switch", s.switch_time) + chain + seed_device);
   sw.folder = task_folder / ("switch-" + sw.key.substr(0, 12));
@@ -265,7 +271,7 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder, 
     dataset.key = digest_text("file\n" + fs::absolute(dataset.file).lexically_normal().string());
     dataset.label = "dataset " + s.dataset.path;
   } else {
-    dataset.key = digest_text(section_text("env", s.env) + section_text("collect", s.collect));
+    dataset.key = digest_text(env_text(s.env) + section_text("collect", s.collect));
     dataset.folder = task_folder / ("dataset-" + dataset.key.substr(0, 12));
     dataset.label =
         "dataset (" + std::to_string(s.collect.episodes) + " " + s.env.type + " expert demos)";
@@ -337,9 +343,9 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder, 
   evaluation.switch_time = switch_node;
   const std::string switch_part =
       switch_node >= 0 ? "switch: " + nodes_[switch_node].key + "\n" : "";
-  evaluation.key = digest_text(
-      "eval\n" + nodes_[model].key + "\n" + section_text("sampler", s.sampler) + switch_part +
-      section_text("eval", s.eval) + section_text("env", s.env) + seed_device);
+  evaluation.key =
+      digest_text("eval\n" + nodes_[model].key + "\n" + section_text("sampler", s.sampler) +
+                  switch_part + section_text("eval", s.eval) + env_text(s.env) + seed_device);
   // Named by what determines it (the sampler type is in the key), not by the method's display
   // name: another experiment evaluating the same config (an ablation's point) finds it.
   evaluation.folder =

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "test/support/cli_checks.h"
 #include "test/support/run_process.h"
@@ -304,4 +305,27 @@ TEST_CASE("hcp run --dry-run lists the quickstart's stages from any folder", "[c
   CHECK_THAT(r.out, Catch::Contains("teacher") && Catch::Contains("student") &&
                         Catch::Contains("eval DP-ddpm") && Catch::Contains("would run"));
   CHECK_FALSE(fs::exists(dir.path() / "out"));  // a dry run writes nothing
+}
+
+TEST_CASE("hcp run: another env's settings leave every Avoiding stage key; Avoiding's change them",
+          "[cli][run]") {
+  TempDir dir;
+  dir.write("e.yaml", kTinyExperiment);
+  const auto ids = [&](const std::string& extra) {
+    const auto r = run_hcp("run e.yaml --dry-run" + extra, dir.path());
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    std::vector<std::string> out;
+    for (size_t at = r.out.find("avoiding-sim/"); at != std::string::npos;
+         at = r.out.find("avoiding-sim/", at + 1)) {
+      out.push_back(r.out.substr(at, r.out.find_first_of(" \n", at) - at));
+    }
+    return out;
+  };
+  const std::vector<std::string> base = ids("");
+  REQUIRE(base.size() == 8);
+  CHECK(ids(" env.pusht.max_steps=77") == base);
+  const std::vector<std::string> changed = ids(" env.avoiding.max_steps=200");
+  REQUIRE(changed.size() == base.size());
+  for (size_t i = 0; i < base.size(); ++i) CHECK(changed[i] != base[i]);  // dataset and all below
 }

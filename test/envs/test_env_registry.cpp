@@ -102,3 +102,28 @@ TEST_CASE("an env's settings section is its own folder's struct, registered with
   // The built-in sections are there whatever the build has (configs list them side by side).
   CHECK(hcp::envs::env_settings_json(hcp::envs::EnvSettings{}).find("\"pusht\":{") != std::string::npos);
 }
+
+TEST_CASE("the env part of a stage key is the chosen type's section alone", "[envs]") {
+  hcp::envs::EnvSettings avoiding;
+  avoiding.type = "avoiding";
+  const std::string key = hcp::envs::env_key_yaml(avoiding);
+  // Exactly `type` and env.avoiding: no other registered type's section, so registering one
+  // more type cannot change it.
+  hcp::SettingsWriter only;
+  std::string type = "avoiding";
+  only.field("type", type);
+  only.section("avoiding", avoiding.section<hcp::envs::avoiding::AvoidingSettings>("avoiding"));
+  CHECK(key == hcp::yaml_text(only.node()));
+  CHECK(key.find("pusht") == std::string::npos);
+  // Another env's settings leave it; the chosen env's change it.
+  hcp::envs::EnvSettings changed_pusht = avoiding;
+  changed_pusht.section<hcp::envs::pusht::PushTSettings>("pusht").max_steps = 77;
+  CHECK(hcp::envs::env_key_yaml(changed_pusht) == key);
+  hcp::envs::EnvSettings changed_avoiding = avoiding;
+  changed_avoiding.section<hcp::envs::avoiding::AvoidingSettings>("avoiding").max_steps = 123;
+  CHECK(hcp::envs::env_key_yaml(changed_avoiding) != key);
+  hcp::envs::EnvSettings pusht = avoiding;
+  pusht.type = "pusht";
+  CHECK_THAT(hcp::envs::env_key_yaml(pusht), Catch::Contains("pusht:"));
+  CHECK(hcp::envs::env_key_yaml(pusht).find("avoiding:") == std::string::npos);
+}
