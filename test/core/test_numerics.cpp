@@ -5,6 +5,8 @@
 #include <catch2/catch.hpp>
 #include <cstdlib>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "hcp/core/error.h"
 #include "hcp/core/numerics.h"
@@ -32,12 +34,13 @@ TEST_CASE("values found in the environment agree with portable's only where the 
 
 TEST_CASE("portable numerics in a process that cannot start again names what to set",
           "[numerics]") {
-  bool missing = false;
-  for (const auto& v : hcp::portable_variables())
-    missing = missing || std::getenv(v.name) == nullptr;
-  if (!missing) {
-    SUCCEED("this process already has portable's environment: nothing is missing to name");
-    return;
+  // Without portable's variables, whatever this process was started with (restored below).
+  std::vector<std::pair<std::string, std::string>> saved;
+  std::vector<std::string> names = {"HCP_NUMERICS_REEXEC"};
+  for (const auto& v : hcp::portable_variables()) names.emplace_back(v.name);
+  for (const std::string& name : names) {
+    if (const char* found = std::getenv(name.c_str())) saved.emplace_back(name, found);
+    unsetenv(name.c_str());
   }
   hcp::RuntimeSettings settings;
   settings.numerics = "portable";
@@ -55,6 +58,7 @@ TEST_CASE("portable numerics in a process that cannot start again names what to 
                          Catch::Contains("lacks"));  // a CPU without AVX2 or FMA
   }
   CHECK_FALSE(hcp::portable_numerics());
+  for (const auto& [name, value] : saved) setenv(name.c_str(), value.c_str(), 1);
 }
 
 TEST_CASE("native numerics reports the kernels in use", "[numerics]") {
