@@ -6,6 +6,7 @@
 // edited config, a regenerated dataset), not against adversaries.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -17,6 +18,10 @@ namespace hcp {
 class Digest {
  public:
   Digest& add(std::string_view bytes);
+  /// The same for `size` raw bytes at `data` (a float array, a tensor's storage).
+  Digest& add_bytes(const void* data, std::size_t size) {
+    return add(std::string_view(static_cast<const char*>(data), size));
+  }
   std::uint64_t value() const { return state_; }
   std::string hex() const;  ///< 16 lower-case hex digits
 

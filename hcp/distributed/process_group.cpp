@@ -7,6 +7,7 @@
 #include <map>
 #include <utility>
 
+#include "hcp/core/digest.h"
 #include "hcp/core/error.h"
 
 #if defined(HCP_WITH_GLOO) || defined(HCP_WITH_NCCL)
@@ -312,18 +313,13 @@ void ProcessGroup::barrier() {
 }
 
 std::int64_t fingerprint(const std::vector<at::Tensor>& tensors) {
-  std::uint64_t hash = 1469598103934665603ull;
+  Digest digest;
   for (const at::Tensor& t : tensors) {
     if (!t.defined()) continue;
     const at::Tensor cpu = t.detach().to(at::kCPU).contiguous();
-    const auto* bytes = static_cast<const unsigned char*>(cpu.data_ptr());
-    const std::size_t n = static_cast<std::size_t>(cpu.numel()) * cpu.element_size();
-    for (std::size_t i = 0; i < n; ++i) {
-      hash ^= bytes[i];
-      hash *= 1099511628211ull;
-    }
+    digest.add_bytes(cpu.data_ptr(), static_cast<std::size_t>(cpu.numel()) * cpu.element_size());
   }
-  return static_cast<std::int64_t>(hash);
+  return static_cast<std::int64_t>(digest.value());
 }
 
 }  // namespace hcp::distributed

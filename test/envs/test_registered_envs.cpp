@@ -2,7 +2,9 @@
 // registered task and Box2D v3's determinism hash). A new env gets these checks by registering;
 // its own tests (test/envs/<name>/) check what is particular to it.
 #include <catch2/catch.hpp>
+#include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <map>
 #include <memory>
 #include <optional>
@@ -12,6 +14,7 @@
 
 #include "envs/env_registry.h"
 #include "envs/pusht/pusht_settings.h"
+#include "hcp/core/digest.h"
 #include "hcp/core/error.h"
 
 namespace {
@@ -35,20 +38,13 @@ std::int64_t numel(const std::vector<std::int64_t>& shape) {
   return n;
 }
 
-// FNV-1a, 64 bit.
-struct Fnv1a {
-  std::uint64_t h = 1469598103934665603ull;
-  void mix(const void* p, size_t n) {
-    const auto* b = static_cast<const unsigned char*>(p);
-    for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
+// Every key of `obs` in order, with its values.
+void add_observation(hcp::Digest& digest, const hcp::task::Observation& obs) {
+  for (const auto& [key, a] : obs) {
+    digest.add(key);
+    digest.add_bytes(a.data.data(), a.data.size() * sizeof(float));
   }
-  void mix(const hcp::task::Observation& obs) {  // keys in order, each with its values
-    for (const auto& [key, a] : obs) {
-      mix(key.data(), key.size());
-      mix(a.data.data(), a.data.size() * sizeof(float));
-    }
-  }
-};
+}
 
 struct Rollout {
   std::uint64_t hash = 0;  ///< over the bytes of every observation and reward
@@ -58,21 +54,21 @@ struct Rollout {
 // kSteps of the expert's actions from `seed` (the expert draws its mode from the seed).
 Rollout roll_out(hcp::task::Env& env, hcp::task::Expert& expert, std::uint64_t seed) {
   Rollout r;
-  Fnv1a hash;
+  hcp::Digest hash;
   const std::int64_t action_size = numel(env.action_spec().shape);
   r.observations.push_back(env.reset(seed));
   expert.reset(seed, std::nullopt);
   for (int k = 0; k < kSteps; ++k) {
-    hash.mix(r.observations.back());
+    add_observation(hash, r.observations.back());
     const std::vector<float> action = expert.act(r.observations.back());
     REQUIRE(static_cast<std::int64_t>(action.size()) == action_size);
     const hcp::task::StepResult step = env.step(action);
-    hash.mix(&step.reward, sizeof step.reward);
+    hash.add_bytes(&step.reward, sizeof step.reward);
     r.observations.push_back(step.obs);
     if (step.done) break;
   }
-  hash.mix(r.observations.back());
-  r.hash = hash.h;
+  add_observation(hash, r.observations.back());
+  r.hash = hash.value();
   return r;
 }
 
@@ -173,5 +169,102 @@ TEST_CASE("every env this build lacks says what it needs", "[envs]") {
       CHECK_THAT(std::string(e.what()), Catch::Contains(entry.type + " needs " + entry.needs));
     }
     CHECK_THAT(hcp::envs::env_types_help(), Catch::Contains(entry.type + " needs " + entry.needs));
+  }
+}
+
+namespace {
+
+// The pinned dynamics (after Box2D v3's test_determinism): kPinnedSteps control steps of a fixed
+// action stream from seed kPinnedSeed, hashed over every observation, reward, done flag and info
+// value. Any change of the dynamics (a simulator update, a changed default, another integrator
+// setting) changes the hash. A deliberate change updates the pin here, in the same commit, and
+// its message says why.
+constexpr int kPinnedSteps = 100;
+constexpr std::uint64_t kPinnedSeed = 3;
+
+struct Pin {
+  int steps = 0;           ///< steps taken (fewer than kPinnedSteps when the episode ended)
+  std::uint64_t hash = 0;  ///< hcp::Digest (FNV-1a 64) of the rollout
+};
+
+const std::map<std::string, Pin>& pinned_rollouts() {
+  static const std::map<std::string, Pin> pins = {
+      {"avoiding", {100, 0xd5594114937532deull}},
+      {"pusht", {100, 0x801518038f441c19ull}},
+  };
+  return pins;
+}
+
+// Element i of the action at step k: a slow, different oscillation per element inside the
+// action's bounds (in [-0.5, 0.5] where it has none). The pins were made on a CPU with AVX2 and
+// FMA, where glibc's libm takes its FMA variants (as do the simulators' own sin and cos).
+std::vector<float> pinned_action(const hcp::task::ArraySpec& spec, int k) {
+  std::vector<float> action(static_cast<std::size_t>(numel(spec.shape)));
+  for (std::size_t i = 0; i < action.size(); ++i) {
+    const double wave =
+        0.5 + 0.45 * std::sin(0.11 * (k + 1) * static_cast<double>(i + 1) + static_cast<double>(i));
+    const bool bounded = spec.low.size() == action.size() && spec.high.size() == action.size();
+    action[i] = static_cast<float>(bounded ? spec.low[i] + (spec.high[i] - spec.low[i]) * wave
+                                           : wave - 0.5);
+  }
+  return action;
+}
+
+// The settings of a pin: the defaults, Push-T on its state vector (the same in every build).
+hcp::envs::EnvSettings pinned_settings(const std::string& type) {
+  hcp::envs::EnvSettings s = default_settings(type);
+  if (type == "pusht") s.section<hcp::envs::pusht::PushTSettings>("pusht").obs = "state";
+  return s;
+}
+
+Pin pinned_rollout(const std::string& type) {
+  const std::unique_ptr<hcp::task::Env> env = hcp::envs::make_env(pinned_settings(type));
+  const hcp::task::ArraySpec spec = env->action_spec();
+  hcp::Digest hash;
+  add_observation(hash, env->reset(kPinnedSeed));
+  Pin pin;
+  while (pin.steps < kPinnedSteps) {
+    const hcp::task::StepResult step = env->step(pinned_action(spec, pin.steps));
+    ++pin.steps;
+    add_observation(hash, step.obs);
+    const double flags[] = {step.reward, step.done ? 1.0 : 0.0, step.success ? 1.0 : 0.0};
+    hash.add_bytes(flags, sizeof flags);
+    for (const auto& [key, value] : step.info) {
+      hash.add(key);
+      hash.add_bytes(&value, sizeof value);
+    }
+    if (step.done) break;
+  }
+  pin.hash = hash.value();
+  return pin;
+}
+
+std::string hex(std::uint64_t v) {
+  char text[19];
+  std::snprintf(text, sizeof text, "0x%016llx", static_cast<unsigned long long>(v));
+  return text;
+}
+
+}  // namespace
+
+TEST_CASE("every registered env: a fixed seed and action stream give the pinned rollout hash",
+          "[envs]") {
+  for (const std::string& type : hcp::envs::env_types()) {
+    INFO("env " << type);
+    const Pin got = pinned_rollout(type);
+    const auto pin = pinned_rollouts().find(type);
+    if (pin == pinned_rollouts().end()) {
+      FAIL_CHECK("env '" << type << "' has no pinned rollout: add {" << got.steps << ", "
+                         << hex(got.hash) << "ull} to pinned_rollouts() in " << __FILE__);
+      continue;
+    }
+    INFO("the dynamics changed: pinned " << pin->second.steps << " steps, hash "
+                                         << hex(pin->second.hash) << "; this build gives "
+                                         << got.steps << " steps, hash " << hex(got.hash)
+                                         << ". A deliberate change updates the pin in " << __FILE__
+                                         << " and says why in its commit.");
+    CHECK(got.steps == pin->second.steps);
+    CHECK(got.hash == pin->second.hash);
+    CHECK(pinned_rollout(type).hash == got.hash);  // and a second run in the process agrees
   }
 }

@@ -1,5 +1,4 @@
 #include <catch2/catch.hpp>
-
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -7,6 +6,7 @@
 
 #include "envs/avoiding/avoiding_env.h"
 #include "envs/avoiding/avoiding_geometry.h"
+#include "hcp/core/digest.h"
 #include "hcp/core/error.h"
 
 using hcp::envs::avoiding::AvoidingEnv;
@@ -21,11 +21,8 @@ hcp::task::Observation state(float dx, float dy, float cx, float cy) {
 
 // FNV-1a over the bytes of every observation value and reward of an episode.
 std::uint64_t hash_episode(AvoidingEnv& env, std::uint64_t seed, int steps) {
-  std::uint64_t h = 1469598103934665603ull;
-  auto mix = [&](const void* p, size_t n) {
-    const auto* b = static_cast<const unsigned char*>(p);
-    for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
-  };
+  hcp::Digest h;
+  auto mix = [&](const void* p, size_t n) { h.add_bytes(p, n); };
   hcp::task::Observation obs = env.reset(seed);
   std::mt19937_64 actions(7);  // the same action sequence every time
   for (int k = 0; k < steps; ++k) {
@@ -36,7 +33,7 @@ std::uint64_t hash_episode(AvoidingEnv& env, std::uint64_t seed, int steps) {
     obs = r.obs;
     if (r.done) break;
   }
-  return h;
+  return h.value();
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include "envs/pusht/pusht_env.h"
 #include "envs/pusht/pusht_geometry.h"
 #include "envs/pusht/pusht_state_obs.h"
+#include "hcp/core/digest.h"
 #include "hcp/core/error.h"
 
 namespace pt = hcp::envs::pusht;
@@ -36,11 +37,8 @@ Pose2 compose(const Pose2& base, const Pose2& delta) {
 
 // FNV-1a over every observation value and reward of an episode driven by a fixed action stream.
 std::uint64_t hash_episode(PushTEnv& env, std::uint64_t seed, int steps) {
-  std::uint64_t h = 1469598103934665603ull;
-  auto mix = [&](const void* p, size_t n) {
-    const auto* b = static_cast<const unsigned char*>(p);
-    for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
-  };
+  hcp::Digest h;
+  auto mix = [&](const void* p, size_t n) { h.add_bytes(p, n); };
   hcp::task::Observation obs = env.reset(seed);
   std::mt19937_64 actions(7);
   for (int k = 0; k < steps; ++k) {
@@ -54,7 +52,7 @@ std::uint64_t hash_episode(PushTEnv& env, std::uint64_t seed, int steps) {
     obs = r.obs;
     if (r.done) break;
   }
-  return h;
+  return h.value();
 }
 
 }  // namespace
