@@ -187,3 +187,9 @@ if(HCP_WITH_HDF5)
                    ${CMAKE_CURRENT_SOURCE_DIR}/python/check_export.py $<TARGET_FILE:hcp_ops>)
   set_tests_properties(python_torch_jit_load PROPERTIES SKIP_RETURN_CODE 77)
 endif()
+
+# The layering of docs/architecture.md (scripts/check_layers.sh) on the tree, and that check on
+# small trees with an upward include and a cycle.
+add_test(NAME layering COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_layers.sh)
+add_test(NAME layering_self_test
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_check_layers.sh)
