@@ -235,7 +235,8 @@ hcp_add_module(eval
 
 # ---- experiment: top-level settings and the stage pipeline behind `hcp run` -----------------------
 # The pipeline trains, so it needs HDF5 (the train module); a core-only build has the settings.
-set(HCP_EXPERIMENT_SOURCES experiment/experiment_settings.cpp experiment/pipeline_settings.cpp)
+set(HCP_EXPERIMENT_SOURCES experiment/experiment_settings.cpp experiment/pipeline_settings.cpp
+                           experiment/stage_key.cpp)
 set(HCP_EXPERIMENT_TORCH_SOURCES)
 set(HCP_EXPERIMENT_DEPS hcp::envs hcp::switching hcp::policy hcp::eval hcp::data hcp::models
                         hcp::diffusion hcp::core)

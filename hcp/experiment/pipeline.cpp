@@ -24,6 +24,7 @@
 #include "hcp/experiment/report.h"
 #include "hcp/experiment/run_digest.h"
 #include "hcp/experiment/stage_cache.h"
+#include "hcp/experiment/stage_key.h"
 #include "hcp/experiment/switch_time.h"
 #include "hcp/experiment/training_inputs.h"
 #include "hcp/models/cpu_isa.h"
@@ -51,25 +52,6 @@ const char* kind_name(Kind k) {
       return "eval";
   }
   return "?";
-}
-
-template <class S>
-std::string section_text(const char* name, const S& settings) {
-  return std::string(name) + ":\n" + yaml_text(settings_to_yaml(settings)) + "\n";
-}
-
-// The env settings a stage reads: the chosen type and its own section (envs/env_settings.h), so
-// that another env's section or a new env type leaves the stage's key unchanged.
-std::string env_text(const envs::EnvSettings& env) {
-  return "env:\n" + envs::env_key_yaml(env) + "\n";
-}
-
-// The dataset settings a trained model depends on: all but where the file is (its content is an
-// input of its own).
-std::string dataset_text(const data::DatasetSettings& dataset) {
-  data::DatasetSettings copy = dataset;
-  copy.path.clear();
-  return section_text("dataset", copy);
 }
 
 // The digest a stage's output is known by, which the stages downstream are keyed on. A file of
@@ -148,12 +130,10 @@ class Pipeline {
   int add(Node node);
   int plan_method(const std::string& task, const fs::path& task_folder, const Experiment& e,
                   const std::string& method);
-  /// The part of a stage key that every trained stage shares: the seed and the device.
-  /// Portable numerics (numerics.h) computes other floats than native, so it is part of the key;
-  /// native adds nothing, which keeps the keys of runs from before the option.
-  std::string seed_device_text(const ExperimentSettings& s) const {
-    return "seed: " + std::to_string(s.runtime.seed) + "\ndevice: " + runtime_.device.str() + "\n" +
-           (s.runtime.numerics == "native" ? "" : "numerics: " + s.runtime.numerics + "\n");
+  /// The part of a stage key that every trained stage shares: the seed, the device and the
+  /// numerics (stage_key.h).
+  RunIdentity run_identity(const ExperimentSettings& s) const {
+    return {s.runtime.seed, runtime_.device.str(), s.runtime.numerics};
   }
   /// The switch_time stage of e's sampler (prefix_steps: auto) on teacher node t.
   int plan_switch(const std::string& task, const fs::path& task_folder, const Experiment& e, int t);
@@ -226,20 +206,25 @@ int Pipeline::add(Node node) {
 int Pipeline::plan_switch(const std::string& task, const fs::path& task_folder, const Experiment& e,
                           int t) {
   const ExperimentSettings& s = e.settings;
-  const std::string seed_device = seed_device_text(s);
   Node sw;
   sw.kind = Kind::switch_time;
   sw.task = task;
   sw.experiment = e;
   sw.dataset = nodes_[static_cast<size_t>(t)].dataset;
   sw.teacher = t;
-  const std::string chain =
-      "chain: " +
-      std::to_string(policy::resolved_inference_steps(s.sampler, s.policy.noise_scheduler)) + "\n";
-  const std::string source =
-      s.switch_time.source == "env" ? env_text(s.env) : dataset_text(s.dataset);
-  sw.key = digest_text("switch_time\n" + nodes_[static_cast<size_t>(t)].key + "\n" + source +
-                       section_text("switch", s.switch_time) + chain + seed_device);
+  StageKey key("switch_time");
+  key.upstream(nodes_[static_cast<size_t>(t)].key);
+  if (s.switch_time.source == "env") {
+    key.env(s.env);
+  } else {
+    key.dataset(s.dataset);
+  }
+  sw.key =
+      key.section("switch", s.switch_time)
+          .value("chain", std::to_string(policy::resolved_inference_steps(
+                              s.sampler, s.policy.noise_scheduler)))
+          .run(run_identity(s))
+          .digest();
   sw.folder = task_folder / ("switch-" + sw.key.substr(0, 12));
   sw.label = "switch time";
   return add(sw);
@@ -253,7 +238,7 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder, 
                       "': runtime.numerics is one per run (the experiment's " +
                       base_.settings.runtime.numerics + "), not per method");
   }
-  const std::string seed_device = seed_device_text(s);
+  const RunIdentity run = run_identity(s);
 
   Node dataset;
   dataset.kind = Kind::dataset;
@@ -268,10 +253,11 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder, 
                         "' (make it with `hcp import d3il ...` or `hcp collect ...`, or leave "
                         "dataset.path empty to collect expert demos in the pipeline)");
     }
-    dataset.key = digest_text("file\n" + fs::absolute(dataset.file).lexically_normal().string());
+    dataset.key =
+        StageKey("file").text(fs::absolute(dataset.file).lexically_normal().string()).digest();
     dataset.label = "dataset " + s.dataset.path;
   } else {
-    dataset.key = digest_text(env_text(s.env) + section_text("collect", s.collect));
+    dataset.key = StageKey("").env(s.env).section("collect", s.collect).digest();
     dataset.folder = task_folder / ("dataset-" + dataset.key.substr(0, 12));
     dataset.label =
         "dataset (" + std::to_string(s.collect.episodes) + " " + s.env.type + " expert demos)";
@@ -283,9 +269,13 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder, 
   teacher.task = task;
   teacher.experiment = e;
   teacher.dataset = d;
-  teacher.key =
-      digest_text("teacher\n" + nodes_[d].key + "\n" + dataset_text(s.dataset) +
-                  section_text("policy", s.policy) + section_text("train", s.train) + seed_device);
+  teacher.key = StageKey("teacher")
+                    .upstream(nodes_[d].key)
+                    .dataset(s.dataset)
+                    .section("policy", s.policy)
+                    .section("train", s.train)
+                    .run(run)
+                    .digest();
   teacher.folder = task_folder / ("teacher-" + teacher.key.substr(0, 12));
   teacher.label = "teacher";
   const int t = add(teacher);
@@ -306,7 +296,8 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder, 
     // The samplers matter to distillation only through the jump times the windows are around
     // (and then, with prefix_steps: auto, through the switch time): this method's own, or every
     // student row's of the task (distill.jump_windows).
-    std::string sampler_part;
+    StageKey key("student");
+    key.upstream(nodes_[t].key).dataset(s.dataset).section("distill", s.distill);
     if (s.distill.t_sampling == train::TimeSampling::windows && s.distill.jump_times.empty()) {
       std::vector<Experiment> sources{e};
       if (s.distill.jump_windows == train::JumpWindows::experiment && !task_student_rows_.empty()) {
@@ -315,7 +306,7 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder, 
       for (const Experiment& source : sources) {
         const policy::SamplerSettings& sampler = source.settings.sampler;
         student.jump_samplers.push_back(sampler);
-        sampler_part += section_text("jump sampler", sampler);
+        key.section("jump sampler", sampler);
         if (!sampler.prefix_steps.automatic) continue;
         const int sw = plan_switch(task, task_folder, source, t);
         if (student.switch_time >= 0 && student.switch_time != sw) {
@@ -325,11 +316,10 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder, 
               "or give distill.jump_times");
         }
         student.switch_time = sw;
-        sampler_part += "switch: " + nodes_[static_cast<size_t>(sw)].key + "\n";
+        key.value("switch", nodes_[static_cast<size_t>(sw)].key);
       }
     }
-    student.key = digest_text("student\n" + nodes_[t].key + "\n" + dataset_text(s.dataset) +
-                              section_text("distill", s.distill) + sampler_part + seed_device);
+    student.key = key.run(run).digest();
     student.folder = task_folder / ("student-" + student.key.substr(0, 12));
     student.label = "student";
     model = add(student);
@@ -341,11 +331,10 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder, 
   evaluation.experiment = e;
   (nodes_[model].kind == Kind::student ? evaluation.student : evaluation.teacher) = model;
   evaluation.switch_time = switch_node;
-  const std::string switch_part =
-      switch_node >= 0 ? "switch: " + nodes_[switch_node].key + "\n" : "";
-  evaluation.key =
-      digest_text("eval\n" + nodes_[model].key + "\n" + section_text("sampler", s.sampler) +
-                  switch_part + section_text("eval", s.eval) + env_text(s.env) + seed_device);
+  StageKey key("eval");
+  key.upstream(nodes_[model].key).section("sampler", s.sampler);
+  if (switch_node >= 0) key.value("switch", nodes_[switch_node].key);
+  evaluation.key = key.section("eval", s.eval).env(s.env).run(run).digest();
   // Named by what determines it (the sampler type is in the key), not by the method's display
   // name: another experiment evaluating the same config (an ablation's point) finds it.
   evaluation.folder =
