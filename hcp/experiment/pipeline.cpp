@@ -130,6 +130,15 @@ class Pipeline {
   int add(Node node);
   int plan_method(const std::string& task, const fs::path& task_folder, const Experiment& e,
                   const std::string& method);
+  Node new_node(Kind kind, const std::string& task, const Experiment& e) const;
+  /// The stages of one method, each returning its node's index (shared when already planned).
+  int plan_dataset(const std::string& task, const fs::path& task_folder, const Experiment& e);
+  int plan_teacher(const std::string& task, const fs::path& task_folder, const Experiment& e,
+                   int d);
+  int plan_student(const std::string& task, const fs::path& task_folder, const Experiment& e,
+                   int d, int t);
+  int plan_eval(const std::string& task, const fs::path& task_folder, const Experiment& e,
+                const std::string& method, int model, int switch_node);
   /// The part of a stage key that every trained stage shares: the seed, the device and the
   /// numerics (stage_key.h).
   RunIdentity run_identity(const ExperimentSettings& s) const {
@@ -143,6 +152,23 @@ class Pipeline {
   /// (the evaluations, run_evaluations), so its log.txt takes only this thread's messages and its
   /// progress prints plain lines.
   StageStatus stage(Node& node, int index, int total, bool concurrent);
+  // The steps of run().
+  std::optional<FileLock> open_experiment_folder(std::unique_ptr<ScopedLogFile>& log);
+  void log_run_header() const;
+  void run_all_stages();
+  void collect_artifacts();
+  // The steps of stage(): its status row, a dataset given as a file, the stage folder's lock, a
+  // dry run's verdict, the run itself (started.json, the kind's work, stage.json).
+  StageStatus new_status(const Node& node) const;
+  StageStatus file_stage(Node& node, StageStatus status, const std::string& prefix);
+  std::optional<FileLock> lock_stage_folder(const Node& node, const std::string& prefix) const;
+  StageStatus dry_run_stage(Node& node, StageStatus status, bool has_record,
+                            const std::string& resume, bool upstream_pending,
+                            const std::string& prefix);
+  void execute(Node& node, bool resume, bool concurrent);
+  StageStatus run_stage(Node& node, StageStatus status,
+                        const std::map<std::string, std::string>& inputs, const std::string& resume,
+                        bool concurrent, const std::string& prefix);
   void record(const StageStatus& status);
   /// The evaluation stages `evals` (nodes_ indices), numbered from index + 1: side by side on
   /// runtime.threads threads, one intra-op thread each, when there are several threads and the
@@ -230,20 +256,18 @@ int Pipeline::plan_switch(const std::string& task, const fs::path& task_folder, 
   return add(sw);
 }
 
-int Pipeline::plan_method(const std::string& task, const fs::path& task_folder, const Experiment& e,
-                          const std::string& method) {
-  const ExperimentSettings& s = e.settings;
-  if (s.runtime.numerics != base_.settings.runtime.numerics) {
-    throw ConfigError("method '" + method +
-                      "': runtime.numerics is one per run (the experiment's " +
-                      base_.settings.runtime.numerics + "), not per method");
-  }
-  const RunIdentity run = run_identity(s);
+Node Pipeline::new_node(Kind kind, const std::string& task, const Experiment& e) const {
+  Node node;
+  node.kind = kind;
+  node.task = task;
+  node.experiment = e;
+  return node;
+}
 
-  Node dataset;
-  dataset.kind = Kind::dataset;
-  dataset.task = task;
-  dataset.experiment = e;
+int Pipeline::plan_dataset(const std::string& task, const fs::path& task_folder,
+                           const Experiment& e) {
+  const ExperimentSettings& s = e.settings;
+  Node dataset = new_node(Kind::dataset, task, e);
   if (!s.dataset.path.empty()) {
     dataset.file = s.dataset.path;
     std::error_code ec;
@@ -262,79 +286,75 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder, 
     dataset.label =
         "dataset (" + std::to_string(s.collect.episodes) + " " + s.env.type + " expert demos)";
   }
-  const int d = add(dataset);
+  return add(dataset);
+}
 
-  Node teacher;
-  teacher.kind = Kind::teacher;
-  teacher.task = task;
-  teacher.experiment = e;
+int Pipeline::plan_teacher(const std::string& task, const fs::path& task_folder,
+                           const Experiment& e, int d) {
+  const ExperimentSettings& s = e.settings;
+  Node teacher = new_node(Kind::teacher, task, e);
   teacher.dataset = d;
   teacher.key = StageKey("teacher")
-                    .upstream(nodes_[d].key)
+                    .upstream(nodes_[static_cast<size_t>(d)].key)
                     .dataset(s.dataset)
                     .section("policy", s.policy)
                     .section("train", s.train)
-                    .run(run)
+                    .run(run_identity(s))
                     .digest();
   teacher.folder = task_folder / ("teacher-" + teacher.key.substr(0, 12));
   teacher.label = "teacher";
-  const int t = add(teacher);
+  return add(teacher);
+}
 
-  // sampler.prefix_steps: auto -> the teacher's switch time (docs/switch_time.md), selected once
-  // per teacher and switch section; the methods and students that use it depend on it.
-  const int switch_node =
-      s.sampler.prefix_steps.automatic ? plan_switch(task, task_folder, e, t) : -1;
-
-  int model = t;
-  if (policy::sampler_registry().needs_student(s.sampler.type)) {
-    Node student;
-    student.kind = Kind::student;
-    student.task = task;
-    student.experiment = e;
-    student.dataset = d;
-    student.teacher = t;
-    // The samplers matter to distillation only through the jump times the windows are around
-    // (and then, with prefix_steps: auto, through the switch time): this method's own, or every
-    // student row's of the task (distill.jump_windows).
-    StageKey key("student");
-    key.upstream(nodes_[t].key).dataset(s.dataset).section("distill", s.distill);
-    if (s.distill.t_sampling == train::TimeSampling::windows && s.distill.jump_times.empty()) {
-      std::vector<Experiment> sources{e};
-      if (s.distill.jump_windows == train::JumpWindows::experiment && !task_student_rows_.empty()) {
-        sources = task_student_rows_;
-      }
-      for (const Experiment& source : sources) {
-        const policy::SamplerSettings& sampler = source.settings.sampler;
-        student.jump_samplers.push_back(sampler);
-        key.section("jump sampler", sampler);
-        if (!sampler.prefix_steps.automatic) continue;
-        const int sw = plan_switch(task, task_folder, source, t);
-        if (student.switch_time >= 0 && student.switch_time != sw) {
-          throw ConfigError(
-              "distill.jump_windows: experiment: the methods' prefix_steps: auto come "
-              "from different switch-time stages; use distill.jump_windows: sampler "
-              "or give distill.jump_times");
-        }
-        student.switch_time = sw;
-        key.value("switch", nodes_[static_cast<size_t>(sw)].key);
-      }
+int Pipeline::plan_student(const std::string& task, const fs::path& task_folder,
+                           const Experiment& e, int d, int t) {
+  const ExperimentSettings& s = e.settings;
+  Node student = new_node(Kind::student, task, e);
+  student.dataset = d;
+  student.teacher = t;
+  // The samplers matter to distillation only through the jump times the windows are around
+  // (and then, with prefix_steps: auto, through the switch time): this method's own, or every
+  // student row's of the task (distill.jump_windows).
+  StageKey key("student");
+  key.upstream(nodes_[static_cast<size_t>(t)].key).dataset(s.dataset).section("distill", s.distill);
+  if (s.distill.t_sampling == train::TimeSampling::windows && s.distill.jump_times.empty()) {
+    std::vector<Experiment> sources{e};
+    if (s.distill.jump_windows == train::JumpWindows::experiment && !task_student_rows_.empty()) {
+      sources = task_student_rows_;
     }
-    student.key = key.run(run).digest();
-    student.folder = task_folder / ("student-" + student.key.substr(0, 12));
-    student.label = "student";
-    model = add(student);
+    for (const Experiment& source : sources) {
+      const policy::SamplerSettings& sampler = source.settings.sampler;
+      student.jump_samplers.push_back(sampler);
+      key.section("jump sampler", sampler);
+      if (!sampler.prefix_steps.automatic) continue;
+      const int sw = plan_switch(task, task_folder, source, t);
+      if (student.switch_time >= 0 && student.switch_time != sw) {
+        throw ConfigError(
+            "distill.jump_windows: experiment: the methods' prefix_steps: auto come "
+            "from different switch-time stages; use distill.jump_windows: sampler "
+            "or give distill.jump_times");
+      }
+      student.switch_time = sw;
+      key.value("switch", nodes_[static_cast<size_t>(sw)].key);
+    }
   }
+  student.key = key.run(run_identity(s)).digest();
+  student.folder = task_folder / ("student-" + student.key.substr(0, 12));
+  student.label = "student";
+  return add(student);
+}
 
-  Node evaluation;
-  evaluation.kind = Kind::eval;
-  evaluation.task = task;
-  evaluation.experiment = e;
-  (nodes_[model].kind == Kind::student ? evaluation.student : evaluation.teacher) = model;
+int Pipeline::plan_eval(const std::string& task, const fs::path& task_folder, const Experiment& e,
+                        const std::string& method, int model, int switch_node) {
+  const ExperimentSettings& s = e.settings;
+  Node evaluation = new_node(Kind::eval, task, e);
+  (nodes_[static_cast<size_t>(model)].kind == Kind::student ? evaluation.student
+                                                            : evaluation.teacher) = model;
   evaluation.switch_time = switch_node;
   StageKey key("eval");
-  key.upstream(nodes_[model].key).section("sampler", s.sampler);
-  if (switch_node >= 0) key.value("switch", nodes_[switch_node].key);
-  evaluation.key = key.section("eval", s.eval).env(s.env).run(run).digest();
+  key.upstream(nodes_[static_cast<size_t>(model)].key).section("sampler", s.sampler);
+  if (switch_node >= 0) key.value("switch", nodes_[static_cast<size_t>(switch_node)].key);
+  evaluation.key = key.section("eval", s.eval).env(s.env).run(run_identity(s)).digest();
   // Named by what determines it (the sampler type is in the key), not by the method's display
   // name: another experiment evaluating the same config (an ablation's point) finds it.
   evaluation.folder =
@@ -342,6 +362,25 @@ int Pipeline::plan_method(const std::string& task, const fs::path& task_folder, 
   evaluation.method = method;
   evaluation.label = "eval " + method;
   return add(evaluation);
+}
+
+int Pipeline::plan_method(const std::string& task, const fs::path& task_folder, const Experiment& e,
+                          const std::string& method) {
+  const ExperimentSettings& s = e.settings;
+  if (s.runtime.numerics != base_.settings.runtime.numerics) {
+    throw ConfigError("method '" + method +
+                      "': runtime.numerics is one per run (the experiment's " +
+                      base_.settings.runtime.numerics + "), not per method");
+  }
+  const int d = plan_dataset(task, task_folder, e);
+  const int t = plan_teacher(task, task_folder, e, d);
+  // sampler.prefix_steps: auto -> the teacher's switch time (docs/switch_time.md), selected once
+  // per teacher and switch section; the methods and students that use it depend on it.
+  const int switch_node =
+      s.sampler.prefix_steps.automatic ? plan_switch(task, task_folder, e, t) : -1;
+  const bool student = policy::sampler_registry().needs_student(s.sampler.type);
+  const int model = student ? plan_student(task, task_folder, e, d, t) : t;
+  return plan_eval(task, task_folder, e, method, model, switch_node);
 }
 
 void Pipeline::plan() {
@@ -482,7 +521,7 @@ void Pipeline::record(const StageStatus& status) {
   result_.stages.push_back(status);
 }
 
-StageStatus Pipeline::stage(Node& node, int index, int total, bool concurrent) {
+StageStatus Pipeline::new_status(const Node& node) const {
   StageStatus status{stage_id(node), {}, kind_name(node.kind), node.task,
                      node.label,     "", node.folder,          0.0};
   for (int u : node.upstream()) {
@@ -490,29 +529,111 @@ StageStatus Pipeline::stage(Node& node, int index, int total, bool concurrent) {
       status.needs.push_back(stage_id(nodes_[static_cast<size_t>(u)]));
     }
   }
+  return status;
+}
+
+StageStatus Pipeline::file_stage(Node& node, StageStatus status, const std::string& prefix) {
+  node.output = node.file;
+  node.output_digest = digest_file(node.file);
+  node.done = true;
+  status.state = "file";
+  status.folder = node.file;
+  spdlog::info("{}: {} (digest {})", prefix, node.file.string(), node.output_digest);
+  return status;
+}
+
+// One process at a time per stage folder (another experiment may share it: run.stages_of).
+// Taken before the cache check, so a stage that another process just finished is cached here.
+std::optional<FileLock> Pipeline::lock_stage_folder(const Node& node,
+                                                    const std::string& prefix) const {
+  std::optional<FileLock> stage_lock;
+  if (options_.dry_run || !writes()) return stage_lock;
+  stage_lock = lock_stage(stage_lock_path(node.folder), prefix);
+  // What a run killed mid-write left (kill -9 gives no chance to clean up); safe under the lock.
+  if (const int stale = remove_stale_temporaries(node.folder); stale > 0) {
+    spdlog::info("{}: removed {} temporary file(s) of a killed run", prefix, stale);
+  }
+  return stage_lock;
+}
+
+StageStatus Pipeline::dry_run_stage(Node& node, StageStatus status, bool has_record,
+                                    const std::string& resume, bool upstream_pending,
+                                    const std::string& prefix) {
+  node.pending = true;
+  if (upstream_pending && has_record) {
+    status.state = "would rerun if its inputs change";
+  } else if (!resume.empty()) {
+    status.state = "would resume from " + resume;
+  } else if (forced(node.kind)) {
+    status.state = "would run (forced)";
+  } else {
+    status.state = has_record ? "would run (inputs changed)" : "would run";
+  }
+  spdlog::info("{}: {} ({})", prefix, status.state, node.folder.string());
+  return status;
+}
+
+void Pipeline::execute(Node& node, bool resume, bool concurrent) {
+  std::optional<ScopedLogFile> log;
+  if (writes()) log.emplace(node.folder / "log.txt", concurrent);
+  switch (node.kind) {
+    case Kind::dataset:
+      run_dataset(node);
+      break;
+    case Kind::teacher:
+      run_teacher(node, resume);
+      break;
+    case Kind::switch_time:
+      run_switch_time(node);
+      break;
+    case Kind::student:
+      run_student(node, resume);
+      break;
+    case Kind::eval:
+      run_eval(node, concurrent);
+      break;
+  }
+}
+
+StageStatus Pipeline::run_stage(Node& node, StageStatus status,
+                                const std::map<std::string, std::string>& inputs,
+                                const std::string& resume, bool concurrent,
+                                const std::string& prefix) {
+  std::error_code ec;
+  if (writes()) {
+    if (resume.empty() && fs::exists(node.folder, ec)) fs::remove_all(node.folder);
+    fs::create_directories(node.folder);
+    StageRecord started{kind_name(node.kind), node.key, inputs, "", "", 0.0, {}};
+    write_stage_record(node.folder, started, "started.json");
+  }
+  if (group_) group_->barrier();  // the folder is ready before any rank trains into it
+  spdlog::info("{}: {} ({})", prefix, resume.empty() ? "running" : "resuming from " + resume,
+               node.folder.string());
+
+  const auto start = std::chrono::steady_clock::now();
+  execute(node, !resume.empty(), concurrent);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  node.done = true;
+  if (!writes()) return status;  // rank 0 records the stage
+  node.output_digest = output_digest(node.output, node.key, inputs);
+  StageRecord finished{
+      kind_name(node.kind), node.key, inputs,      fs::relative(node.output, node.folder).string(),
+      node.output_digest,   seconds,  node.summary};
+  write_stage_record(node.folder, finished);
+  status.state = resume.empty() ? "ran" : "resumed";
+  status.seconds = seconds;
+  spdlog::info("{}: done in {}", prefix, format_duration(seconds));
+  return status;
+}
+
+StageStatus Pipeline::stage(Node& node, int index, int total, bool concurrent) {
+  StageStatus status = new_status(node);
   const std::string prefix = "[" + std::to_string(index) + "/" + std::to_string(total) + "] " +
                              node.task + ": " + node.label;
-
-  if (!node.file.empty()) {  // a dataset given as a file: its digest is its identity
-    node.output = node.file;
-    node.output_digest = digest_file(node.file);
-    node.done = true;
-    status.state = "file";
-    status.folder = node.file;
-    spdlog::info("{}: {} (digest {})", prefix, node.file.string(), node.output_digest);
-    return status;
-  }
-
-  // One process at a time per stage folder (another experiment may share it: run.stages_of).
-  // Taken before the cache check, so a stage that another process just finished is cached here.
-  std::optional<FileLock> stage_lock;
-  if (!options_.dry_run && writes()) {
-    stage_lock = lock_stage(stage_lock_path(node.folder), prefix);
-    // What a run killed mid-write left (kill -9 gives no chance to clean up); safe under the lock.
-    if (const int stale = remove_stale_temporaries(node.folder); stale > 0) {
-      spdlog::info("{}: removed {} temporary file(s) of a killed run", prefix, stale);
-    }
-  }
+  // A dataset given as a file: its digest is its identity.
+  if (!node.file.empty()) return file_stage(node, status, prefix);
+  const std::optional<FileLock> stage_lock = lock_stage_folder(node, prefix);
 
   bool upstream_pending = false;
   for (int u : node.upstream()) {
@@ -542,66 +663,9 @@ StageStatus Pipeline::stage(Node& node, int index, int total, bool concurrent) {
   std::string resume = upstream_pending ? "" : resume_state(node, inputs);
   if (group_) resume = group_->broadcast_string(resume);  // rank 0's view, before it writes
   if (options_.dry_run) {
-    node.pending = true;
-    if (upstream_pending && record) {
-      status.state = "would rerun if its inputs change";
-    } else if (!resume.empty()) {
-      status.state = "would resume from " + resume;
-    } else if (forced(node.kind)) {
-      status.state = "would run (forced)";
-    } else {
-      status.state = record ? "would run (inputs changed)" : "would run";
-    }
-    spdlog::info("{}: {} ({})", prefix, status.state, node.folder.string());
-    return status;
+    return dry_run_stage(node, status, record.has_value(), resume, upstream_pending, prefix);
   }
-
-  std::error_code ec;
-  if (writes()) {
-    if (resume.empty() && fs::exists(node.folder, ec)) fs::remove_all(node.folder);
-    fs::create_directories(node.folder);
-    StageRecord started{kind_name(node.kind), node.key, inputs, "", "", 0.0, {}};
-    write_stage_record(node.folder, started, "started.json");
-  }
-  if (group_) group_->barrier();  // the folder is ready before any rank trains into it
-  spdlog::info("{}: {} ({})", prefix, resume.empty() ? "running" : "resuming from " + resume,
-               node.folder.string());
-
-  const auto start = std::chrono::steady_clock::now();
-  {
-    std::optional<ScopedLogFile> log;
-    if (writes()) log.emplace(node.folder / "log.txt", concurrent);
-    switch (node.kind) {
-      case Kind::dataset:
-        run_dataset(node);
-        break;
-      case Kind::teacher:
-        run_teacher(node, !resume.empty());
-        break;
-      case Kind::switch_time:
-        run_switch_time(node);
-        break;
-      case Kind::student:
-        run_student(node, !resume.empty());
-        break;
-      case Kind::eval:
-        run_eval(node, concurrent);
-        break;
-    }
-  }
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  node.done = true;
-  if (!writes()) return status;  // rank 0 records the stage
-  node.output_digest = output_digest(node.output, node.key, inputs);
-  StageRecord finished{
-      kind_name(node.kind), node.key, inputs,      fs::relative(node.output, node.folder).string(),
-      node.output_digest,   seconds,  node.summary};
-  write_stage_record(node.folder, finished);
-  status.state = resume.empty() ? "ran" : "resumed";
-  status.seconds = seconds;
-  spdlog::info("{}: done in {}", prefix, format_duration(seconds));
-  return status;
+  return run_stage(node, status, inputs, resume, concurrent, prefix);
 }
 
 void Pipeline::run_evaluations(const std::vector<size_t>& evals, int index, int total) {
@@ -839,6 +903,87 @@ void Pipeline::write_digest() const {
       digest.pipeline, runtime_.numerics.describe(), checkpoints.size(), evaluations.size());
 }
 
+// The experiment folder's lock (held until the run ends, however it ends), its config.yaml
+// with the CPU and numerics in its header, and its log.txt.
+std::optional<FileLock> Pipeline::open_experiment_folder(std::unique_ptr<ScopedLogFile>& log) {
+  const ExperimentSettings& s = base_.settings;
+  fs::create_directories(folder_);
+  std::string holder;
+  std::optional<FileLock> lock = FileLock::try_acquire(folder_ / ".locks" / "run.lock", &holder);
+  if (!lock) {
+    throw LockedError("experiment '" + s.name + "' is already being run in " + folder_.string() +
+                      " by another hcp run (pid " + (holder.empty() ? "unknown" : holder) +
+                      "): wait for it to finish, or stop it");
+  }
+  std::string header =
+      "# Resolved configuration of experiment '" + s.name + "'\n# from " + base_.config.source();
+  if (!input_.overrides.empty()) header += " with " + join(input_.overrides, " ");
+  // The kernels of conv_impl: auto follow the CPU's instruction set (conv_rule.h), and under
+  // runtime.numerics: native the floats with them (numerics.h).
+  header += "\n# on " + system_info().cpu + " (" + runtime_.numerics.cpu_flags +
+            "): hcp's kernels for " + models::cpu_isa_name(models::cpu_isa()) + "\n# numerics " +
+            runtime_.numerics.describe();
+  write_file_atomic(folder_ / "config.yaml", header + "\n" + base_.resolved_yaml());
+  log = std::make_unique<ScopedLogFile>(folder_ / "log.txt");
+  return lock;
+}
+
+void Pipeline::log_run_header() const {
+  const ExperimentSettings& s = base_.settings;
+  const SystemInfo info = system_info();
+  spdlog::info("experiment '{}' -> {}: {} task(s) x {} method(s){}, {} stages{}", s.name,
+               folder_.string(), tasks_.size(), methods_.size(),
+               s.sweep.empty() ? "" : " + a sweep of " + std::to_string(s.sweep.values.size()),
+               nodes_.size(), options_.dry_run ? " (dry run: nothing runs)" : "");
+  spdlog::info("hcp {} | LibTorch {} | device {} | threads {} | seed {} | BLAS {} | CPU {} ({})",
+               info.hcp_version, info.torch_version, runtime_.device.str(), runtime_.threads,
+               runtime_.seed, info.blas, info.cpu, models::cpu_isa_name(models::cpu_isa()));
+  spdlog::info("numerics {} | CPU flags {}", runtime_.numerics.describe(),
+               runtime_.numerics.cpu_flags);
+  if (info.reference_blas) {
+    spdlog::warn("the reference BLAS is in use (about 7x slower): install libopenblas0-openmp");
+  }
+}
+
+// Every stage in kind order (datasets, teachers, switch times, students), then the evaluations,
+// side by side where they can be.
+void Pipeline::run_all_stages() {
+  std::vector<size_t> order(nodes_.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return static_cast<int>(nodes_[a].kind) < static_cast<int>(nodes_[b].kind);
+  });
+  int k = 0;
+  std::vector<size_t> evals;  // last in the order: every other stage has finished before them
+  for (size_t i : order) {
+    if (nodes_[i].kind == Kind::eval) {
+      evals.push_back(i);
+    } else {
+      run_node(nodes_[i], ++k, static_cast<int>(nodes_.size()));
+    }
+  }
+  run_evaluations(evals, k, static_cast<int>(nodes_.size()));
+}
+
+// The training stages behind each task's results, for the report's figures.
+void Pipeline::collect_artifacts() {
+  for (const std::string& task : tasks_) {
+    TaskArtifacts a;
+    a.task = task;
+    for (const Node& n : nodes_) {
+      if (n.task != task) continue;
+      if (n.kind == Kind::dataset) a.dataset = n.output;
+      if (n.kind == Kind::teacher) a.teachers.push_back(n.folder);
+      if (n.kind == Kind::student) a.students.push_back(n.folder);
+      if (n.kind == Kind::switch_time) {
+        a.switch_times.push_back(switch_time_from_json(n.summary));
+        a.switch_folders.push_back(n.folder);
+      }
+    }
+    result_.artifacts.push_back(a);
+  }
+}
+
 PipelineResult Pipeline::run() {
   base_ = load({});
   const ExperimentSettings& s = base_.settings;
@@ -856,80 +1001,18 @@ PipelineResult Pipeline::run() {
                      ") trains one stage at a time: give --only STAGE (hcp run "
                      "--emit slurm writes the jobs)");
   }
-
-  std::vector<size_t> order(nodes_.size());
-  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
-    return static_cast<int>(nodes_[a].kind) < static_cast<int>(nodes_[b].kind);
-  });
-
   std::unique_ptr<ScopedLogFile> log;
   std::optional<FileLock> experiment_lock;  // held until the run ends, however it ends
-  if (!options_.dry_run) {
-    fs::create_directories(folder_);
-    std::string holder;
-    experiment_lock = FileLock::try_acquire(folder_ / ".locks" / "run.lock", &holder);
-    if (!experiment_lock) {
-      throw LockedError("experiment '" + s.name + "' is already being run in " + folder_.string() +
-                        " by another hcp run (pid " + (holder.empty() ? "unknown" : holder) +
-                        "): wait for it to finish, or stop it");
-    }
-    std::string header =
-        "# Resolved configuration of experiment '" + s.name + "'\n# from " + base_.config.source();
-    if (!input_.overrides.empty()) header += " with " + join(input_.overrides, " ");
-    // The kernels of conv_impl: auto follow the CPU's instruction set (conv_rule.h), and under
-    // runtime.numerics: native the floats with them (numerics.h).
-    header += "\n# on " + system_info().cpu + " (" + runtime_.numerics.cpu_flags +
-              "): hcp's kernels for " + models::cpu_isa_name(models::cpu_isa()) + "\n# numerics " +
-              runtime_.numerics.describe();
-    write_file_atomic(folder_ / "config.yaml", header + "\n" + base_.resolved_yaml());
-    log = std::make_unique<ScopedLogFile>(folder_ / "log.txt");
-  }
-  const SystemInfo info = system_info();
-  spdlog::info("experiment '{}' -> {}: {} task(s) x {} method(s){}, {} stages{}", s.name,
-               folder_.string(), tasks_.size(), methods_.size(),
-               s.sweep.empty() ? "" : " + a sweep of " + std::to_string(s.sweep.values.size()),
-               nodes_.size(), options_.dry_run ? " (dry run: nothing runs)" : "");
-  spdlog::info("hcp {} | LibTorch {} | device {} | threads {} | seed {} | BLAS {} | CPU {} ({})",
-               info.hcp_version, info.torch_version, runtime_.device.str(), runtime_.threads,
-               runtime_.seed, info.blas, info.cpu, models::cpu_isa_name(models::cpu_isa()));
-  spdlog::info("numerics {} | CPU flags {}", runtime_.numerics.describe(),
-               runtime_.numerics.cpu_flags);
-  if (info.reference_blas) {
-    spdlog::warn("the reference BLAS is in use (about 7x slower): install libopenblas0-openmp");
-  }
-
-  int k = 0;
-  std::vector<size_t> evals;  // last in the order: every other stage has finished before them
-  for (size_t i : order) {
-    if (nodes_[i].kind == Kind::eval) {
-      evals.push_back(i);
-    } else {
-      run_node(nodes_[i], ++k, static_cast<int>(nodes_.size()));
-    }
-  }
-  run_evaluations(evals, k, static_cast<int>(nodes_.size()));
+  if (!options_.dry_run) experiment_lock = open_experiment_folder(log);
+  log_run_header();
+  run_all_stages();
   if (options_.dry_run) return result_;
 
   result_.tasks = tasks_;
   result_.methods = methods_;
   for (const Row& row : rows_) result_.results.push_back(evaluated(row));
   for (const Row& row : sweep_rows_) result_.sweep.push_back(evaluated(row));
-  for (const std::string& task : tasks_) {
-    TaskArtifacts a;
-    a.task = task;
-    for (const Node& n : nodes_) {
-      if (n.task != task) continue;
-      if (n.kind == Kind::dataset) a.dataset = n.output;
-      if (n.kind == Kind::teacher) a.teachers.push_back(n.folder);
-      if (n.kind == Kind::student) a.students.push_back(n.folder);
-      if (n.kind == Kind::switch_time) {
-        a.switch_times.push_back(switch_time_from_json(n.summary));
-        a.switch_folders.push_back(n.folder);
-      }
-    }
-    result_.artifacts.push_back(a);
-  }
+  collect_artifacts();
   const ReportText text = write_report(result_, base_);
   result_.results_markdown = text.results_markdown;
   write_digest();
