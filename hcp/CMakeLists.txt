@@ -162,6 +162,7 @@ endif()
 # ---- exporting: TorchScript archives of trained policies (docs/export.md) -----------------------
 hcp_add_module(exporting
   TORCH_SOURCES
+    exporting/archive_check.cpp
     exporting/policy_export.cpp
     exporting/script_builder.cpp
     exporting/script_encoder.cpp

@@ -43,6 +43,70 @@ train::LoadedModels untrained_models(const experiment::ExperimentSettings& s,
   return out;
 }
 
+// The networks to time: the checkpoints' (or untrained ones), with an untrained student from
+// the teacher where there is none (timing only).
+train::LoadedModels bench_models(const ExperimentCommandArgs& args,
+                                 const experiment::ExperimentSettings& s, const Runtime& runtime) {
+  train::LoadedModels loaded =
+      args.teacher.empty() && args.student.empty()
+          ? untrained_models(s, runtime)
+          : train::load_models({args.teacher, args.student}, runtime.device, &s.policy);
+  if (!loaded.models.student) {
+    loaded.models.student =
+        policy::ConsistencyModel(loaded.models.teacher->shape(), loaded.models.policy);
+    loaded.models.student->init_from_teacher(loaded.models.teacher);
+    loaded.models.student->to(runtime.device);
+  }
+  return loaded;
+}
+
+std::string weights_label(const ExperimentCommandArgs& args) {
+  if (!args.student.empty()) return "student " + args.student;
+  return args.teacher.empty() ? "untrained" : "teacher " + args.teacher + ", untrained student";
+}
+
+// Each sampler also as its exported TorchScript modules (hcp export), on the same device: the
+// hcp_ops archive ("torchscript") and the aten-only one ("torchscript-aten").
+policy::BenchExporter torchscript_exporter(const c10::Device& device) {
+  return [device](const policy::HybridPolicy& eager) {
+    std::vector<policy::BenchExport> out;
+    for (const auto kind : {exporting::ArchiveKernels::hcp_ops, exporting::ArchiveKernels::aten}) {
+      const exporting::ExportedPolicy e = exporting::export_policy(eager, {}, kind);
+      out.push_back({kind == exporting::ArchiveKernels::aten ? "torchscript-aten" : "torchscript",
+                     std::make_unique<exporting::ScriptedPolicy>(e.module, e.metadata_json,
+                                                                 device)});
+    }
+    return out;
+  };
+}
+
+struct NetworkResults {
+  std::vector<policy::NetworkRow> networks;
+  std::vector<policy::LayerRow> layers;
+  std::vector<std::pair<std::string, std::string>> sections;  ///< bench.json's extra sections
+};
+
+// bench.networks: whole networks per conv_impl, or (bench.layers) each convolution alone.
+NetworkResults run_network_benches(const std::vector<policy::NetworkEntry>& networks,
+                                   const experiment::ExperimentSettings& s,
+                                   const models::ConditionalUnet1DImpl& unet,
+                                   const policy::MachineRates& rates, std::uint64_t seed) {
+  NetworkResults r;
+  if (networks.empty()) return r;
+  if (s.bench.layers) {
+    spdlog::info("bench: the convolutions of {} networks, aten, gemm and auto (cpu_isa {})",
+                 networks.size(), models::cpu_isa_name(models::cpu_isa()));
+    r.layers = policy::run_layer_bench(networks, s.bench, unet.input_dim(), seed);
+    r.sections.emplace_back("layers", policy::layer_json_rows(r.layers));
+  } else {
+    spdlog::info("bench: {} networks x {} conv_impls", networks.size(), s.bench.conv_impls.size());
+    r.networks = policy::run_network_bench(networks, s.bench, unet.input_dim(),
+                                           unet.global_cond_dim(), rates, seed);
+    r.sections.emplace_back("networks", policy::network_json_rows(r.networks));
+  }
+  return r;
+}
+
 }  // namespace
 
 void add_bench_command(CLI::App& root, Commands& commands) {
@@ -66,39 +130,14 @@ void add_bench_command(CLI::App& root, Commands& commands) {
     }
     const Runtime runtime = apply_runtime(s.runtime);
 
-    train::LoadedModels loaded =
-        args.teacher.empty() && args.student.empty()
-            ? untrained_models(s, runtime)
-            : train::load_models({args.teacher, args.student}, runtime.device, &s.policy);
-    if (!loaded.models.student) {  // an untrained student from the teacher: timing only
-      loaded.models.student =
-          policy::ConsistencyModel(loaded.models.teacher->shape(), loaded.models.policy);
-      loaded.models.student->init_from_teacher(loaded.models.teacher);
-      loaded.models.student->to(runtime.device);
-    }
-    const std::string weights =
-        args.student.empty()
-            ? (args.teacher.empty() ? "untrained"
-                                    : "teacher " + args.teacher + ", untrained student")
-            : "student " + args.student;
+    train::LoadedModels loaded = bench_models(args, s, runtime);
+    const std::string weights = weights_label(args);
     spdlog::info(
         "bench '{}': {} samplers, batch sizes {}, {} calls after {} warm-up, device {}, "
         "{} threads, weights: {}",
         s.name, entries.size(), s.bench.batch_sizes.size(), s.bench.calls, s.bench.warmup,
         runtime.device.str(), runtime.threads, weights);
-    // Each sampler also as its exported TorchScript modules (hcp export), on the same device:
-    // the hcp_ops archive ("torchscript") and the aten-only one ("torchscript-aten").
-    const policy::BenchExporter exporter = [&](const policy::HybridPolicy& eager) {
-      std::vector<policy::BenchExport> out;
-      for (const auto kind :
-           {exporting::ArchiveKernels::hcp_ops, exporting::ArchiveKernels::aten}) {
-        const exporting::ExportedPolicy e = exporting::export_policy(eager, {}, kind);
-        out.push_back({kind == exporting::ArchiveKernels::aten ? "torchscript-aten" : "torchscript",
-                       std::make_unique<exporting::ScriptedPolicy>(e.module, e.metadata_json,
-                                                                   runtime.device)});
-      }
-      return out;
-    };
+    const policy::BenchExporter exporter = torchscript_exporter(runtime.device);
     auto rows = policy::run_bench(loaded.models, loaded.normalizer, entries, s.bench, runtime.seed,
                                   exporter);
     // Floors and the network bench use this machine's CPU rates, measured now: a sampler row on
@@ -112,22 +151,7 @@ void add_bench_command(CLI::App& root, Commands& commands) {
           policy::unet_floor_ms(unet->settings(), params, unet->input_dim(),
                                 unet->global_cond_dim(), s.policy.horizon, row.batch, rates);
     }
-    std::vector<policy::NetworkRow> network_rows;
-    std::vector<policy::LayerRow> layer_rows;
-    std::vector<std::pair<std::string, std::string>> sections;
-    if (!networks.empty() && s.bench.layers) {
-      spdlog::info("bench: the convolutions of {} networks, aten, gemm and auto (cpu_isa {})",
-                   networks.size(), models::cpu_isa_name(models::cpu_isa()));
-      layer_rows = policy::run_layer_bench(networks, s.bench, unet->input_dim(), runtime.seed);
-      sections.emplace_back("layers", policy::layer_json_rows(layer_rows));
-    } else if (!networks.empty()) {
-      spdlog::info("bench: {} networks x {} conv_impls", networks.size(),
-                   s.bench.conv_impls.size());
-      network_rows = policy::run_network_bench(networks, s.bench, unet->input_dim(),
-                                               unet->global_cond_dim(), rates, runtime.seed);
-      sections.emplace_back("networks", policy::network_json_rows(network_rows));
-    }
-
+    const NetworkResults net = run_network_benches(networks, s, *unet, rates, runtime.seed);
     const RunDir run = create_run_dir(s.run, s.name);
     write_file_atomic(run.config(), experiment.resolved_yaml());
     const SystemInfo info = system_info();
@@ -146,10 +170,10 @@ void add_bench_command(CLI::App& root, Commands& commands) {
                             {"warmup", std::to_string(s.bench.warmup)},
                             {"read_gb_s", detail::format_double(rates.read_gb_s)},
                             {"sgemm_gflop_s", detail::format_double(rates.sgemm_gflop_s)}},
-                           sections));
+                           net.sections));
     if (!rows.empty()) std::cout << policy::bench_table(rows);
-    if (!network_rows.empty()) std::cout << policy::network_table(network_rows, rates);
-    if (!layer_rows.empty()) std::cout << policy::layer_table(layer_rows);
+    if (!net.networks.empty()) std::cout << policy::network_table(net.networks, rates);
+    if (!net.layers.empty()) std::cout << policy::layer_table(net.layers);
     return finish_run(run);
   }));
 }
