@@ -1,9 +1,9 @@
 #include "training_run.h"
 
 #include <spdlog/spdlog.h>
-#include <torch/cuda.h>
 
 #include <algorithm>
+#include <utility>
 
 #include "hcp/core/atomic_file.h"
 #include "hcp/core/config.h"
@@ -58,17 +58,10 @@ TrainingStart start_training(const experiment::Experiment& experiment, const std
   TrainingStart start;
   start.runtime = apply_runtime(settings);
   start.dist_verify = settings.dist_verify;
-  distributed::LaunchEnv env = distributed::read_launch_env();
-  start.runtime.device = distributed::rank_device(start.runtime.device, settings.device, env,
-                                                  static_cast<int>(torch::cuda::device_count()));
-  if (env.distributed() || settings.dist_group_of_one) {
-    if (!env.distributed() && env.launcher == "none")
-      env.master_port = distributed::free_local_port();
-    spdlog::info("rank {} of {} ({}, {}): joining the others at {}:{}", env.rank, env.world_size,
-                 env.launcher, settings.dist_backend, env.master_addr, env.master_port);
-    start.group = distributed::ProcessGroup::create(
-        env, distributed::group_settings(settings, start.runtime.device));
-  }
+  const distributed::LaunchEnv env = distributed::read_launch_env();
+  distributed::RankJoin join = distributed::join_ranks(settings, start.runtime.device, env);
+  start.runtime.device = join.device;
+  start.group = std::move(join.group);
   spdlog::info("{} '{}' (device {}, {} threads, seed {}{})", verb, experiment.settings.name,
                start.runtime.device.str(), start.runtime.threads, start.runtime.seed,
                env.distributed() ? ", " + std::to_string(env.world_size) + " ranks" : "");

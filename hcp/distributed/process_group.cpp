@@ -1,6 +1,8 @@
 #include "hcp/distributed/process_group.h"
 
 #include <ATen/ATen.h>
+#include <spdlog/spdlog.h>
+#include <torch/cuda.h>
 
 #include <cstring>
 #include <exception>
@@ -310,6 +312,16 @@ void ProcessGroup::barrier() {
   collective(env_, "barrier",
              [&] { on_backend([&](auto& group) { group.barrier()->wait(settings_.timeout); }); });
 #endif
+}
+
+RankJoin join_ranks(const RuntimeSettings& runtime, c10::Device device, LaunchEnv env) {
+  RankJoin join{rank_device(device, runtime.device, env, static_cast<int>(torch::cuda::device_count())), nullptr};
+  if (!env.distributed() && !runtime.dist_group_of_one) return join;
+  if (!env.distributed() && env.launcher == "none") env.master_port = free_local_port();
+  spdlog::info("rank {} of {} ({}, {}): joining the others at {}:{}", env.rank, env.world_size,
+               env.launcher, runtime.dist_backend, env.master_addr, env.master_port);
+  join.group = ProcessGroup::create(env, group_settings(runtime, join.device));
+  return join;
 }
 
 std::int64_t fingerprint(const std::vector<at::Tensor>& tensors) {

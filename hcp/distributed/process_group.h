@@ -103,6 +103,18 @@ class ProcessGroup {
   std::unique_ptr<Impl> impl_;  ///< null with one process
 };
 
+/// This rank of a training run: its device and its process group.
+struct RankJoin {
+  c10::Device device;
+  std::shared_ptr<ProcessGroup> group;  ///< null: one process, no collectives
+};
+
+/// What every training entry point does first (hcp train / distill, a stage of hcp run --only):
+/// this rank's device from `device` (rank_device), and the group of `env`'s ranks when there
+/// are several, or with runtime.dist_group_of_one a group of this process alone (on a free
+/// local port where no launcher gives one). Logs the join.
+RankJoin join_ranks(const RuntimeSettings& runtime, c10::Device device, LaunchEnv env);
+
 /// A 64-bit FNV-1a hash of the bytes of `tensors` (on the CPU): equal on every rank exactly when
 /// their values are equal bit for bit (runtime.dist_verify compares it after every step).
 std::int64_t fingerprint(const std::vector<at::Tensor>& tensors);

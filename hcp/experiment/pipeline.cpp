@@ -867,10 +867,9 @@ PipelineResult Pipeline::run_only() {
                        " stage runs in one process, not " + std::to_string(env.world_size) +
                        " (srun --ntasks=1)");
     }
-    runtime_.device = distributed::rank_device(runtime_.device, base_.settings.runtime.device, env,
-                                               static_cast<int>(torch::cuda::device_count()));
-    group_ = distributed::ProcessGroup::create(
-        env, distributed::group_settings(base_.settings.runtime, runtime_.device));
+    distributed::RankJoin join = distributed::join_ranks(base_.settings.runtime, runtime_.device, env);
+    runtime_.device = join.device;
+    group_ = std::move(join.group);
   }
   const std::vector<int> upstream = ancestors(index);
   const int total = static_cast<int>(upstream.size()) + 1;
