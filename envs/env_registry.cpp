@@ -54,6 +54,7 @@ void add(const std::string& type, Registered entry) {
 }  // namespace
 
 void register_env(const std::string& type, EnvFactory factory, const std::string& description) {
+  HCP_CHECK(static_cast<bool>(factory.make_env), "register_env: '" << type << "' has no make_env");
   add(type, {std::move(factory), description, ""});
 }
 
@@ -115,11 +116,19 @@ std::unique_ptr<task::Env> make_env(const EnvSettings& settings) {
 }
 
 std::unique_ptr<task::Expert> make_expert(const EnvSettings& settings) {
-  return find(settings.type).make_expert(settings);
+  const EnvFactory factory = find(settings.type);
+  if (!factory.make_expert) {
+    throw ConfigError("env.type: env '" + settings.type +
+                      "' has no expert to collect demonstrations with; set dataset.path to a "
+                      "recorded dataset instead");
+  }
+  return factory.make_expert(settings);
 }
 
 std::unique_ptr<task::ModeLabeller> make_labeller(const EnvSettings& settings) {
-  return find(settings.type).make_labeller(settings);
+  const EnvFactory factory = find(settings.type);
+  if (!factory.make_labeller) return std::make_unique<task::OneModeLabeller>();
+  return factory.make_labeller(settings);
 }
 
 std::vector<std::string> env_types() {
@@ -136,7 +145,9 @@ std::vector<EnvEntry> env_entries() {
   std::lock_guard<std::mutex> lock(r.mutex);
   std::vector<EnvEntry> entries;
   for (const auto& [name, entry] : r.envs) {
-    entries.push_back({name, entry.description, entry.needs});
+    entries.push_back({name, entry.description, entry.needs,
+                       static_cast<bool>(entry.factory.make_expert),
+                       static_cast<bool>(entry.factory.make_labeller)});
   }
   return entries;
 }

@@ -18,11 +18,13 @@
 
 namespace hcp::envs {
 
-/// How to build the three task-side objects of one env type.
+/// How to build the three task-side objects of one env type. Only make_env is required: an env
+/// without an expert runs on recorded datasets (dataset.path), and one without a labeller has
+/// one mode (task::OneModeLabeller).
 struct EnvFactory {
   std::function<std::unique_ptr<task::Env>(const EnvSettings&)> make_env;
-  std::function<std::unique_ptr<task::Expert>(const EnvSettings&)> make_expert;
-  std::function<std::unique_ptr<task::ModeLabeller>(const EnvSettings&)> make_labeller;
+  std::function<std::unique_ptr<task::Expert>(const EnvSettings&)> make_expert;     ///< optional
+  std::function<std::unique_ptr<task::ModeLabeller>(const EnvSettings&)> make_labeller;  ///< optional
 };
 
 /// What the registry knows of one env type.
@@ -30,6 +32,8 @@ struct EnvEntry {
   std::string type;         ///< the `env.type` string, e.g. "avoiding"
   std::string description;  ///< one line for help texts, e.g. "D3IL's obstacle avoidance"
   std::string needs;        ///< what this build lacks for it ("MuJoCo (HCP_WITH_MUJOCO=ON)"), or ""
+  bool has_expert = false;     ///< it registers an Expert (collection works)
+  bool has_labeller = false;   ///< it registers a ModeLabeller (else one mode)
 };
 
 /// Adds (or replaces) `type`, which this build can make; `description` is its line in help texts.
@@ -48,6 +52,8 @@ void register_builtin_envs();
 /// Throw hcp::ConfigError "env.type: unknown env 'x' (this build has: avoiding)" for a type
 /// that is not registered, with "; x needs ..." for one this build lacks.
 std::unique_ptr<task::Env> make_env(const EnvSettings& settings);
+/// make_expert: ConfigError when the type registers no expert. make_labeller: a
+/// task::OneModeLabeller when it registers no labeller.
 std::unique_ptr<task::Expert> make_expert(const EnvSettings& settings);
 std::unique_ptr<task::ModeLabeller> make_labeller(const EnvSettings& settings);
 

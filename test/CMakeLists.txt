@@ -56,6 +56,7 @@ if(HCP_WITH_HDF5)
     experiment/test_seed_runs.cpp
     experiment/test_switch_time.cpp
     experiment/test_stage_key.cpp
+    experiment/test_toy_env_run.cpp
     policy/test_consistency_model.cpp
     policy/test_cuda_graph_sampler.cpp
     policy/test_obs_preprocess.cpp

@@ -94,7 +94,9 @@ void add_replay_command(CLI::App& root, Commands& commands) {
          std::printf("modes of the successes: %d distinct, entropy %.3f bits, D3IL entropy %.3f\n",
                      d.distinct_modes, d.entropy_bits, d.entropy_d3il);
 #ifdef HCP_WITH_OPENCV
-         if (!args->figure.empty()) {
+         if (!args->figure.empty() && result.figure.empty()) {
+           std::printf("figure: not drawn (the env has no renderer)\n");
+         } else if (!args->figure.empty()) {
            task::write_png(args->figure, result.figure);
            std::printf("figure -> %s\n", args->figure.c_str());
          }

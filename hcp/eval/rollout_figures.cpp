@@ -20,9 +20,12 @@ task::Image rollout_figure(const task::Env& env, const RolloutResult& result, in
   return env.render_paths(paths, groups, size_px);
 }
 
-void write_rollout_figure(const std::filesystem::path& path, const task::Env& env,
+bool write_rollout_figure(const std::filesystem::path& path, const task::Env& env,
                           const RolloutResult& result, int size_px) {
-  task::write_png(path, rollout_figure(env, result, size_px));
+  const task::Image figure = rollout_figure(env, result, size_px);
+  if (figure.empty()) return false;  // an env without a renderer
+  task::write_png(path, figure);
+  return true;
 }
 
 std::vector<std::filesystem::path> write_rollout_videos(const std::filesystem::path& folder,

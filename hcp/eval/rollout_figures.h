@@ -10,11 +10,13 @@
 
 namespace hcp::eval {
 
-/// The traces of all episodes drawn by `env` (any env of the task), size_px wide.
+/// The traces of all episodes drawn by `env` (any env of the task), size_px wide; an empty image
+/// when the env draws nothing.
 task::Image rollout_figure(const task::Env& env, const RolloutResult& result, int size_px = 512);
 
-/// Writes rollout_figure() as PNG (atomically).
-void write_rollout_figure(const std::filesystem::path& path, const task::Env& env,
+/// Writes rollout_figure() as PNG (atomically) and returns true; returns false and writes
+/// nothing when the env draws nothing.
+bool write_rollout_figure(const std::filesystem::path& path, const task::Env& env,
                           const RolloutResult& result, int size_px = 512);
 
 /// Writes <folder>/episode_<index>.mp4 for every episode that kept frames; returns the files.

@@ -144,6 +144,99 @@ void check_mode_policy(const std::string& policy, int num_modes) {
   }
 }
 
+// The kept demonstrations, with what the summary and the figure need of them.
+struct CollectedDemos {
+  std::vector<data::Episode> episodes;
+  std::vector<task::Path2> traces;
+  std::vector<int> modes;
+  std::vector<double> lags;
+  std::vector<std::int64_t> lengths;
+};
+
+// Rolls out demo i (in `mode` when one is asked) with up to kMaxAttempts fresh seeds, keeping
+// the first success in the mode asked; counts the attempts in `summary`. Whether one was kept.
+bool collect_demo(task::Env& e, task::Expert& expert, const task::ModeLabeller& labeller,
+                  const CollectSettings& c, int i, std::optional<int> mode, CollectSummary& summary,
+                  CollectedDemos& demos) {
+  for (int a = 0; a < kMaxAttempts; ++a) {
+    const std::uint64_t seed =
+        derive_seed(c.seed, "collect/" + std::to_string(i) + "/" + std::to_string(a));
+    Rollout r = roll_out(e, expert, seed, mode);
+    ++summary.attempts;
+    if (!r.last.success) {
+      const auto hit = r.last.info.find("collision");
+      if (hit != r.last.info.end() && hit->second > 0) {
+        ++summary.collisions;
+      } else {
+        ++summary.timeouts;
+      }
+      continue;
+    }
+    const task::ModeLabel label = labeller.label(r.observations);
+    if (mode && label.mode != *mode) {
+      ++summary.mismatches;
+      continue;
+    }
+    data::Episode episode = to_episode(r);
+    episode.attrs["mode"] = std::to_string(label.mode);
+    episode.attrs["mode_name"] = label.name;
+    episode.attrs["requested_mode"] = mode ? std::to_string(*mode) : "random";
+    episode.attrs["seed"] = std::to_string(seed);
+    demos.lengths.push_back(static_cast<std::int64_t>(r.actions.size()));
+    demos.lags.insert(demos.lags.end(), r.lags.begin(), r.lags.end());
+    demos.traces.push_back(r.trace);
+    demos.modes.push_back(label.mode);
+    demos.episodes.push_back(std::move(episode));
+    return true;
+  }
+  return false;
+}
+
+// The dataset's env_args: where the demonstrations came from and what their arrays mean.
+nlohmann::json collect_env_args(const envs::EnvSettings& settings, const CollectSettings& c,
+                                const task::Env& e, std::size_t episodes) {
+  nlohmann::json env_args{{"source", "hcp collect"},
+                          {"expert", "scripted (" + settings.type + ")"},
+                          {"seed", c.seed},
+                          {"episodes", episodes},
+                          {"modes", c.mode},
+                          {"settings", nlohmann::json::parse(envs::env_settings_json(settings))},
+                          {"rows", "observations before every step and the final one"}};
+  // What the arrays mean, in the env's own words (hcp/task/env.h).
+  if (const std::string action = e.describe_action(); !action.empty()) {
+    env_args["action"] = action;
+  }
+  const std::map<std::string, task::ObsDescription> described = e.describe_observations();
+  if (!described.empty()) {
+    nlohmann::json obs = nlohmann::json::object();
+    for (const auto& [key, d] : described) {
+      if (d.elements.empty()) {
+        obs[key] = d.text;
+      } else {
+        obs[key] = d.elements;
+      }
+    }
+    env_args["obs"] = obs;
+  }
+  return env_args;
+}
+
+// Sets the summary's counts and statistics of the kept demonstrations (all but the time).
+void summarize_collection(const CollectedDemos& demos, int num_modes, CollectSummary& summary) {
+  const std::vector<std::int64_t>& lengths = demos.lengths;
+  const std::vector<double>& lags = demos.lags;
+  summary.kept = static_cast<int>(demos.episodes.size());
+  summary.successes = summary.kept + summary.mismatches;
+  summary.min_steps = *std::min_element(lengths.begin(), lengths.end());
+  summary.max_steps = *std::max_element(lengths.begin(), lengths.end());
+  summary.mean_steps = std::accumulate(lengths.begin(), lengths.end(), 0.0) / lengths.size();
+  if (!lags.empty()) {
+    summary.lag_mean = std::accumulate(lags.begin(), lags.end(), 0.0) / lags.size();
+    summary.lag_p95 = quantile(lags, 0.95);
+  }
+  summary.diversity = eval::mode_diversity(demos.modes, num_modes);
+}
+
 }  // namespace
 
 CollectSummary collect_demonstrations(const CollectRequest& request) {
@@ -161,94 +254,35 @@ CollectSummary collect_demonstrations(const CollectRequest& request) {
 
   CollectSummary summary;
   summary.num_modes = num_modes;
-  std::vector<data::Episode> episodes;
-  std::vector<task::Path2> traces;
-  std::vector<int> modes;
-  std::vector<double> lags;
-  std::vector<std::int64_t> lengths;
+  CollectedDemos demos;
   ProgressReporter progress("collect", c.episodes);
   for (int i = 0; i < c.episodes; ++i) {
     const std::optional<int> mode = requested_mode(c.mode, c.seed, i, num_modes);
-    bool kept = false;
-    for (int a = 0; a < kMaxAttempts && !kept; ++a) {
-      const std::uint64_t seed =
-          derive_seed(c.seed, "collect/" + std::to_string(i) + "/" + std::to_string(a));
-      Rollout r = roll_out(*e, *expert, seed, mode);
-      ++summary.attempts;
-      if (!r.last.success) {
-        const auto hit = r.last.info.find("collision");
-        if (hit != r.last.info.end() && hit->second > 0) {
-          ++summary.collisions;
-        } else {
-          ++summary.timeouts;
-        }
-        continue;
-      }
-      const task::ModeLabel label = labeller->label(r.observations);
-      if (mode && label.mode != *mode) {
-        ++summary.mismatches;
-        continue;
-      }
-      data::Episode episode = to_episode(r);
-      episode.attrs["mode"] = std::to_string(label.mode);
-      episode.attrs["mode_name"] = label.name;
-      episode.attrs["requested_mode"] = mode ? std::to_string(*mode) : "random";
-      episode.attrs["seed"] = std::to_string(seed);
-      lengths.push_back(static_cast<std::int64_t>(r.actions.size()));
-      lags.insert(lags.end(), r.lags.begin(), r.lags.end());
-      traces.push_back(r.trace);
-      modes.push_back(label.mode);
-      episodes.push_back(std::move(episode));
-      kept = true;
-    }
-    if (!kept) ++summary.given_up;
+    if (!collect_demo(*e, *expert, *labeller, c, i, mode, summary, demos)) ++summary.given_up;
     progress.update(i + 1);
   }
   progress.finish();
-  if (episodes.empty()) throw Error("collect: the expert succeeded in no episode; nothing written");
+  if (demos.episodes.empty()) {
+    throw Error("collect: the expert succeeded in no episode; nothing written");
+  }
 
-  nlohmann::json env_args{
-      {"source", "hcp collect"},
-      {"expert", "scripted (" + settings.type + ")"},
-      {"seed", c.seed},
-      {"episodes", episodes.size()},
-      {"modes", c.mode},
-      {"settings", nlohmann::json::parse(envs::env_settings_json(settings))},
-      {"rows", "observations before every step and the final one"}};
-  // What the arrays mean, in the env's own words (hcp/task/env.h).
-  if (const std::string action = e->describe_action(); !action.empty()) {
-    env_args["action"] = action;
-  }
-  const std::map<std::string, task::ObsDescription> described = e->describe_observations();
-  if (!described.empty()) {
-    nlohmann::json obs = nlohmann::json::object();
-    for (const auto& [key, d] : described) {
-      if (d.elements.empty()) {
-        obs[key] = d.text;
-      } else {
-        obs[key] = d.elements;
-      }
-    }
-    env_args["obs"] = obs;
-  }
   data::DatasetMeta meta;
   meta.env = settings.type;
-  meta.env_args = env_args.dump();
-  data::write_dataset(request.out, episodes, meta);
+  meta.env_args = collect_env_args(settings, c, *e, demos.episodes.size()).dump();
+  data::write_dataset(request.out, demos.episodes, meta);
 #ifdef HCP_WITH_OPENCV
-  if (!request.figure.empty()) task::write_png(request.figure, e->render_paths(traces, modes, 768));
+  if (!request.figure.empty()) {
+    const task::Image figure = e->render_paths(demos.traces, demos.modes, 768);
+    if (figure.empty()) {
+      spdlog::info("{}: not drawn (env {} has no renderer)", request.figure.string(),
+                   settings.type);
+    } else {
+      task::write_png(request.figure, figure);
+    }
+  }
 #endif
 
-  summary.kept = static_cast<int>(episodes.size());
-  summary.successes = summary.kept + summary.mismatches;
-  summary.min_steps = *std::min_element(lengths.begin(), lengths.end());
-  summary.max_steps = *std::max_element(lengths.begin(), lengths.end());
-  summary.mean_steps = std::accumulate(lengths.begin(), lengths.end(), 0.0) / lengths.size();
-  if (!lags.empty()) {
-    summary.lag_mean = std::accumulate(lags.begin(), lags.end(), 0.0) / lags.size();
-    summary.lag_p95 = quantile(lags, 0.95);
-  }
-  summary.diversity = eval::mode_diversity(modes, num_modes);
+  summarize_collection(demos, num_modes, summary);
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return summary;
 }

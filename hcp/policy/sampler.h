@@ -7,16 +7,8 @@
 // settings section, registered by one line in samplers/builtin_samplers.cpp
 // (docs/architecture.md, "How to add a sampler").
 //
-//   ddpm         N <= K ancestral teacher steps                                  NFE = N
-//   ddim         N teacher steps with eta                                        NFE = N
-//   hcp          N_s ancestral steps to t_s, then one student jump (Eq. 1)       NFE = N_s + 1
-//   consistency  one student jump from t = T (the Consistency-Policy baseline)   NFE = 1
-//   hcp_chain    hcp, then for each of `chain_times` a CTM gamma re-noising and
-//                another jump                                                    NFE = N_s + 1 + m
-//   hcp_ode      hcp's N_s ancestral steps, then the teacher's own deterministic
-//                DDIM (eta = 0) from t_s down to 0: the ceiling                  NFE = N
-//   hcp_denoise  hcp's N_s ancestral steps, then the teacher's x0_hat (Tweedie)
-//                at t_s: the floor                                               NFE = N_s + 1
+// The types and their NFE are listed by `hcp export --help` (from the registry's traits) and
+// described in docs/method.md, "Samplers".
 //
 // A sampler works on normalized actions: it draws x_T ~ N(0, I) and every later noise from a CPU
 // generator (so results do not depend on the device), runs without autograd, and returns the

@@ -56,6 +56,9 @@ struct Image {
   int width = 0;
   int height = 0;
   std::vector<std::uint8_t> rgb;
+  /// No pixels: what an env without a renderer returns ("not drawn"); no figure or video is
+  /// written of it.
+  bool empty() const { return width <= 0 || height <= 0; }
 };
 
 /// A point in the env's world coordinates (metres for Avoiding, pixels for Push-T).
@@ -124,14 +127,25 @@ class Env {
   /// Applies one action (action_spec().shape elements). Calling step() after done is an error.
   virtual StepResult step(const std::vector<float>& action) = 0;
 
-  /// The current state seen from above, with the path travelled so far.
-  virtual Image render() const = 0;
-  /// The path of the episode so far (the point figures draw, e.g. the end effector).
-  virtual Path2 trace() const = 0;
+  // Drawing is optional: an env without a renderer keeps these defaults, and its evaluations,
+  // collections and replays then write no videos and no figures ("not drawn").
+
+  /// The current state seen from above, with the path travelled so far. The default is an
+  /// empty image: not drawn.
+  virtual Image render() const { return {}; }
+  /// The path of the episode so far (the point figures draw, e.g. the end effector). The
+  /// default is no path.
+  virtual Path2 trace() const { return {}; }
   /// The empty scene with `paths` drawn over it, path i in the colour of `groups[i]` (e.g. its
-  /// mode; -1 = grey). Used for the figure of all rollouts of an evaluation.
+  /// mode; -1 = grey). Used for the figure of all rollouts of an evaluation. The default is an
+  /// empty image: not drawn.
   virtual Image render_paths(const std::vector<Path2>& paths, const std::vector<int>& groups,
-                             int size_px) const = 0;
+                             int size_px) const {
+    (void)paths;
+    (void)groups;
+    (void)size_px;
+    return {};
+  }
 };
 
 /// A scripted demonstrator. It acts on the observations the env returns, like a policy.
@@ -159,6 +173,17 @@ class ModeLabeller {
   virtual int num_modes() const = 0;
   /// `observations[k]` is the observation before step k (and the final one last).
   virtual ModeLabel label(const std::vector<Observation>& observations) const = 0;
+};
+
+/// The labeller of an env that registers none (envs/env_registry.h): every episode is mode 0 of
+/// one, so the diversity metrics are 0 and success is the only figure that varies.
+class OneModeLabeller : public ModeLabeller {
+ public:
+  int num_modes() const override { return 1; }
+  ModeLabel label(const std::vector<Observation>& observations) const override {
+    (void)observations;
+    return {0, {0}, "one mode"};
+  }
 };
 
 }  // namespace hcp::task

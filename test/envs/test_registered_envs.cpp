@@ -51,16 +51,34 @@ struct Rollout {
   std::vector<hcp::task::Observation> observations;
 };
 
-// kSteps of the expert's actions from `seed` (the expert draws its mode from the seed).
-Rollout roll_out(hcp::task::Env& env, hcp::task::Expert& expert, std::uint64_t seed) {
+// Element i of the action at step k: a slow, different oscillation per element inside the
+// action's bounds (in [-0.5, 0.5] where it has none). The pins were made on a CPU with AVX2 and
+// FMA, where glibc's libm takes its FMA variants (as do the simulators' own sin and cos).
+std::vector<float> pinned_action(const hcp::task::ArraySpec& spec, int k) {
+  std::vector<float> action(static_cast<std::size_t>(numel(spec.shape)));
+  for (std::size_t i = 0; i < action.size(); ++i) {
+    const double wave =
+        0.5 + 0.45 * std::sin(0.11 * (k + 1) * static_cast<double>(i + 1) + static_cast<double>(i));
+    const bool bounded = spec.low.size() == action.size() && spec.high.size() == action.size();
+    action[i] = static_cast<float>(bounded ? spec.low[i] + (spec.high[i] - spec.low[i]) * wave
+                                           : wave - 0.5);
+  }
+  return action;
+}
+
+// kSteps from `seed`: the expert's actions (it draws its mode from the seed), or pinned_action's
+// stream for an env that registers no expert.
+Rollout roll_out(hcp::task::Env& env, hcp::task::Expert* expert, std::uint64_t seed) {
   Rollout r;
   hcp::Digest hash;
-  const std::int64_t action_size = numel(env.action_spec().shape);
+  const hcp::task::ArraySpec spec = env.action_spec();
+  const std::int64_t action_size = numel(spec.shape);
   r.observations.push_back(env.reset(seed));
-  expert.reset(seed, std::nullopt);
+  if (expert != nullptr) expert->reset(seed, std::nullopt);
   for (int k = 0; k < kSteps; ++k) {
     add_observation(hash, r.observations.back());
-    const std::vector<float> action = expert.act(r.observations.back());
+    const std::vector<float> action =
+        expert != nullptr ? expert->act(r.observations.back()) : pinned_action(spec, k);
     REQUIRE(static_cast<std::int64_t>(action.size()) == action_size);
     const hcp::task::StepResult step = env.step(action);
     hash.add_bytes(&step.reward, sizeof step.reward);
@@ -92,9 +110,18 @@ struct Built {
   std::unique_ptr<hcp::task::ModeLabeller> labeller;
 };
 
+bool has_expert(const std::string& type) {
+  for (const hcp::envs::EnvEntry& entry : hcp::envs::env_entries()) {
+    if (entry.type == type) return entry.has_expert;
+  }
+  return false;
+}
+
+// The expert is null for an env that registers none.
 Built build(const std::string& type) {
   const hcp::envs::EnvSettings settings = default_settings(type);
-  return {hcp::envs::make_env(settings), hcp::envs::make_expert(settings),
+  return {hcp::envs::make_env(settings),
+          has_expert(type) ? hcp::envs::make_expert(settings) : nullptr,
           hcp::envs::make_labeller(settings)};
 }
 
@@ -127,7 +154,7 @@ TEST_CASE("every registered env builds from default settings and describes its a
     CHECK_FALSE(env->describe_action().empty());
 
     // The observations keep to the spec; the labeller takes an unfinished episode.
-    const Rollout r = roll_out(*env, *expert, 1);
+    const Rollout r = roll_out(*env, expert.get(), 1);
     for (const hcp::task::Observation& obs : r.observations) check_against_spec(obs, spec);
     const int num_modes = labeller->num_modes();
     REQUIRE(num_modes >= 1);
@@ -137,6 +164,7 @@ TEST_CASE("every registered env builds from default settings and describes its a
 
     // The expert takes the mode it is asked for.
     for (const int mode : {0, num_modes - 1}) {
+      if (!expert) break;
       expert->reset(5, mode);
       CHECK(expert->mode() == mode);
     }
@@ -148,10 +176,11 @@ TEST_CASE("every registered env: the same seed gives the identical rollout, anot
   for (const std::string& type : hcp::envs::env_types()) {
     INFO("env " << type);
     Built a = build(type), fresh = build(type);
-    const std::uint64_t first = roll_out(*a.env, *a.expert, 11).hash;
-    CHECK(roll_out(*fresh.env, *fresh.expert, 11).hash == first);
-    CHECK(roll_out(*a.env, *a.expert, 11).hash == first);  // reset clears the previous episode
-    CHECK(roll_out(*a.env, *a.expert, 12).hash != first);
+    const std::uint64_t first = roll_out(*a.env, a.expert.get(), 11).hash;
+    CHECK(roll_out(*fresh.env, fresh.expert.get(), 11).hash == first);
+    // reset clears the previous episode
+    CHECK(roll_out(*a.env, a.expert.get(), 11).hash == first);
+    CHECK(roll_out(*a.env, a.expert.get(), 12).hash != first);
   }
 }
 
@@ -191,23 +220,12 @@ const std::map<std::string, Pin>& pinned_rollouts() {
   static const std::map<std::string, Pin> pins = {
       {"avoiding", {100, 0xd5594114937532deull}},
       {"pusht", {100, 0x801518038f441c19ull}},
+      // test/envs/toy/toy_reach.h, registered by test/experiment/test_toy_env_run.cpp when it
+      // runs in the same process (with and without its expert: the same dynamics)
+      {"toy_reach", {30, 0x6f6e7cbd4dc88176ull}},
+      {"toy_reach_bare", {30, 0x6f6e7cbd4dc88176ull}},
   };
   return pins;
-}
-
-// Element i of the action at step k: a slow, different oscillation per element inside the
-// action's bounds (in [-0.5, 0.5] where it has none). The pins were made on a CPU with AVX2 and
-// FMA, where glibc's libm takes its FMA variants (as do the simulators' own sin and cos).
-std::vector<float> pinned_action(const hcp::task::ArraySpec& spec, int k) {
-  std::vector<float> action(static_cast<std::size_t>(numel(spec.shape)));
-  for (std::size_t i = 0; i < action.size(); ++i) {
-    const double wave =
-        0.5 + 0.45 * std::sin(0.11 * (k + 1) * static_cast<double>(i + 1) + static_cast<double>(i));
-    const bool bounded = spec.low.size() == action.size() && spec.high.size() == action.size();
-    action[i] = static_cast<float>(bounded ? spec.low[i] + (spec.high[i] - spec.low[i]) * wave
-                                           : wave - 0.5);
-  }
-  return action;
 }
 
 // The settings of a pin: the defaults, Push-T on its state vector (the same in every build).
