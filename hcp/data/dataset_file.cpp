@@ -78,6 +78,92 @@ void check_no_zero_dims(const std::string& source, const std::string& where, con
   }
 }
 
+// Checks one episode's own layout: float32 actions [n, Da] with n > 0, num_samples = n, and
+// observation keys of plain names, each float32 [n, D...] or a uint8 image [n, H, W, C]; n.
+std::int64_t check_episode_layout(const std::string& source, const EpisodeLayout& episode) {
+  const std::string group = "data/" + episode.name;
+
+  const std::string actions_where = group + "/actions";
+  if (episode.actions.type != "float32") {
+    fail(source, actions_where, "expected float32, got " + episode.actions.type);
+  }
+  if (episode.actions.dims.size() != 2) {
+    fail(source, actions_where,
+         "expected a 2-D array [n, Da], got shape " + shape_string(episode.actions.dims));
+  }
+  const std::int64_t n = episode.actions.dims[0];
+  if (n == 0) fail(source, actions_where, "no rows (an empty episode)");
+  check_no_zero_dims(source, actions_where, episode.actions);
+  if (episode.num_samples && *episode.num_samples != n) {
+    fail(source, group,
+         "num_samples = " + std::to_string(*episode.num_samples) + ", but actions has " +
+             std::to_string(n) + " rows");
+  }
+  if (episode.obs.empty()) fail(source, group + "/obs", "no observation keys");
+
+  for (const auto& [key, layout] : episode.obs) {
+    const std::string where = group + "/obs/" + key;
+    if (key.empty() || key == "." || key == ".." || key.find('/') != std::string::npos) {
+      fail(source, group + "/obs", "invalid key '" + key + "' (must be a plain name, no '/')");
+    }
+    if (layout.type == "float32") {
+      if (layout.dims.size() < 2) {
+        fail(source, where, "expected [n, D...], got shape " + shape_string(layout.dims));
+      }
+    } else if (layout.type == "uint8") {
+      if (layout.dims.size() != 4) {
+        fail(source, where,
+             "expected an image [n, H, W, C], got shape " + shape_string(layout.dims));
+      }
+    } else {
+      fail(source, where, "expected float32 or uint8, got " + layout.type);
+    }
+    if (layout.dims[0] != n) {
+      fail(source, where,
+           std::to_string(layout.dims[0]) + " rows, but actions has " + std::to_string(n));
+    }
+    check_no_zero_dims(source, where, layout);
+  }
+  return n;
+}
+
+// Checks a later episode against the first one (its group `first_group`, its layout in
+// `checked`).
+void check_episode_like_first(const std::string& source, const EpisodeLayout& episode,
+                              const CheckedLayout& checked, const std::string& first_group) {
+  const std::string group = "data/" + episode.name;
+  const std::string actions_where = group + "/actions";
+  // Same keys, types and per-step shapes as the first episode.
+  const std::vector<std::int64_t> actions_step = step_shape_of(episode.actions.dims);
+  if (actions_step != checked.actions.step_shape) {
+    fail(source, actions_where,
+         "shape per step " + shape_string(actions_step) + " differs from " + first_group + "'s " +
+             shape_string(checked.actions.step_shape));
+  }
+  for (const ArrayInfo& info : checked.obs) {
+    if (episode.obs.count(info.name) == 0) {
+      fail(source, group + "/obs/" + info.name, "missing (" + first_group + " has it)");
+    }
+  }
+  for (const auto& [key, layout] : episode.obs) {
+    const std::string where = group + "/obs/" + key;
+    const std::string& name = key;  // a structured binding cannot be captured in C++17
+    const auto info = std::find_if(checked.obs.begin(), checked.obs.end(),
+                                   [&](const ArrayInfo& i) { return i.name == name; });
+    if (info == checked.obs.end()) fail(source, where, "not in " + first_group);
+    if (element_type_of(layout.type) != info->type) {
+      fail(source, where,
+           layout.type + " differs from " + first_group + "'s " + element_type_name(info->type));
+    }
+    const std::vector<std::int64_t> step = step_shape_of(layout.dims);
+    if (step != info->step_shape) {
+      fail(source, where,
+           "shape per step " + shape_string(step) + " differs from " + first_group + "'s " +
+               shape_string(info->step_shape));
+    }
+  }
+}
+
 // The rules of the header's validate_episodes(), applied episode by episode so that the first
 // error reported is in the earliest bad episode; later episodes are compared with the first.
 CheckedLayout check_layouts(const std::string& source, const std::vector<EpisodeLayout>& episodes) {
@@ -86,50 +172,7 @@ CheckedLayout check_layouts(const std::string& source, const std::vector<Episode
   const std::string first_group = "data/" + episodes.front().name;
   for (std::size_t e = 0; e < episodes.size(); ++e) {
     const EpisodeLayout& episode = episodes[e];
-    const std::string group = "data/" + episode.name;
-
-    const std::string actions_where = group + "/actions";
-    if (episode.actions.type != "float32") {
-      fail(source, actions_where, "expected float32, got " + episode.actions.type);
-    }
-    if (episode.actions.dims.size() != 2) {
-      fail(source, actions_where,
-           "expected a 2-D array [n, Da], got shape " + shape_string(episode.actions.dims));
-    }
-    const std::int64_t n = episode.actions.dims[0];
-    if (n == 0) fail(source, actions_where, "no rows (an empty episode)");
-    check_no_zero_dims(source, actions_where, episode.actions);
-    if (episode.num_samples && *episode.num_samples != n) {
-      fail(source, group,
-           "num_samples = " + std::to_string(*episode.num_samples) + ", but actions has " +
-               std::to_string(n) + " rows");
-    }
-    if (episode.obs.empty()) fail(source, group + "/obs", "no observation keys");
-
-    for (const auto& [key, layout] : episode.obs) {
-      const std::string where = group + "/obs/" + key;
-      if (key.empty() || key == "." || key == ".." || key.find('/') != std::string::npos) {
-        fail(source, group + "/obs", "invalid key '" + key + "' (must be a plain name, no '/')");
-      }
-      if (layout.type == "float32") {
-        if (layout.dims.size() < 2) {
-          fail(source, where, "expected [n, D...], got shape " + shape_string(layout.dims));
-        }
-      } else if (layout.type == "uint8") {
-        if (layout.dims.size() != 4) {
-          fail(source, where,
-               "expected an image [n, H, W, C], got shape " + shape_string(layout.dims));
-        }
-      } else {
-        fail(source, where, "expected float32 or uint8, got " + layout.type);
-      }
-      if (layout.dims[0] != n) {
-        fail(source, where,
-             std::to_string(layout.dims[0]) + " rows, but actions has " + std::to_string(n));
-      }
-      check_no_zero_dims(source, where, layout);
-    }
-
+    const std::int64_t n = check_episode_layout(source, episode);
     checked.lengths.push_back(n);
     if (e == 0) {
       checked.actions = {"actions", ElementType::kFloat32, step_shape_of(episode.actions.dims)};
@@ -138,35 +181,7 @@ CheckedLayout check_layouts(const std::string& source, const std::vector<Episode
       }
       continue;
     }
-    // Same keys, types and per-step shapes as the first episode.
-    const std::vector<std::int64_t> actions_step = step_shape_of(episode.actions.dims);
-    if (actions_step != checked.actions.step_shape) {
-      fail(source, actions_where,
-           "shape per step " + shape_string(actions_step) + " differs from " + first_group + "'s " +
-               shape_string(checked.actions.step_shape));
-    }
-    for (const ArrayInfo& info : checked.obs) {
-      if (episode.obs.count(info.name) == 0) {
-        fail(source, group + "/obs/" + info.name, "missing (" + first_group + " has it)");
-      }
-    }
-    for (const auto& [key, layout] : episode.obs) {
-      const std::string where = group + "/obs/" + key;
-      const std::string& name = key;  // a structured binding cannot be captured in C++17
-      const auto info = std::find_if(checked.obs.begin(), checked.obs.end(),
-                                     [&](const ArrayInfo& i) { return i.name == name; });
-      if (info == checked.obs.end()) fail(source, where, "not in " + first_group);
-      if (element_type_of(layout.type) != info->type) {
-        fail(source, where,
-             layout.type + " differs from " + first_group + "'s " + element_type_name(info->type));
-      }
-      const std::vector<std::int64_t> step = step_shape_of(layout.dims);
-      if (step != info->step_shape) {
-        fail(source, where,
-             "shape per step " + shape_string(step) + " differs from " + first_group + "'s " +
-                 shape_string(info->step_shape));
-      }
-    }
+    check_episode_like_first(source, episode, checked, first_group);
   }
   return checked;
 }

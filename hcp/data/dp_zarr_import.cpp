@@ -54,16 +54,8 @@ void require_shape(const ZarrArray& a, const fs::path& dir, std::vector<std::int
   }
 }
 
-}  // namespace
-
-DpZarrImportResult import_dp_zarr(const fs::path& dir, const fs::path& out,
-                                  const DpZarrImportOptions& options) {
-  check_zarr_group(dir);
-  check_zarr_group(dir / "data");
-  check_zarr_group(dir / "meta");
-
-  // meta/episode_ends: strictly increasing, > 0, the last = N.
-  const fs::path ends_dir = dir / "meta" / "episode_ends";
+// meta/episode_ends as int64 values; refuses any shape but [E] with E >= 1.
+std::vector<std::int64_t> read_dp_episode_ends(const fs::path& ends_dir) {
   const ZarrArray ends_array = read_zarr_array(ends_dir);
   if (ends_array.meta.shape.size() != 1 || ends_array.meta.shape[0] < 1) {
     throw Error(ends_dir.string() + ": shape " + shape_text(ends_array.meta.shape) +
@@ -71,13 +63,22 @@ DpZarrImportResult import_dp_zarr(const fs::path& dir, const fs::path& out,
   }
   const torch::Tensor ends_t = to_tensor(ends_array).to(torch::kInt64);
   const std::int64_t num_episodes = ends_t.size(0);
-  std::vector<std::int64_t> ends(ends_t.data_ptr<std::int64_t>(),
-                                 ends_t.data_ptr<std::int64_t>() + num_episodes);
+  return std::vector<std::int64_t>(ends_t.data_ptr<std::int64_t>(),
+                                   ends_t.data_ptr<std::int64_t>() + num_episodes);
+}
 
-  // Every array of data/, all of the same length N.
-  const std::vector<std::string> names = zarr_group_arrays(dir / "data");
+// The arrays of data/ by name and their common length N (rows).
+struct DpDataArrays {
   std::map<std::string, ZarrArray> arrays;
   std::int64_t n = -1;
+};
+
+// Every array of data/ (img only with options.images), all of the same length N; refuses a
+// buffer without data/action and data/state.
+DpDataArrays read_dp_data_arrays(const fs::path& dir, const DpZarrImportOptions& options) {
+  const std::vector<std::string> names = zarr_group_arrays(dir / "data");
+  DpDataArrays data;
+  std::int64_t& n = data.n;
   std::string n_from;
   for (const std::string& name : names) {
     if (name == "img" && !options.images) continue;
@@ -93,15 +94,22 @@ DpZarrImportResult import_dp_zarr(const fs::path& dir, const fs::path& out,
     }
     n = a.meta.shape[0];
     n_from = "data/" + name;
-    arrays.emplace(name, std::move(a));
+    data.arrays.emplace(name, std::move(a));
   }
   for (const char* required : {"action", "state"}) {
-    if (!arrays.count(required)) {
+    if (!data.arrays.count(required)) {
       throw Error((dir / "data" / required).string() +
                   ": missing (a Push-T ReplayBuffer has "
                   "data/action and data/state)");
     }
   }
+  return data;
+}
+
+// Refuses episode ends that do not increase or whose last is not the arrays' length n.
+void check_dp_episode_ends(const fs::path& ends_dir, const std::vector<std::int64_t>& ends,
+                           std::int64_t n) {
+  const std::int64_t num_episodes = static_cast<std::int64_t>(ends.size());
   std::int64_t previous = 0;
   for (std::int64_t e = 0; e < num_episodes; ++e) {
     if (ends[e] <= previous) {
@@ -115,20 +123,13 @@ DpZarrImportResult import_dp_zarr(const fs::path& dir, const fs::path& out,
     throw Error(ends_dir.string() + ": the last episode ends at " + std::to_string(previous) +
                 ", but the arrays have " + std::to_string(n) + " rows");
   }
+}
 
-  require_shape(arrays.at("action"), dir / "data" / "action", {2});
-  require_shape(arrays.at("state"), dir / "data" / "state", {5});
-  const torch::Tensor actions = to_tensor(arrays.at("action")).to(torch::kFloat32);
-  const torch::Tensor dp_state = to_tensor(arrays.at("state")).to(torch::kFloat64);
-  const torch::Tensor agent = dp_state.slice(1, 0, 2);
-  const torch::Tensor angle = dp_state.select(1, 4);
-  // Our env's layout (envs/pusht/pusht_state_obs.h): the angle as (cos, sin).
-  const torch::Tensor state =
-      torch::cat({dp_state.slice(1, 0, 4), angle.cos().unsqueeze(1), angle.sin().unsqueeze(1)}, 1)
-          .to(torch::kFloat32);
-
-  std::map<std::string, torch::Tensor> obs;
-  obs["state"] = state;
+// Adds the observations of the arrays other than action and state to `obs`: keypoints (with the
+// agent's position), image and agent_pos, or any other array as float32 [N, D].
+void add_dp_observations(const fs::path& dir, const std::map<std::string, ZarrArray>& arrays,
+                         std::int64_t n, const torch::Tensor& agent,
+                         std::map<std::string, torch::Tensor>& obs) {
   for (auto& [name, a] : arrays) {
     const fs::path path = dir / "data" / name;
     if (name == "action" || name == "state") continue;
@@ -153,8 +154,13 @@ DpZarrImportResult import_dp_zarr(const fs::path& dir, const fs::path& out,
       obs[name] = to_tensor(a).to(torch::kFloat32).reshape({n, -1});
     }
   }
-  arrays.clear();  // the decoded bytes (the images are ~2.8 GB as float32)
+}
 
+// The rows of every episode, cut at the episode ends.
+std::vector<Episode> split_dp_episodes(const torch::Tensor& actions,
+                                       const std::map<std::string, torch::Tensor>& obs,
+                                       const std::vector<std::int64_t>& ends) {
+  const std::int64_t num_episodes = static_cast<std::int64_t>(ends.size());
   std::vector<Episode> episodes;
   episodes.reserve(static_cast<std::size_t>(num_episodes));
   std::int64_t start = 0;
@@ -166,7 +172,13 @@ DpZarrImportResult import_dp_zarr(const fs::path& dir, const fs::path& out,
     episodes.push_back(std::move(episode));
     start = ends[e];
   }
+  return episodes;
+}
 
+// The dataset's metadata: env pusht, and env_args saying where the data came from and what the
+// arrays hold.
+DatasetMeta dp_dataset_meta(const fs::path& dir, const std::map<std::string, torch::Tensor>& obs,
+                            std::int64_t num_episodes) {
   nlohmann::json described = nlohmann::json::object();
   described["state"] = {"agent_x", "agent_y",         "block_x",
                         "block_y", "cos_block_angle", "sin_block_angle"};
@@ -186,7 +198,46 @@ DpZarrImportResult import_dp_zarr(const fs::path& dir, const fs::path& out,
       {"action", "the target of the agent's PD controller (px), as DP recorded it"},
       {"episodes",
        num_episodes}}.dump();
-  write_dataset(out, episodes, meta);
+  return meta;
+}
+
+}  // namespace
+
+DpZarrImportResult import_dp_zarr(const fs::path& dir, const fs::path& out,
+                                  const DpZarrImportOptions& options) {
+  check_zarr_group(dir);
+  check_zarr_group(dir / "data");
+  check_zarr_group(dir / "meta");
+
+  // meta/episode_ends: strictly increasing, > 0, the last = N.
+  const fs::path ends_dir = dir / "meta" / "episode_ends";
+  const std::vector<std::int64_t> ends = read_dp_episode_ends(ends_dir);
+  const std::int64_t num_episodes = static_cast<std::int64_t>(ends.size());
+
+  // Every array of data/, all of the same length N.
+  DpDataArrays data = read_dp_data_arrays(dir, options);
+  std::map<std::string, ZarrArray>& arrays = data.arrays;
+  const std::int64_t n = data.n;
+  check_dp_episode_ends(ends_dir, ends, n);
+
+  require_shape(arrays.at("action"), dir / "data" / "action", {2});
+  require_shape(arrays.at("state"), dir / "data" / "state", {5});
+  const torch::Tensor actions = to_tensor(arrays.at("action")).to(torch::kFloat32);
+  const torch::Tensor dp_state = to_tensor(arrays.at("state")).to(torch::kFloat64);
+  const torch::Tensor agent = dp_state.slice(1, 0, 2);
+  const torch::Tensor angle = dp_state.select(1, 4);
+  // Our env's layout (envs/pusht/pusht_state_obs.h): the angle as (cos, sin).
+  const torch::Tensor state =
+      torch::cat({dp_state.slice(1, 0, 4), angle.cos().unsqueeze(1), angle.sin().unsqueeze(1)}, 1)
+          .to(torch::kFloat32);
+
+  std::map<std::string, torch::Tensor> obs;
+  obs["state"] = state;
+  add_dp_observations(dir, arrays, n, agent, obs);
+  arrays.clear();  // the decoded bytes (the images are ~2.8 GB as float32)
+
+  const std::vector<Episode> episodes = split_dp_episodes(actions, obs, ends);
+  write_dataset(out, episodes, dp_dataset_meta(dir, obs, num_episodes));
 
   DpZarrImportResult result;
   result.episodes = static_cast<int>(num_episodes);

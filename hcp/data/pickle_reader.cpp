@@ -1,5 +1,6 @@
 #include "hcp/data/pickle_reader.h"
 
+#include <array>
 #include <cerrno>
 #include <cstring>
 #include <fstream>
@@ -357,6 +358,79 @@ class Unpickler {
   const std::string& payload(const Node& node, const char* what) const;
   void check_payload_size(const NdArray& array) const;
 
+  // -- opcodes: run() calls each one's handler from kOpcodes, STOP's (the value) itself
+  using OpHandler = void (Unpickler::*)();
+  struct OpcodeEntry {
+    unsigned char code;
+    OpHandler handler;
+  };
+  static const OpcodeEntry kOpcodes[];
+  static OpHandler op_handler(unsigned char code);
+  Value op_stop();
+  [[noreturn]] void op_refused() const;
+  // framing and control
+  void op_proto();
+  void op_frame();
+  void op_mark() { marks_.push_back(stack_.size()); }
+  void op_pop();
+  void op_pop_mark() { pop_to_mark(); }
+  void op_dup() {
+    require(1);
+    push(stack_.back());
+  }
+  // memo
+  void op_put() { memo_put(parse_memo_index(read_line())); }
+  template <std::size_t kWidth>
+  void op_binput() {
+    memo_put(read_uint(kWidth));
+  }
+  void op_memoize() { memo_put(memo_.size()); }
+  void op_get() { memo_get(parse_memo_index(read_line())); }
+  template <std::size_t kWidth>
+  void op_binget() {
+    memo_get(read_uint(kWidth));
+  }
+  // scalars
+  void op_none() { push(none_); }
+  template <bool kValue>
+  void op_bool() {
+    push(kValue ? true_ : false_);
+  }
+  void op_int();
+  void op_binint() { push_int(load_le_signed(take(4), 4)); }
+  template <std::size_t kWidth>
+  void op_binint_unsigned() {
+    push_int(static_cast<int64_t>(read_uint(kWidth)));
+  }
+  void op_long1() { push_int(decode_long(read_string(read_uint(1)))); }
+  void op_long4();
+  void op_binfloat();
+  // text and bytes: a length of kWidth bytes, then the text
+  template <NodeKind kKind, std::size_t kWidth>
+  void op_text() {
+    push_text(kKind, read_string(read_uint(kWidth)));
+  }
+  void op_binstring();
+  // containers
+  void op_empty_dict();
+  template <NodeKind kKind>
+  void op_empty_sequence() {
+    push_sequence(kKind, {});
+  }
+  template <NodeKind kKind>
+  void op_mark_sequence() {
+    push_sequence(kKind, pop_to_mark());
+  }
+  void op_tuple_n();
+  void op_append();
+  void op_appends();
+  void op_setitem();
+  void op_setitems();
+  void op_dict();
+  // numpy reconstruction (REDUCE and BUILD are reduce() and build())
+  void op_global();
+  void op_stack_global();
+
   // -- conversion to Value
   Value convert(Node& node, int depth);
 
@@ -664,211 +738,252 @@ Value Unpickler::convert(Node& node, int depth) {
   return result;
 }
 
+// The opcodes this reader runs, but STOP; any other is refused.
+const Unpickler::OpcodeEntry Unpickler::kOpcodes[] = {
+    // -- framing and control
+    {0x80, &Unpickler::op_proto},
+    {0x95, &Unpickler::op_frame},
+    {'(', &Unpickler::op_mark},
+    {'0', &Unpickler::op_pop},
+    {'1', &Unpickler::op_pop_mark},
+    {'2', &Unpickler::op_dup},
+    // -- memo
+    {'p', &Unpickler::op_put},
+    {'q', &Unpickler::op_binput<1>},  // BINPUT
+    {'r', &Unpickler::op_binput<4>},  // LONG_BINPUT
+    {0x94, &Unpickler::op_memoize},
+    {'g', &Unpickler::op_get},
+    {'h', &Unpickler::op_binget<1>},  // BINGET
+    {'j', &Unpickler::op_binget<4>},  // LONG_BINGET
+    // -- scalars
+    {'N', &Unpickler::op_none},
+    {0x88, &Unpickler::op_bool<true>},   // NEWTRUE
+    {0x89, &Unpickler::op_bool<false>},  // NEWFALSE
+    {'I', &Unpickler::op_int},
+    {'J', &Unpickler::op_binint},
+    {'K', &Unpickler::op_binint_unsigned<1>},  // BININT1
+    {'M', &Unpickler::op_binint_unsigned<2>},  // BININT2
+    {0x8a, &Unpickler::op_long1},
+    {0x8b, &Unpickler::op_long4},
+    {'G', &Unpickler::op_binfloat},
+    // -- text and bytes
+    {'X', &Unpickler::op_text<NodeKind::kString, 4>},   // BINUNICODE
+    {0x8c, &Unpickler::op_text<NodeKind::kString, 1>},  // SHORT_BINUNICODE
+    {0x8d, &Unpickler::op_text<NodeKind::kString, 8>},  // BINUNICODE8
+    {'T', &Unpickler::op_binstring},
+    {'U', &Unpickler::op_text<NodeKind::kString, 1>},  // SHORT_BINSTRING
+    {'B', &Unpickler::op_text<NodeKind::kBytes, 4>},   // BINBYTES
+    {'C', &Unpickler::op_text<NodeKind::kBytes, 1>},   // SHORT_BINBYTES
+    {0x8e, &Unpickler::op_text<NodeKind::kBytes, 8>},  // BINBYTES8
+    // -- containers
+    {'}', &Unpickler::op_empty_dict},
+    {']', &Unpickler::op_empty_sequence<NodeKind::kList>},   // EMPTY_LIST
+    {')', &Unpickler::op_empty_sequence<NodeKind::kTuple>},  // EMPTY_TUPLE
+    {'t', &Unpickler::op_mark_sequence<NodeKind::kTuple>},   // TUPLE
+    {'l', &Unpickler::op_mark_sequence<NodeKind::kList>},    // LIST
+    {0x85, &Unpickler::op_tuple_n},
+    {0x86, &Unpickler::op_tuple_n},
+    {0x87, &Unpickler::op_tuple_n},
+    {'a', &Unpickler::op_append},
+    {'e', &Unpickler::op_appends},
+    {'s', &Unpickler::op_setitem},
+    {'u', &Unpickler::op_setitems},
+    {'d', &Unpickler::op_dict},
+    // -- numpy reconstruction
+    {'c', &Unpickler::op_global},
+    {0x93, &Unpickler::op_stack_global},
+    {'R', &Unpickler::reduce},
+    {'b', &Unpickler::build},
+};
+
+// The handler of `code` from kOpcodes; null for an opcode this reader refuses (and STOP).
+Unpickler::OpHandler Unpickler::op_handler(unsigned char code) {
+  static const std::array<OpHandler, 256> table = [] {
+    std::array<OpHandler, 256> handlers{};
+    for (const OpcodeEntry& entry : kOpcodes) handlers[entry.code] = entry.handler;
+    return handlers;
+  }();
+  return table[code];
+}
+
 Value Unpickler::run() {
   while (true) {
     op_offset_ = pos_;
     if (pos_ >= in_.size()) fail("truncated pickle: input ended without a STOP opcode");
     op_code_ = static_cast<unsigned char>(in_[pos_++]);
-    switch (op_code_) {
-      // -- framing and control
-      case 0x80: {  // PROTO
-        const auto version = read_uint(1);
-        if (version > 5) {
-          fail("unsupported pickle protocol " + std::to_string(version), "this reader handles 0-5");
-        }
-        break;
-      }
-      case 0x95: {  // FRAME: a buffering hint; only its length is checked
-        const uint64_t length = read_uint(8);
-        if (length > remaining()) {
-          fail("truncated pickle: FRAME announces " + std::to_string(length) + " bytes but only " +
-               std::to_string(remaining()) + " remain");
-        }
-        break;
-      }
-      case '.': {  // STOP
-        if (!marks_.empty()) fail("STOP with an unclosed MARK");
-        if (stack_.size() != 1) {
-          fail("STOP expects exactly one object on the stack, found " +
-               std::to_string(stack_.size()));
-        }
-        values_left_ = 4 * uint64_t{in_.size()} + 4096;
-        bytes_left_ = 4 * uint64_t{in_.size()} + (uint64_t{16} << 20);
-        return convert(*stack_.back(), 0);
-      }
-      case '(': marks_.push_back(stack_.size()); break;  // MARK
-      case '0':                                          // POP: may also discard a bare MARK
-        if (stack_.size() > fence()) {
-          stack_.pop_back();
-        } else if (!marks_.empty()) {
-          marks_.pop_back();
-        } else {
-          require(1);
-        }
-        break;
-      case '1': pop_to_mark(); break;  // POP_MARK
-      case '2':
-        require(1);
-        push(stack_.back());
-        break;  // DUP
-
-      // -- memo
-      case 'p': memo_put(parse_memo_index(read_line())); break;  // PUT
-      case 'q': memo_put(read_uint(1)); break;                   // BINPUT
-      case 'r': memo_put(read_uint(4)); break;                   // LONG_BINPUT
-      case 0x94: memo_put(memo_.size()); break;                  // MEMOIZE
-      case 'g': memo_get(parse_memo_index(read_line())); break;  // GET
-      case 'h': memo_get(read_uint(1)); break;                   // BINGET
-      case 'j':
-        memo_get(read_uint(4));
-        break;  // LONG_BINGET
-
-      // -- scalars
-      case 'N': push(none_); break;
-      case 0x88: push(true_); break;   // NEWTRUE
-      case 0x89: push(false_); break;  // NEWFALSE
-      case 'I': {                      // INT: decimal text; protocol 0 spells bools as 01 / 00
-        const std::string line = read_line();
-        if (line == "01" || line == "00") {
-          push(line == "01" ? true_ : false_);
-        } else {
-          push_int(parse_decimal(line));
-        }
-        break;
-      }
-      case 'J': push_int(load_le_signed(take(4), 4)); break;               // BININT
-      case 'K': push_int(static_cast<int64_t>(read_uint(1))); break;       // BININT1
-      case 'M': push_int(static_cast<int64_t>(read_uint(2))); break;       // BININT2
-      case 0x8a: push_int(decode_long(read_string(read_uint(1)))); break;  // LONG1
-      case 0x8b: {                                                         // LONG4
-        const int64_t length = load_le_signed(take(4), 4);
-        if (length < 0) fail("LONG4 has a negative length");
-        push_int(decode_long(read_string(static_cast<uint64_t>(length))));
-        break;
-      }
-      case 'G': {  // BINFLOAT: big-endian IEEE 754 double
-        const char* p = take(8);
-        uint64_t bits = 0;
-        for (int i = 0; i < 8; ++i) bits = (bits << 8) | static_cast<unsigned char>(p[i]);
-        auto node = make(NodeKind::kFloat);
-        node->real = bits_to_double(bits);
-        push(std::move(node));
-        break;
-      }
-
-      // -- text and bytes
-      case 'X': push_text(NodeKind::kString, read_string(read_uint(4))); break;  // BINUNICODE
-      case 0x8c: push_text(NodeKind::kString, read_string(read_uint(1))); break;
-      case 0x8d: push_text(NodeKind::kString, read_string(read_uint(8))); break;
-      case 'T': {  // BINSTRING: Python 2 str, signed 4-byte length
-        const int64_t length = load_le_signed(take(4), 4);
-        if (length < 0) fail("BINSTRING has a negative length");
-        push_text(NodeKind::kString, read_string(static_cast<uint64_t>(length)));
-        break;
-      }
-      case 'U': push_text(NodeKind::kString, read_string(read_uint(1))); break;  // SHORT_BINSTRING
-      case 'B': push_text(NodeKind::kBytes, read_string(read_uint(4))); break;   // BINBYTES
-      case 'C': push_text(NodeKind::kBytes, read_string(read_uint(1))); break;   // SHORT_BINBYTES
-      case 0x8e:
-        push_text(NodeKind::kBytes, read_string(read_uint(8)));
-        break;  // BINBYTES8
-
-      // -- containers
-      case '}': {  // EMPTY_DICT
-        auto node = make(NodeKind::kDict);
-        push(std::move(node));
-        break;
-      }
-      case ']': push_sequence(NodeKind::kList, {}); break;   // EMPTY_LIST
-      case ')': push_sequence(NodeKind::kTuple, {}); break;  // EMPTY_TUPLE
-      case 't': push_sequence(NodeKind::kTuple, pop_to_mark()); break;
-      case 'l': push_sequence(NodeKind::kList, pop_to_mark()); break;
-      case 0x85:
-      case 0x86:
-      case 0x87: {  // TUPLE1..3
-        const std::size_t n = op_code_ - 0x84u;
-        require(n);
-        std::vector<NodePtr> items(stack_.end() - static_cast<std::ptrdiff_t>(n), stack_.end());
-        stack_.resize(stack_.size() - n);
-        push_sequence(NodeKind::kTuple, std::move(items));
-        break;
-      }
-      case 'a': {  // APPEND
-        require(2);
-        NodePtr value = pop();
-        target(NodeKind::kList, "list").items.push_back(std::move(value));
-        break;
-      }
-      case 'e': {  // APPENDS
-        std::vector<NodePtr> values = pop_to_mark();
-        require(1);
-        auto& items = target(NodeKind::kList, "list").items;
-        items.insert(items.end(), std::make_move_iterator(values.begin()),
-                     std::make_move_iterator(values.end()));
-        break;
-      }
-      case 's': {  // SETITEM
-        require(3);
-        NodePtr value = pop();
-        NodePtr key = pop();
-        set_item(target(NodeKind::kDict, "dict"), std::move(key), std::move(value));
-        break;
-      }
-      case 'u': {  // SETITEMS
-        std::vector<NodePtr> pairs = pop_to_mark();
-        if (pairs.size() % 2 != 0) {
-          fail("SETITEMS needs key/value pairs, found " + std::to_string(pairs.size()) + " items");
-        }
-        require(1);
-        Node& dict = target(NodeKind::kDict, "dict");
-        for (std::size_t i = 0; i < pairs.size(); i += 2) {
-          set_item(dict, std::move(pairs[i]), std::move(pairs[i + 1]));
-        }
-        break;
-      }
-      case 'd': {  // DICT
-        std::vector<NodePtr> pairs = pop_to_mark();
-        if (pairs.size() % 2 != 0) {
-          fail("DICT needs key/value pairs, found " + std::to_string(pairs.size()) + " items");
-        }
-        auto node = make(NodeKind::kDict);
-        for (std::size_t i = 0; i < pairs.size(); i += 2) {
-          set_item(*node, std::move(pairs[i]), std::move(pairs[i + 1]));
-        }
-        push(std::move(node));
-        break;
-      }
-
-      // -- numpy reconstruction
-      case 'c': {  // GLOBAL "module\nname\n"
-        const std::string module = read_line();
-        const std::string name = read_line();
-        load_global(module, name);
-        break;
-      }
-      case 0x93: {  // STACK_GLOBAL
-        require(2);
-        NodePtr name = pop();
-        NodePtr module = pop();
-        if (module->kind != NodeKind::kString || name->kind != NodeKind::kString) {
-          fail("STACK_GLOBAL needs two str items (module, name)");
-        }
-        load_global(module->text, name->text);
-        break;
-      }
-      case 'R': reduce(); break;
-      case 'b': build(); break;
-
-      default: {
-        std::ostringstream hex;
-        hex << "0x" << std::hex << static_cast<int>(op_code_);
-        const char* name = opcode_name(op_code_);
-        if (name == nullptr) fail("unknown pickle opcode " + hex.str());
-        fail(std::string("unsupported pickle opcode ") + name + " (" + hex.str() + ")",
-             "only plain containers and numpy arrays are allowed");
-      }
-    }
+    if (op_code_ == '.') return op_stop();
+    const OpHandler handler = op_handler(op_code_);
+    if (handler == nullptr) op_refused();
+    (this->*handler)();
   }
+}
+
+// STOP: the one object on the stack, copied into a Value tree.
+Value Unpickler::op_stop() {
+  if (!marks_.empty()) fail("STOP with an unclosed MARK");
+  if (stack_.size() != 1) {
+    fail("STOP expects exactly one object on the stack, found " + std::to_string(stack_.size()));
+  }
+  values_left_ = 4 * uint64_t{in_.size()} + 4096;
+  bytes_left_ = 4 * uint64_t{in_.size()} + (uint64_t{16} << 20);
+  return convert(*stack_.back(), 0);
+}
+
+// An opcode without a handler: unknown, or known and refused.
+void Unpickler::op_refused() const {
+  std::ostringstream hex;
+  hex << "0x" << std::hex << static_cast<int>(op_code_);
+  const char* name = opcode_name(op_code_);
+  if (name == nullptr) fail("unknown pickle opcode " + hex.str());
+  fail(std::string("unsupported pickle opcode ") + name + " (" + hex.str() + ")",
+       "only plain containers and numpy arrays are allowed");
+}
+
+// ---- The opcodes ----------------------------------------------------------------------------
+
+// PROTO: the protocol version, at most 5.
+void Unpickler::op_proto() {
+  const auto version = read_uint(1);
+  if (version > 5) {
+    fail("unsupported pickle protocol " + std::to_string(version), "this reader handles 0-5");
+  }
+}
+
+// FRAME: a buffering hint; only its length is checked.
+void Unpickler::op_frame() {
+  const uint64_t length = read_uint(8);
+  if (length > remaining()) {
+    fail("truncated pickle: FRAME announces " + std::to_string(length) + " bytes but only " +
+         std::to_string(remaining()) + " remain");
+  }
+}
+
+// POP: may also discard a bare MARK.
+void Unpickler::op_pop() {
+  if (stack_.size() > fence()) {
+    stack_.pop_back();
+  } else if (!marks_.empty()) {
+    marks_.pop_back();
+  } else {
+    require(1);
+  }
+}
+
+// INT: decimal text; protocol 0 spells bools as 01 / 00.
+void Unpickler::op_int() {
+  const std::string line = read_line();
+  if (line == "01" || line == "00") {
+    push(line == "01" ? true_ : false_);
+  } else {
+    push_int(parse_decimal(line));
+  }
+}
+
+// LONG4: a two's complement integer of a signed 4-byte length.
+void Unpickler::op_long4() {
+  const int64_t length = load_le_signed(take(4), 4);
+  if (length < 0) fail("LONG4 has a negative length");
+  push_int(decode_long(read_string(static_cast<uint64_t>(length))));
+}
+
+// BINFLOAT: big-endian IEEE 754 double.
+void Unpickler::op_binfloat() {
+  const char* p = take(8);
+  uint64_t bits = 0;
+  for (int i = 0; i < 8; ++i) bits = (bits << 8) | static_cast<unsigned char>(p[i]);
+  auto node = make(NodeKind::kFloat);
+  node->real = bits_to_double(bits);
+  push(std::move(node));
+}
+
+// BINSTRING: Python 2 str, signed 4-byte length.
+void Unpickler::op_binstring() {
+  const int64_t length = load_le_signed(take(4), 4);
+  if (length < 0) fail("BINSTRING has a negative length");
+  push_text(NodeKind::kString, read_string(static_cast<uint64_t>(length)));
+}
+
+// EMPTY_DICT.
+void Unpickler::op_empty_dict() {
+  auto node = make(NodeKind::kDict);
+  push(std::move(node));
+}
+
+// TUPLE1..3.
+void Unpickler::op_tuple_n() {
+  const std::size_t n = op_code_ - 0x84u;
+  require(n);
+  std::vector<NodePtr> items(stack_.end() - static_cast<std::ptrdiff_t>(n), stack_.end());
+  stack_.resize(stack_.size() - n);
+  push_sequence(NodeKind::kTuple, std::move(items));
+}
+
+// APPEND: the top item onto the list below it.
+void Unpickler::op_append() {
+  require(2);
+  NodePtr value = pop();
+  target(NodeKind::kList, "list").items.push_back(std::move(value));
+}
+
+// APPENDS: the items above the MARK onto the list below it.
+void Unpickler::op_appends() {
+  std::vector<NodePtr> values = pop_to_mark();
+  require(1);
+  auto& items = target(NodeKind::kList, "list").items;
+  items.insert(items.end(), std::make_move_iterator(values.begin()),
+               std::make_move_iterator(values.end()));
+}
+
+// SETITEM: key and value into the dict below them.
+void Unpickler::op_setitem() {
+  require(3);
+  NodePtr value = pop();
+  NodePtr key = pop();
+  set_item(target(NodeKind::kDict, "dict"), std::move(key), std::move(value));
+}
+
+// SETITEMS: the key/value pairs above the MARK into the dict below it.
+void Unpickler::op_setitems() {
+  std::vector<NodePtr> pairs = pop_to_mark();
+  if (pairs.size() % 2 != 0) {
+    fail("SETITEMS needs key/value pairs, found " + std::to_string(pairs.size()) + " items");
+  }
+  require(1);
+  Node& dict = target(NodeKind::kDict, "dict");
+  for (std::size_t i = 0; i < pairs.size(); i += 2) {
+    set_item(dict, std::move(pairs[i]), std::move(pairs[i + 1]));
+  }
+}
+
+// DICT: a dict of the key/value pairs above the MARK.
+void Unpickler::op_dict() {
+  std::vector<NodePtr> pairs = pop_to_mark();
+  if (pairs.size() % 2 != 0) {
+    fail("DICT needs key/value pairs, found " + std::to_string(pairs.size()) + " items");
+  }
+  auto node = make(NodeKind::kDict);
+  for (std::size_t i = 0; i < pairs.size(); i += 2) {
+    set_item(*node, std::move(pairs[i]), std::move(pairs[i + 1]));
+  }
+  push(std::move(node));
+}
+
+// GLOBAL "module\nname\n".
+void Unpickler::op_global() {
+  const std::string module = read_line();
+  const std::string name = read_line();
+  load_global(module, name);
+}
+
+// STACK_GLOBAL: module and name from the stack.
+void Unpickler::op_stack_global() {
+  require(2);
+  NodePtr name = pop();
+  NodePtr module = pop();
+  if (module->kind != NodeKind::kString || name->kind != NodeKind::kString) {
+    fail("STACK_GLOBAL needs two str items (module, name)");
+  }
+  load_global(module->text, name->text);
 }
 
 }  // namespace

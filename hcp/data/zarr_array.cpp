@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <system_error>
+#include <utility>
 
 #include "hcp/core/error.h"
 
@@ -51,21 +52,8 @@ std::int64_t checked_mul(std::int64_t a, std::int64_t b, const std::string& sour
   return a * b;
 }
 
-}  // namespace
-
-std::int64_t ZarrArrayMeta::elements() const {
-  std::int64_t n = 1;
-  for (std::int64_t d : shape) n *= d;
-  return n;
-}
-
-std::int64_t ZarrArrayMeta::chunk_elements() const {
-  std::int64_t n = 1;
-  for (std::int64_t d : chunks) n *= d;
-  return n;
-}
-
-ZarrArrayMeta parse_zarray(const std::string& text, const std::string& source) {
+// The .zarray text as a JSON object of zarr_format 2.
+json zarray_json(const std::string& text, const std::string& source) {
   json j;
   try {
     j = json::parse(text);
@@ -76,7 +64,13 @@ ZarrArrayMeta parse_zarray(const std::string& text, const std::string& source) {
   if (!j.contains("zarr_format") || j["zarr_format"] != 2) {
     throw Error(source + ": unsupported zarr_format (only 2 is read)");
   }
-  ZarrArrayMeta meta;
+  return j;
+}
+
+// Sets meta's shape and chunks; refuses mismatched or implausible ones. The element counts of
+// the array and of a chunk.
+std::pair<std::int64_t, std::int64_t> zarray_shape(const json& j, const std::string& source,
+                                                   ZarrArrayMeta& meta) {
   meta.shape = int_list(j, "shape", source);
   meta.chunks = int_list(j, "chunks", source);
   if (meta.chunks.size() != meta.shape.size()) {
@@ -91,7 +85,11 @@ ZarrArrayMeta parse_zarray(const std::string& text, const std::string& source) {
     total = checked_mul(total, meta.shape[d], source);
     chunk_total = checked_mul(chunk_total, meta.chunks[d], source);
   }
+  return {total, chunk_total};
+}
 
+// Sets meta's dtype (text, type and item size); refuses any but the ones we read.
+void zarray_dtype(const json& j, const std::string& source, ZarrArrayMeta& meta) {
   if (!j.contains("dtype") || !j["dtype"].is_string()) {
     throw Error(source + ": 'dtype' must be a string (structured dtypes are not supported)");
   }
@@ -111,6 +109,49 @@ ZarrArrayMeta parse_zarray(const std::string& text, const std::string& source) {
     throw Error(source + ": unsupported dtype '" + t +
                 "' (read: <f4, <f8, <i4, <i8, |u1; little-endian only)");
   }
+}
+
+// Sets meta's compressor (none, or a Blosc codec this libblosc has); refuses any other.
+void zarray_compressor(const json& j, const std::string& source, ZarrArrayMeta& meta) {
+  if (!j.contains("compressor")) throw Error(source + ": no 'compressor' (null for none)");
+  const json& c = j["compressor"];
+  if (c.is_null()) return;
+  if (!c.is_object() || !c.contains("id") || !c["id"].is_string()) {
+    throw Error(source + ": 'compressor' must be null or an object with an 'id'");
+  }
+  if (c["id"] != "blosc") {
+    throw Error(source + ": unsupported compressor '" + c["id"].get<std::string>() +
+                "' (read: blosc, or null)");
+  }
+  meta.blosc = true;
+  meta.blosc_codec = c.contains("cname") && c["cname"].is_string() ? c["cname"].get<std::string>()
+                                                                   : std::string("blosclz");
+  if (blosc_compname_to_compcode(meta.blosc_codec.c_str()) < 0) {
+    throw Error(source + ": Blosc codec '" + meta.blosc_codec +
+                "' is not in this libblosc (it has " + blosc_list_compressors() + ")");
+  }
+}
+
+}  // namespace
+
+std::int64_t ZarrArrayMeta::elements() const {
+  std::int64_t n = 1;
+  for (std::int64_t d : shape) n *= d;
+  return n;
+}
+
+std::int64_t ZarrArrayMeta::chunk_elements() const {
+  std::int64_t n = 1;
+  for (std::int64_t d : chunks) n *= d;
+  return n;
+}
+
+ZarrArrayMeta parse_zarray(const std::string& text, const std::string& source) {
+  const json j = zarray_json(text, source);
+  ZarrArrayMeta meta;
+  const auto [total, chunk_total] = zarray_shape(j, source, meta);
+
+  zarray_dtype(j, source, meta);
   checked_mul(chunk_total, meta.item_size, source);
   checked_mul(total, meta.item_size, source);
 
@@ -122,24 +163,7 @@ ZarrArrayMeta parse_zarray(const std::string& text, const std::string& source) {
       !(j["filters"].is_array() && j["filters"].empty())) {
     throw Error(source + ": unsupported filters " + j["filters"].dump() + " (only null is read)");
   }
-  if (!j.contains("compressor")) throw Error(source + ": no 'compressor' (null for none)");
-  const json& c = j["compressor"];
-  if (!c.is_null()) {
-    if (!c.is_object() || !c.contains("id") || !c["id"].is_string()) {
-      throw Error(source + ": 'compressor' must be null or an object with an 'id'");
-    }
-    if (c["id"] != "blosc") {
-      throw Error(source + ": unsupported compressor '" + c["id"].get<std::string>() +
-                  "' (read: blosc, or null)");
-    }
-    meta.blosc = true;
-    meta.blosc_codec = c.contains("cname") && c["cname"].is_string() ? c["cname"].get<std::string>()
-                                                                     : std::string("blosclz");
-    if (blosc_compname_to_compcode(meta.blosc_codec.c_str()) < 0) {
-      throw Error(source + ": Blosc codec '" + meta.blosc_codec +
-                  "' is not in this libblosc (it has " + blosc_list_compressors() + ")");
-    }
-  }
+  zarray_compressor(j, source, meta);
   if (j.contains("dimension_separator")) {
     const json& s = j["dimension_separator"];
     if (s == ".") {

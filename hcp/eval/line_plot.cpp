@@ -248,6 +248,256 @@ bool usable(const PlotSeries& s, size_t i, bool log_scale) {
   return std::isfinite(s.x[i]) && std::isfinite(s.y[i]) && (!log_scale || s.y[i] > 0.0);
 }
 
+// ---- the plot -----------------------------------------------------------------------------------
+
+/// The axes of a line plot and its plot area, the rectangle inside the frame (in pixels).
+struct LinePlotFrame {
+  bool has_right_axis = false;
+  Axis x_axis, left_axis, right_axis;
+  int left = 0, right = 0, top = 0, bottom = 0;
+  int label_height = 0, tick_height = 0;
+
+  // Data -> pixel, keeping kInset pixels between the frame and the extreme points.
+  double px(double x) const {
+    return left + kInset + x_axis.fraction(x) * (right - left - 2 * kInset);
+  }
+  double py(const Axis& axis, double y) const {
+    return bottom - kInset - axis.fraction(y) * (bottom - top - 2 * kInset);
+  }
+};
+
+/// Refuses a plot too small to draw or with a malformed series; whether a series uses the right
+/// axis.
+bool check_line_plot(const LinePlot& plot) {
+  if (plot.width < 160 || plot.height < 120) {
+    throw Error("line plot '" + plot.title + "': size " + std::to_string(plot.width) + " x " +
+                std::to_string(plot.height) + " is too small (at least 160 x 120)");
+  }
+  bool has_right_axis = false;
+  for (const PlotSeries& s : plot.series) {
+    if (s.x.size() != s.y.size()) {
+      throw Error("line plot '" + plot.title + "': series '" + s.label + "' has " +
+                  std::to_string(s.x.size()) + " x values but " + std::to_string(s.y.size()) +
+                  " y values");
+    }
+    if (s.axis != 0 && s.axis != 1) {
+      throw Error("line plot '" + plot.title + "': series '" + s.label + "' has axis " +
+                  std::to_string(s.axis) + " (0 = left, 1 = right)");
+    }
+    has_right_axis = has_right_axis || s.axis == 1;
+  }
+  return has_right_axis;
+}
+
+/// Sets the frame's three axes from the plot's drawable points.
+void set_line_plot_axes(const LinePlot& plot, LinePlotFrame& frame) {
+  // Axis ranges from the drawable points; the left axis in log10 units when log_y.
+  std::vector<double> xs, left_ys, right_ys;
+  for (const PlotSeries& s : plot.series) {
+    const bool log_scale = plot.log_y && s.axis == 0;
+    for (size_t i = 0; i < s.x.size(); ++i) {
+      if (!usable(s, i, log_scale)) continue;
+      xs.push_back(s.x[i]);
+      if (s.axis == 0) {
+        left_ys.push_back(log_scale ? std::log10(s.y[i]) : s.y[i]);
+      } else {
+        right_ys.push_back(s.y[i]);
+      }
+    }
+  }
+  // About one x tick per 110 pixels and one y tick per 75.
+  const int x_target = std::max(2, plot.width / 110);
+  const int y_target = std::max(2, plot.height / 75);
+  frame.x_axis = linear_axis(xs, x_target);
+  frame.left_axis = plot.log_y ? log_axis(left_ys, y_target) : linear_axis(left_ys, y_target);
+  frame.right_axis = linear_axis(right_ys, y_target);
+}
+
+/// The width of an axis's widest tick label.
+int widest_tick_label(const Axis& axis) {
+  int w = 0;
+  for (const std::string& label : axis.labels) w = std::max(w, text_size(label, kTickScale).width);
+  return w;
+}
+
+/// The axes and the plot area of `plot`; refuses a size that leaves no room for the plot area.
+LinePlotFrame line_plot_frame(const LinePlot& plot) {
+  LinePlotFrame f;
+  f.has_right_axis = check_line_plot(plot);
+  set_line_plot_axes(plot, f);
+
+  // Margins from what is written around the plot area.
+  f.label_height = text_size("Ag", kLabelScale).height;
+  f.tick_height = text_size("0", kTickScale).height;
+  f.left =
+      8 + (plot.y_label.empty() ? 0 : f.label_height + 12) + widest_tick_label(f.left_axis) + 10;
+  f.right = plot.width - (f.has_right_axis ? 8 + (plot.y2_label.empty() ? 0 : f.label_height + 12) +
+                                                 widest_tick_label(f.right_axis) + 10
+                                           : 24);
+  f.top = plot.title.empty() ? 16 : 22 + text_size(plot.title, kTitleScale, 2).height;
+  f.bottom = plot.height - (f.tick_height + 16 + (plot.x_label.empty() ? 0 : f.label_height + 14));
+  if (f.right - f.left < 40 || f.bottom - f.top < 40) {
+    throw Error("line plot '" + plot.title + "': size " + std::to_string(plot.width) + " x " +
+                std::to_string(plot.height) + " leaves no room for the plot area");
+  }
+  return f;
+}
+
+/// Draws the grid, the ticks and their labels, and the frame.
+void draw_line_plot_grid(cv::Mat& image, const LinePlotFrame& f) {
+  const int left = f.left, right = f.right, top = f.top, bottom = f.bottom;
+  // Grid: minor lines first, then the lines at the labelled ticks of x and the left axis.
+  for (const double v : f.left_axis.minor) {
+    const int y = static_cast<int>(std::lround(f.py(f.left_axis, v)));
+    cv::line(image, {left, y}, {right, y}, kMinorGrid, 1);
+  }
+  for (size_t i = 0; i < f.x_axis.ticks.size(); ++i) {
+    const int x = static_cast<int>(std::lround(f.px(f.x_axis.ticks[i])));
+    cv::line(image, {x, top}, {x, bottom}, kGrid, 1);
+    cv::line(image, {x, bottom}, {x, bottom + 4}, kFrame, 1);
+    const std::string& label = f.x_axis.labels[i];
+    put_text(image, label, x - text_size(label, kTickScale).width / 2,
+             bottom + 8 + f.tick_height / 2, kTickScale);
+  }
+  for (size_t i = 0; i < f.left_axis.ticks.size(); ++i) {
+    const int y = static_cast<int>(std::lround(f.py(f.left_axis, f.left_axis.ticks[i])));
+    cv::line(image, {left, y}, {right, y}, kGrid, 1);
+    cv::line(image, {left - 4, y}, {left, y}, kFrame, 1);
+    const int w = text_size(f.left_axis.labels[i], kTickScale).width;
+    put_text(image, f.left_axis.labels[i], left - 7 - w, y, kTickScale);
+  }
+  if (f.has_right_axis) {
+    for (size_t i = 0; i < f.right_axis.ticks.size(); ++i) {
+      const int y = static_cast<int>(std::lround(f.py(f.right_axis, f.right_axis.ticks[i])));
+      cv::line(image, {right, y}, {right + 4, y}, kFrame, 1);
+      put_text(image, f.right_axis.labels[i], right + 7, y, kTickScale);
+    }
+  }
+  cv::rectangle(image, {left, top}, {right, bottom}, kFrame, 1);
+}
+
+/// Draws one unbroken run of a series' points and adds its pixels (the points and 7 between
+/// each two) to `occupied`; empties the run.
+void draw_series_run(cv::Mat& image, const PlotSeries& s, const cv::Scalar& colour,
+                     std::vector<cv::Point2d>& run, std::vector<cv::Point2d>& occupied) {
+  if (s.axis == 0) {
+    for (size_t i = 1; i < run.size(); ++i) draw_segment(image, run[i - 1], run[i], colour);
+  } else {
+    draw_dashed(image, run, colour);
+  }
+  for (const cv::Point2d& p : run) {
+    if (s.markers || run.size() == 1) draw_marker(image, p, colour, s.axis);
+  }
+  for (size_t i = 0; i < run.size(); ++i) {
+    occupied.push_back(run[i]);
+    if (i == 0) continue;
+    for (int j = 1; j < 8; ++j) occupied.push_back(run[i - 1] + (run[i] - run[i - 1]) * (j / 8.0));
+  }
+  run.clear();
+}
+
+/// Draws every series, each broken at unusable points; the drawn pixels, for the legend's
+/// placement.
+std::vector<cv::Point2d> draw_line_plot_series(cv::Mat& image, const LinePlot& plot,
+                                               const LinePlotFrame& f) {
+  std::vector<cv::Point2d> occupied;
+  for (size_t k = 0; k < plot.series.size(); ++k) {
+    const PlotSeries& s = plot.series[k];
+    const bool log_scale = plot.log_y && s.axis == 0;
+    const Axis& y_axis = s.axis == 0 ? f.left_axis : f.right_axis;
+    const cv::Scalar colour = colour_of(k);
+    std::vector<cv::Point2d> run;
+    for (size_t i = 0; i < s.x.size(); ++i) {
+      if (!usable(s, i, log_scale)) {
+        draw_series_run(image, s, colour, run, occupied);
+        continue;
+      }
+      run.emplace_back(f.px(s.x[i]), f.py(y_axis, log_scale ? std::log10(s.y[i]) : s.y[i]));
+    }
+    draw_series_run(image, s, colour, run, occupied);
+  }
+  return occupied;
+}
+
+/// The legend box of `box_w` x `box_h`: in the plot-area corner that covers the fewest drawn
+/// points (the first such of top right, top left, bottom right, bottom left).
+cv::Rect legend_box(const LinePlotFrame& f, int box_w, int box_h,
+                    const std::vector<cv::Point2d>& occupied) {
+  const int pad = 8;
+  const cv::Rect corners[4] = {{f.right - pad - box_w, f.top + pad, box_w, box_h},
+                               {f.left + pad, f.top + pad, box_w, box_h},
+                               {f.right - pad - box_w, f.bottom - pad - box_h, box_w, box_h},
+                               {f.left + pad, f.bottom - pad - box_h, box_w, box_h}};
+  cv::Rect box = corners[0];
+  size_t fewest = std::numeric_limits<size_t>::max();
+  for (const cv::Rect& candidate : corners) {
+    const size_t covered = static_cast<size_t>(
+        std::count_if(occupied.begin(), occupied.end(), [&](const cv::Point2d& p) {
+          return candidate.contains(cv::Point(static_cast<int>(p.x), static_cast<int>(p.y)));
+        }));
+    if (covered < fewest) {
+      fewest = covered;
+      box = candidate;
+    }
+  }
+  return box;
+}
+
+/// Draws the legend of the labelled series, if any.
+void draw_line_plot_legend(cv::Mat& image, const LinePlot& plot, const LinePlotFrame& f,
+                           const std::vector<cv::Point2d>& occupied) {
+  std::vector<size_t> entries;
+  int text_width = 0;
+  for (size_t k = 0; k < plot.series.size(); ++k) {
+    if (plot.series[k].label.empty()) continue;
+    entries.push_back(k);
+    text_width = std::max(text_width, text_size(plot.series[k].label, kLabelScale).width);
+  }
+  if (entries.empty()) return;
+  constexpr int kRow = 22, kSample = 28;
+  const int box_w = 10 + kSample + 8 + text_width + 10;
+  const int box_h = 6 + kRow * static_cast<int>(entries.size()) + 2;
+  const cv::Rect box = legend_box(f, box_w, box_h, occupied);
+  cv::rectangle(image, box, kBackground, cv::FILLED);
+  cv::rectangle(image, box, kLegendBorder, 1);
+  for (size_t e = 0; e < entries.size(); ++e) {
+    const PlotSeries& s = plot.series[entries[e]];
+    const cv::Scalar colour = colour_of(entries[e]);
+    const double y = box.y + 6 + kRow * (e + 0.5);
+    const cv::Point2d a(box.x + 10, y), b(box.x + 10 + kSample, y);
+    if (s.axis == 0) {
+      draw_segment(image, a, b, colour);
+    } else {
+      draw_dashed(image, {a, b}, colour);
+    }
+    if (s.markers) draw_marker(image, (a + b) * 0.5, colour, s.axis);
+    put_text(image, s.label, box.x + 10 + kSample + 8, static_cast<int>(y), kLabelScale);
+  }
+}
+
+/// Draws the title and the axis labels.
+void draw_line_plot_labels(cv::Mat& image, const LinePlot& plot, const LinePlotFrame& f) {
+  const int left = f.left, right = f.right, top = f.top, bottom = f.bottom;
+  const int label_height = f.label_height;
+  if (!plot.title.empty()) {
+    const cv::Size size = text_size(plot.title, kTitleScale, 2);
+    put_text(image, plot.title, (left + right - size.width) / 2, top / 2 + 1, kTitleScale, 2);
+  }
+  if (!plot.x_label.empty()) {
+    const int w = text_size(plot.x_label, kLabelScale).width;
+    put_text(image, plot.x_label, (left + right - w) / 2, plot.height - 8 - label_height / 2,
+             kLabelScale);
+  }
+  if (!plot.y_label.empty()) {
+    put_vertical_text(image, plot.y_label, 8 + label_height / 2 + 2, (top + bottom) / 2,
+                      kLabelScale);
+  }
+  if (f.has_right_axis && !plot.y2_label.empty()) {
+    put_vertical_text(image, plot.y2_label, plot.width - 8 - label_height / 2 - 2,
+                      (top + bottom) / 2, kLabelScale);
+  }
+}
+
 }  // namespace
 
 std::array<std::uint8_t, 3> series_colour(std::size_t index) {
@@ -268,205 +518,15 @@ std::array<std::uint8_t, 3> series_colour(std::size_t index) {
 }
 
 task::Image render_line_plot(const LinePlot& plot) {
-  if (plot.width < 160 || plot.height < 120) {
-    throw Error("line plot '" + plot.title + "': size " + std::to_string(plot.width) + " x " +
-                std::to_string(plot.height) + " is too small (at least 160 x 120)");
-  }
-  bool has_right_axis = false;
-  for (const PlotSeries& s : plot.series) {
-    if (s.x.size() != s.y.size()) {
-      throw Error("line plot '" + plot.title + "': series '" + s.label + "' has " +
-                  std::to_string(s.x.size()) + " x values but " + std::to_string(s.y.size()) +
-                  " y values");
-    }
-    if (s.axis != 0 && s.axis != 1) {
-      throw Error("line plot '" + plot.title + "': series '" + s.label + "' has axis " +
-                  std::to_string(s.axis) + " (0 = left, 1 = right)");
-    }
-    has_right_axis = has_right_axis || s.axis == 1;
-  }
-
-  // Axis ranges from the drawable points; the left axis in log10 units when log_y.
-  std::vector<double> xs, left_ys, right_ys;
-  for (const PlotSeries& s : plot.series) {
-    const bool log_scale = plot.log_y && s.axis == 0;
-    for (size_t i = 0; i < s.x.size(); ++i) {
-      if (!usable(s, i, log_scale)) continue;
-      xs.push_back(s.x[i]);
-      if (s.axis == 0) {
-        left_ys.push_back(log_scale ? std::log10(s.y[i]) : s.y[i]);
-      } else {
-        right_ys.push_back(s.y[i]);
-      }
-    }
-  }
-  // About one x tick per 110 pixels and one y tick per 75.
-  const int x_target = std::max(2, plot.width / 110);
-  const int y_target = std::max(2, plot.height / 75);
-  const Axis x_axis = linear_axis(xs, x_target);
-  const Axis left_axis = plot.log_y ? log_axis(left_ys, y_target) : linear_axis(left_ys, y_target);
-  const Axis right_axis = linear_axis(right_ys, y_target);
-
-  // Margins from what is written around the plot area.
-  const auto widest = [](const Axis& axis) {
-    int w = 0;
-    for (const std::string& label : axis.labels)
-      w = std::max(w, text_size(label, kTickScale).width);
-    return w;
-  };
-  const int label_height = text_size("Ag", kLabelScale).height;
-  const int tick_height = text_size("0", kTickScale).height;
-  const int left = 8 + (plot.y_label.empty() ? 0 : label_height + 12) + widest(left_axis) + 10;
-  const int right =
-      plot.width - (has_right_axis ? 8 + (plot.y2_label.empty() ? 0 : label_height + 12) +
-                                         widest(right_axis) + 10
-                                   : 24);
-  const int top = plot.title.empty() ? 16 : 22 + text_size(plot.title, kTitleScale, 2).height;
-  const int bottom =
-      plot.height - (tick_height + 16 + (plot.x_label.empty() ? 0 : label_height + 14));
-  if (right - left < 40 || bottom - top < 40) {
-    throw Error("line plot '" + plot.title + "': size " + std::to_string(plot.width) + " x " +
-                std::to_string(plot.height) + " leaves no room for the plot area");
-  }
-
-  // Data -> pixel, keeping kInset pixels between the frame and the extreme points.
-  const auto px = [&](double x) {
-    return left + kInset + x_axis.fraction(x) * (right - left - 2 * kInset);
-  };
-  const auto py = [&](const Axis& axis, double y) {
-    return bottom - kInset - axis.fraction(y) * (bottom - top - 2 * kInset);
-  };
-
+  const LinePlotFrame frame = line_plot_frame(plot);
   cv::Mat image(plot.height, plot.width, CV_8UC3, kBackground);
-
-  // Grid: minor lines first, then the lines at the labelled ticks of x and the left axis.
-  for (const double v : left_axis.minor) {
-    const int y = static_cast<int>(std::lround(py(left_axis, v)));
-    cv::line(image, {left, y}, {right, y}, kMinorGrid, 1);
-  }
-  for (size_t i = 0; i < x_axis.ticks.size(); ++i) {
-    const int x = static_cast<int>(std::lround(px(x_axis.ticks[i])));
-    cv::line(image, {x, top}, {x, bottom}, kGrid, 1);
-    cv::line(image, {x, bottom}, {x, bottom + 4}, kFrame, 1);
-    const std::string& label = x_axis.labels[i];
-    put_text(image, label, x - text_size(label, kTickScale).width / 2, bottom + 8 + tick_height / 2,
-             kTickScale);
-  }
-  for (size_t i = 0; i < left_axis.ticks.size(); ++i) {
-    const int y = static_cast<int>(std::lround(py(left_axis, left_axis.ticks[i])));
-    cv::line(image, {left, y}, {right, y}, kGrid, 1);
-    cv::line(image, {left - 4, y}, {left, y}, kFrame, 1);
-    const int w = text_size(left_axis.labels[i], kTickScale).width;
-    put_text(image, left_axis.labels[i], left - 7 - w, y, kTickScale);
-  }
-  if (has_right_axis) {
-    for (size_t i = 0; i < right_axis.ticks.size(); ++i) {
-      const int y = static_cast<int>(std::lround(py(right_axis, right_axis.ticks[i])));
-      cv::line(image, {right, y}, {right + 4, y}, kFrame, 1);
-      put_text(image, right_axis.labels[i], right + 7, y, kTickScale);
-    }
-  }
-  cv::rectangle(image, {left, top}, {right, bottom}, kFrame, 1);
-
+  draw_line_plot_grid(image, frame);
   // Series, each broken at unusable points; keep the drawn pixels for the legend's placement.
-  std::vector<cv::Point2d> occupied;
-  for (size_t k = 0; k < plot.series.size(); ++k) {
-    const PlotSeries& s = plot.series[k];
-    const bool log_scale = plot.log_y && s.axis == 0;
-    const Axis& y_axis = s.axis == 0 ? left_axis : right_axis;
-    const cv::Scalar colour = colour_of(k);
-    std::vector<cv::Point2d> run;
-    const auto flush = [&]() {
-      if (s.axis == 0) {
-        for (size_t i = 1; i < run.size(); ++i) draw_segment(image, run[i - 1], run[i], colour);
-      } else {
-        draw_dashed(image, run, colour);
-      }
-      for (const cv::Point2d& p : run) {
-        if (s.markers || run.size() == 1) draw_marker(image, p, colour, s.axis);
-      }
-      for (size_t i = 0; i < run.size(); ++i) {
-        occupied.push_back(run[i]);
-        if (i == 0) continue;
-        for (int j = 1; j < 8; ++j)
-          occupied.push_back(run[i - 1] + (run[i] - run[i - 1]) * (j / 8.0));
-      }
-      run.clear();
-    };
-    for (size_t i = 0; i < s.x.size(); ++i) {
-      if (!usable(s, i, log_scale)) {
-        flush();
-        continue;
-      }
-      run.emplace_back(px(s.x[i]), py(y_axis, log_scale ? std::log10(s.y[i]) : s.y[i]));
-    }
-    flush();
-  }
-
+  const std::vector<cv::Point2d> occupied = draw_line_plot_series(image, plot, frame);
   // Legend, in the plot-area corner that covers the fewest drawn points.
-  std::vector<size_t> entries;
-  int text_width = 0;
-  for (size_t k = 0; k < plot.series.size(); ++k) {
-    if (plot.series[k].label.empty()) continue;
-    entries.push_back(k);
-    text_width = std::max(text_width, text_size(plot.series[k].label, kLabelScale).width);
-  }
-  if (!entries.empty()) {
-    constexpr int kRow = 22, kSample = 28;
-    const int box_w = 10 + kSample + 8 + text_width + 10;
-    const int box_h = 6 + kRow * static_cast<int>(entries.size()) + 2;
-    const int pad = 8;
-    const cv::Rect corners[4] = {{right - pad - box_w, top + pad, box_w, box_h},
-                                 {left + pad, top + pad, box_w, box_h},
-                                 {right - pad - box_w, bottom - pad - box_h, box_w, box_h},
-                                 {left + pad, bottom - pad - box_h, box_w, box_h}};
-    cv::Rect box = corners[0];
-    size_t fewest = std::numeric_limits<size_t>::max();
-    for (const cv::Rect& candidate : corners) {
-      const size_t covered = static_cast<size_t>(
-          std::count_if(occupied.begin(), occupied.end(), [&](const cv::Point2d& p) {
-            return candidate.contains(cv::Point(static_cast<int>(p.x), static_cast<int>(p.y)));
-          }));
-      if (covered < fewest) {
-        fewest = covered;
-        box = candidate;
-      }
-    }
-    cv::rectangle(image, box, kBackground, cv::FILLED);
-    cv::rectangle(image, box, kLegendBorder, 1);
-    for (size_t e = 0; e < entries.size(); ++e) {
-      const PlotSeries& s = plot.series[entries[e]];
-      const cv::Scalar colour = colour_of(entries[e]);
-      const double y = box.y + 6 + kRow * (e + 0.5);
-      const cv::Point2d a(box.x + 10, y), b(box.x + 10 + kSample, y);
-      if (s.axis == 0) {
-        draw_segment(image, a, b, colour);
-      } else {
-        draw_dashed(image, {a, b}, colour);
-      }
-      if (s.markers) draw_marker(image, (a + b) * 0.5, colour, s.axis);
-      put_text(image, s.label, box.x + 10 + kSample + 8, static_cast<int>(y), kLabelScale);
-    }
-  }
-
+  draw_line_plot_legend(image, plot, frame, occupied);
   // Title and axis labels.
-  if (!plot.title.empty()) {
-    const cv::Size size = text_size(plot.title, kTitleScale, 2);
-    put_text(image, plot.title, (left + right - size.width) / 2, top / 2 + 1, kTitleScale, 2);
-  }
-  if (!plot.x_label.empty()) {
-    const int w = text_size(plot.x_label, kLabelScale).width;
-    put_text(image, plot.x_label, (left + right - w) / 2, plot.height - 8 - label_height / 2,
-             kLabelScale);
-  }
-  if (!plot.y_label.empty()) {
-    put_vertical_text(image, plot.y_label, 8 + label_height / 2 + 2, (top + bottom) / 2,
-                      kLabelScale);
-  }
-  if (has_right_axis && !plot.y2_label.empty()) {
-    put_vertical_text(image, plot.y2_label, plot.width - 8 - label_height / 2 - 2,
-                      (top + bottom) / 2, kLabelScale);
-  }
+  draw_line_plot_labels(image, plot, frame);
 
   task::Image out;
   out.width = plot.width;

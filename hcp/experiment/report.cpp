@@ -143,57 +143,34 @@ std::string rel(const fs::path& path, const fs::path& base) {
   return fs::relative(path, base).generic_string();
 }
 
-}  // namespace
-
-eval::ResultsTable results_table(const PipelineResult& result, const std::string& caption) {
-  eval::ResultsTable table;
-  table.caption = caption;
-  table.methods = result.methods;
-  table.tasks = result.tasks;
-  for (const EvaluatedMethod& m : result.results) {
-    eval::MethodResult cell = cell_of(m);
-    set_bounds(cell, m, result.results);
-    table.cells.push_back(cell);
+// The sweep tables (sweep.csv, sweep.md) of an experiment with a sweep; its markdown.
+std::string write_report_sweeps(const PipelineResult& r) {
+  const fs::path& dir = r.folder;
+  std::vector<eval::SweepTable> sweeps;
+  for (const std::string& task : r.tasks) {
+    eval::SweepTable sweep{r.sweep_key, task, {}};
+    for (const EvaluatedMethod& m : r.sweep) {
+      if (m.task == task) sweep.points.push_back({m.sweep_value, cell_of(m)});
+    }
+    sweeps.push_back(sweep);
   }
-  return table;
+  std::string csv, md;
+  for (size_t i = 0; i < sweeps.size(); ++i) {
+    const std::string c = eval::sweep_csv(sweeps[i]);
+    csv += i == 0 ? c : c.substr(c.find('\n') + 1);  // one header
+    md += eval::sweep_markdown(sweeps[i]) + "\n";
+  }
+  write_file_atomic(dir / "sweep.csv", csv);
+  write_file_atomic(dir / "sweep.md", md);
+  return md;
 }
 
-ReportText write_report(const PipelineResult& r, const Experiment& experiment) {
-  const ExperimentSettings& s = experiment.settings;
-  const fs::path& dir = r.folder;
-  const eval::ResultsTable table =
-      results_table(r, s.name + (s.description.empty() ? "" : ": " + s.description));
-  write_file_atomic(dir / "results.csv", eval::results_csv(table));
-  ReportText text;
-  text.results_markdown = eval::results_markdown(table);
-  write_file_atomic(dir / "results.md", text.results_markdown);
-  write_file_atomic(dir / "results.tex", eval::results_latex(table));
-
-  std::vector<eval::SweepTable> sweeps;
-  if (!r.sweep_key.empty()) {
-    for (const std::string& task : r.tasks) {
-      eval::SweepTable sweep{r.sweep_key, task, {}};
-      for (const EvaluatedMethod& m : r.sweep) {
-        if (m.task == task) sweep.points.push_back({m.sweep_value, cell_of(m)});
-      }
-      sweeps.push_back(sweep);
-    }
-    std::string csv, md;
-    for (size_t i = 0; i < sweeps.size(); ++i) {
-      const std::string c = eval::sweep_csv(sweeps[i]);
-      csv += i == 0 ? c : c.substr(c.find('\n') + 1);  // one header
-      md += eval::sweep_markdown(sweeps[i]) + "\n";
-    }
-    write_file_atomic(dir / "sweep.csv", csv);
-    write_file_atomic(dir / "sweep.md", md);
-    text.sweep_markdown = md;
-  }
-
-  // ---- figures ----------------------------------------------------------------------------------
-  const fs::path figures = dir / "figures";
-  fs::create_directories(figures);
+// Writes the training and sweep figures into `figures`; their markdown lines.
+std::vector<std::string> write_report_figures([[maybe_unused]] const PipelineResult& r,
+                                              [[maybe_unused]] const fs::path& figures) {
   std::vector<std::string> figure_lines;
 #ifdef HCP_WITH_OPENCV
+  const fs::path& dir = r.folder;
   for (const TaskArtifacts& a : r.artifacts) {
     const fs::path training = figures / ("training_" + slug(a.task) + ".png");
     write_training_figure(a, training);
@@ -207,6 +184,12 @@ ReportText write_report(const PipelineResult& r, const Experiment& experiment) {
     }
   }
 #endif
+  return figure_lines;
+}
+
+// Copies every evaluation's rollouts.png into `figures`; the table rows that show them.
+std::vector<std::string> copy_report_rollouts(const PipelineResult& r, const fs::path& figures) {
+  const fs::path& dir = r.folder;
   std::vector<std::string> rollout_lines;
   for (const auto* list : {&r.results, &r.sweep}) {
     for (const EvaluatedMethod& m : *list) {
@@ -219,8 +202,13 @@ ReportText write_report(const PipelineResult& r, const Experiment& experiment) {
                               rel(to, dir) + ") |");
     }
   }
+  return rollout_lines;
+}
 
-  // ---- the switch times of prefix_steps: auto (docs/switch_time.md) -----------------------------
+// Appends the switch times of prefix_steps: auto to results.md (and rewrites it), copying their
+// phase figures into `figures`.
+void add_report_switch_times(const PipelineResult& r, const fs::path& figures, ReportText& text) {
+  const fs::path& dir = r.folder;
   // Under the table: the N_s the methods with auto ran with and its range over the seeds, then one
   // line per selection with its values and every seed's N_s.
   std::string switch_lines, switch_ranges;
@@ -245,10 +233,12 @@ ReportText write_report(const PipelineResult& r, const Experiment& experiment) {
         "\nSwitch time (sampler.prefix_steps: auto):" + switch_ranges + "\n" + switch_lines;
     write_file_atomic(dir / "results.md", text.results_markdown);
   }
+}
 
-  // ---- report.md --------------------------------------------------------------------------------
+// report.md's title and the lines on how and where the experiment ran.
+void write_report_header(std::ostringstream& md, const Experiment& experiment) {
+  const ExperimentSettings& s = experiment.settings;
   const SystemInfo info = system_info();
-  std::ostringstream md;
   md << "# Experiment `" << s.name << "`\n\n";
   if (!s.description.empty()) md << s.description << "\n\n";
   md << "Written " << now_text() << " by `hcp run " << experiment.config.source() << "`"
@@ -265,6 +255,11 @@ ReportText write_report(const PipelineResult& r, const Experiment& experiment) {
              : "The weights, episodes, Acc., Entropy and Mode are the same bit for bit on reruns "
                "on this CPU kind, but may differ on another (runtime.numerics: portable pins them)")
      << "; times never are (docs/reproducibility.md).\n\n";
+}
+
+// report.md's results: the table, its legend and every evaluation's metrics in full.
+void write_report_results(std::ostringstream& md, const PipelineResult& r,
+                          const ExperimentSettings& s, const ReportText& text) {
   md << "## Results\n\n" << text.results_markdown << "\n";
   md << "Acc. = successful episodes of " << s.eval.episodes
      << " (fixed seeds), [low, high] its 95% "
@@ -290,6 +285,14 @@ ReportText write_report(const PipelineResult& r, const Experiment& experiment) {
     }
   }
   md << "\n";
+}
+
+// report.md's sections after the results: sweep, figures, rollouts, stages and the configuration.
+void write_report_sections(std::ostringstream& md, const PipelineResult& r,
+                           const Experiment& experiment, const ReportText& text,
+                           const std::vector<std::string>& figure_lines,
+                           const std::vector<std::string>& rollout_lines) {
+  const fs::path& dir = r.folder;
   if (!r.sweep_key.empty()) {
     md << "## Sweep of `" << r.sweep_key << "`\n\n" << text.sweep_markdown << "\n";
   }
@@ -312,6 +315,49 @@ ReportText write_report(const PipelineResult& r, const Experiment& experiment) {
         "keyed on, its time and its summary); training stages also metrics.csv and "
         "checkpoints/.\n\n";
   md << "## Resolved configuration\n\n```yaml\n" << experiment.resolved_yaml() << "```\n";
+}
+
+}  // namespace
+
+eval::ResultsTable results_table(const PipelineResult& result, const std::string& caption) {
+  eval::ResultsTable table;
+  table.caption = caption;
+  table.methods = result.methods;
+  table.tasks = result.tasks;
+  for (const EvaluatedMethod& m : result.results) {
+    eval::MethodResult cell = cell_of(m);
+    set_bounds(cell, m, result.results);
+    table.cells.push_back(cell);
+  }
+  return table;
+}
+
+ReportText write_report(const PipelineResult& r, const Experiment& experiment) {
+  const ExperimentSettings& s = experiment.settings;
+  const fs::path& dir = r.folder;
+  const eval::ResultsTable table =
+      results_table(r, s.name + (s.description.empty() ? "" : ": " + s.description));
+  write_file_atomic(dir / "results.csv", eval::results_csv(table));
+  ReportText text;
+  text.results_markdown = eval::results_markdown(table);
+  write_file_atomic(dir / "results.md", text.results_markdown);
+  write_file_atomic(dir / "results.tex", eval::results_latex(table));
+  if (!r.sweep_key.empty()) text.sweep_markdown = write_report_sweeps(r);
+
+  // ---- figures ----------------------------------------------------------------------------------
+  const fs::path figures = dir / "figures";
+  fs::create_directories(figures);
+  const std::vector<std::string> figure_lines = write_report_figures(r, figures);
+  const std::vector<std::string> rollout_lines = copy_report_rollouts(r, figures);
+
+  // ---- the switch times of prefix_steps: auto (docs/switch_time.md) -----------------------------
+  add_report_switch_times(r, figures, text);
+
+  // ---- report.md --------------------------------------------------------------------------------
+  std::ostringstream md;
+  write_report_header(md, experiment);
+  write_report_results(md, r, s, text);
+  write_report_sections(md, r, experiment, text, figure_lines, rollout_lines);
   write_file_atomic(dir / "report.md", md.str());
   return text;
 }

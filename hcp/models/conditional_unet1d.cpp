@@ -121,9 +121,10 @@ void ConditionalResidualBlock1DImpl::set_weights(WeightPrecision weights) {
 
 // ---- ConditionalUnet1D --------------------------------------------------------------------------
 
-ConditionalUnet1DImpl::ConditionalUnet1DImpl(int64_t input_dim, int64_t global_cond_dim,
-                                             const UnetSettings& settings)
-    : input_dim_(input_dim), global_cond_dim_(global_cond_dim), settings_(settings) {
+namespace {
+
+// Refuses U-Net settings that cannot be built (before any module is made).
+void check_unet_settings(int64_t input_dim, int64_t global_cond_dim, const UnetSettings& settings) {
   if (input_dim < 1) throw ConfigError("ConditionalUnet1D: input_dim must be >= 1");
   if (global_cond_dim < 0) throw ConfigError("ConditionalUnet1D: global_cond_dim must be >= 0");
   if (settings.down_dims.empty()) throw ConfigError("ConditionalUnet1D: down_dims is empty");
@@ -141,14 +142,105 @@ ConditionalUnet1DImpl::ConditionalUnet1DImpl(int64_t input_dim, int64_t global_c
           std::to_string(settings.n_groups) + ", got " + std::to_string(d));
     }
   }
-  const int64_t k = settings.kernel_size;
-  const int64_t g = settings.n_groups;
-  const bool film = settings.cond_predict_scale;
   const int64_t dsed = settings.diffusion_step_embed_dim;
   if (dsed < 4 || dsed % 2 != 0) {
     throw ConfigError("ConditionalUnet1D: step_embed_dim must be even and >= 4, got " +
                       std::to_string(dsed));
   }
+}
+
+// A residual block of the U-Net, in -> out channels, conditioned on cond_dim values.
+ConditionalResidualBlock1D unet_res_block(int64_t in, int64_t out, int64_t cond_dim,
+                                          const UnetSettings& settings) {
+  return ConditionalResidualBlock1D(in, out, cond_dim, settings.kernel_size, settings.n_groups,
+                                    settings.cond_predict_scale, settings.conv_impl);
+}
+
+// A ModuleList of `modules`, named "0", "1", ... in their order.
+nn::ModuleList unet_module_list(std::initializer_list<std::shared_ptr<nn::Module>> modules) {
+  nn::ModuleList list;
+  for (const auto& module : modules) list->push_back(module);
+  return list;
+}
+
+// The final block's GroupNorm groups: DP builds this block with Conv1dBlock's default
+// n_groups = 8, not the configured value.
+int64_t unet_final_groups(int64_t start_dim) {
+  constexpr int64_t kFinalGroups = 8;
+  if (start_dim % kFinalGroups != 0) {
+    throw ConfigError(
+        "ConditionalUnet1D: down_dims[0] must be a multiple of 8 (the final "
+        "block's GroupNorm), got " +
+        std::to_string(start_dim));
+  }
+  return kFinalGroups;
+}
+
+// Refuses a horizon that is not divisible by 2^(levels - 1).
+void check_unet_horizon(int64_t horizon, size_t levels) {
+  const int64_t factor = int64_t{1} << (levels - 1);
+  HCP_CHECK(horizon % factor == 0, "ConditionalUnet1D: horizon "
+                                       << horizon << " must be divisible by " << factor << " ("
+                                       << levels << " levels)");
+}
+
+// The timesteps as [batch] of the sample's dtype, on its device.
+torch::Tensor unet_timesteps(const torch::Tensor& timestep, const torch::Tensor& sample,
+                             int64_t batch) {
+  // 1. time: [B] or 0-d (or [1]) broadcast to [B], on the sample's device.
+  torch::Tensor t = timestep.to(sample.device());
+  if (t.dim() == 0) t = t.unsqueeze(0);
+  HCP_CHECK(t.dim() == 1 && (t.size(0) == batch || t.size(0) == 1),
+            "ConditionalUnet1D: timestep must be 0-d, [1] or [" << batch << "], got "
+                                                                << timestep.sizes());
+  return t.to(sample.scalar_type()).expand({batch});
+}
+
+// Refuses bf16 weights in a forward under autograd.
+void check_unet_autograd(bool autograd, WeightPrecision weights) {
+  if (autograd && weights != WeightPrecision::fp32) {
+    throw ConfigError(
+        "policy.unet.weights: bf16 is for inference only; training (a forward under autograd) "
+        "needs fp32");
+  }
+}
+
+// Runs the residual blocks of one forward call, in forward order, each on its FiLM embedding:
+// its columns of the packed product of every block's Linear, or under autograd its own Linear.
+class UnetFilmBlocks {
+ public:
+  UnetFilmBlocks(PackedLinear& packed, const torch::Tensor& mish_cond, bool autograd)
+      : packed_(packed),
+        mish_cond_(mish_cond),
+        autograd_(autograd),
+        film_(autograd ? torch::Tensor() : packed.forward(mish_cond)) {}  // [B, sum 2C]
+
+  torch::Tensor run(ConditionalResidualBlock1D& block, const torch::Tensor& x) {
+    const std::size_t i = next_block_++;
+    if (autograd_) {
+      torch::nn::Linear linear = block->cond_linear();
+      return block->forward_embedded(x, linear->forward(mish_cond_));
+    }
+    const int64_t width =
+        (i + 1 < packed_.size() ? packed_.offset(i + 1) : film_.size(1)) - packed_.offset(i);
+    return block->forward_embedded(x, film_.narrow(1, packed_.offset(i), width));
+  }
+
+ private:
+  const PackedLinear& packed_;
+  const torch::Tensor& mish_cond_;
+  const bool autograd_;
+  const torch::Tensor film_;
+  std::size_t next_block_ = 0;
+};
+
+}  // namespace
+
+ConditionalUnet1DImpl::ConditionalUnet1DImpl(int64_t input_dim, int64_t global_cond_dim,
+                                             const UnetSettings& settings)
+    : input_dim_(input_dim), global_cond_dim_(global_cond_dim), settings_(settings) {
+  check_unet_settings(input_dim, global_cond_dim, settings);
+  const int64_t dsed = settings.diffusion_step_embed_dim;
 
   // Step encoder: SinusoidalPosEmb(d) -> Linear(d, 4d) -> Mish -> Linear(4d, d).
   step_embedding_ = SinusoidalPosEmb(dsed);
@@ -163,19 +255,18 @@ ConditionalUnet1DImpl::ConditionalUnet1DImpl(int64_t input_dim, int64_t global_c
   std::vector<int64_t> all_dims{input_dim};
   all_dims.insert(all_dims.end(), settings.down_dims.begin(), settings.down_dims.end());
   const size_t levels = settings.down_dims.size();
+  // The residual blocks in the order forward() visits them, for the FiLM encoders.
+  std::vector<ConditionalResidualBlock1D> blocks;
   auto res = [&](int64_t in, int64_t out) {
-    return ConditionalResidualBlock1D(in, out, cond_dim, k, g, film, settings.conv_impl);
+    blocks.push_back(unet_res_block(in, out, cond_dim, settings));
+    return blocks.back();
   };
 
   nn::ModuleList down_modules;
   for (size_t i = 0; i < levels; ++i) {
     const int64_t din = all_dims[i], dout = all_dims[i + 1];
-    DownLevel level;
-    level.res0 = res(din, dout);
-    level.res1 = res(dout, dout);
-    nn::ModuleList entry;
-    entry->push_back(level.res0);
-    entry->push_back(level.res1);
+    DownLevel level{res(din, dout), res(dout, dout)};  // a braced list runs left to right
+    nn::ModuleList entry = unet_module_list({level.res0.ptr(), level.res1.ptr()});
     if (i + 1 < levels) {
       level.downsample = Downsample1d(dout, settings.conv_impl);
       entry->push_back(level.downsample);
@@ -186,53 +277,29 @@ ConditionalUnet1DImpl::ConditionalUnet1DImpl(int64_t input_dim, int64_t global_c
   register_module("down_modules", down_modules);
 
   const int64_t mid_dim = all_dims.back();
-  nn::ModuleList mid_modules;
-  for (int i = 0; i < 2; ++i) {
-    mid_.push_back(res(mid_dim, mid_dim));
-    mid_modules->push_back(mid_.back());
-  }
-  register_module("mid_modules", mid_modules);
+  for (int i = 0; i < 2; ++i) mid_.push_back(res(mid_dim, mid_dim));
+  register_module("mid_modules", unet_module_list({mid_[0].ptr(), mid_[1].ptr()}));
 
   // Over reversed(in_out[1:]); DP's `is_last` test never fires here, so every up level upsamples.
   nn::ModuleList up_modules;
   for (size_t i = levels - 1; i >= 1; --i) {
     const int64_t din = all_dims[i], dout = all_dims[i + 1];
-    UpLevel level;
-    level.res0 = res(2 * dout, din);
-    level.res1 = res(din, din);
-    level.upsample = Upsample1d(din);
-    nn::ModuleList entry;
-    entry->push_back(level.res0);
-    entry->push_back(level.res1);
-    entry->push_back(level.upsample);
-    up_modules->push_back(entry);
+    UpLevel level{res(2 * dout, din), res(din, din), Upsample1d(din)};
+    up_modules->push_back(
+        unet_module_list({level.res0.ptr(), level.res1.ptr(), level.upsample.ptr()}));
     up_.push_back(level);
   }
   register_module("up_modules", up_modules);
 
   // DP builds this block with Conv1dBlock's default n_groups = 8, not the configured value.
   const int64_t start_dim = settings.down_dims.front();
-  constexpr int64_t kFinalGroups = 8;
-  if (start_dim % kFinalGroups != 0) {
-    throw ConfigError(
-        "ConditionalUnet1D: down_dims[0] must be a multiple of 8 (the final "
-        "block's GroupNorm), got " +
-        std::to_string(start_dim));
-  }
-  final_block_ = Conv1dBlock(start_dim, start_dim, k, kFinalGroups, settings.conv_impl);
+  final_block_ = Conv1dBlock(start_dim, start_dim, settings.kernel_size,
+                             unet_final_groups(start_dim), settings.conv_impl);
   final_proj_ = nn::Conv1d(nn::Conv1dOptions(start_dim, input_dim, 1));
   register_module("final_conv", nn::Sequential(final_block_, final_proj_));
 
   // The FiLM encoders in the order forward() visits the blocks.
-  for (const DownLevel& level : down_) {
-    film_.add(level.res0->cond_linear());
-    film_.add(level.res1->cond_linear());
-  }
-  for (const auto& block : mid_) film_.add(block->cond_linear());
-  for (const UpLevel& level : up_) {
-    film_.add(level.res0->cond_linear());
-    film_.add(level.res1->cond_linear());
-  }
+  for (const auto& block : blocks) film_.add(block->cond_linear());
   set_weight_precision(settings.weights);
 }
 
@@ -269,19 +336,10 @@ torch::Tensor ConditionalUnet1DImpl::forward(const torch::Tensor& sample,
       sample.dim() == 3 && sample.size(2) == input_dim_,
       "ConditionalUnet1D: sample must be [B, T, " << input_dim_ << "], got " << sample.sizes());
   const int64_t batch = sample.size(0);
-  const int64_t horizon = sample.size(1);
-  const int64_t factor = int64_t{1} << (settings_.down_dims.size() - 1);
-  HCP_CHECK(horizon % factor == 0, "ConditionalUnet1D: horizon "
-                                       << horizon << " must be divisible by " << factor << " ("
-                                       << settings_.down_dims.size() << " levels)");
+  check_unet_horizon(sample.size(1), settings_.down_dims.size());
 
-  // 1. time: [B] or 0-d (or [1]) broadcast to [B], on the sample's device.
-  torch::Tensor t = timestep.to(sample.device());
-  if (t.dim() == 0) t = t.unsqueeze(0);
-  HCP_CHECK(t.dim() == 1 && (t.size(0) == batch || t.size(0) == 1),
-            "ConditionalUnet1D: timestep must be 0-d, [1] or [" << batch << "], got "
-                                                                << timestep.sizes());
-  t = t.to(sample.scalar_type()).expand({batch});
+  // 1. The conditioning: the timesteps' step embedding, then global_cond.
+  const torch::Tensor t = unet_timesteps(timestep, sample, batch);
   // The step encoder's parts in turn, so that its Mish is this conv_impl's (mish.h).
   torch::Tensor cond = step_out_->forward(models::mish(
       step_in_->forward(step_embedding_->forward(t)), settings_.conv_impl));  // [B, dsed]
@@ -305,39 +363,25 @@ torch::Tensor ConditionalUnet1DImpl::forward(const torch::Tensor& sample,
   const torch::Tensor mish_cond = models::mish(cond, settings_.conv_impl);
   const bool autograd = torch::GradMode::is_enabled() &&
                         (mish_cond.requires_grad() || final_proj_->weight.requires_grad());
-  if (autograd && settings_.weights != WeightPrecision::fp32) {
-    throw ConfigError(
-        "policy.unet.weights: bf16 is for inference only; training (a forward under autograd) "
-        "needs fp32");
-  }
-  const torch::Tensor film = autograd ? torch::Tensor() : film_.forward(mish_cond);  // [B, sum 2C]
-  std::size_t next_block = 0;
-  auto run = [&](ConditionalResidualBlock1D& block, const torch::Tensor& x) {
-    const std::size_t i = next_block++;
-    if (autograd) {
-      torch::nn::Linear linear = block->cond_linear();
-      return block->forward_embedded(x, linear->forward(mish_cond));
-    }
-    const int64_t width = (i + 1 < film_.size() ? film_.offset(i + 1) : film.size(1)) - film_.offset(i);
-    return block->forward_embedded(x, film.narrow(1, film_.offset(i), width));
-  };
+  check_unet_autograd(autograd, settings_.weights);
+  UnetFilmBlocks blocks(film_, mish_cond, autograd);
 
   // 3. U-Net over the horizon, channels first: [B, Da, T].
   torch::Tensor x = sample.transpose(1, 2);
   std::vector<torch::Tensor> skips;
   skips.reserve(down_.size());
   for (DownLevel& level : down_) {
-    x = run(level.res0, x);
-    x = run(level.res1, x);
+    x = blocks.run(level.res0, x);
+    x = blocks.run(level.res1, x);
     skips.push_back(x);
     if (level.downsample) x = level.downsample->forward(x);
   }
-  for (ConditionalResidualBlock1D& block : mid_) x = run(block, x);
+  for (ConditionalResidualBlock1D& block : mid_) x = blocks.run(block, x);
   for (UpLevel& level : up_) {
     x = torch::cat({x, skips.back()}, /*dim=*/1);
     skips.pop_back();
-    x = run(level.res0, x);
-    x = run(level.res1, x);
+    x = blocks.run(level.res0, x);
+    x = blocks.run(level.res1, x);
     x = level.upsample->forward(x);
   }
   x = final_block_->forward(x);

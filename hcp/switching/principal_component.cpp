@@ -3,6 +3,7 @@
 #include <cmath>
 #include <sstream>
 #include <string>
+#include <utility>
 
 #include "hcp/core/error.h"
 
@@ -33,9 +34,8 @@ double project_impl(const Projection& projection, const T* row, std::size_t n) {
   return s;
 }
 
-}  // namespace
-
-Projection first_principal_component(const std::vector<std::vector<double>>& rows) {
+// Refuses rows that are empty, of different lengths or with a value that is not finite.
+void check_pca_rows(const std::vector<std::vector<double>>& rows) {
   if (rows.empty()) throw hcp::Error("first_principal_component: no rows");
   const std::size_t d = rows.front().size();
   if (d == 0) throw hcp::Error("first_principal_component: rows are empty");
@@ -54,6 +54,53 @@ Projection first_principal_component(const std::vector<std::vector<double>>& row
       }
     }
   }
+}
+
+// The covariance (d x d, row-major) of the centred rows.
+std::vector<double> pca_covariance(const std::vector<std::vector<double>>& centred, std::size_t d) {
+  const std::size_t n = centred.size();
+  std::vector<double> cov(d * d, 0.0);
+  const double denom = n > 1 ? static_cast<double>(n - 1) : 1.0;
+  for (const auto& c : centred) {
+    for (std::size_t i = 0; i < d; ++i) {
+      if (c[i] == 0.0) continue;
+      for (std::size_t j = 0; j < d; ++j) cov[i * d + j] += c[i] * c[j];
+    }
+  }
+  for (double& v : cov) v /= denom;
+  return cov;
+}
+
+// Power iteration on `cov` (d x d) from the unit vector `v`: its dominant eigenvector, of
+// either sign.
+std::vector<double> pca_power_iteration(const std::vector<double>& cov, std::vector<double> v) {
+  const std::size_t d = v.size();
+  std::vector<double> w(d);
+  for (int it = 0; it < kMaxPowerIterations; ++it) {
+    for (std::size_t i = 0; i < d; ++i) {
+      double s = 0.0;
+      for (std::size_t j = 0; j < d; ++j) s += cov[i * d + j] * v[j];
+      w[i] = s;
+    }
+    const double nw = norm_of(w);
+    if (!(nw > 0.0)) break;  // cannot happen: C v . v >= |v|^4 / (n - 1) > 0 for v a centred row
+    double change = 0.0;
+    for (std::size_t i = 0; i < d; ++i) {
+      w[i] /= nw;
+      change += (w[i] - v[i]) * (w[i] - v[i]);
+    }
+    v.swap(w);
+    if (std::sqrt(change) < kPowerTolerance) break;
+  }
+  return v;
+}
+
+}  // namespace
+
+Projection first_principal_component(const std::vector<std::vector<double>>& rows) {
+  check_pca_rows(rows);
+  const std::size_t d = rows.front().size();
+  const std::size_t n = rows.size();
 
   Projection result;
   result.mean.assign(d, 0.0);
@@ -79,35 +126,11 @@ Projection first_principal_component(const std::vector<std::vector<double>>& row
     result.direction[0] = 1.0;
     return result;
   }
-  std::vector<double> cov(d * d, 0.0);
-  const double denom = n > 1 ? static_cast<double>(n - 1) : 1.0;
-  for (const auto& c : centred) {
-    for (std::size_t i = 0; i < d; ++i) {
-      if (c[i] == 0.0) continue;
-      for (std::size_t j = 0; j < d; ++j) cov[i * d + j] += c[i] * c[j];
-    }
-  }
-  for (double& v : cov) v /= denom;
+  const std::vector<double> cov = pca_covariance(centred, d);
 
   std::vector<double> v = centred[start];
   for (double& x : v) x /= start_norm;
-  std::vector<double> w(d);
-  for (int it = 0; it < kMaxPowerIterations; ++it) {
-    for (std::size_t i = 0; i < d; ++i) {
-      double s = 0.0;
-      for (std::size_t j = 0; j < d; ++j) s += cov[i * d + j] * v[j];
-      w[i] = s;
-    }
-    const double nw = norm_of(w);
-    if (!(nw > 0.0)) break;  // cannot happen: C v . v >= |v|^4 / (n - 1) > 0 for v a centred row
-    double change = 0.0;
-    for (std::size_t i = 0; i < d; ++i) {
-      w[i] /= nw;
-      change += (w[i] - v[i]) * (w[i] - v[i]);
-    }
-    v.swap(w);
-    if (std::sqrt(change) < kPowerTolerance) break;
-  }
+  v = pca_power_iteration(cov, std::move(v));
 
   std::size_t largest = 0;
   for (std::size_t i = 1; i < d; ++i) {
