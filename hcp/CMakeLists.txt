@@ -140,11 +140,8 @@ hcp_add_module(policy
     policy/diffusion_model.cpp
     policy/hybrid_policy.cpp
     policy/obs_preprocess.cpp
-    policy/layer_bench.cpp
-    policy/network_bench.cpp
     policy/policy.cpp
     policy/sampler.cpp
-    policy/sampler_bench.cpp
     policy/teacher_chain.cpp
     ${HCP_SAMPLER_SOURCES}
   SOURCES
@@ -170,6 +167,14 @@ hcp_add_module(exporting
     exporting/scripted_policy.cpp
   DEPS hcp::policy hcp::models hcp::diffusion hcp::data hcp::core
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
+
+# ---- bench: hcp bench's timing of samplers, whole networks and single layers (docs/benchmarks.md)
+hcp_add_module(bench
+  TORCH_SOURCES
+    bench/layer_bench.cpp
+    bench/network_bench.cpp
+    bench/sampler_bench.cpp
+  DEPS hcp::policy hcp::models hcp::diffusion hcp::data hcp::core)
 
 # ---- train needs datasets (HDF5) ---------------------------------------------------------------
 if(HCP_WITH_HDF5)
@@ -239,7 +244,7 @@ hcp_add_module(eval
 set(HCP_EXPERIMENT_SOURCES experiment/experiment_settings.cpp experiment/pipeline_settings.cpp
                            experiment/stage_key.cpp)
 set(HCP_EXPERIMENT_TORCH_SOURCES)
-set(HCP_EXPERIMENT_DEPS hcp::envs hcp::switching hcp::policy hcp::eval hcp::data hcp::models
+set(HCP_EXPERIMENT_DEPS hcp::envs hcp::switching hcp::bench hcp::policy hcp::eval hcp::data hcp::models
                         hcp::diffusion hcp::core)
 if(HCP_WITH_HDF5)
   list(APPEND HCP_EXPERIMENT_SOURCES experiment/report.cpp experiment/slurm_jobs.cpp

@@ -103,7 +103,7 @@ if(HCP_WITH_OPENCV)
   target_sources(hcp_tests PRIVATE task/test_image_io.cpp eval/test_line_plot.cpp)
   target_link_libraries(hcp_tests PRIVATE hcp::task opencv_core opencv_imgcodecs opencv_videoio)
 endif()
-target_link_libraries(hcp_tests PRIVATE PkgConfig::blosc hcp::distributed hcp::envs hcp::switching hcp::experiment hcp::eval hcp::models hcp::diffusion hcp::data hcp::core
+target_link_libraries(hcp_tests PRIVATE PkgConfig::blosc hcp::distributed hcp::envs hcp::switching hcp::experiment hcp::bench hcp::eval hcp::models hcp::diffusion hcp::data hcp::core
                                         Catch2::Catch2 nlohmann_json::nlohmann_json)
 target_include_directories(hcp_tests PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_options(hcp_tests PRIVATE ${HCP_WARNINGS})

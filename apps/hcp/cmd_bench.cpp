@@ -18,10 +18,10 @@
 #include "hcp/exporting/scripted_policy.h"
 #include "hcp/models/cpu_isa.h"
 #include "hcp/models/parameter_count.h"
-#include "hcp/policy/layer_bench.h"
-#include "hcp/policy/network_bench.h"
+#include "hcp/bench/layer_bench.h"
+#include "hcp/bench/network_bench.h"
 #include "hcp/policy/obs_preprocess.h"
-#include "hcp/policy/sampler_bench.h"
+#include "hcp/bench/sampler_bench.h"
 #include "hcp/train/policy_loader.h"
 
 namespace fs = std::filesystem;
@@ -67,9 +67,9 @@ std::string weights_label(const ExperimentCommandArgs& args) {
 
 // Each sampler also as its exported TorchScript modules (hcp export), on the same device: the
 // hcp_ops archive ("torchscript") and the aten-only one ("torchscript-aten").
-policy::BenchExporter torchscript_exporter(const c10::Device& device) {
+bench::BenchExporter torchscript_exporter(const c10::Device& device) {
   return [device](const policy::HybridPolicy& eager) {
-    std::vector<policy::BenchExport> out;
+    std::vector<bench::BenchExport> out;
     for (const auto kind : {exporting::ArchiveKernels::hcp_ops, exporting::ArchiveKernels::aten}) {
       const exporting::ExportedPolicy e = exporting::export_policy(eager, {}, kind);
       out.push_back({kind == exporting::ArchiveKernels::aten ? "torchscript-aten" : "torchscript",
@@ -81,28 +81,28 @@ policy::BenchExporter torchscript_exporter(const c10::Device& device) {
 }
 
 struct NetworkResults {
-  std::vector<policy::NetworkRow> networks;
-  std::vector<policy::LayerRow> layers;
+  std::vector<bench::NetworkRow> networks;
+  std::vector<bench::LayerRow> layers;
   std::vector<std::pair<std::string, std::string>> sections;  ///< bench.json's extra sections
 };
 
 // bench.networks: whole networks per conv_impl, or (bench.layers) each convolution alone.
-NetworkResults run_network_benches(const std::vector<policy::NetworkEntry>& networks,
+NetworkResults run_network_benches(const std::vector<bench::NetworkEntry>& networks,
                                    const experiment::ExperimentSettings& s,
                                    const models::ConditionalUnet1DImpl& unet,
-                                   const policy::MachineRates& rates, std::uint64_t seed) {
+                                   const bench::MachineRates& rates, std::uint64_t seed) {
   NetworkResults r;
   if (networks.empty()) return r;
   if (s.bench.layers) {
     spdlog::info("bench: the convolutions of {} networks, aten, gemm and auto (cpu_isa {})",
                  networks.size(), models::cpu_isa_name(models::cpu_isa()));
-    r.layers = policy::run_layer_bench(networks, s.bench, unet.input_dim(), seed);
-    r.sections.emplace_back("layers", policy::layer_json_rows(r.layers));
+    r.layers = bench::run_layer_bench(networks, s.bench, unet.input_dim(), seed);
+    r.sections.emplace_back("layers", bench::layer_json_rows(r.layers));
   } else {
     spdlog::info("bench: {} networks x {} conv_impls", networks.size(), s.bench.conv_impls.size());
-    r.networks = policy::run_network_bench(networks, s.bench, unet.input_dim(),
+    r.networks = bench::run_network_bench(networks, s.bench, unet.input_dim(),
                                            unet.global_cond_dim(), rates, seed);
-    r.sections.emplace_back("networks", policy::network_json_rows(r.networks));
+    r.sections.emplace_back("networks", bench::network_json_rows(r.networks));
   }
   return r;
 }
@@ -120,10 +120,10 @@ void add_bench_command(CLI::App& root, Commands& commands) {
   commands.push_back(command.runs([](ExperimentCommandArgs& args) {
     const experiment::Experiment experiment = load_experiment_args(args.experiment);
     const experiment::ExperimentSettings& s = experiment.settings;
-    const std::vector<policy::BenchEntry> entries =
-        policy::resolve_bench_entries(s.bench, experiment.config.source());
-    const std::vector<policy::NetworkEntry> networks =
-        policy::resolve_network_entries(s.bench, experiment.config.source());
+    const std::vector<bench::BenchEntry> entries =
+        bench::resolve_bench_entries(s.bench, experiment.config.source());
+    const std::vector<bench::NetworkEntry> networks =
+        bench::resolve_network_entries(s.bench, experiment.config.source());
     if (entries.empty() && networks.empty()) {
       throw ConfigError(
           "bench: nothing to time (bench.samplers and bench.networks are both empty)");
@@ -137,18 +137,18 @@ void add_bench_command(CLI::App& root, Commands& commands) {
         "{} threads, weights: {}",
         s.name, entries.size(), s.bench.batch_sizes.size(), s.bench.calls, s.bench.warmup,
         runtime.device.str(), runtime.threads, weights);
-    const policy::BenchExporter exporter = torchscript_exporter(runtime.device);
-    auto rows = policy::run_bench(loaded.models, loaded.normalizer, entries, s.bench, runtime.seed,
+    const bench::BenchExporter exporter = torchscript_exporter(runtime.device);
+    auto rows = bench::run_bench(loaded.models, loaded.normalizer, entries, s.bench, runtime.seed,
                                   exporter);
     // Floors and the network bench use this machine's CPU rates, measured now: a sampler row on
     // a GPU has no floor here ("-").
-    const policy::MachineRates rates = policy::measure_machine_rates();
+    const bench::MachineRates rates = bench::measure_machine_rates();
     const models::ConditionalUnet1D& unet = loaded.models.teacher->unet;
     const std::int64_t params = models::count_parameters(*unet);
     for (auto& row : rows) {
       if (!runtime.device.is_cpu()) break;
       row.floor_ms_per_nfe =
-          policy::unet_floor_ms(unet->settings(), params, unet->input_dim(),
+          bench::unet_floor_ms(unet->settings(), params, unet->input_dim(),
                                 unet->global_cond_dim(), s.policy.horizon, row.batch, rates);
     }
     const NetworkResults net = run_network_benches(networks, s, *unet, rates, runtime.seed);
@@ -157,7 +157,7 @@ void add_bench_command(CLI::App& root, Commands& commands) {
     const SystemInfo info = system_info();
     write_file_atomic(
         run.path / "bench.json",
-        policy::bench_json(rows,
+        bench::bench_json(rows,
                            {{"experiment", s.name},
                             {"device", runtime.device.str()},
                             {"cpu", info.cpu},
@@ -171,9 +171,9 @@ void add_bench_command(CLI::App& root, Commands& commands) {
                             {"read_gb_s", detail::format_double(rates.read_gb_s)},
                             {"sgemm_gflop_s", detail::format_double(rates.sgemm_gflop_s)}},
                            net.sections));
-    if (!rows.empty()) std::cout << policy::bench_table(rows);
-    if (!net.networks.empty()) std::cout << policy::network_table(net.networks, rates);
-    if (!net.layers.empty()) std::cout << policy::layer_table(net.layers);
+    if (!rows.empty()) std::cout << bench::bench_table(rows);
+    if (!net.networks.empty()) std::cout << bench::network_table(net.networks, rates);
+    if (!net.layers.empty()) std::cout << bench::layer_table(net.layers);
     return finish_run(run);
   }));
 }

@@ -10,7 +10,7 @@
 #include "hcp/core/runtime_settings.h"
 #include "hcp/core/settings_io.h"
 #include "hcp/data/dataset_settings.h"
-#include "hcp/policy/bench_settings.h"
+#include "hcp/bench/bench_settings.h"
 #include "hcp/policy/policy_settings.h"
 #include "hcp/train/distill_settings.h"
 #include "hcp/train/train_settings.h"
@@ -32,7 +32,7 @@ struct ExperimentSettings {
   train::TrainSettings train;               ///< optimizer, EMA, logging, checkpoints
   envs::EnvSettings env;                    ///< the simulated task (envs/env_registry.h)
   train::DistillSettings distill;           ///< CTM + DSM distillation of the student
-  policy::BenchSettings bench;              ///< what `hcp bench` times
+  bench::BenchSettings bench;              ///< what `hcp bench` times
   eval::RolloutSettings eval;               ///< how `hcp eval` rolls a policy out
   CollectSettings collect;                  ///< `hcp run`'s expert demos when dataset.path is empty
   switching::SwitchTimeSettings switch_time;  ///< `switch:` how t_s* is selected (hcp/switching)

@@ -1,6 +1,6 @@
 // The convolutions of a ConditionalUnet1D, in the order its forward runs them, with the length
 // each one sees (conditional_unet1d.h). Torch-free: the network bench's FLOP count and its
-// per-layer rows (policy/layer_bench.h) read the architecture from here instead of building it.
+// per-layer rows (bench/layer_bench.h) read the architecture from here instead of building it.
 #pragma once
 
 #include <cstdint>

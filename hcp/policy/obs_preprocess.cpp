@@ -209,4 +209,18 @@ PolicyOutput make_policy_output(const torch::Tensor& x0, const data::Normalizer&
   return out;
 }
 
+data::Normalizer identity_normalizer(const PolicyShape& shape) {
+  data::Normalizer normalizer;
+  for (const auto& spec : shape.obs) {
+    if (spec.type == models::ObsKeyType::Rgb) {
+      normalizer.set(spec.name, data::FieldNormalizer::image_range());
+    } else {
+      normalizer.set(spec.name, data::FieldNormalizer{torch::ones(spec.shape), torch::zeros(spec.shape)});
+    }
+  }
+  normalizer.set(data::Normalizer::kActionKey,
+                 data::FieldNormalizer{torch::ones({shape.action_dim}), torch::zeros({shape.action_dim})});
+  return normalizer;
+}
+
 }  // namespace hcp::policy

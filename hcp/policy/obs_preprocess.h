@@ -59,4 +59,8 @@ PolicyShape resolve_policy_shape(const ShapeMetaSettings& shape_meta,
 std::string policy_shape_json(const PolicyShape& shape);
 PolicyShape policy_shape_from_json(const std::string& json);
 
+/// An identity normalizer for every key of `shape` (images [0,1] -> [-1,1]): for untrained
+/// weights (benchmarks, tests).
+data::Normalizer identity_normalizer(const PolicyShape& shape);
+
 }  // namespace hcp::policy

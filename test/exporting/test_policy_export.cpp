@@ -19,7 +19,6 @@
 #include "hcp/models/skinny_gemm.h"
 #include "hcp/policy/hybrid_policy.h"
 #include "hcp/policy/obs_preprocess.h"
-#include "hcp/policy/sampler_bench.h"
 #include "hcp/policy/samplers/ddim.h"
 #include "hcp/policy/samplers/hcp_chain.h"
 #include "test/support/run_process.h"

@@ -12,7 +12,7 @@
 #include "hcp/models/conv1d_gemm.h"
 #include "hcp/models/packed_linear.h"
 #include "hcp/models/skinny_gemm.h"
-#include "hcp/policy/network_bench.h"
+#include "hcp/bench/network_bench.h"
 #include "test/support/skip.h"
 
 using hcp::models::ConvImpl;
@@ -259,6 +259,6 @@ TEST_CASE("unet_forward_flops counts every convolution and linear", "[bench]") {
   s.kernel_size = 3;
   s.n_groups = 4;
   s.diffusion_step_embed_dim = 4;
-  CHECK(hcp::policy::unet_forward_flops(s, 2, 0, 4, 1) == Approx(40320.0));
-  CHECK(hcp::policy::unet_forward_flops(s, 2, 0, 4, 3) == Approx(3 * 40320.0));
+  CHECK(hcp::bench::unet_forward_flops(s, 2, 0, 4, 1) == Approx(40320.0));
+  CHECK(hcp::bench::unet_forward_flops(s, 2, 0, 4, 3) == Approx(3 * 40320.0));
 }

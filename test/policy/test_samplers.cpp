@@ -10,7 +10,6 @@
 #include "hcp/experiment/experiment_settings.h"
 #include "hcp/policy/hybrid_policy.h"
 #include "hcp/policy/obs_preprocess.h"
-#include "hcp/policy/sampler_bench.h"
 #include "hcp/policy/samplers/ddim.h"
 #include "hcp/policy/samplers/hcp_chain.h"
 #include "hcp/policy/teacher_chain.h"

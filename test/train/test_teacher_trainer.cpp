@@ -11,7 +11,6 @@
 #include "hcp/experiment/experiment_settings.h"
 #include "hcp/policy/hybrid_policy.h"
 #include "hcp/policy/obs_preprocess.h"
-#include "hcp/policy/sampler_bench.h"
 #include "hcp/train/checkpoint.h"
 #include "hcp/train/teacher_trainer.h"
 #include "test/support/run_process.h"

@@ -1,4 +1,4 @@
-#include "hcp/policy/layer_bench.h"
+#include "hcp/bench/layer_bench.h"
 
 #include <torch/torch.h>
 
@@ -12,7 +12,7 @@
 #include "hcp/core/seeding.h"
 #include "hcp/models/conv1d_gemm.h"
 
-namespace hcp::policy {
+namespace hcp::bench {
 namespace {
 
 const char* path_name(models::ConvPath path) {
@@ -159,4 +159,4 @@ std::string layer_json_rows(const std::vector<LayerRow>& rows) {
   return j.dump();
 }
 
-}  // namespace hcp::policy
+}  // namespace hcp::bench

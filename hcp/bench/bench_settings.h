@@ -9,7 +9,7 @@
 #include "hcp/core/settings_io.h"
 #include "hcp/models/unet_settings.h"
 
-namespace hcp::policy {
+namespace hcp::bench {
 
 struct BenchSettings {
   /// Samplers to time, each "FRAGMENT [key=value ...]": a configs/sampler/ fragment (its
@@ -64,4 +64,4 @@ void visit_fields(V& v, BenchSettings& s) {
   v.field("layers", s.layers);
 }
 
-}  // namespace hcp::policy
+}  // namespace hcp::bench

@@ -15,9 +15,9 @@
 #include <vector>
 
 #include "hcp/models/unet_settings.h"
-#include "hcp/policy/bench_settings.h"
+#include "hcp/bench/bench_settings.h"
 
-namespace hcp::policy {
+namespace hcp::bench {
 
 /// What this machine can do on one thread set: streaming reads (a 256 MB sum) and a 1024^3
 /// sgemm, each the best of several calls.
@@ -74,4 +74,4 @@ std::string network_table(const std::vector<NetworkRow>& rows, const MachineRate
 /// The rows as a JSON array (for bench.json).
 std::string network_json_rows(const std::vector<NetworkRow>& rows);
 
-}  // namespace hcp::policy
+}  // namespace hcp::bench

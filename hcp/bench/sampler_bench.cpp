@@ -1,4 +1,4 @@
-#include "hcp/policy/sampler_bench.h"
+#include "hcp/bench/sampler_bench.h"
 
 #include <torch/torch.h>
 
@@ -19,12 +19,12 @@
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/policy/sampler_fragment.h"
 
-namespace hcp::policy {
+namespace hcp::bench {
 namespace {
 
 // Observations of the right shapes (zeros; mid-grey images): [B, To, ...] per key.
-ObsBatch bench_obs(const PolicyShape& shape, std::int64_t n_obs_steps, std::int64_t batch) {
-  ObsBatch obs;
+policy::ObsBatch bench_obs(const policy::PolicyShape& shape, std::int64_t n_obs_steps, std::int64_t batch) {
+  policy::ObsBatch obs;
   for (const auto& spec : shape.obs) {
     std::vector<std::int64_t> sizes{batch, n_obs_steps};
     sizes.insert(sizes.end(), spec.shape.begin(), spec.shape.end());
@@ -40,17 +40,17 @@ void synchronize(c10::Device device) {
 // The RMS difference, in normalized action units, between `policy`'s actions with the networks'
 // weights in `weights` and in fp32, over `calls` calls; call c draws its noise from the same
 // generator seed in both.
-double rms_vs_fp32(const SamplerModels& models, const data::Normalizer& normalizer, Policy& policy,
-                   const ObsBatch& obs, std::int64_t calls, models::WeightPrecision weights,
+double rms_vs_fp32(const policy::SamplerModels& models, const data::Normalizer& normalizer, policy::Policy& policy,
+                   const policy::ObsBatch& obs, std::int64_t calls, models::WeightPrecision weights,
                    std::uint64_t seed) {
   double sum = 0.0;
   std::int64_t count = 0;
   for (std::int64_t c = 0; c < calls; ++c) {
     const std::uint64_t call_seed = derive_seed(seed, "call " + std::to_string(c));
-    at::Generator g32 = make_generator(call_seed), g16 = make_generator(call_seed);
-    set_weight_precision(models, models::WeightPrecision::fp32);
+    at::Generator g32 = policy::make_generator(call_seed), g16 = policy::make_generator(call_seed);
+    policy::set_weight_precision(models, models::WeightPrecision::fp32);
     const torch::Tensor a32 = policy.predict_action(obs, g32).action;
-    set_weight_precision(models, weights);
+    policy::set_weight_precision(models, weights);
     const torch::Tensor a16 = policy.predict_action(obs, g16).action;
     const torch::Tensor d = normalizer.normalize(data::Normalizer::kActionKey, a16) -
                             normalizer.normalize(data::Normalizer::kActionKey, a32);
@@ -81,7 +81,7 @@ std::vector<BenchEntry> resolve_bench_entries(const BenchSettings& settings,
       overrides.push_back(word);
     }
     try {
-      out.push_back({entry, sampler_from_fragment(fragment, overrides, base_file)});
+      out.push_back({entry, policy::sampler_from_fragment(fragment, overrides, base_file)});
     } catch (const ConfigError& e) {
       throw ConfigError("bench.samplers: '" + entry + "': " + e.what());
     }
@@ -89,28 +89,23 @@ std::vector<BenchEntry> resolve_bench_entries(const BenchSettings& settings,
   return out;
 }
 
-data::Normalizer identity_normalizer(const PolicyShape& shape) {
-  data::Normalizer normalizer;
-  for (const auto& spec : shape.obs) {
-    if (spec.type == models::ObsKeyType::Rgb) {
-      normalizer.set(spec.name, data::FieldNormalizer::image_range());
-    } else {
-      normalizer.set(spec.name, data::FieldNormalizer{torch::ones(spec.shape), torch::zeros(spec.shape)});
-    }
-  }
-  normalizer.set(data::Normalizer::kActionKey,
-                 data::FieldNormalizer{torch::ones({shape.action_dim}), torch::zeros({shape.action_dim})});
-  return normalizer;
-}
 
-std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normalizer& normalizer,
-                                const std::vector<BenchEntry>& entries, const BenchSettings& settings,
-                                std::uint64_t seed, const BenchExporter& exporter) {
-  if (entries.empty()) return {};
+namespace {
+
+// Refuses an empty bench.batch_sizes and one that is not a batch size.
+void check_sampler_bench_batches(const BenchSettings& settings) {
   if (settings.batch_sizes.empty()) throw ConfigError("bench.batch_sizes: no batch sizes");
   for (const std::int64_t b : settings.batch_sizes) {
-    if (b < 1) throw ConfigError("bench.batch_sizes: " + std::to_string(b) + " is not a batch size");
+    if (b < 1) {
+      throw ConfigError("bench.batch_sizes: " + std::to_string(b) + " is not a batch size");
+    }
   }
+}
+
+// The sampler whose eager rows the others are compared with: bench.baseline, else the first
+// ddpm sampler (empty when there is none); refuses a baseline that is not a sampler's label.
+std::string sampler_bench_baseline(const std::vector<BenchEntry>& entries,
+                                   const BenchSettings& settings) {
   std::string baseline = settings.baseline;
   if (baseline.empty()) {
     for (const auto& e : entries) {
@@ -123,19 +118,29 @@ std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normali
                           [&](const BenchEntry& e) { return e.label == baseline; })) {
     throw ConfigError("bench.baseline: '" + baseline + "' is not one of bench.samplers");
   }
-  // Every policy is built (and validated) before any timing: each eager one, then its export,
-  // then (on CUDA) its CUDA-graph replay.
-  struct Subject {
-    const BenchEntry* entry;
-    std::string runtime;
-    SamplerNfe nfe;
-    std::unique_ptr<Policy> policy;
-    models::WeightPrecision weights = models::WeightPrecision::fp32;  ///< set on the models first
-  };
-  std::vector<Subject> subjects;
+  return baseline;
+}
+
+// One policy the bench times: a sampler in one runtime (and weight precision).
+struct SamplerBenchSubject {
+  const BenchEntry* entry;
+  std::string runtime;
+  policy::SamplerNfe nfe;
+  std::unique_ptr<policy::Policy> policy;
+  models::WeightPrecision weights = models::WeightPrecision::fp32;  ///< set on the models first
+};
+
+// Every policy, built (and validated) before any timing: each eager one, then its export, then
+// (on CUDA) its CUDA-graph replay.
+std::vector<SamplerBenchSubject> sampler_bench_subjects(const policy::SamplerModels& models,
+                                                        const data::Normalizer& normalizer,
+                                                        const std::vector<BenchEntry>& entries,
+                                                        const BenchSettings& settings,
+                                                        const BenchExporter& exporter) {
+  std::vector<SamplerBenchSubject> subjects;
   for (const auto& e : entries) {
-    auto eager = std::make_unique<HybridPolicy>(models, normalizer, e.sampler);
-    const SamplerNfe nfe = eager->nfe();
+    auto eager = std::make_unique<policy::HybridPolicy>(models, normalizer, e.sampler);
+    const policy::SamplerNfe nfe = eager->nfe();
     std::vector<BenchExport> exported;
     if (exporter && settings.torchscript) exported = exporter(*eager);
     subjects.push_back({&e, "eager", nfe, std::move(eager)});
@@ -143,48 +148,89 @@ std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normali
     for (const models::WeightPrecision w : settings.weights) {
       if (w == models::WeightPrecision::fp32) continue;  // the eager row itself
       subjects.push_back({&e, std::string("eager-") + enum_name(w), nfe,
-                          std::make_unique<HybridPolicy>(models, normalizer, e.sampler), w});
+                          std::make_unique<policy::HybridPolicy>(models, normalizer, e.sampler), w});
     }
     if (settings.cuda_graph && models.device.is_cuda()) {
-      auto graph = std::make_unique<HybridPolicy>(models, normalizer, e.sampler);
+      auto graph = std::make_unique<policy::HybridPolicy>(models, normalizer, e.sampler);
       graph->set_cuda_graph(true);
       subjects.push_back({&e, "cuda-graph", nfe, std::move(graph)});
     }
   }
+  return subjects;
+}
+
+// The subject's row at this batch size: its timed calls on `obs` after the warm-up, and (for
+// weights other than fp32) its actions' RMS difference to fp32's.
+BenchRow time_sampler_subject(const policy::SamplerModels& models, const data::Normalizer& normalizer,
+                              SamplerBenchSubject& subject, const policy::ObsBatch& obs, std::int64_t batch,
+                              const BenchSettings& settings, at::Generator& generator,
+                              std::uint64_t seed) {
+  policy::set_weight_precision(models, subject.weights);  // the networks are shared by the subjects
+  // A graph's first call at a batch size captures it: never timed.
+  const std::int64_t warmup =
+      std::max<std::int64_t>(settings.warmup, subject.runtime == "cuda-graph" ? 1 : 0);
+  for (std::int64_t w = 0; w < warmup; ++w) subject.policy->predict_action(obs, generator);
+  synchronize(models.device);
+  std::vector<double> ms;
+  for (std::int64_t c = 0; c < settings.calls; ++c) {
+    const auto t0 = std::chrono::steady_clock::now();
+    subject.policy->predict_action(obs, generator);
+    synchronize(models.device);
+    ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+  BenchRow row;
+  row.label = subject.entry->label;
+  row.type = subject.entry->sampler.type;
+  row.runtime = subject.runtime;
+  row.batch = batch;
+  row.nfe = subject.nfe;
+  row.median_ms = quantile(ms, 0.5);
+  row.p90_ms = quantile(ms, 0.9);
+  row.ms_per_nfe = row.nfe.total() > 0 ? row.median_ms / row.nfe.total() : 0.0;
+  if (subject.weights != models::WeightPrecision::fp32) {
+    row.rms_vs_fp32 = rms_vs_fp32(models, normalizer, *subject.policy, obs, settings.calls,
+                                  subject.weights, derive_seed(seed, "bench.weights"));
+  }
+  policy::set_weight_precision(models, models::WeightPrecision::fp32);
+  return row;
+}
+
+// Sets time_ratio and speedup of the rows from `first` on against the baseline's eager row
+// among them, if there is one.
+void set_sampler_bench_ratios(std::vector<BenchRow>& rows, size_t first,
+                              const std::string& baseline) {
+  const auto base =
+      std::find_if(rows.begin() + static_cast<std::ptrdiff_t>(first), rows.end(),
+                   [&](const BenchRow& r) { return r.label == baseline && r.runtime == "eager"; });
+  for (size_t i = first; base != rows.end() && i < rows.size(); ++i) {
+    rows[i].time_ratio = rows[i].median_ms / base->median_ms;
+    rows[i].speedup = base->median_ms / rows[i].median_ms;
+  }
+}
+
+}  // namespace
+
+std::vector<BenchRow> run_bench(const policy::SamplerModels& models, const data::Normalizer& normalizer,
+                                const std::vector<BenchEntry>& entries,
+                                const BenchSettings& settings, std::uint64_t seed,
+                                const BenchExporter& exporter) {
+  if (entries.empty()) return {};
+  check_sampler_bench_batches(settings);
+  const std::string baseline = sampler_bench_baseline(entries, settings);
+  // Every policy is built (and validated) before any timing: each eager one, then its export,
+  // then (on CUDA) its CUDA-graph replay.
+  std::vector<SamplerBenchSubject> subjects =
+      sampler_bench_subjects(models, normalizer, entries, settings, exporter);
 
   std::vector<BenchRow> rows;
-  at::Generator generator = make_generator(derive_seed(seed, "bench"));
+  at::Generator generator = policy::make_generator(derive_seed(seed, "bench"));
   for (const std::int64_t batch : settings.batch_sizes) {
-    const ObsBatch obs = bench_obs(models.teacher->shape(), models.policy.n_obs_steps, batch);
+    const policy::ObsBatch obs = bench_obs(models.teacher->shape(), models.policy.n_obs_steps, batch);
     const size_t first = rows.size();
-    for (Subject& subject : subjects) {
-      set_weight_precision(models, subject.weights);  // the networks are shared by the subjects
-      // A graph's first call at a batch size captures it: never timed.
-      const std::int64_t warmup =
-          std::max<std::int64_t>(settings.warmup, subject.runtime == "cuda-graph" ? 1 : 0);
-      for (std::int64_t w = 0; w < warmup; ++w) subject.policy->predict_action(obs, generator);
-      synchronize(models.device);
-      std::vector<double> ms;
-      for (std::int64_t c = 0; c < settings.calls; ++c) {
-        const auto t0 = std::chrono::steady_clock::now();
-        subject.policy->predict_action(obs, generator);
-        synchronize(models.device);
-        ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-      }
-      BenchRow row;
-      row.label = subject.entry->label;
-      row.type = subject.entry->sampler.type;
-      row.runtime = subject.runtime;
-      row.batch = batch;
-      row.nfe = subject.nfe;
-      row.median_ms = quantile(ms, 0.5);
-      row.p90_ms = quantile(ms, 0.9);
-      row.ms_per_nfe = row.nfe.total() > 0 ? row.median_ms / row.nfe.total() : 0.0;
-      if (subject.weights != models::WeightPrecision::fp32) {
-        row.rms_vs_fp32 = rms_vs_fp32(models, normalizer, *subject.policy, obs, settings.calls,
-                                      subject.weights, derive_seed(seed, "bench.weights"));
-      }
-      set_weight_precision(models, models::WeightPrecision::fp32);
+    for (SamplerBenchSubject& subject : subjects) {
+      BenchRow row =
+          time_sampler_subject(models, normalizer, subject, obs, batch, settings, generator, seed);
       if (row.runtime != "eager") {  // this sampler's eager row of this batch size
         const auto eager = std::find_if(
             rows.begin() + static_cast<std::ptrdiff_t>(first), rows.end(),
@@ -193,12 +239,7 @@ std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normali
       }
       rows.push_back(row);
     }
-    const auto base = std::find_if(rows.begin() + static_cast<std::ptrdiff_t>(first), rows.end(),
-                                   [&](const BenchRow& r) { return r.label == baseline && r.runtime == "eager"; });
-    for (size_t i = first; base != rows.end() && i < rows.size(); ++i) {
-      rows[i].time_ratio = rows[i].median_ms / base->median_ms;
-      rows[i].speedup = base->median_ms / rows[i].median_ms;
-    }
+    set_sampler_bench_ratios(rows, first, baseline);
   }
   return rows;
 }
@@ -261,4 +302,4 @@ std::string bench_json(const std::vector<BenchRow>& rows,
   return j.dump(2) + "\n";
 }
 
-}  // namespace hcp::policy
+}  // namespace hcp::bench

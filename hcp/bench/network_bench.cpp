@@ -1,4 +1,4 @@
-#include "hcp/policy/network_bench.h"
+#include "hcp/bench/network_bench.h"
 
 #include <torch/torch.h>
 
@@ -18,11 +18,11 @@
 #include "hcp/models/unet_layers.h"
 #include "hcp/policy/policy_settings.h"
 
-namespace hcp::policy {
+namespace hcp::bench {
 namespace {
 
 struct PolicySection {
-  DiffusionPolicySettings policy;
+  policy::DiffusionPolicySettings policy;
 };
 
 template <class V>
@@ -129,22 +129,24 @@ double unet_floor_ms(const models::UnetSettings& unet, std::int64_t parameters,
                   flops / (rates.sgemm_gflop_s * 1e6));
 }
 
-std::vector<NetworkRow> run_network_bench(const std::vector<NetworkEntry>& entries,
-                                          const BenchSettings& settings, std::int64_t action_dim,
-                                          std::int64_t global_cond_dim, const MachineRates& rates,
-                                          std::uint64_t seed) {
-  std::vector<NetworkRow> rows;
-  auto floor_ms = [&](double bytes, double flops) {
-    return std::max(bytes / (rates.read_gb_s * 1e6), flops / (rates.sgemm_gflop_s * 1e6));
-  };
-  // The variants: every conv_impl, and with each of bench.network_weights (fp32 first; bf16 for
-  // auto and gemm); the training rows take the fp32 ones only (bf16 is for inference).
-  struct Variant {
-    models::ConvImpl impl;
-    models::WeightPrecision weights;
-    std::string label;  ///< "auto", "auto bf16"
-  };
-  std::vector<Variant> variants;
+namespace {
+
+// The larger of the time to stream `bytes` and the time to compute `flops` at the machine's rates.
+double network_floor_ms(const MachineRates& rates, double bytes, double flops) {
+  return std::max(bytes / (rates.read_gb_s * 1e6), flops / (rates.sgemm_gflop_s * 1e6));
+}
+
+// One network variant of the bench: its conv_impl and weights.
+struct NetworkVariant {
+  models::ConvImpl impl;
+  models::WeightPrecision weights;
+  std::string label;  ///< "auto", "auto bf16"
+};
+
+// The variants: every conv_impl, and with each of bench.network_weights (fp32 first; bf16 for
+// auto and gemm).
+std::vector<NetworkVariant> network_variants(const BenchSettings& settings) {
+  std::vector<NetworkVariant> variants;
   for (const models::WeightPrecision w : settings.network_weights) {
     for (const models::ConvImpl impl : settings.conv_impls) {
       const bool fp32 = w == models::WeightPrecision::fp32;
@@ -153,6 +155,131 @@ std::vector<NetworkRow> run_network_bench(const std::vector<NetworkEntry>& entri
           {impl, w, std::string(enum_name(impl)) + (fp32 ? "" : std::string(" ") + enum_name(w))});
     }
   }
+  return variants;
+}
+
+// One bench.networks entry under test: its networks (one per variant, equal initial weights)
+// and what its rows name.
+struct NetworkBenchSubject {
+  const NetworkEntry& entry;
+  const std::vector<NetworkVariant>& variants;
+  std::int64_t action_dim;
+  std::int64_t global_cond_dim;
+  std::vector<models::ConditionalUnet1D> nets;
+  std::int64_t params = 0;
+
+  // One row per network in `which` (indices of the variants), with its timings `ms`.
+  void add_rows(std::vector<NetworkRow>& rows, const char* kind, std::int64_t batch, double flops,
+                double floor, const std::vector<std::size_t>& which,
+                const std::vector<std::vector<double>>& ms) const {
+    for (std::size_t j = 0; j < which.size(); ++j) {
+      NetworkRow row;
+      row.label = entry.label;
+      row.conv_impl = variants[which[j]].label;
+      row.kind = kind;
+      row.batch = batch;
+      row.parameters = params;
+      row.gflop = flops / 1e9;
+      row.median_ms = quantile(ms[j], 0.5);
+      row.p90_ms = quantile(ms[j], 0.9);
+      row.floor_ms = floor;
+      rows.push_back(row);
+    }
+  }
+  // The FLOPs of one forward call of the entry's network at `batch`.
+  double forward_flops(std::int64_t batch) const {
+    return unet_forward_flops(entry.unet, action_dim, global_cond_dim, entry.horizon, batch);
+  }
+};
+
+// The forward rows of every variant at each of bench.network_batch_sizes.
+void bench_network_forward(NetworkBenchSubject& subject, const BenchSettings& settings,
+                           const MachineRates& rates, const std::vector<std::size_t>& all,
+                           std::vector<NetworkRow>& rows) {
+  const NetworkEntry& entry = subject.entry;
+  const std::int64_t action_dim = subject.action_dim, global_cond_dim = subject.global_cond_dim;
+  for (const std::int64_t batch : settings.network_batch_sizes) {
+    torch::NoGradGuard no_grad;
+    const torch::Tensor x = torch::randn({batch, entry.horizon, action_dim});
+    const torch::Tensor t = torch::full({batch}, 10.0);
+    const torch::Tensor cond = torch::randn({batch, global_cond_dim});
+    std::vector<std::function<void()>> calls;
+    for (auto& net : subject.nets) {
+      calls.push_back([&, net]() mutable { (void)net->forward(x, t, cond); });
+    }
+    const double flops = subject.forward_flops(batch);
+    subject.add_rows(rows, "forward", batch, flops,
+                     unet_floor_ms(entry.unet, subject.params, action_dim, global_cond_dim,
+                                   entry.horizon, batch, rates),
+                     all, time_interleaved(calls, settings.warmup, settings.calls));
+  }
+}
+
+// The teacher and distill training-step rows of the fp32 variants (`trainable`) at each of
+// bench.train_batch_sizes.
+void bench_network_training(NetworkBenchSubject& subject, const BenchSettings& settings,
+                            const MachineRates& rates, const std::vector<std::size_t>& trainable,
+                            std::vector<NetworkRow>& rows) {
+  const NetworkEntry& entry = subject.entry;
+  std::vector<models::ConditionalUnet1D>& nets = subject.nets;
+  const double bytes = 4.0 * static_cast<double>(subject.params);
+  for (const std::int64_t batch : settings.train_batch_sizes) {
+    if (trainable.empty()) break;
+    const torch::Tensor x = torch::randn({batch, entry.horizon, subject.action_dim});
+    const torch::Tensor noise = torch::randn_like(x);
+    const torch::Tensor t = torch::randint(0, 100, {batch}, torch::kInt64);
+    const torch::Tensor cond = torch::randn({batch, subject.global_cond_dim});
+    std::vector<std::unique_ptr<torch::optim::AdamW>> optimizers;
+    for (auto& net : nets) {
+      optimizers.push_back(std::make_unique<torch::optim::AdamW>(net->parameters(),
+                                                                 torch::optim::AdamWOptions(1e-4)));
+    }
+    auto student_step = [&](std::size_t i) {
+      optimizers[i]->zero_grad();
+      torch::mse_loss(nets[i]->forward(x, t, cond), noise).backward();
+      optimizers[i]->step();
+    };
+    auto distill_step = [&](std::size_t i) {
+      {
+        torch::NoGradGuard no_grad;
+        torch::Tensor y = x;
+        for (std::int64_t s = 0; s < settings.distill_ode_steps; ++s) {
+          y = y - 0.01 * nets[i]->forward(y, t, cond);
+        }
+      }
+      student_step(i);
+    };
+    std::vector<std::function<void()>> teacher_calls, distill_calls;
+    for (const std::size_t i : trainable) {
+      teacher_calls.push_back([&, i] { student_step(i); });
+      distill_calls.push_back([&, i] { distill_step(i); });
+    }
+    const double flops = subject.forward_flops(batch);
+    // Backward costs two forwards (input and weight gradients); AdamW reads and writes the
+    // weights, their gradients and both moments: ~7 passes over the parameter bytes.
+    const double step_floor = network_floor_ms(rates, 7.0 * bytes, 3.0 * flops);
+    const std::int64_t warmup = 2;  // the allocator's first large blocks come and go
+    subject.add_rows(rows, "teacher step", batch, 3.0 * flops, step_floor, trainable,
+                     time_interleaved(teacher_calls, warmup, settings.train_calls));
+    if (settings.distill_ode_steps > 0) {
+      const double n = static_cast<double>(settings.distill_ode_steps);
+      subject.add_rows(rows, "distill step", batch, (3.0 + n) * flops,
+                       step_floor + network_floor_ms(rates, n * bytes, n * flops), trainable,
+                       time_interleaved(distill_calls, warmup, settings.train_calls));
+    }
+  }
+}
+
+}  // namespace
+
+std::vector<NetworkRow> run_network_bench(const std::vector<NetworkEntry>& entries,
+                                          const BenchSettings& settings, std::int64_t action_dim,
+                                          std::int64_t global_cond_dim, const MachineRates& rates,
+                                          std::uint64_t seed) {
+  std::vector<NetworkRow> rows;
+  // The variants: every conv_impl, and with each of bench.network_weights (fp32 first; bf16 for
+  // auto and gemm); the training rows take the fp32 ones only (bf16 is for inference).
+  const std::vector<NetworkVariant> variants = network_variants(settings);
   std::vector<std::size_t> all, trainable;
   for (std::size_t i = 0; i < variants.size(); ++i) {
     all.push_back(i);
@@ -165,88 +292,17 @@ std::vector<NetworkRow> run_network_bench(const std::vector<NetworkEntry>& entri
     }
     // One network per variant, equal initial weights. Their calls are interleaved (one call of
     // each in turn), so drift in the machine's speed and allocator warm-up hit every one alike.
-    std::vector<models::ConditionalUnet1D> nets;
-    for (const Variant& v : variants) {
+    NetworkBenchSubject subject{entry, variants, action_dim, global_cond_dim, {}};
+    for (const NetworkVariant& v : variants) {
       models::UnetSettings unet = entry.unet;
       unet.conv_impl = v.impl;
       unet.weights = v.weights;
       seed_torch(derive_seed(seed, "bench.networks." + entry.label));
-      nets.emplace_back(action_dim, global_cond_dim, unet);
+      subject.nets.emplace_back(action_dim, global_cond_dim, unet);
     }
-    const std::int64_t params = models::count_parameters(*nets.front());
-    const double bytes = 4.0 * static_cast<double>(params);
-    auto add_rows = [&](const char* kind, std::int64_t batch, double flops, double floor,
-                        const std::vector<std::size_t>& which,
-                        const std::vector<std::vector<double>>& ms) {
-      for (std::size_t j = 0; j < which.size(); ++j) {
-        NetworkRow row;
-        row.label = entry.label;
-        row.conv_impl = variants[which[j]].label;
-        row.kind = kind;
-        row.batch = batch;
-        row.parameters = params;
-        row.gflop = flops / 1e9;
-        row.median_ms = quantile(ms[j], 0.5);
-        row.p90_ms = quantile(ms[j], 0.9);
-        row.floor_ms = floor;
-        rows.push_back(row);
-      }
-    };
-    for (const std::int64_t batch : settings.network_batch_sizes) {
-      torch::NoGradGuard no_grad;
-      const torch::Tensor x = torch::randn({batch, entry.horizon, action_dim});
-      const torch::Tensor t = torch::full({batch}, 10.0);
-      const torch::Tensor cond = torch::randn({batch, global_cond_dim});
-      std::vector<std::function<void()>> calls;
-      for (auto& net : nets) calls.push_back([&, net]() mutable { (void)net->forward(x, t, cond); });
-      const double flops = unet_forward_flops(entry.unet, action_dim, global_cond_dim, entry.horizon, batch);
-      add_rows("forward", batch, flops,
-               unet_floor_ms(entry.unet, params, action_dim, global_cond_dim, entry.horizon, batch,
-                             rates),
-               all, time_interleaved(calls, settings.warmup, settings.calls));
-    }
-    for (const std::int64_t batch : settings.train_batch_sizes) {
-      if (trainable.empty()) break;
-      const torch::Tensor x = torch::randn({batch, entry.horizon, action_dim});
-      const torch::Tensor noise = torch::randn_like(x);
-      const torch::Tensor t = torch::randint(0, 100, {batch}, torch::kInt64);
-      const torch::Tensor cond = torch::randn({batch, global_cond_dim});
-      std::vector<std::unique_ptr<torch::optim::AdamW>> optimizers;
-      for (auto& net : nets) {
-        optimizers.push_back(std::make_unique<torch::optim::AdamW>(net->parameters(), torch::optim::AdamWOptions(1e-4)));
-      }
-      auto student_step = [&](std::size_t i) {
-        optimizers[i]->zero_grad();
-        torch::mse_loss(nets[i]->forward(x, t, cond), noise).backward();
-        optimizers[i]->step();
-      };
-      auto distill_step = [&](std::size_t i) {
-        {
-          torch::NoGradGuard no_grad;
-          torch::Tensor y = x;
-          for (std::int64_t s = 0; s < settings.distill_ode_steps; ++s) y = y - 0.01 * nets[i]->forward(y, t, cond);
-        }
-        student_step(i);
-      };
-      std::vector<std::function<void()>> teacher_calls, distill_calls;
-      for (const std::size_t i : trainable) {
-        teacher_calls.push_back([&, i] { student_step(i); });
-        distill_calls.push_back([&, i] { distill_step(i); });
-      }
-      const double flops = unet_forward_flops(entry.unet, action_dim, global_cond_dim, entry.horizon, batch);
-      // Backward costs two forwards (input and weight gradients); AdamW reads and writes the
-      // weights, their gradients and both moments: ~7 passes over the parameter bytes.
-      const double step_floor = floor_ms(7.0 * bytes, 3.0 * flops);
-      const std::int64_t warmup = 2;  // the allocator's first large blocks come and go
-      add_rows("teacher step", batch, 3.0 * flops, step_floor, trainable,
-               time_interleaved(teacher_calls, warmup, settings.train_calls));
-      if (settings.distill_ode_steps > 0) {
-        const double n = static_cast<double>(settings.distill_ode_steps);
-        add_rows("distill step", batch, (3.0 + n) * flops,
-                 step_floor + floor_ms(n * bytes, n * flops), trainable,
-                 time_interleaved(distill_calls, warmup, settings.train_calls));
-      }
-    }
+    subject.params = models::count_parameters(*subject.nets.front());
+    bench_network_forward(subject, settings, rates, all, rows);
+    bench_network_training(subject, settings, rates, trainable, rows);
   }
   // vs_aten: against the aten row of the same network, kind and batch.
   for (NetworkRow& r : rows) {
@@ -302,4 +358,4 @@ std::string network_json_rows(const std::vector<NetworkRow>& rows) {
   return j.dump();
 }
 
-}  // namespace hcp::policy
+}  // namespace hcp::bench

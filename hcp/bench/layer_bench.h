@@ -14,10 +14,10 @@
 #include <vector>
 
 #include "hcp/models/unet_layers.h"
-#include "hcp/policy/bench_settings.h"
-#include "hcp/policy/network_bench.h"
+#include "hcp/bench/bench_settings.h"
+#include "hcp/bench/network_bench.h"
 
-namespace hcp::policy {
+namespace hcp::bench {
 
 struct LayerRow {
   std::string network;  ///< the bench.networks entry
@@ -37,4 +37,4 @@ std::string layer_table(const std::vector<LayerRow>& rows);
 /// The rows as a JSON array (bench.json's "layers").
 std::string layer_json_rows(const std::vector<LayerRow>& rows);
 
-}  // namespace hcp::policy
+}  // namespace hcp::bench

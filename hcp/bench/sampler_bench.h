@@ -13,16 +13,16 @@
 #include <vector>
 
 #include "hcp/data/normalizer.h"
-#include "hcp/policy/bench_settings.h"
+#include "hcp/bench/bench_settings.h"
 #include "hcp/policy/hybrid_policy.h"
 #include "hcp/policy/sampler.h"
 
-namespace hcp::policy {
+namespace hcp::bench {
 
 /// One sampler to time.
 struct BenchEntry {
   std::string label;         ///< as given in bench.samplers
-  SamplerSettings sampler;
+  policy::SamplerSettings sampler;
 };
 
 /// One sampler at one batch size.
@@ -34,7 +34,7 @@ struct BenchRow {
   /// (the C++ policy replaying its loop as a CUDA graph, runtime.cuda_graph)
   std::string runtime = "eager";
   std::int64_t batch = 1;
-  SamplerNfe nfe;
+  policy::SamplerNfe nfe;
   double median_ms = 0.0;      ///< per call (one action sequence per batch element)
   double p90_ms = 0.0;
   double ms_per_nfe = 0.0;     ///< median_ms / NFE
@@ -50,12 +50,12 @@ struct BenchRow {
 /// Another runtime's policy of the same sampler, timed as an extra row after the eager one.
 struct BenchExport {
   std::string runtime;  ///< the rows' `runtime`
-  std::unique_ptr<Policy> policy;
+  std::unique_ptr<policy::Policy> policy;
 };
 
 /// Turns an eager policy into other runtimes' policies of the same sampler (the TorchScript
 /// archives of hcp/exporting/, one per kind).
-using BenchExporter = std::function<std::vector<BenchExport>(const HybridPolicy&)>;
+using BenchExporter = std::function<std::vector<BenchExport>(const policy::HybridPolicy&)>;
 
 /// bench.samplers resolved: each "FRAGMENT [key=value ...]" becomes the `sampler:` section of
 /// that configs/ fragment (searched from `base_file`'s folder up, then $HCP_CONFIG_PATH, then the
@@ -67,7 +67,7 @@ std::vector<BenchEntry> resolve_bench_entries(const BenchSettings& settings, con
 /// baseline is `settings.baseline` (a label) or the first ddpm entry; without one the ratios are
 /// 0. With an `exporter` (and bench.torchscript on) each sampler also gets a row per archive.
 /// Throws ConfigError for a sampler the models cannot run (e.g. hcp without a student).
-std::vector<BenchRow> run_bench(const SamplerModels& models, const data::Normalizer& normalizer,
+std::vector<BenchRow> run_bench(const policy::SamplerModels& models, const data::Normalizer& normalizer,
                                 const std::vector<BenchEntry>& entries, const BenchSettings& settings,
                                 std::uint64_t seed, const BenchExporter& exporter = nullptr);
 
@@ -80,8 +80,5 @@ std::string bench_json(const std::vector<BenchRow>& rows,
                        const std::vector<std::pair<std::string, std::string>>& meta,
                        const std::vector<std::pair<std::string, std::string>>& sections = {});
 
-/// An identity normalizer for every key of `shape` (images [0,1] -> [-1,1]): timing with
-/// untrained weights.
-data::Normalizer identity_normalizer(const PolicyShape& shape);
 
-}  // namespace hcp::policy
+}  // namespace hcp::bench
