@@ -23,8 +23,9 @@ namespace hcp::envs {
 /// one mode (task::OneModeLabeller).
 struct EnvFactory {
   std::function<std::unique_ptr<task::Env>(const EnvSettings&)> make_env;
-  std::function<std::unique_ptr<task::Expert>(const EnvSettings&)> make_expert;     ///< optional
-  std::function<std::unique_ptr<task::ModeLabeller>(const EnvSettings&)> make_labeller;  ///< optional
+  std::function<std::unique_ptr<task::Expert>(const EnvSettings&)> make_expert;  ///< optional
+  std::function<std::unique_ptr<task::ModeLabeller>(const EnvSettings&)>
+      make_labeller;  ///< optional
 };
 
 /// What the registry knows of one env type.
@@ -32,8 +33,8 @@ struct EnvEntry {
   std::string type;         ///< the `env.type` string, e.g. "avoiding"
   std::string description;  ///< one line for help texts, e.g. "D3IL's obstacle avoidance"
   std::string needs;        ///< what this build lacks for it ("MuJoCo (HCP_WITH_MUJOCO=ON)"), or ""
-  bool has_expert = false;     ///< it registers an Expert (collection works)
-  bool has_labeller = false;   ///< it registers a ModeLabeller (else one mode)
+  bool has_expert = false;  ///< it registers an Expert (collection works)
+  bool has_labeller = false;  ///< it registers a ModeLabeller (else one mode)
 };
 
 /// Adds (or replaces) `type`, which this build can make; `description` is its line in help texts.

@@ -7,6 +7,9 @@
 #include <iostream>
 
 #include "command.h"
+#include "hcp/bench/layer_bench.h"
+#include "hcp/bench/network_bench.h"
+#include "hcp/bench/sampler_bench.h"
 #include "hcp/core/atomic_file.h"
 #include "hcp/core/error.h"
 #include "hcp/core/logging.h"
@@ -18,10 +21,7 @@
 #include "hcp/exporting/scripted_policy.h"
 #include "hcp/models/cpu_isa.h"
 #include "hcp/models/parameter_count.h"
-#include "hcp/bench/layer_bench.h"
-#include "hcp/bench/network_bench.h"
 #include "hcp/policy/obs_preprocess.h"
-#include "hcp/bench/sampler_bench.h"
 #include "hcp/train/policy_loader.h"
 
 namespace fs = std::filesystem;
@@ -72,9 +72,9 @@ bench::BenchExporter torchscript_exporter(const c10::Device& device) {
     std::vector<bench::BenchExport> out;
     for (const auto kind : {exporting::ArchiveKernels::hcp_ops, exporting::ArchiveKernels::aten}) {
       const exporting::ExportedPolicy e = exporting::export_policy(eager, {}, kind);
-      out.push_back({kind == exporting::ArchiveKernels::aten ? "torchscript-aten" : "torchscript",
-                     std::make_unique<exporting::ScriptedPolicy>(e.module, e.metadata_json,
-                                                                 device)});
+      out.push_back(
+          {kind == exporting::ArchiveKernels::aten ? "torchscript-aten" : "torchscript",
+           std::make_unique<exporting::ScriptedPolicy>(e.module, e.metadata_json, device)});
     }
     return out;
   };
@@ -101,7 +101,7 @@ NetworkResults run_network_benches(const std::vector<bench::NetworkEntry>& netwo
   } else {
     spdlog::info("bench: {} networks x {} conv_impls", networks.size(), s.bench.conv_impls.size());
     r.networks = bench::run_network_bench(networks, s.bench, unet.input_dim(),
-                                           unet.global_cond_dim(), rates, seed);
+                                          unet.global_cond_dim(), rates, seed);
     r.sections.emplace_back("networks", bench::network_json_rows(r.networks));
   }
   return r;
@@ -139,7 +139,7 @@ void add_bench_command(CLI::App& root, Commands& commands) {
         runtime.device.str(), runtime.threads, weights);
     const bench::BenchExporter exporter = torchscript_exporter(runtime.device);
     auto rows = bench::run_bench(loaded.models, loaded.normalizer, entries, s.bench, runtime.seed,
-                                  exporter);
+                                 exporter);
     // Floors and the network bench use this machine's CPU rates, measured now: a sampler row on
     // a GPU has no floor here ("-").
     const bench::MachineRates rates = bench::measure_machine_rates();
@@ -148,8 +148,8 @@ void add_bench_command(CLI::App& root, Commands& commands) {
     for (auto& row : rows) {
       if (!runtime.device.is_cpu()) break;
       row.floor_ms_per_nfe =
-          bench::unet_floor_ms(unet->settings(), params, unet->input_dim(),
-                                unet->global_cond_dim(), s.policy.horizon, row.batch, rates);
+          bench::unet_floor_ms(unet->settings(), params, unet->input_dim(), unet->global_cond_dim(),
+                               s.policy.horizon, row.batch, rates);
     }
     const NetworkResults net = run_network_benches(networks, s, *unet, rates, runtime.seed);
     const RunDir run = create_run_dir(s.run, s.name);
@@ -158,19 +158,19 @@ void add_bench_command(CLI::App& root, Commands& commands) {
     write_file_atomic(
         run.path / "bench.json",
         bench::bench_json(rows,
-                           {{"experiment", s.name},
-                            {"device", runtime.device.str()},
-                            {"cpu", info.cpu},
-                            {"cpu_isa", models::cpu_isa_name(models::cpu_isa())},
-                            {"threads", std::to_string(runtime.threads)},
-                            {"blas", info.blas},
-                            {"torch", info.torch_version},
-                            {"weights", weights},
-                            {"calls", std::to_string(s.bench.calls)},
-                            {"warmup", std::to_string(s.bench.warmup)},
-                            {"read_gb_s", detail::format_double(rates.read_gb_s)},
-                            {"sgemm_gflop_s", detail::format_double(rates.sgemm_gflop_s)}},
-                           net.sections));
+                          {{"experiment", s.name},
+                           {"device", runtime.device.str()},
+                           {"cpu", info.cpu},
+                           {"cpu_isa", models::cpu_isa_name(models::cpu_isa())},
+                           {"threads", std::to_string(runtime.threads)},
+                           {"blas", info.blas},
+                           {"torch", info.torch_version},
+                           {"weights", weights},
+                           {"calls", std::to_string(s.bench.calls)},
+                           {"warmup", std::to_string(s.bench.warmup)},
+                           {"read_gb_s", detail::format_double(rates.read_gb_s)},
+                           {"sgemm_gflop_s", detail::format_double(rates.sgemm_gflop_s)}},
+                          net.sections));
     if (!rows.empty()) std::cout << bench::bench_table(rows);
     if (!net.networks.empty()) std::cout << bench::network_table(net.networks, rates);
     if (!net.layers.empty()) std::cout << bench::layer_table(net.layers);

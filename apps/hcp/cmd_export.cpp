@@ -41,24 +41,24 @@ struct ExportArgs {
 
 void add_export_options(CLI::App& app, ExportArgs& args) {
   app.add_option("checkpoint", args.checkpoint,
-                  "a student checkpoint (hcp distill) or a teacher checkpoint (hcp train)")
+                 "a student checkpoint (hcp distill) or a teacher checkpoint (hcp train)")
       ->required();
   app.add_option("overrides", args.overrides, "key=value overrides of the sampler section");
   app.add_option("--sampler", args.sampler,
-                  "configs/sampler/ fragment: " + join(policy::sampler_fragments(), ", ") +
-                      " (default: hcp for a student checkpoint, ddpm for a teacher's)");
+                 "configs/sampler/ fragment: " + join(policy::sampler_fragments(), ", ") +
+                     " (default: hcp for a student checkpoint, ddpm for a teacher's)");
   app.footer("Sampler types (sampler.type):\n" + policy::sampler_registry().help());
   app.add_option("--out", args.out, "the archive to write, e.g. policy.pt")->required();
   app.add_flag("--allow-nonfinite-obs", args.allow_nonfinite_obs,
-                "the archive passes NaN/Inf observations to the networks (runtime."
-                "allow_nonfinite_obs); without it they are refused with the key and the index");
+               "the archive passes NaN/Inf observations to the networks (runtime."
+               "allow_nonfinite_obs); without it they are refused with the key and the index");
   app.add_option("--kernels", args.kernels,
-                  "the archive's operators: hcp_ops (hcp's kernels, as fast as eager; the archive "
-                  "needs libhcp_ops.so where it is loaded) or aten (LibTorch alone)")
+                 "the archive's operators: hcp_ops (hcp's kernels, as fast as eager; the archive "
+                 "needs libhcp_ops.so where it is loaded) or aten (LibTorch alone)")
       ->check(CLI::IsMember({"hcp_ops", "aten"}));
   app.add_option("--weights", args.weights,
-                  "the precision the batch-1 kernels read the weights in: fp32 or bf16 (half the "
-                  "bytes; an hcp_ops archive only; docs/benchmarks.md)")
+                 "the precision the batch-1 kernels read the weights in: fp32 or bf16 (half the "
+                 "bytes; an hcp_ops archive only; docs/benchmarks.md)")
       ->check(CLI::IsMember({"fp32", "bf16"}));
 }
 
@@ -67,8 +67,9 @@ void add_export_options(CLI::App& app, ExportArgs& args) {
 void add_export_command(CLI::App& root, Commands& commands) {
   auto args = std::make_shared<ExportArgs>();
   CLI::App* app = root.add_subcommand(
-      "export", "Export a trained policy with one sampler as a TorchScript archive "
-                "(predict_action(obs, noise) -> [B, Ta, Da]) for C++ or Python deployment");
+      "export",
+      "Export a trained policy with one sampler as a TorchScript archive "
+      "(predict_action(obs, noise) -> [B, Ta, Da]) for C++ or Python deployment");
   add_export_options(*app, *args);
   commands.push_back({app, [args] {
     for (const auto& o : args->overrides) {
@@ -102,16 +103,16 @@ void add_export_command(CLI::App& root, Commands& commands) {
 
     // The archive as a deployment loads it, against the eager policy, same noise.
     const exporting::ArchiveCheck check = exporting::check_archive(*policy, out);
-    std::printf("wrote %s: sampler %s (NFE %d), kernels %s, %lld trained tensors (%.2f M "
-                "parameters), %.1f MB\n",
-                out.string().c_str(), sampler.type.c_str(), check.nfe,
-                exporting::archive_kernels_name(exported.kernels),
-                static_cast<long long>(exported.tensors),
-                static_cast<double>(check.parameters) / 1e6,
-                static_cast<double>(fs::file_size(out)) / 1e6);
-    std::printf("checked: predict_action of the loaded archive equals the eager policy's on a "
-                "random batch of %lld with the same noise (max |difference| %.3g)\n",
-                static_cast<long long>(check.batch), check.max_difference);
+    std::printf(
+        "wrote %s: sampler %s (NFE %d), kernels %s, %lld trained tensors (%.2f M "
+        "parameters), %.1f MB\n",
+        out.string().c_str(), sampler.type.c_str(), check.nfe,
+        exporting::archive_kernels_name(exported.kernels), static_cast<long long>(exported.tensors),
+        static_cast<double>(check.parameters) / 1e6, static_cast<double>(fs::file_size(out)) / 1e6);
+    std::printf(
+        "checked: predict_action of the loaded archive equals the eager policy's on a "
+        "random batch of %lld with the same noise (max |difference| %.3g)\n",
+        static_cast<long long>(check.batch), check.max_difference);
     std::printf("inputs: %s; noise [%lld, B, %lld, %lld] or None\n",
                 join(check.obs_keys, ", ").c_str(), static_cast<long long>(exported.noise_draws),
                 static_cast<long long>(policy->models().policy.horizon),

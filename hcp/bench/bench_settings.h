@@ -17,11 +17,11 @@ struct BenchSettings {
   std::vector<std::string> samplers{"sampler/ddpm", "sampler/ddim", "sampler/hcp",
                                     "sampler/hcp_no_ts", "sampler/consistency"};
   std::vector<std::int64_t> batch_sizes{1, 8};  ///< action sequences per call (one row each)
-  std::int64_t calls = 50;   ///< timed calls per sampler and batch size (figures use >= 50)
-  std::int64_t warmup = 5;   ///< untimed calls first
-  std::string baseline;      ///< the entry the ratios are relative to; empty = the first ddpm one
-  bool torchscript = true;   ///< also time each sampler exported as TorchScript (hcp export)
-  bool cuda_graph = true;    ///< on CUDA, also time each sampler replayed as a CUDA graph
+  std::int64_t calls = 50;  ///< timed calls per sampler and batch size (figures use >= 50)
+  std::int64_t warmup = 5;  ///< untimed calls first
+  std::string baseline;     ///< the entry the ratios are relative to; empty = the first ddpm one
+  bool torchscript = true;  ///< also time each sampler exported as TorchScript (hcp export)
+  bool cuda_graph = true;   ///< on CUDA, also time each sampler replayed as a CUDA graph
   /// Also time each sampler's eager policy with these weight precisions (policy.unet.weights:
   /// bf16 -> runtime "eager-bf16"), each row with its actions' RMS difference from fp32's.
   std::vector<models::WeightPrecision> weights;
@@ -35,7 +35,7 @@ struct BenchSettings {
   /// Each network also with these weight precisions (policy.unet.weights): forward rows only
   /// for bf16, interleaved with the fp32 ones; the training rows are fp32's.
   std::vector<models::WeightPrecision> network_weights{models::WeightPrecision::fp32};
-  std::vector<std::int64_t> network_batch_sizes{1, 8};  ///< forward (one NFE) rows
+  std::vector<std::int64_t> network_batch_sizes{1, 8};   ///< forward (one NFE) rows
   std::vector<std::int64_t> train_batch_sizes{64, 256};  ///< training-step rows; empty: none
   std::int64_t train_calls = 3;                          ///< timed steps (after one untimed)
   std::int64_t distill_ode_steps = 8;  ///< teacher NFE per distillation step (distill.ode_steps)

@@ -13,9 +13,9 @@
 #include <string>
 #include <vector>
 
-#include "hcp/models/unet_layers.h"
 #include "hcp/bench/bench_settings.h"
 #include "hcp/bench/network_bench.h"
+#include "hcp/models/unet_layers.h"
 
 namespace hcp::bench {
 

@@ -68,10 +68,12 @@ MachineRates measure_machine_rates() {
   // The best of several calls: the floor is what the machine can do, not what a noisy call got.
   const torch::Tensor big = torch::ones({64 * 1024 * 1024});  // 256 MB, far past any cache
   const auto read = time_calls([&] { (void)big.sum(); }, 1, 7);
-  r.read_gb_s = static_cast<double>(big.numel()) * 4.0 / (*std::min_element(read.begin(), read.end()) * 1e6);
+  r.read_gb_s =
+      static_cast<double>(big.numel()) * 4.0 / (*std::min_element(read.begin(), read.end()) * 1e6);
   const torch::Tensor a = torch::randn({1024, 1024});
   const auto mm = time_calls([&] { (void)torch::mm(a, a); }, 2, 10);
-  r.sgemm_gflop_s = 2.0 * 1024.0 * 1024.0 * 1024.0 / (*std::min_element(mm.begin(), mm.end()) * 1e6);
+  r.sgemm_gflop_s =
+      2.0 * 1024.0 * 1024.0 * 1024.0 / (*std::min_element(mm.begin(), mm.end()) * 1e6);
   return r;
 }
 
@@ -89,12 +91,14 @@ std::vector<NetworkEntry> resolve_network_entries(const BenchSettings& settings,
     std::vector<std::string> overrides;
     for (std::string word; words >> word;) {
       if (!is_override(word)) {
-        throw ConfigError("bench.networks: '" + entry + "': '" + word + "' is not a key=value override");
+        throw ConfigError("bench.networks: '" + entry + "': '" + word +
+                          "' is not a key=value override");
       }
       overrides.push_back("policy.unet." + word);
     }
     try {
-      const Config config = load_config_text("defaults: [" + fragment + "]\n", base_file, overrides);
+      const Config config =
+          load_config_text("defaults: [" + fragment + "]\n", base_file, overrides);
       if (!config.root()["policy"] || !config.root()["policy"]["unet"]) {
         throw ConfigError(fragment + ": no policy.unet section");
       }
@@ -321,7 +325,8 @@ std::string network_table(const std::vector<NetworkRow>& rows, const MachineRate
   std::string out;
   char line[512];
   std::snprintf(line, sizeof line,
-                "machine: %.1f GB/s streaming read, %.1f GFLOP/s sgemm (best of several calls, measured now)\n",
+                "machine: %.1f GB/s streaming read, %.1f GFLOP/s sgemm (best of several calls, "
+                "measured now)\n",
                 rates.read_gb_s, rates.sgemm_gflop_s);
   out += line;
   std::snprintf(line, sizeof line, "%-*s  %-4s  %-12s  %5s  %10s  %8s  %10s  %10s  %9s  %7s  %7s\n",

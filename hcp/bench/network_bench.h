@@ -1,7 +1,8 @@
 // The network half of `hcp bench` (docs/benchmarks.md): each UNet of bench.networks under each
 // conv_impl of bench.conv_impls, side by side in one run.
 //   - forward rows: one NFE (the UNet alone, no autograd) at bench.network_batch_sizes;
-//   - teacher-step rows: forward + backward + AdamW on the epsilon loss, at bench.train_batch_sizes;
+//   - teacher-step rows: forward + backward + AdamW on the epsilon loss, at
+//   bench.train_batch_sizes;
 //   - distill-step rows: the same student step after distill_ode_steps teacher forwards without
 //     autograd (the cost of the u = 0 consistency target, hcp/train/consistency_loss.h).
 // Each row carries its floor: max(weight bytes / read bandwidth, FLOPs / sgemm rate), both
@@ -14,8 +15,8 @@
 #include <string>
 #include <vector>
 
-#include "hcp/models/unet_settings.h"
 #include "hcp/bench/bench_settings.h"
+#include "hcp/models/unet_settings.h"
 
 namespace hcp::bench {
 
@@ -57,7 +58,7 @@ struct NetworkRow {
   std::string kind;       ///< forward | teacher step | distill step
   std::int64_t batch = 1;
   std::int64_t parameters = 0;
-  double gflop = 0.0;     ///< per call
+  double gflop = 0.0;  ///< per call
   double median_ms = 0.0;
   double p90_ms = 0.0;
   double floor_ms = 0.0;  ///< max(bytes / read bandwidth, FLOPs / sgemm rate)

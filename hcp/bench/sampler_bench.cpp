@@ -23,12 +23,14 @@ namespace hcp::bench {
 namespace {
 
 // Observations of the right shapes (zeros; mid-grey images): [B, To, ...] per key.
-policy::ObsBatch bench_obs(const policy::PolicyShape& shape, std::int64_t n_obs_steps, std::int64_t batch) {
+policy::ObsBatch bench_obs(const policy::PolicyShape& shape, std::int64_t n_obs_steps,
+                           std::int64_t batch) {
   policy::ObsBatch obs;
   for (const auto& spec : shape.obs) {
     std::vector<std::int64_t> sizes{batch, n_obs_steps};
     sizes.insert(sizes.end(), spec.shape.begin(), spec.shape.end());
-    obs[spec.name] = spec.type == models::ObsKeyType::Rgb ? torch::full(sizes, 0.5f) : torch::zeros(sizes);
+    obs[spec.name] =
+        spec.type == models::ObsKeyType::Rgb ? torch::full(sizes, 0.5f) : torch::zeros(sizes);
   }
   return obs;
 }
@@ -40,9 +42,9 @@ void synchronize(c10::Device device) {
 // The RMS difference, in normalized action units, between `policy`'s actions with the networks'
 // weights in `weights` and in fp32, over `calls` calls; call c draws its noise from the same
 // generator seed in both.
-double rms_vs_fp32(const policy::SamplerModels& models, const data::Normalizer& normalizer, policy::Policy& policy,
-                   const policy::ObsBatch& obs, std::int64_t calls, models::WeightPrecision weights,
-                   std::uint64_t seed) {
+double rms_vs_fp32(const policy::SamplerModels& models, const data::Normalizer& normalizer,
+                   policy::Policy& policy, const policy::ObsBatch& obs, std::int64_t calls,
+                   models::WeightPrecision weights, std::uint64_t seed) {
   double sum = 0.0;
   std::int64_t count = 0;
   for (std::int64_t c = 0; c < calls; ++c) {
@@ -76,7 +78,8 @@ std::vector<BenchEntry> resolve_bench_entries(const BenchSettings& settings,
     std::vector<std::string> overrides;
     for (std::string word; words >> word;) {
       if (!is_override(word)) {
-        throw ConfigError("bench.samplers: '" + entry + "': '" + word + "' is not a key=value override");
+        throw ConfigError("bench.samplers: '" + entry + "': '" + word +
+                          "' is not a key=value override");
       }
       overrides.push_back(word);
     }
@@ -88,7 +91,6 @@ std::vector<BenchEntry> resolve_bench_entries(const BenchSettings& settings,
   }
   return out;
 }
-
 
 namespace {
 
@@ -148,7 +150,8 @@ std::vector<SamplerBenchSubject> sampler_bench_subjects(const policy::SamplerMod
     for (const models::WeightPrecision w : settings.weights) {
       if (w == models::WeightPrecision::fp32) continue;  // the eager row itself
       subjects.push_back({&e, std::string("eager-") + enum_name(w), nfe,
-                          std::make_unique<policy::HybridPolicy>(models, normalizer, e.sampler), w});
+                          std::make_unique<policy::HybridPolicy>(models, normalizer, e.sampler),
+                          w});
     }
     if (settings.cuda_graph && models.device.is_cuda()) {
       auto graph = std::make_unique<policy::HybridPolicy>(models, normalizer, e.sampler);
@@ -161,8 +164,9 @@ std::vector<SamplerBenchSubject> sampler_bench_subjects(const policy::SamplerMod
 
 // The subject's row at this batch size: its timed calls on `obs` after the warm-up, and (for
 // weights other than fp32) its actions' RMS difference to fp32's.
-BenchRow time_sampler_subject(const policy::SamplerModels& models, const data::Normalizer& normalizer,
-                              SamplerBenchSubject& subject, const policy::ObsBatch& obs, std::int64_t batch,
+BenchRow time_sampler_subject(const policy::SamplerModels& models,
+                              const data::Normalizer& normalizer, SamplerBenchSubject& subject,
+                              const policy::ObsBatch& obs, std::int64_t batch,
                               const BenchSettings& settings, at::Generator& generator,
                               std::uint64_t seed) {
   policy::set_weight_precision(models, subject.weights);  // the networks are shared by the subjects
@@ -211,7 +215,8 @@ void set_sampler_bench_ratios(std::vector<BenchRow>& rows, size_t first,
 
 }  // namespace
 
-std::vector<BenchRow> run_bench(const policy::SamplerModels& models, const data::Normalizer& normalizer,
+std::vector<BenchRow> run_bench(const policy::SamplerModels& models,
+                                const data::Normalizer& normalizer,
                                 const std::vector<BenchEntry>& entries,
                                 const BenchSettings& settings, std::uint64_t seed,
                                 const BenchExporter& exporter) {
@@ -226,7 +231,8 @@ std::vector<BenchRow> run_bench(const policy::SamplerModels& models, const data:
   std::vector<BenchRow> rows;
   at::Generator generator = policy::make_generator(derive_seed(seed, "bench"));
   for (const std::int64_t batch : settings.batch_sizes) {
-    const policy::ObsBatch obs = bench_obs(models.teacher->shape(), models.policy.n_obs_steps, batch);
+    const policy::ObsBatch obs =
+        bench_obs(models.teacher->shape(), models.policy.n_obs_steps, batch);
     const size_t first = rows.size();
     for (SamplerBenchSubject& subject : subjects) {
       BenchRow row =
@@ -277,7 +283,9 @@ std::string bench_table(const std::vector<BenchRow>& rows) {
 std::string bench_json(const std::vector<BenchRow>& rows,
                        const std::vector<std::pair<std::string, std::string>>& meta,
                        const std::vector<std::pair<std::string, std::string>>& sections) {
-  auto or_null = [](double v) { return v > 0.0 ? nlohmann::ordered_json(v) : nlohmann::ordered_json(); };
+  auto or_null = [](double v) {
+    return v > 0.0 ? nlohmann::ordered_json(v) : nlohmann::ordered_json();
+  };
   nlohmann::ordered_json j;
   for (const auto& [key, value] : meta) j["meta"][key] = value;
   j["rows"] = nlohmann::ordered_json::array();

@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "hcp/data/normalizer.h"
 #include "hcp/bench/bench_settings.h"
+#include "hcp/data/normalizer.h"
 #include "hcp/policy/hybrid_policy.h"
 #include "hcp/policy/sampler.h"
 
@@ -21,7 +21,7 @@ namespace hcp::bench {
 
 /// One sampler to time.
 struct BenchEntry {
-  std::string label;         ///< as given in bench.samplers
+  std::string label;  ///< as given in bench.samplers
   policy::SamplerSettings sampler;
 };
 
@@ -35,12 +35,12 @@ struct BenchRow {
   std::string runtime = "eager";
   std::int64_t batch = 1;
   policy::SamplerNfe nfe;
-  double median_ms = 0.0;      ///< per call (one action sequence per batch element)
+  double median_ms = 0.0;  ///< per call (one action sequence per batch element)
   double p90_ms = 0.0;
-  double ms_per_nfe = 0.0;     ///< median_ms / NFE
-  double time_ratio = 0.0;     ///< median_ms / the baseline's median_ms at the same batch size
-  double speedup = 0.0;        ///< 1 / time_ratio
-  double vs_eager = 0.0;  ///< other runtimes: median_ms / the eager row's (same sampler, batch)
+  double ms_per_nfe = 0.0;  ///< median_ms / NFE
+  double time_ratio = 0.0;  ///< median_ms / the baseline's median_ms at the same batch size
+  double speedup = 0.0;     ///< 1 / time_ratio
+  double vs_eager = 0.0;    ///< other runtimes: median_ms / the eager row's (same sampler, batch)
   double floor_ms_per_nfe = 0.0;  ///< one UNet forward's floor at this batch (network_bench.h)
   /// eager-bf16: the RMS difference of its actions from the fp32 policy's over `calls` calls with
   /// the same noise, in normalized action units ([-1, 1]); 0 elsewhere.
@@ -61,15 +61,18 @@ using BenchExporter = std::function<std::vector<BenchExport>(const policy::Hybri
 /// that configs/ fragment (searched from `base_file`'s folder up, then $HCP_CONFIG_PATH, then the
 /// embedded copies) with the overrides applied to that section. Throws ConfigError naming the
 /// entry, the file and the key.
-std::vector<BenchEntry> resolve_bench_entries(const BenchSettings& settings, const std::string& base_file);
+std::vector<BenchEntry> resolve_bench_entries(const BenchSettings& settings,
+                                              const std::string& base_file);
 
 /// Times every entry at every batch size with the same models (see the header comment). The
 /// baseline is `settings.baseline` (a label) or the first ddpm entry; without one the ratios are
 /// 0. With an `exporter` (and bench.torchscript on) each sampler also gets a row per archive.
 /// Throws ConfigError for a sampler the models cannot run (e.g. hcp without a student).
-std::vector<BenchRow> run_bench(const policy::SamplerModels& models, const data::Normalizer& normalizer,
-                                const std::vector<BenchEntry>& entries, const BenchSettings& settings,
-                                std::uint64_t seed, const BenchExporter& exporter = nullptr);
+std::vector<BenchRow> run_bench(const policy::SamplerModels& models,
+                                const data::Normalizer& normalizer,
+                                const std::vector<BenchEntry>& entries,
+                                const BenchSettings& settings, std::uint64_t seed,
+                                const BenchExporter& exporter = nullptr);
 
 /// The rows as a fixed-width table (label, type, batch, NFE, median, p90, ms/NFE, vs baseline).
 std::string bench_table(const std::vector<BenchRow>& rows);
@@ -79,6 +82,5 @@ std::string bench_table(const std::vector<BenchRow>& rows);
 std::string bench_json(const std::vector<BenchRow>& rows,
                        const std::vector<std::pair<std::string, std::string>>& meta,
                        const std::vector<std::pair<std::string, std::string>>& sections = {});
-
 
 }  // namespace hcp::bench

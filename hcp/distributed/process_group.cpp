@@ -315,7 +315,9 @@ void ProcessGroup::barrier() {
 }
 
 RankJoin join_ranks(const RuntimeSettings& runtime, c10::Device device, LaunchEnv env) {
-  RankJoin join{rank_device(device, runtime.device, env, static_cast<int>(torch::cuda::device_count())), nullptr};
+  RankJoin join{
+      rank_device(device, runtime.device, env, static_cast<int>(torch::cuda::device_count())),
+      nullptr};
   if (!env.distributed() && !runtime.dist_group_of_one) return join;
   if (!env.distributed() && env.launcher == "none") env.master_port = free_local_port();
   spdlog::info("rank {} of {} ({}, {}): joining the others at {}:{}", env.rank, env.world_size,

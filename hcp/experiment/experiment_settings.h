@@ -5,19 +5,19 @@
 #include <string>
 #include <vector>
 
+#include "envs/env_settings.h"
+#include "hcp/bench/bench_settings.h"
 #include "hcp/core/config.h"
 #include "hcp/core/run_dir.h"
 #include "hcp/core/runtime_settings.h"
 #include "hcp/core/settings_io.h"
 #include "hcp/data/dataset_settings.h"
-#include "hcp/bench/bench_settings.h"
-#include "hcp/policy/policy_settings.h"
-#include "hcp/train/distill_settings.h"
-#include "hcp/train/train_settings.h"
-#include "envs/env_settings.h"
 #include "hcp/eval/rollout_settings.h"
 #include "hcp/experiment/pipeline_settings.h"
+#include "hcp/policy/policy_settings.h"
 #include "hcp/switching/switch_settings.h"
+#include "hcp/train/distill_settings.h"
+#include "hcp/train/train_settings.h"
 
 namespace hcp::experiment {
 
@@ -32,7 +32,7 @@ struct ExperimentSettings {
   train::TrainSettings train;               ///< optimizer, EMA, logging, checkpoints
   envs::EnvSettings env;                    ///< the simulated task (envs/env_registry.h)
   train::DistillSettings distill;           ///< CTM + DSM distillation of the student
-  bench::BenchSettings bench;              ///< what `hcp bench` times
+  bench::BenchSettings bench;               ///< what `hcp bench` times
   eval::RolloutSettings eval;               ///< how `hcp eval` rolls a policy out
   CollectSettings collect;                  ///< `hcp run`'s expert demos when dataset.path is empty
   switching::SwitchTimeSettings switch_time;  ///< `switch:` how t_s* is selected (hcp/switching)

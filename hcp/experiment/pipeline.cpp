@@ -135,8 +135,8 @@ class Pipeline {
   int plan_dataset(const std::string& task, const fs::path& task_folder, const Experiment& e);
   int plan_teacher(const std::string& task, const fs::path& task_folder, const Experiment& e,
                    int d);
-  int plan_student(const std::string& task, const fs::path& task_folder, const Experiment& e,
-                   int d, int t);
+  int plan_student(const std::string& task, const fs::path& task_folder, const Experiment& e, int d,
+                   int t);
   int plan_eval(const std::string& task, const fs::path& task_folder, const Experiment& e,
                 const std::string& method, int model, int switch_node);
   /// The part of a stage key that every trained stage shares: the seed, the device and the
@@ -245,12 +245,11 @@ int Pipeline::plan_switch(const std::string& task, const fs::path& task_folder, 
   } else {
     key.dataset(s.dataset);
   }
-  sw.key =
-      key.section("switch", s.switch_time)
-          .value("chain", std::to_string(policy::resolved_inference_steps(
-                              s.sampler, s.policy.noise_scheduler)))
-          .run(run_identity(s))
-          .digest();
+  sw.key = key.section("switch", s.switch_time)
+               .value("chain", std::to_string(policy::resolved_inference_steps(
+                                   s.sampler, s.policy.noise_scheduler)))
+               .run(run_identity(s))
+               .digest();
   sw.folder = task_folder / ("switch-" + sw.key.substr(0, 12));
   sw.label = "switch time";
   return add(sw);
@@ -867,7 +866,8 @@ PipelineResult Pipeline::run_only() {
                        " stage runs in one process, not " + std::to_string(env.world_size) +
                        " (srun --ntasks=1)");
     }
-    distributed::RankJoin join = distributed::join_ranks(base_.settings.runtime, runtime_.device, env);
+    distributed::RankJoin join =
+        distributed::join_ranks(base_.settings.runtime, runtime_.device, env);
     runtime_.device = join.device;
     group_ = std::move(join.group);
   }

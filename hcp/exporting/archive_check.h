@@ -15,10 +15,10 @@ class HybridPolicy;
 namespace hcp::exporting {
 
 struct ArchiveCheck {
-  double max_difference = 0.0;  ///< max |eager - archive| over the batch's actions
-  std::int64_t batch = 0;       ///< observations compared
-  int nfe = 0;                  ///< the loaded archive's network evaluations per call
-  std::int64_t parameters = 0;  ///< of the loaded archive's module
+  double max_difference = 0.0;        ///< max |eager - archive| over the batch's actions
+  std::int64_t batch = 0;             ///< observations compared
+  int nfe = 0;                        ///< the loaded archive's network evaluations per call
+  std::int64_t parameters = 0;        ///< of the loaded archive's module
   std::vector<std::string> obs_keys;  ///< the archive's inputs, in order
 };
 

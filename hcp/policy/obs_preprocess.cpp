@@ -215,11 +215,13 @@ data::Normalizer identity_normalizer(const PolicyShape& shape) {
     if (spec.type == models::ObsKeyType::Rgb) {
       normalizer.set(spec.name, data::FieldNormalizer::image_range());
     } else {
-      normalizer.set(spec.name, data::FieldNormalizer{torch::ones(spec.shape), torch::zeros(spec.shape)});
+      normalizer.set(spec.name,
+                     data::FieldNormalizer{torch::ones(spec.shape), torch::zeros(spec.shape)});
     }
   }
-  normalizer.set(data::Normalizer::kActionKey,
-                 data::FieldNormalizer{torch::ones({shape.action_dim}), torch::zeros({shape.action_dim})});
+  normalizer.set(
+      data::Normalizer::kActionKey,
+      data::FieldNormalizer{torch::ones({shape.action_dim}), torch::zeros({shape.action_dim})});
   return normalizer;
 }
 

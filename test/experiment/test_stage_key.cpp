@@ -2,11 +2,11 @@
 // quickstart's stages pinned, so that no change renames the cached stages of every experiment
 // unnoticed. A deliberate change updates the pins here in the same commit, says so in its
 // message and reruns the quickstart (its results cannot come from the cache any more).
-#include <catch2/catch.hpp>
 #include <algorithm>
-#include <vector>
+#include <catch2/catch.hpp>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "envs/avoiding/avoiding_settings.h"
 #include "envs/env_registry.h"
@@ -67,8 +67,9 @@ TEST_CASE("the quickstart's stage keys are pinned", "[experiment]") {
   INFO(r.err);
   REQUIRE(r.exit_code == 0);
   INFO(r.out);
-  INFO("a pinned key changed: every cached stage of its kind is rerun. If that is meant, update "
-       "the pin, say so in the commit and rerun the quickstart.");
+  INFO(
+      "a pinned key changed: every cached stage of its kind is rerun. If that is meant, update "
+      "the pin, say so in the commit and rerun the quickstart.");
   for (const char* id :
        {"avoiding-sim/dataset-e212d03d9302", "avoiding-sim/teacher-a2033acfccda",
         "avoiding-sim/switch-a241d9265782", "avoiding-sim/student-f509e4c8a015",

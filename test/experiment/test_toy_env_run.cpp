@@ -21,7 +21,9 @@ namespace {
 std::string toy_experiment_yaml(const fs::path& root) {
   return "name: toy_reach_run\n"
          "runtime: {device: cpu, threads: 1, seed: 1}\n"
-         "run: {root: '" + root.string() + "'}\n"
+         "run: {root: '" +
+         root.string() +
+         "'}\n"
          "env: {type: toy_reach}\n"
          "collect: {episodes: 6, seed: 3}\n"
          "dataset: {obs_keys: [state]}\n" +
@@ -45,9 +47,10 @@ nlohmann::json read_json(const fs::path& path) {
 
 }  // namespace
 
-TEST_CASE("an env registered from the test folder runs through hcp run: collect, train, "
-          "distill, eval",
-          "[experiment][envs]") {
+TEST_CASE(
+    "an env registered from the test folder runs through hcp run: collect, train, "
+    "distill, eval",
+    "[experiment][envs]") {
   hcp::test::toy_reach::register_toy_reach();
   hcp::test::TempDir dir;
   const fs::path file = dir.write("toy.yaml", toy_experiment_yaml(dir.path() / "runs"));
@@ -108,9 +111,9 @@ TEST_CASE("an env without an expert or labeller: one mode, and collecting says w
   const auto labeller = hcp::envs::make_labeller(settings);
   CHECK(labeller->num_modes() == 1);
   CHECK(labeller->label({}).mode == 0);
-  CHECK_THROWS_WITH(hcp::envs::make_expert(settings),
-                    Catch::Contains("env 'toy_reach_bare' has no expert") &&
-                        Catch::Contains("dataset.path"));
+  CHECK_THROWS_WITH(
+      hcp::envs::make_expert(settings),
+      Catch::Contains("env 'toy_reach_bare' has no expert") && Catch::Contains("dataset.path"));
   const auto env = hcp::envs::make_env(settings);
   CHECK(env->render().empty());
   CHECK(env->trace().empty());

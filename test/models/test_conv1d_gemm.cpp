@@ -5,6 +5,7 @@
 
 #include <catch2/catch.hpp>
 
+#include "hcp/bench/network_bench.h"
 #include "hcp/core/config.h"
 #include "hcp/core/error.h"
 #include "hcp/core/settings_io.h"
@@ -12,7 +13,6 @@
 #include "hcp/models/conv1d_gemm.h"
 #include "hcp/models/packed_linear.h"
 #include "hcp/models/skinny_gemm.h"
-#include "hcp/bench/network_bench.h"
 #include "test/support/skip.h"
 
 using hcp::models::ConvImpl;

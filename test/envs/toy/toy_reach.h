@@ -22,7 +22,7 @@
 namespace hcp::test::toy_reach {
 
 constexpr double kGoalX = 1.0, kGoalY = 0.5;
-constexpr double kMaxDelta = 0.1;   // per step and axis
+constexpr double kMaxDelta = 0.1;  // per step and axis
 constexpr double kGoalRadius = 0.1;
 
 // The agent starts near the origin (a seeded offset) and succeeds within kGoalRadius of the
@@ -100,9 +100,7 @@ class ToyReachExpert : public task::Expert {
 inline void register_toy_reach() {
   envs::EnvFactory factory;
   factory.make_env = [](const envs::EnvSettings&) { return std::make_unique<ToyReachEnv>(); };
-  factory.make_expert = [](const envs::EnvSettings&) {
-    return std::make_unique<ToyReachExpert>();
-  };
+  factory.make_expert = [](const envs::EnvSettings&) { return std::make_unique<ToyReachExpert>(); };
   envs::register_env("toy_reach", std::move(factory), "a point reaching a goal (test/envs/toy)");
 }
 
