@@ -21,15 +21,6 @@
 namespace hcp::bench {
 namespace {
 
-struct PolicySection {
-  policy::DiffusionPolicySettings policy;
-};
-
-template <class V>
-void visit_fields(V& v, PolicySection& s) {
-  v.section("policy", s.policy);
-}
-
 using Clock = std::chrono::steady_clock;
 
 std::vector<double> time_calls(const std::function<void()>& call, std::int64_t warmup,
@@ -102,7 +93,7 @@ std::vector<NetworkEntry> resolve_network_entries(const BenchSettings& settings,
       if (!config.root()["policy"] || !config.root()["policy"]["unet"]) {
         throw ConfigError(fragment + ": no policy.unet section");
       }
-      const PolicySection parsed = parse_settings<PolicySection>(config);
+      const policy::PolicySection parsed = parse_settings<policy::PolicySection>(config);
       out.push_back({entry, parsed.policy.unet, parsed.policy.horizon});
     } catch (const ConfigError& e) {
       throw ConfigError("bench.networks: '" + entry + "': " + e.what());

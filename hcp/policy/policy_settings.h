@@ -114,6 +114,17 @@ void visit_fields(V& v, SamplerSettings& s) {
   visit_sampler_options(v, s);  // after type: the keys depend on it
 }
 
+/// The `policy:` section alone, to read it out of a whole config (an experiment fragment, a
+/// checkpoint's stored config) with parse_settings.
+struct PolicySection {
+  DiffusionPolicySettings policy;
+};
+
+template <class V>
+void visit_fields(V& v, PolicySection& s) {
+  v.section("policy", s.policy);
+}
+
 }  // namespace hcp::policy
 
 namespace hcp {

@@ -11,15 +11,6 @@
 namespace hcp::train {
 namespace {
 
-struct PolicySection {
-  policy::DiffusionPolicySettings policy;
-};
-
-template <class V>
-void visit_fields(V& v, PolicySection& s) {
-  v.section("policy", s.policy);
-}
-
 struct DistillSection {
   DistillSettings distill;
 };
@@ -59,7 +50,7 @@ policy::DiffusionPolicySettings policy_settings_of(const Checkpoint& checkpoint)
   YAML::Node root(YAML::NodeType::Map);
   if (stored.IsMap() && stored["policy"]) root["policy"] = stored["policy"];
   const Config config(root, {}, checkpoint.path().string() + " (stored config)");
-  return parse_settings<PolicySection>(config).policy;
+  return parse_settings<policy::PolicySection>(config).policy;
 }
 
 std::vector<std::int64_t> untrained_jump_times(const Checkpoint& checkpoint,
