@@ -193,6 +193,7 @@ if(HCP_WITH_HDF5)
       train/policy_loader.cpp
       train/teacher_trainer.cpp
       train/teacher_trajectories.cpp
+      train/trainer_setup.cpp
       train/training_data.cpp
       train/training_loop.cpp
     DEPS hcp::policy hcp::models hcp::diffusion hcp::data hcp::distributed hcp::core)

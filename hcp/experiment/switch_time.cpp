@@ -181,6 +181,57 @@ task::Image phases_figure(const SwitchTimeOutcome& o, double tau) {
 }
 #endif
 
+// One seed's selection: its observations' curves averaged, the rule applied, and its N_s and
+// t_s* (the fallback prefix where no step meets the rule).
+struct SwitchSeedSelection {
+  SwitchSeedResult result;
+  std::string reason;
+  switching::SwitchCurves curves;
+};
+
+// The selection of the seed `seed` from the curves of each of its observations.
+SwitchSeedSelection select_switch_seed(const std::vector<switching::SwitchCurves>& per_observation,
+                                       const switching::SwitchTimeSettings& st, std::uint64_t seed,
+                                       std::int64_t chain_steps) {
+  switching::SwitchCurves curves = average_curves(per_observation);
+  const switching::SwitchDecision d =
+      switching::apply_switch_rule(curves, {st.tau, st.eta, st.gamma, st.window});
+  SwitchSeedResult r;
+  r.seed = seed;
+  r.found = d.found;
+  if (d.found) {
+    r.prefix_steps = static_cast<std::int64_t>(d.index);
+    r.t_switch = d.t;
+  } else {
+    r.prefix_steps = std::min<std::int64_t>(st.fallback_prefix, chain_steps);
+    r.t_switch = r.prefix_steps < static_cast<std::int64_t>(curves.t.size())
+                     ? curves.t[static_cast<size_t>(r.prefix_steps)]
+                     : -1;
+  }
+  return {r, d.reason, std::move(curves)};
+}
+
+// Writes switch_time.json (with the settings), the median seed's curves.csv, with several seeds
+// every seed's curves_seed<i>.csv, and (with OpenCV) phases.png into `out_dir`, created.
+void write_switch_time_files(const fs::path& out_dir, const SwitchTimeOutcome& o,
+                             const std::vector<switching::SwitchCurves>& curves_per_seed,
+                             const switching::SwitchTimeSettings& st) {
+  fs::create_directories(out_dir);
+  nlohmann::json json = switch_time_to_json(o);
+  json["settings"] = settings_to_json(st);
+  write_file_atomic(out_dir / "curves.csv", curves_csv(o.curves));
+  if (curves_per_seed.size() > 1) {
+    for (size_t i = 0; i < curves_per_seed.size(); ++i) {
+      write_file_atomic(out_dir / ("curves_seed" + std::to_string(i) + ".csv"),
+                        curves_csv(curves_per_seed[i]));
+    }
+  }
+#ifdef HCP_WITH_OPENCV
+  task::write_png(out_dir / "phases.png", phases_figure(o, st.tau));
+#endif
+  write_file_atomic(out_dir / "switch_time.json", json.dump(2) + "\n");
+}
+
 }  // namespace
 
 struct SwitchTimeSelection::Impl {
@@ -188,7 +239,41 @@ struct SwitchTimeSelection::Impl {
   train::LoadedModels loaded;
   policy::ObsBatch observations;
   std::int64_t chain_steps = 0;
+
+  // The curves of every (seed, observation) pair, seed after seed, each pair counted on
+  // `progress` as it finishes.
+  std::vector<switching::SwitchCurves> pair_curves(ProgressReporter& progress) const;
 };
+
+std::vector<switching::SwitchCurves> SwitchTimeSelection::Impl::pair_curves(
+    ProgressReporter& progress) const {
+  const switching::SwitchTimeSettings& st = settings.switch_time;
+  const std::int64_t n_obs = observations.begin()->second.size(0);
+  // Every (seed, observation) pair is its own chain, computed side by side on runtime.threads
+  // threads (one intra-op thread each); each pair's result does not depend on the thread count.
+  const std::size_t pairs = static_cast<std::size_t>(st.seeds * n_obs);
+  std::vector<switching::SwitchCurves> out(pairs);
+  std::mutex progress_mutex;
+  std::int64_t pairs_done = 0;
+  const int threads = loaded.models.device.is_cpu() ? worker_threads() : 1;
+  run_side_by_side(pairs, threads, [&](std::size_t i) {
+    const std::int64_t s = static_cast<std::int64_t>(i) / n_obs;
+    const std::int64_t b = static_cast<std::int64_t>(i) % n_obs;
+    policy::ObsBatch one;
+    for (const auto& [key, value] : observations) one[key] = value.narrow(0, b, 1);
+    switching::SwitchTimeSettings per = st;
+    per.seed = derive_seed(switching::selection_seed(st.seed, static_cast<int>(s)),
+                           "switch.chains." + std::to_string(b));
+    const switching::ChainFeatures f =
+        switching::teacher_chain_features(loaded.models, loaded.normalizer, one, chain_steps, per);
+    const std::vector<int> t(f.timesteps.begin(), f.timesteps.end());
+    out[i] = switching::switch_curves(f.features.front(), t, f.alphas_cumprod, st.k_max, st.window,
+                                      st.grid_points);
+    std::lock_guard<std::mutex> lock(progress_mutex);
+    progress.update(++pairs_done);
+  });
+  return out;
+}
 
 SwitchTimeSelection::SwitchTimeSelection(const ExperimentSettings& settings,
                                          const fs::path& teacher, c10::Device device)
@@ -226,53 +311,18 @@ SwitchTimeOutcome SwitchTimeSelection::run(const fs::path& out_dir) {
   std::vector<switching::SwitchCurves> curves_per_seed;
   std::vector<std::string> reasons;
   std::vector<std::int64_t> prefixes;
-  // Every (seed, observation) pair is its own chain, computed side by side on runtime.threads
-  // threads (one intra-op thread each); each pair's result does not depend on the thread count.
-  const std::size_t pairs = static_cast<std::size_t>(st.seeds * observations);
-  std::vector<switching::SwitchCurves> pair_curves(pairs);
   ProgressReporter progress("switch-time", st.seeds * observations);
-  std::mutex progress_mutex;
-  std::int64_t pairs_done = 0;
-  const int threads = impl_->loaded.models.device.is_cpu() ? worker_threads() : 1;
-  run_side_by_side(pairs, threads, [&](std::size_t i) {
-    const std::int64_t s = static_cast<std::int64_t>(i) / observations;
-    const std::int64_t b = static_cast<std::int64_t>(i) % observations;
-    policy::ObsBatch one;
-    for (const auto& [key, value] : impl_->observations) one[key] = value.narrow(0, b, 1);
-    switching::SwitchTimeSettings per = st;
-    per.seed = derive_seed(switching::selection_seed(st.seed, static_cast<int>(s)),
-                           "switch.chains." + std::to_string(b));
-    const switching::ChainFeatures f = switching::teacher_chain_features(
-        impl_->loaded.models, impl_->loaded.normalizer, one, impl_->chain_steps, per);
-    const std::vector<int> t(f.timesteps.begin(), f.timesteps.end());
-    pair_curves[i] = switching::switch_curves(f.features.front(), t, f.alphas_cumprod, st.k_max,
-                                              st.window, st.grid_points);
-    std::lock_guard<std::mutex> lock(progress_mutex);
-    progress.update(++pairs_done);
-  });
+  const std::vector<switching::SwitchCurves> pair_curves = impl_->pair_curves(progress);
   for (int s = 0; s < st.seeds; ++s) {
     const std::uint64_t seed = switching::selection_seed(st.seed, s);
     std::vector<switching::SwitchCurves> per_observation(
         pair_curves.begin() + s * observations, pair_curves.begin() + (s + 1) * observations);
-    switching::SwitchCurves curves = average_curves(per_observation);
-    const switching::SwitchDecision d =
-        switching::apply_switch_rule(curves, {st.tau, st.eta, st.gamma, st.window});
-    SwitchSeedResult r;
-    r.seed = seed;
-    r.found = d.found;
-    if (d.found) {
-      r.prefix_steps = static_cast<std::int64_t>(d.index);
-      r.t_switch = d.t;
-    } else {
-      r.prefix_steps = std::min<std::int64_t>(st.fallback_prefix, impl_->chain_steps);
-      r.t_switch = r.prefix_steps < static_cast<std::int64_t>(curves.t.size())
-                       ? curves.t[static_cast<size_t>(r.prefix_steps)]
-                       : -1;
-    }
-    o.per_seed.push_back(r);
-    prefixes.push_back(r.prefix_steps);
-    reasons.push_back(d.reason);
-    curves_per_seed.push_back(std::move(curves));
+    SwitchSeedSelection selection =
+        select_switch_seed(per_observation, st, seed, impl_->chain_steps);
+    o.per_seed.push_back(selection.result);
+    prefixes.push_back(selection.result.prefix_steps);
+    reasons.push_back(selection.reason);
+    curves_per_seed.push_back(std::move(selection.curves));
   }
   progress.finish();
 
@@ -288,20 +338,7 @@ SwitchTimeOutcome SwitchTimeSelection::run(const fs::path& out_dir) {
   o.curves = curves_per_seed[m];
   o.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
-  fs::create_directories(out_dir);
-  nlohmann::json json = switch_time_to_json(o);
-  json["settings"] = settings_to_json(st);
-  write_file_atomic(out_dir / "curves.csv", curves_csv(o.curves));
-  if (curves_per_seed.size() > 1) {
-    for (size_t i = 0; i < curves_per_seed.size(); ++i) {
-      write_file_atomic(out_dir / ("curves_seed" + std::to_string(i) + ".csv"),
-                        curves_csv(curves_per_seed[i]));
-    }
-  }
-#ifdef HCP_WITH_OPENCV
-  task::write_png(out_dir / "phases.png", phases_figure(o, st.tau));
-#endif
-  write_file_atomic(out_dir / "switch_time.json", json.dump(2) + "\n");
+  write_switch_time_files(out_dir, o, curves_per_seed, st);
   return o;
 }
 

@@ -337,48 +337,51 @@ void expect_all_taken(const TensorSource& source, const std::string& what) {
   }
 }
 
-}  // namespace
+// Refuses observation keys that map to one TorchScript identifier.
+void check_obs_identifiers(const policy::PolicyShape& shape) {
+  // names become attributes: two keys must not map to one identifier
+  std::set<std::string> ids;
+  for (const auto& key : shape.obs) {
+    if (!ids.insert(identifier(key.name)).second) {
+      throw Error("export: observation keys '" + key.name +
+                  "' and another one map to the same "
+                  "TorchScript name '" +
+                  identifier(key.name) + "'");
+    }
+  }
+}
 
-ExportedPolicy export_policy(const policy::HybridPolicy& policy, const ExportProvenance& provenance,
-                             ArchiveKernels kernels, models::WeightPrecision weights) {
+// The normalizer, the teacher and (when the plan jumps) the student as submodules of `m`;
+// returns how many trained tensors they took.
+std::size_t register_policy_networks(ScriptBuilder& b, jit::Module& m,
+                                     const policy::HybridPolicy& policy,
+                                     const policy::SamplerPlan& plan) {
   const policy::SamplerModels& models = policy.models();
   const policy::DiffusionPolicySettings& s = models.policy;
   const policy::PolicyShape& shape = models.teacher->shape();
-  const policy::SamplerPlan plan = policy.plan();
-  {  // names become attributes: two keys must not map to one identifier
-    std::set<std::string> ids;
-    for (const auto& key : shape.obs) {
-      if (!ids.insert(identifier(key.name)).second) {
-        throw Error("export: observation keys '" + key.name + "' and another one map to the same "
-                    "TorchScript name '" + identifier(key.name) + "'");
-      }
-    }
-  }
-  torch::NoGradGuard no_grad;
-  if (weights != models::WeightPrecision::fp32 && kernels != ArchiveKernels::hcp_ops) {
-    throw Error(
-        "export: weights bf16 needs an hcp_ops archive (aten's operators read float32 "
-        "weights only)");
-  }
-  ScriptBuilder b(kernels, weights);
-  jit::Module m = b.instance("HcpPolicy");
-  ExportedPolicy out;
-
+  std::size_t tensors = 0;
   m.register_module("normalizer", script_normalizer(b, policy.normalizer(), shape));
   // The teacher on the CPU (the archive is device-independent; .to(device) moves it).
   TensorSource teacher_tensors(*models.teacher);
   m.register_module("teacher", script_network(b, teacher_tensors, shape, s));
   expect_all_taken(teacher_tensors, "teacher");
-  out.tensors += teacher_tensors.size();
+  tensors += teacher_tensors.size();
   if (plan.jump_timestep >= 0) {
     HCP_CHECK(models.student, "export: the sampler jumps but the policy has no student");
     TensorSource student_tensors(*models.student);
     jit::Module student = script_student(b, models.student, student_tensors, s);
     expect_all_taken(student_tensors, "student");
-    out.tensors += student_tensors.size();
+    tensors += student_tensors.size();
     m.register_module("student", student);
   }
+  return tensors;
+}
 
+// The sizes, the noise draws, the NFE, the sampler type and the image keys as attributes of `m`.
+void add_policy_attributes(jit::Module& m, const policy::HybridPolicy& policy,
+                           const policy::SamplerPlan& plan) {
+  const policy::DiffusionPolicySettings& s = policy.models().policy;
+  const policy::PolicyShape& shape = policy.models().teacher->shape();
   add_int(m, "n_obs_steps", s.n_obs_steps);
   add_int(m, "n_action_steps", s.n_action_steps);
   add_int(m, "horizon", s.horizon);
@@ -393,6 +396,10 @@ ExportedPolicy export_policy(const policy::HybridPolicy& policy, const ExportPro
     }
     m.register_attribute("image_keys", c10::ListType::ofStrings(), images);
   }
+}
+
+// The plan as attributes of `m`: one list per teacher-step coefficient, the jump, the chain.
+void add_plan_attributes(jit::Module& m, const policy::SamplerPlan& plan) {
   std::vector<std::int64_t> timesteps;
   std::vector<double> eps_scale, x0_divisor, x0_weight, carry_weight, noise_scale;
   std::vector<bool> clip, carry_eps, add_noise;
@@ -420,6 +427,42 @@ ExportedPolicy export_policy(const policy::HybridPolicy& policy, const ExportPro
   add_int_list(m, "chain_times", plan.chain_times);
   add_float_list(m, "chain_det_scale", plan.chain_det_scale);
   add_float_list(m, "chain_noise_scale", plan.chain_noise_scale);
+}
+
+// config.json of the archive: the checkpoint's config as JSON ("{}" without one).
+std::string export_config_json(const ExportProvenance& provenance) {
+  try {
+    return provenance.config_yaml.empty()
+               ? "{}\n"
+               : yaml_to_json(YAML::Load(provenance.config_yaml)).dump(2) + "\n";
+  } catch (const YAML::Exception& e) {
+    throw Error(std::string("export: the checkpoint's config is not valid YAML: ") + e.what());
+  }
+}
+
+}  // namespace
+
+ExportedPolicy export_policy(const policy::HybridPolicy& policy, const ExportProvenance& provenance,
+                             ArchiveKernels kernels, models::WeightPrecision weights) {
+  const policy::SamplerModels& models = policy.models();
+  const policy::DiffusionPolicySettings& s = models.policy;
+  const policy::PolicyShape& shape = models.teacher->shape();
+  const policy::SamplerPlan plan = policy.plan();
+  check_obs_identifiers(shape);
+  torch::NoGradGuard no_grad;
+  if (weights != models::WeightPrecision::fp32 && kernels != ArchiveKernels::hcp_ops) {
+    throw Error(
+        "export: weights bf16 needs an hcp_ops archive (aten's operators read float32 "
+        "weights only)");
+  }
+  ScriptBuilder b(kernels, weights);
+  jit::Module m = b.instance("HcpPolicy");
+  ExportedPolicy out;
+
+  out.tensors += register_policy_networks(b, m, policy, plan);
+
+  add_policy_attributes(m, policy, plan);
+  add_plan_attributes(m, plan);
 
   b.define_once(m, check_obs_source(shape, s.n_obs_steps, policy.allow_nonfinite_obs()) +
                        prepare_obs_source(shape) + sample_source(plan) +
@@ -433,13 +476,7 @@ ExportedPolicy export_policy(const policy::HybridPolicy& policy, const ExportPro
     throw Error("export: weights bf16 needs hcp's kernels, and policy.unet.conv_impl is aten");
   }
   out.metadata_json = metadata(policy, plan, provenance, out.kernels, weights).dump(2) + "\n";
-  try {
-    out.config_json = provenance.config_yaml.empty()
-                          ? "{}\n"
-                          : yaml_to_json(YAML::Load(provenance.config_yaml)).dump(2) + "\n";
-  } catch (const YAML::Exception& e) {
-    throw Error(std::string("export: the checkpoint's config is not valid YAML: ") + e.what());
-  }
+  out.config_json = export_config_json(provenance);
   return out;
 }
 

@@ -28,6 +28,7 @@
 #include "hcp/train/gradient_shards.h"
 #include "hcp/train/policy_loader.h"
 #include "hcp/train/teacher_trajectories.h"
+#include "hcp/train/trainer_setup.h"
 #include "hcp/train/training_data.h"
 #include "hcp/train/training_loop.h"
 
@@ -118,104 +119,122 @@ std::string with_jump_times(const std::string& config_yaml,
   }
 }
 
-}  // namespace
-
-DistillResult distill_student(const DistillInputs& in) {
-  const DistillSettings& ds = in.distill;
-  const TrainSettings& ts = ds.optim;
-  const std::int64_t K = in.policy.noise_scheduler.num_train_timesteps;
-  validate_distill_settings(ds, K);
-  if (in.policy.unet.weights != models::WeightPrecision::fp32) {
-    throw ConfigError(
-        "policy.unet.weights: bf16 is for inference (hcp eval, bench, export); training needs "
-        "fp32");
-  }
+// Refuses inputs a student cannot be distilled from: bad distill settings, bf16 weights, neither
+// a teacher checkpoint nor a student to resume.
+void check_distill_inputs(const DistillInputs& in) {
+  validate_distill_settings(in.distill, in.policy.noise_scheduler.num_train_timesteps);
+  require_fp32_training(in.policy);
   if (in.resume_from.empty() && in.teacher.empty()) {
     throw UsageError("distillation needs the teacher checkpoint (--teacher CKPT)");
   }
-  const DataParallel parallel{in.group, in.dist_verify};
-  const int n_shards = static_cast<int>(ts.shards);
-  std::vector<BatchShard> shards;
-  for (int s = 0; s < n_shards; ++s) {
-    shards.push_back(
-        parallel.shard(ts.batch_size, "distill.batch_size", s, n_shards, "distill.shards"));
-  }
+}
 
-  // ---- data, schedules -------------------------------------------------------------------------
-  const TrainingData training = load_training_data(in.dataset, in.policy, in.seed);
-  const policy::PolicyShape& shape = training.shape;
-  const data::SequenceSampler* val_windows =
-      training.val ? training.val.get() : training.train.get();
-  const diffusion::DdpmScheduler ddpm(in.policy.noise_scheduler);
-  const diffusion::DdimScheduler ddim(in.policy.noise_scheduler);
-  const diffusion::SigmaSchedule sigmas(ddpm);
-  const std::string shape_json = policy::policy_shape_json(shape);
+// A distillation's data and schedules: the windows (validation: the validation split, else the
+// training windows), the noise schedules, the policy shape's JSON, the samplers and jump times.
+struct DistillData {
+  explicit DistillData(const DistillInputs& in)
+      : training(load_training_data(in.dataset, in.policy, in.seed)),
+        val_windows(training.val ? training.val.get() : training.train.get()),
+        ddpm(in.policy.noise_scheduler),
+        ddim(in.policy.noise_scheduler),
+        sigmas(ddpm),
+        shape_json(policy::policy_shape_json(training.shape)),
+        jump_samplers(in.jump_samplers.empty() ? std::vector<policy::SamplerSettings>{in.sampler}
+                                               : in.jump_samplers),
+        jump_times(resolved_jump_times(in.distill, jump_samplers, in.policy)) {}
 
-  const std::vector<policy::SamplerSettings> jump_samplers =
-      in.jump_samplers.empty() ? std::vector<policy::SamplerSettings>{in.sampler}
-                               : in.jump_samplers;
-  const std::vector<std::int64_t> jump_times = resolved_jump_times(ds, jump_samplers, in.policy);
+  TrainingData training;
+  const data::SequenceSampler* val_windows;
+  diffusion::DdpmScheduler ddpm;
+  diffusion::DdimScheduler ddim;
+  diffusion::SigmaSchedule sigmas;
+  std::string shape_json;
+  std::vector<policy::SamplerSettings> jump_samplers;
+  std::vector<std::int64_t> jump_times;
+};
 
-  // ---- teacher, student, target, EMA, optimizer ------------------------------------------------
-  seed_torch(derive_seed(in.seed, "distill.init"));
-  policy::DiffusionModel teacher(nullptr);
-  policy::ConsistencyModel student(shape, in.policy);
-  policy::ConsistencyModel ema(shape, in.policy);
-  policy::ConsistencyModel target(nullptr);
-  if (ds.target_decay > 0) target = policy::ConsistencyModel(shape, in.policy);
-
+// The networks of a distillation: the frozen teacher, the student, its EMA and (target_decay > 0)
+// its target network, the normalizer and the step to start from; a resumed checkpoint stays open
+// until the optimizer's state is loaded from it.
+struct DistillNetworks {
+  policy::DiffusionModel teacher{nullptr};
+  policy::ConsistencyModel student{nullptr};
+  policy::ConsistencyModel ema{nullptr};
+  policy::ConsistencyModel target{nullptr};
   data::Normalizer normalizer;
   std::int64_t start = 0;
   std::unique_ptr<Checkpoint> resumed;
+};
+
+// Opens the student checkpoint to resume from (its kind and shape checked) and loads the teacher
+// and the student from it, with its normalizer and step.
+void load_resumed_student(const DistillInputs& in, const policy::PolicyShape& shape,
+                          const std::string& shape_json, DistillNetworks& net) {
+  net.resumed = std::make_unique<Checkpoint>(Checkpoint::open(in.resume_from));
+  check_resume_checkpoint(*net.resumed, in.resume_from, "student",
+                          "distillation (give a student checkpoint)", "the student was distilled",
+                          shape_json);
+  net.teacher = policy::DiffusionModel(shape, in.policy);
+  net.resumed->load_module("teacher", *net.teacher);
+  net.resumed->load_model(*net.student);
+  net.normalizer = net.resumed->normalizer();
+  net.start = net.resumed->info().step;
+}
+
+// The networks on the device: fresh (the student from the teacher checkpoint) or resumed; the
+// teacher, the EMA and the target network frozen.
+DistillNetworks distill_networks(const DistillInputs& in, const policy::PolicyShape& shape,
+                                 const std::string& shape_json) {
+  seed_torch(derive_seed(in.seed, "distill.init"));
+  DistillNetworks net;
+  net.student = policy::ConsistencyModel(shape, in.policy);
+  net.ema = policy::ConsistencyModel(shape, in.policy);
+  if (in.distill.target_decay > 0) net.target = policy::ConsistencyModel(shape, in.policy);
   if (!in.resume_from.empty()) {
-    resumed = std::make_unique<Checkpoint>(Checkpoint::open(in.resume_from));
-    if (resumed->info().kind != "student") {
-      throw Error(in.resume_from.string() + ": a " + resumed->info().kind +
-                  " checkpoint cannot resume distillation (give a student checkpoint)");
-    }
-    if (resumed->info().shape_json != shape_json) {
-      throw Error(in.resume_from.string() + ": the student was distilled on observations/actions " +
-                  resumed->info().shape_json + " but this config and dataset give " + shape_json);
-    }
-    teacher = policy::DiffusionModel(shape, in.policy);
-    resumed->load_module("teacher", *teacher);
-    resumed->load_model(*student);
-    normalizer = resumed->normalizer();
-    start = resumed->info().step;
+    load_resumed_student(in, shape, shape_json, net);
   } else {
     Checkpoint teacher_file = Checkpoint::open(in.teacher);
-    teacher = load_teacher_model(teacher_file, shape, in.policy);
-    student->init_from_teacher(teacher);  // phi <- the teacher's EMA weights (docs/method.md)
-    normalizer = teacher_file.normalizer();
+    net.teacher = load_teacher_model(teacher_file, shape, in.policy);
+    net.student->init_from_teacher(
+        net.teacher);  // phi <- the teacher's EMA weights (docs/method.md)
+    net.normalizer = teacher_file.normalizer();
   }
-  teacher->eval();
-  for (auto& p : teacher->parameters()) p.set_requires_grad(false);
-  models::copy_module_state(*ema, *student);
-  if (target) models::copy_module_state(*target, *student);
-  if (resumed && ts.use_ema) resumed->load_ema(*ema);
-  if (resumed && target) resumed->load_module("target", *target);
-  teacher->to(in.device);
-  student->to(in.device);
-  ema->to(in.device);
-  for (policy::ConsistencyModel* m : {&ema, &target}) {
+  freeze_module(*net.teacher);
+  models::copy_module_state(*net.ema, *net.student);
+  if (net.target) models::copy_module_state(*net.target, *net.student);
+  if (net.resumed && in.distill.optim.use_ema) net.resumed->load_ema(*net.ema);
+  if (net.resumed && net.target) net.resumed->load_module("target", *net.target);
+  net.teacher->to(in.device);
+  net.student->to(in.device);
+  net.ema->to(in.device);
+  for (policy::ConsistencyModel* m : {&net.ema, &net.target}) {
     if (!*m) continue;
     (*m)->to(in.device);
-    (*m)->eval();
-    for (auto& p : (*m)->parameters()) p.set_requires_grad(false);
+    freeze_module(**m);
   }
-  torch::optim::AdamW optimizer(student->parameters(), torch::optim::AdamWOptions(ts.lr)
-                                                           .betas({ts.betas[0], ts.betas[1]})
-                                                           .eps(ts.adam_eps)
-                                                           .weight_decay(ts.weight_decay));
-  if (resumed) {
-    resumed->load_optimizer(optimizer);
-    spdlog::info("resuming distillation from {} at step {}", in.resume_from.string(), start);
-    if (start >= ts.steps) {
-      spdlog::warn("the checkpoint is at step {} >= distill.steps {}: nothing to do", start,
+  return net;
+}
+
+// Resuming: loads the optimizer's state and logs the step resumed from (warning when nothing is
+// left to do); then closes the checkpoint.
+void finish_distill_resume(DistillNetworks& net, torch::optim::Optimizer& optimizer,
+                           const DistillInputs& in) {
+  const TrainSettings& ts = in.distill.optim;
+  if (net.resumed) {
+    net.resumed->load_optimizer(optimizer);
+    spdlog::info("resuming distillation from {} at step {}", in.resume_from.string(), net.start);
+    if (net.start >= ts.steps) {
+      spdlog::warn("the checkpoint is at step {} >= distill.steps {}: nothing to do", net.start,
                    ts.steps);
     }
   }
-  resumed.reset();
+  net.resumed.reset();
+}
+
+// The distillation's log line: K, the time sampling around the jump times, the targets, the
+// gradient's branch, alpha, beta, the metric and the device.
+void log_distill_plan(const DistillSettings& ds, std::int64_t K,
+                      const std::vector<std::int64_t>& jump_times, const c10::Device& device) {
   const auto list = [](const std::vector<std::int64_t>& v) {
     std::string out;
     for (const std::int64_t x : v) out += (out.empty() ? "" : ", ") + std::to_string(x);
@@ -232,198 +251,316 @@ DistillResult distill_student(const DistillInputs& in) {
       "{} branch, alpha {}, beta {} (t < {:.0f}), {}, device {}",
       K, enum_name(ds.t_sampling), list(jump_times), 100.0 * ds.to_zero_share, targets_text,
       enum_name(ds.ctm_gradient), ds.alpha, ds.beta, ds.dsm_below * static_cast<double>(K),
-      enum_name(ds.metric), in.device.str());
+      enum_name(ds.metric), device.str());
+}
+
+// Rank 0's validation: its times and the denoiser's floor go in `result`, and on a fresh run the
+// scores before training in `result` and the step-0 metrics row.
+void start_distill_validation(std::optional<DistillValidation>& validation, DistillResult& result,
+                              MetricsWriter& metrics, const DistillInputs& in,
+                              const DistillData& data, const DistillNetworks& net,
+                              policy::ConsistencyModel& sampling_model) {
+  const DistillSettings& ds = in.distill;
+  const TrainSettings& ts = ds.optim;
+  const std::int64_t K = in.policy.noise_scheduler.num_train_timesteps;
+  validation.emplace(DistillValidationSpec{resolved_val_times(ds, data.jump_times, K),
+                                           ts.val_batches, ts.batch_size, in.seed, in.device,
+                                           ds.targets == DistillTargets::forward ? &ds : nullptr},
+                     *data.val_windows, data.training.shape, in.policy, net.normalizer,
+                     net.teacher);
+  result.val_times = validation->times();
+  result.denoiser_ode_mse = validation->denoiser_ode_mse();
+  if (net.start == 0) {
+    const DistillScores scores = validation->score(sampling_model);
+    result.initial_val_ode_mse = scores.ode;
+    std::vector<Metric> row = validation->row(scores, /*with_denoiser=*/true);
+    row.insert(row.begin(), {"step", 0.0});
+    metrics.append(row);
+  }
+}
+
+// The teacher's trajectories from every start of the samplers' plans (targets: trajectories);
+// their count and the time they took go in `result`.
+void make_distill_trajectories(std::optional<TeacherTrajectories>& trajectories,
+                               DistillResult& result, const DistillInputs& in,
+                               const DistillData& data, const DistillNetworks& net) {
+  const DistillSettings& ds = in.distill;
+  const std::int64_t K = in.policy.noise_scheduler.num_train_timesteps;
+  std::vector<std::int64_t> centres = data.jump_times;
+  if (centres.empty())
+    centres.push_back(K - 1);  // t_sampling: uniform, no jump time: the whole grid
+  trajectories.emplace(
+      TrajectoryCacheSpec{ds.trajectories, ds.trajectory_batch, in.seed, in.device},
+      *data.training.train, data.training.shape, in.policy, net.normalizer, net.teacher,
+      trajectory_sources(data.jump_samplers, centres, in.policy));
+  result.trajectories = trajectories->size();
+  result.trajectory_seconds = trajectories->seconds();
+}
+
+// One gradient shard's networks and its loss over them (shard 0: the run's own networks).
+struct DistillShardNetworks {
+  policy::ConsistencyModel student{nullptr};
+  policy::DiffusionModel teacher{nullptr};
+  policy::ConsistencyModel target{nullptr};
+  std::unique_ptr<ConsistencyLoss> loss;
+};
+
+// The networks of every gradient shard: the first computes on the run's networks, every other
+// one on replicas (the teacher copied once; the student and the target refreshed every step).
+std::vector<DistillShardNetworks> distill_shard_networks(const DistillInputs& in,
+                                                         const DistillData& data,
+                                                         const DistillNetworks& net) {
+  const DistillSettings& ds = in.distill;
+  const int n_shards = static_cast<int>(ds.optim.shards);
+  const policy::PolicyShape& shape = data.training.shape;
+  std::vector<DistillShardNetworks> networks(static_cast<size_t>(n_shards));
+  networks[0] = {net.student, net.teacher, net.target,
+                 std::make_unique<ConsistencyLoss>(ds, net.teacher, data.ddim, data.sigmas)};
+  for (int s = 1; s < n_shards; ++s) {
+    DistillShardNetworks& n = networks[static_cast<size_t>(s)];
+    n.student = policy::ConsistencyModel(shape, in.policy);
+    n.student->to(in.device);
+    n.student->train();
+    n.teacher = policy::DiffusionModel(shape, in.policy);  // the teacher, copied once
+    models::copy_module_state(*n.teacher, *net.teacher);
+    n.teacher->to(in.device);
+    freeze_module(*n.teacher);
+    if (net.target) {
+      n.target = policy::ConsistencyModel(shape, in.policy);
+      n.target->to(in.device);
+      freeze_module(*n.target);
+    }
+    n.loss = std::make_unique<ConsistencyLoss>(ds, n.teacher, data.ddim, data.sigmas);
+  }
+  return networks;
+}
+
+// The tensors matched by name once: every step refreshes the replicas, the EMA and the target
+// network from them.
+struct DistillModulePairs {
+  DistillModulePairs(std::vector<DistillShardNetworks>& networks, DistillNetworks& net)
+      : replicas(networks.size()) {
+    for (size_t s = 1; s < networks.size(); ++s) {
+      replicas[s].emplace_back(*networks[s].student, *net.student);
+      if (networks[s].target) replicas[s].emplace_back(*networks[s].target, *net.target);
+    }
+    ema.emplace(*net.ema, *net.student);
+    if (net.target) target.emplace(*net.target, *net.student);
+  }
+
+  std::vector<std::vector<models::ModulePairs>> replicas;
+  std::optional<models::ModulePairs> ema;
+  std::optional<models::ModulePairs> target;
+};
+
+// A distillation once its networks, optimizer, run folder, validation and trajectories are set
+// up: what the loop and its hooks use (every member outlives the loop).
+struct DistillLoopSetup {
+  const DistillInputs& in;
+  const DataParallel& parallel;
+  const std::vector<BatchShard>& shards;
+  const DistillData& data;
+  DistillNetworks& net;
+  torch::optim::Optimizer& optimizer;
+  TrainerRun& run;
+  const std::string& stored_config;
+  const std::optional<TeacherTrajectories>& trajectories;
+  const std::optional<DistillValidation>& validation;
+  policy::ConsistencyModel& sampling_model;  // what sampling uses: the EMA or the student
+};
+
+// The consistency loss's terms as a step's loss, with loss_ctm and loss_dsm as its parts.
+StepLoss distill_step_loss(const ConsistencyLossTerms& terms) {
+  return StepLoss{terms.total,
+                  {{"loss_ctm", terms.ctm.detach()}, {"loss_dsm", terms.dsm.detach()}}};
+}
+
+// A shard's loss on pairs drawn from the teacher's trajectories (targets: trajectories).
+StepLoss trajectory_pairs_loss(const DistillLoopSetup& setup, DistillShardNetworks& n,
+                               const BatchShard& shard, at::Generator& g) {
+  const DistillInputs& in = setup.in;
+  const policy::PolicyShape& shape = setup.data.training.shape;
+  policy::ConsistencyModel* tgt = n.target ? &n.target : nullptr;
+  const TrajectoryPairs pairs =
+      setup.trajectories->draw(in.distill, in.distill.optim.batch_size, g, shard);
+  const policy::ObsBatch obs = policy::prepare_obs(
+      policy::to_policy_obs(setup.data.training.train->batch(pairs.windows).obs, shape), shape,
+      in.policy, setup.net.normalizer, in.device);
+  ConsistencyBatch b;
+  b.times = {pairs.t, pairs.u};
+  b.x_t = pairs.x_t;
+  b.x_u = pairs.x_u;
+  b.endpoint = pairs.endpoint;
+  if (tgt) {
+    torch::NoGradGuard no_grad;
+    b.target_cond = (*tgt)->encode(obs);
+  }
+  b.student_cond = n.student->encode(obs);
+  const ConsistencyLossTerms terms = (*n.loss)(n.student, tgt, b);
+  return distill_step_loss(terms);
+}
+
+// A shard's loss on pairs of the dataset's actions noised by the forward process (targets:
+// forward).
+StepLoss forward_pairs_loss(const DistillLoopSetup& setup, DistillShardNetworks& n,
+                            const BatchShard& shard, at::Generator& g) {
+  const DistillInputs& in = setup.in;
+  const DistillSettings& ds = in.distill;
+  const TrainSettings& ts = ds.optim;
+  const std::int64_t K = in.policy.noise_scheduler.num_train_timesteps;
+  const policy::PolicyShape& shape = setup.data.training.shape;
+  const data::Normalizer& normalizer = setup.net.normalizer;
+  policy::ConsistencyModel* tgt = n.target ? &n.target : nullptr;
+  const auto batch = draw_batch(*setup.data.training.train, ts.batch_size, g, shard);
+  const policy::ObsBatch obs = policy::prepare_obs(policy::to_policy_obs(batch.obs, shape), shape,
+                                                   in.policy, normalizer, in.device);
+  ConsistencyBatch b;
+  b.x0 = normalizer.normalize(data::Normalizer::kActionKey, batch.action.to(in.device));
+  // Drawn for the whole batch, then cut to this shard's rows (as one process draws them).
+  const TimePairs times = sample_time_pairs(ds, K, setup.data.jump_times, ts.batch_size, g);
+  b.times = {shard.of(times.t), shard.of(times.u)};
+  b.noise = shard.of(policy::cpu_randn({ts.batch_size, b.x0.size(1), b.x0.size(2)}, g, in.device));
+  {
+    torch::NoGradGuard no_grad;
+    b.teacher_cond = n.teacher->encode(obs);
+    if (tgt) b.target_cond = (*tgt)->encode(obs);
+  }
+  b.student_cond = n.student->encode(obs);
+  const ConsistencyLossTerms terms = (*n.loss)(n.student, tgt, b);
+  return distill_step_loss(terms);
+}
+
+// The loop's validation hook (rank 0): the one-jump scores, logged, their ODE MSE in `result`.
+std::function<std::vector<Metric>(std::int64_t)> distill_validate_hook(
+    const DistillLoopSetup& setup, DistillResult& result) {
+  return [&setup, &result](std::int64_t done) {
+    const DistillValidation& validation = *setup.validation;
+    const DistillScores scores = validation.score(setup.sampling_model);
+    result.final_val_ode_mse = scores.ode;
+    spdlog::info(
+        "step {}: one-jump MSE to the teacher's ODE endpoint at t = {}: {:.5f} (denoiser {:.5f})",
+        done, validation.times().back(), scores.ode.back(), validation.denoiser_ode_mse().back());
+    return validation.row(scores, /*with_denoiser=*/false);
+  };
+}
+
+// The loop's save hook: the student, its EMA (use_ema), the optimizer, the normalizer, the
+// teacher and the target network, with the config that records the jump times trained for.
+std::function<fs::path(std::int64_t)> distill_save_hook(const DistillLoopSetup& setup) {
+  const DistillNetworks& net = setup.net;
+  CheckpointContents contents;
+  contents.model = net.student.ptr().get();
+  contents.ema = setup.in.distill.optim.use_ema ? net.ema.ptr().get() : nullptr;
+  contents.optimizer = &setup.optimizer;
+  contents.normalizer = &net.normalizer;
+  contents.modules.push_back({"teacher", net.teacher.ptr().get()});
+  if (net.target) contents.modules.push_back({"target", net.target.ptr().get()});
+  return [&setup, contents](std::int64_t step) {
+    return save_trainer_checkpoint(
+        setup.parallel, setup.run.run, contents,
+        CheckpointInfo{"student", step, setup.stored_config, setup.data.shape_json},
+        setup.in.distill.optim.keep_last);
+  };
+}
+
+// The gradient shards, the loop's hooks (each shard's loss, the replicas', EMA's and target's
+// refresh, rank 0's validation, the checkpoints) and the loop; its loss, checkpoint and steps go
+// in `result`.
+void run_distill_loop(const DistillLoopSetup& setup, DistillResult& result) {
+  const DistillInputs& in = setup.in;
+  const TrainSettings& ts = in.distill.optim;
+  DistillNetworks& net = setup.net;
+  // ---- gradient shards: every shard but the first computes on replicas of the networks -------
+  GradientShards gradient_shards(static_cast<int>(ts.shards),
+                                 in.device.is_cpu() ? worker_threads() : 1);
+  std::vector<DistillShardNetworks> networks = distill_shard_networks(in, setup.data, net);
+  log_shard_layout(ts, setup.parallel, gradient_shards, in.policy,
+                   net.student->net->unet->input_dim(), in.device, "pairs");
+
+  // ---- the loop
+  // ----------------------------------------------------------------------------------
+  net.student->train();
+  TrainingLoopHooks hooks;
+  hooks.loss = [&](std::int64_t, at::Generator& g, int s) {
+    const BatchShard& shard = setup.shards[static_cast<size_t>(s)];
+    DistillShardNetworks& n = networks[static_cast<size_t>(s)];
+    return setup.trajectories ? trajectory_pairs_loss(setup, n, shard, g)
+                              : forward_pairs_loss(setup, n, shard, g);
+  };
+  hooks.shard_parameters = [&](int s) {
+    return networks[static_cast<size_t>(s)].student->parameters();
+  };
+  const DistillModulePairs pairs(networks, net);
+  hooks.sync_shard = [&](int s) {
+    for (const auto& p : pairs.replicas[static_cast<size_t>(s)]) p.copy();
+  };
+  hooks.after_update = [&](std::int64_t step) {
+    if (ts.use_ema) pairs.ema->ema_update(models::ema_decay(ts.ema, step), gradient_shards.pool());
+    if (pairs.target) pairs.target->ema_update(in.distill.target_decay, gradient_shards.pool());
+  };
+  if (setup.validation) hooks.validate = distill_validate_hook(setup, result);
+  hooks.save = distill_save_hook(setup);
+  const TrainingLoopResult loop = setup.parallel.run_loop(
+      ts,
+      {"distill", "distillation", "distill.lr", in.seed, net.start,
+       net.start > 0 ? in.resume_from : fs::path(), false, &gradient_shards},
+      setup.optimizer, net.student->parameters(), setup.run.metrics, hooks,
+      setup.run.run.path / "student.ckpt");
+  result.last_loss = loop.last_loss;
+  result.checkpoint = loop.checkpoint;
+  result.steps = std::max(net.start, ts.steps);
+}
+
+}  // namespace
+
+DistillResult distill_student(const DistillInputs& in) {
+  const DistillSettings& ds = in.distill;
+  const TrainSettings& ts = ds.optim;
+  const std::int64_t K = in.policy.noise_scheduler.num_train_timesteps;
+  check_distill_inputs(in);
+  const DataParallel parallel{in.group, in.dist_verify};
+  const std::vector<BatchShard> shards = gradient_batch_shards(parallel, ts, "distill");
+
+  // ---- data, schedules -------------------------------------------------------------------------
+  const DistillData data(in);
+
+  // ---- teacher, student, target, EMA, optimizer ------------------------------------------------
+  DistillNetworks net = distill_networks(in, data.training.shape, data.shape_json);
+  torch::optim::AdamW optimizer(net.student->parameters(), adamw_options(ts));
+  finish_distill_resume(net, optimizer, in);
+  log_distill_plan(ds, K, data.jump_times, in.device);
 
   // Every rank starts from rank 0's networks (the teacher too: it makes the targets).
-  parallel.broadcast({teacher.ptr().get(), student.ptr().get(), ema.ptr().get(),
-                      target ? target.ptr().get() : nullptr});
-  const RunDir run = parallel.open_run([&] { return in.open_run ? in.open_run() : in.run; });
-  MetricsWriter metrics(parallel.is_main() ? run.metrics() : fs::path());
-  if (start > 0) metrics.restore("step", static_cast<double>(start));
+  parallel.broadcast({net.teacher.ptr().get(), net.student.ptr().get(), net.ema.ptr().get(),
+                      net.target ? net.target.ptr().get() : nullptr});
+  TrainerRun run = open_trainer_run(parallel, in.open_run, in.run, net.start);
 
   // The checkpoint's config records the jump times trained for (what an evaluation compares its
   // sampler's jumps with, train::untrained_jump_times), also when the config left them empty.
-  const std::string stored_config = with_jump_times(in.config_yaml, jump_times);
-  const auto save = [&](std::int64_t step) {
-    const fs::path path = checkpoint_path(run, step);
-    if (!parallel.is_main()) return path;  // only rank 0 writes
-    CheckpointContents contents;
-    contents.model = student.ptr().get();
-    contents.ema = ts.use_ema ? ema.ptr().get() : nullptr;
-    contents.optimizer = &optimizer;
-    contents.normalizer = &normalizer;
-    contents.modules.push_back({"teacher", teacher.ptr().get()});
-    if (target) contents.modules.push_back({"target", target.ptr().get()});
-    save_checkpoint(path, contents, CheckpointInfo{"student", step, stored_config, shape_json});
-    prune_checkpoints(path.parent_path(), ts.keep_last);
-    return path;
-  };
+  const std::string stored_config = with_jump_times(in.config_yaml, data.jump_times);
 
   // ---- validation: the one-jump output against the teacher's own ODE endpoint (rank 0) ---------
   DistillResult result;
-  result.start_step = start;
-  result.jump_times = jump_times;
+  result.start_step = net.start;
+  result.jump_times = data.jump_times;
   std::optional<DistillValidation> validation;
-  policy::ConsistencyModel& sampling_model = ts.use_ema ? ema : student;  // what sampling uses
+  policy::ConsistencyModel& sampling_model =
+      ts.use_ema ? net.ema : net.student;  // what sampling uses
   if (parallel.is_main()) {
-    validation.emplace(DistillValidationSpec{resolved_val_times(ds, jump_times, K), ts.val_batches,
-                                             ts.batch_size, in.seed, in.device,
-                                             ds.targets == DistillTargets::forward ? &ds : nullptr},
-                       *val_windows, shape, in.policy, normalizer, teacher);
-    result.val_times = validation->times();
-    result.denoiser_ode_mse = validation->denoiser_ode_mse();
-    if (start == 0) {
-      const DistillScores scores = validation->score(sampling_model);
-      result.initial_val_ode_mse = scores.ode;
-      std::vector<Metric> row = validation->row(scores, /*with_denoiser=*/true);
-      row.insert(row.begin(), {"step", 0.0});
-      metrics.append(row);
-    }
+    start_distill_validation(validation, result, run.metrics, in, data, net, sampling_model);
   }
 
   // ---- the teacher's trajectories (targets: trajectories), made once, the same on every rank
   // -----
   std::optional<TeacherTrajectories> trajectories;
   if (ds.targets == DistillTargets::trajectories) {
-    std::vector<std::int64_t> centres = jump_times;
-    if (centres.empty())
-      centres.push_back(K - 1);  // t_sampling: uniform, no jump time: the whole grid
-    trajectories.emplace(
-        TrajectoryCacheSpec{ds.trajectories, ds.trajectory_batch, in.seed, in.device},
-        *training.train, shape, in.policy, normalizer, teacher,
-        trajectory_sources(jump_samplers, centres, in.policy));
-    result.trajectories = trajectories->size();
-    result.trajectory_seconds = trajectories->seconds();
+    make_distill_trajectories(trajectories, result, in, data, net);
   }
 
-  // ---- gradient shards: every shard but the first computes on replicas of the networks -------
-  struct Networks {
-    policy::ConsistencyModel student{nullptr};
-    policy::DiffusionModel teacher{nullptr};
-    policy::ConsistencyModel target{nullptr};
-    std::unique_ptr<ConsistencyLoss> loss;
-  };
-  GradientShards gradient_shards(n_shards, in.device.is_cpu() ? worker_threads() : 1);
-  std::vector<Networks> networks(static_cast<size_t>(n_shards));
-  networks[0] = {student, teacher, target,
-                 std::make_unique<ConsistencyLoss>(ds, teacher, ddim, sigmas)};
-  for (int s = 1; s < n_shards; ++s) {
-    Networks& n = networks[static_cast<size_t>(s)];
-    n.student = policy::ConsistencyModel(shape, in.policy);
-    n.student->to(in.device);
-    n.student->train();
-    n.teacher = policy::DiffusionModel(shape, in.policy);  // the teacher, copied once
-    models::copy_module_state(*n.teacher, *teacher);
-    n.teacher->to(in.device);
-    n.teacher->eval();
-    for (auto& p : n.teacher->parameters()) p.set_requires_grad(false);
-    if (target) {
-      n.target = policy::ConsistencyModel(shape, in.policy);
-      n.target->to(in.device);
-      n.target->eval();
-      for (auto& p : n.target->parameters()) p.set_requires_grad(false);
-    }
-    n.loss = std::make_unique<ConsistencyLoss>(ds, n.teacher, ddim, sigmas);
-  }
-  if (n_shards > 1) {
-    spdlog::info("{} gradient shards of {} pairs on {} thread(s), {} intra-op thread(s) each",
-                 n_shards, ts.batch_size / n_shards / parallel.world_size(),
-                 gradient_shards.workers(), gradient_shards.intra_op_threads());
-  }
-  if (in.device.is_cpu()) {
-    spdlog::info("kernels: {}",
-                 models::describe_unet_kernels(
-                     in.policy.unet, student->net->unet->input_dim(), in.policy.horizon,
-                     ts.batch_size / n_shards / parallel.world_size(), true));
-  }
-
-  // ---- the loop
-  // ----------------------------------------------------------------------------------
-  student->train();
-  TrainingLoopHooks hooks;
-  hooks.loss = [&](std::int64_t, at::Generator& g, int s) {
-    const BatchShard& shard = shards[static_cast<size_t>(s)];
-    Networks& n = networks[static_cast<size_t>(s)];
-    policy::ConsistencyModel* tgt = n.target ? &n.target : nullptr;
-    if (trajectories) {
-      const TrajectoryPairs pairs = trajectories->draw(ds, ts.batch_size, g, shard);
-      const policy::ObsBatch obs = policy::prepare_obs(
-          policy::to_policy_obs(training.train->batch(pairs.windows).obs, shape), shape, in.policy,
-          normalizer, in.device);
-      ConsistencyBatch b;
-      b.times = {pairs.t, pairs.u};
-      b.x_t = pairs.x_t;
-      b.x_u = pairs.x_u;
-      b.endpoint = pairs.endpoint;
-      if (tgt) {
-        torch::NoGradGuard no_grad;
-        b.target_cond = (*tgt)->encode(obs);
-      }
-      b.student_cond = n.student->encode(obs);
-      const ConsistencyLossTerms terms = (*n.loss)(n.student, tgt, b);
-      return StepLoss{terms.total,
-                      {{"loss_ctm", terms.ctm.detach()}, {"loss_dsm", terms.dsm.detach()}}};
-    }
-    const auto batch = draw_batch(*training.train, ts.batch_size, g, shard);
-    const policy::ObsBatch obs = policy::prepare_obs(policy::to_policy_obs(batch.obs, shape), shape,
-                                                     in.policy, normalizer, in.device);
-    ConsistencyBatch b;
-    b.x0 = normalizer.normalize(data::Normalizer::kActionKey, batch.action.to(in.device));
-    // Drawn for the whole batch, then cut to this shard's rows (as one process draws them).
-    const TimePairs times = sample_time_pairs(ds, K, jump_times, ts.batch_size, g);
-    b.times = {shard.of(times.t), shard.of(times.u)};
-    b.noise =
-        shard.of(policy::cpu_randn({ts.batch_size, b.x0.size(1), b.x0.size(2)}, g, in.device));
-    {
-      torch::NoGradGuard no_grad;
-      b.teacher_cond = n.teacher->encode(obs);
-      if (tgt) b.target_cond = (*tgt)->encode(obs);
-    }
-    b.student_cond = n.student->encode(obs);
-    const ConsistencyLossTerms terms = (*n.loss)(n.student, tgt, b);
-    return StepLoss{terms.total,
-                    {{"loss_ctm", terms.ctm.detach()}, {"loss_dsm", terms.dsm.detach()}}};
-  };
-  hooks.shard_parameters = [&](int s) {
-    return networks[static_cast<size_t>(s)].student->parameters();
-  };
-  // The tensors matched by name once: every step refreshes the replicas, the EMA and the target
-  // network from them.
-  std::vector<std::vector<models::ModulePairs>> replica_pairs(networks.size());
-  for (size_t s = 1; s < networks.size(); ++s) {
-    replica_pairs[s].emplace_back(*networks[s].student, *student);
-    if (networks[s].target) replica_pairs[s].emplace_back(*networks[s].target, *target);
-  }
-  const models::ModulePairs ema_pairs(*ema, *student);
-  std::optional<models::ModulePairs> target_pairs;
-  if (target) target_pairs.emplace(*target, *student);
-  hooks.sync_shard = [&](int s) {
-    for (const auto& pairs : replica_pairs[static_cast<size_t>(s)]) pairs.copy();
-  };
-  hooks.after_update = [&](std::int64_t step) {
-    if (ts.use_ema) ema_pairs.ema_update(models::ema_decay(ts.ema, step), gradient_shards.pool());
-    if (target_pairs) target_pairs->ema_update(ds.target_decay, gradient_shards.pool());
-  };
-  if (validation) {
-    hooks.validate = [&](std::int64_t done) {
-      const DistillScores scores = validation->score(sampling_model);
-      result.final_val_ode_mse = scores.ode;
-      spdlog::info(
-          "step {}: one-jump MSE to the teacher's ODE endpoint at t = {}: {:.5f} (denoiser {:.5f})",
-          done, validation->times().back(), scores.ode.back(),
-          validation->denoiser_ode_mse().back());
-      return validation->row(scores, /*with_denoiser=*/false);
-    };
-  }
-  hooks.save = save;
-  const TrainingLoopResult loop = parallel.run_loop(
-      ts,
-      {"distill", "distillation", "distill.lr", in.seed, start,
-       start > 0 ? in.resume_from : fs::path(), false, &gradient_shards},
-      optimizer, student->parameters(), metrics, hooks, run.path / "student.ckpt");
-  result.last_loss = loop.last_loss;
-  result.checkpoint = loop.checkpoint;
-  result.steps = std::max(start, ts.steps);
+  const DistillLoopSetup setup{in,           parallel,   shards,        data,
+                               net,          optimizer,  run,           stored_config,
+                               trajectories, validation, sampling_model};
+  run_distill_loop(setup, result);
   return result;
 }
 

@@ -23,6 +23,7 @@
 #include "hcp/train/checkpoint.h"
 #include "hcp/train/data_parallel.h"
 #include "hcp/train/gradient_shards.h"
+#include "hcp/train/trainer_setup.h"
 #include "hcp/train/training_data.h"
 #include "hcp/train/training_loop.h"
 
@@ -57,6 +58,172 @@ torch::Tensor diffusion_loss(policy::DiffusionModel& model,
   return torch::mse_loss(eps, noise);
 }
 
+// Refuses inputs a teacher cannot train on: no dataset path, train.betas not two values, bf16.
+void check_teacher_inputs(const TeacherTrainInputs& in) {
+  if (in.dataset.path.empty()) throw ConfigError("dataset.path: required for training");
+  if (in.train.betas.size() != 2) {
+    throw ConfigError("train.betas: expected two values [beta1, beta2]");
+  }
+  require_fp32_training(in.policy);
+}
+
+// Loads the model, the EMA (train.use_ema), the optimizer and the normalizer of the checkpoint
+// to resume from (its kind and shape checked); returns its step.
+std::int64_t resume_teacher(const TeacherTrainInputs& in, policy::DiffusionModel& model,
+                            policy::DiffusionModel& ema, torch::optim::Optimizer& optimizer,
+                            data::Normalizer& normalizer, const std::string& shape_json) {
+  const TrainSettings& ts = in.train;
+  Checkpoint checkpoint = Checkpoint::open(in.resume_from);
+  check_resume_checkpoint(checkpoint, in.resume_from, "teacher", "teacher training",
+                          "the checkpoint was trained", shape_json);
+  checkpoint.load_model(*model);
+  if (ts.use_ema) checkpoint.load_ema(*ema);
+  checkpoint.load_optimizer(optimizer);
+  normalizer = checkpoint.normalizer();
+  const std::int64_t start = checkpoint.info().step;
+  spdlog::info("resuming from {} at step {}", in.resume_from.string(), start);
+  if (start >= ts.steps) {
+    spdlog::warn("the checkpoint is at step {} >= train.steps {}: nothing to do", start, ts.steps);
+  }
+  return start;
+}
+
+// The teacher's log line: its parameter count, K and the beta schedule, the device.
+void log_teacher_model(const TeacherTrainInputs& in, policy::DiffusionModel& model) {
+  spdlog::info(
+      "teacher: {} parameters, K = {} ({}), device {}",
+      [&] {
+        std::int64_t n = 0;
+        for (const auto& p : model->parameters()) n += p.numel();
+        return n;
+      }(),
+      in.policy.noise_scheduler.num_train_timesteps, in.policy.noise_scheduler.beta_schedule,
+      in.device.str());
+}
+
+// A teacher's training once its model, EMA, optimizer and run folder are set up: what the loop
+// and its hooks use (every member outlives the loop).
+struct TeacherLoopSetup {
+  const TeacherTrainInputs& in;
+  const DataParallel& parallel;
+  const std::vector<BatchShard>& shards;
+  const TrainingData& training;
+  const diffusion::DdpmScheduler& scheduler;
+  const data::Normalizer& normalizer;
+  const std::string& shape_json;
+  policy::DiffusionModel& model;
+  policy::DiffusionModel& ema;
+  torch::optim::Optimizer& optimizer;
+  TrainerRun& run;
+};
+
+// The mean validation loss of the model over train.val_batches batches of the validation
+// windows (the model in eval mode for it).
+double teacher_val_loss(const TeacherLoopSetup& setup) {
+  const TeacherTrainInputs& in = setup.in;
+  const TrainSettings& ts = in.train;
+  policy::DiffusionModel& model = setup.model;
+  torch::NoGradGuard no_grad;
+  model->eval();
+  double total = 0.0;
+  for (std::int64_t b = 0; b < ts.val_batches; ++b) {
+    at::Generator g = step_generator(in.seed, "train.val", b);  // the same batches every time
+    const auto batch = draw_batch(*setup.training.val, ts.batch_size, g);
+    total += diffusion_loss(model, setup.scheduler, setup.normalizer,
+                            policy::to_policy_obs(batch.obs, setup.training.shape), batch.action, g,
+                            in.device)
+                 .item<double>();
+  }
+  model->train();
+  return total / static_cast<double>(ts.val_batches);
+}
+
+// The loop's save hook: the model, the EMA (train.use_ema), the optimizer and the normalizer.
+std::function<fs::path(std::int64_t)> teacher_save_hook(const TeacherLoopSetup& setup) {
+  CheckpointContents contents;
+  contents.model = setup.model.ptr().get();
+  contents.ema = setup.in.train.use_ema ? setup.ema.ptr().get() : nullptr;
+  contents.optimizer = &setup.optimizer;
+  contents.normalizer = &setup.normalizer;
+  return [&setup, contents](std::int64_t step) {
+    return save_trainer_checkpoint(
+        setup.parallel, setup.run.run, contents,
+        CheckpointInfo{"teacher", step, setup.in.config_yaml, setup.shape_json},
+        setup.in.train.keep_last);
+  };
+}
+
+// A replica of the model for every gradient shard but the first, on the device, in training mode.
+std::vector<policy::DiffusionModel> teacher_replicas(const TeacherTrainInputs& in,
+                                                     const policy::PolicyShape& shape) {
+  std::vector<policy::DiffusionModel> replicas;
+  for (int s = 1; s < static_cast<int>(in.train.shards); ++s) {
+    replicas.emplace_back(shape, in.policy);
+    replicas.back()->to(in.device);
+    replicas.back()->train();
+  }
+  return replicas;
+}
+
+// The gradient shards, the loop's hooks (each shard's loss on its replica, the replicas' and the
+// EMA's refresh, rank 0's validation, the checkpoints) and the loop; returns the training's result.
+TrainResult run_teacher_loop(const TeacherLoopSetup& setup, std::int64_t start) {
+  const TeacherTrainInputs& in = setup.in;
+  const TrainSettings& ts = in.train;
+  policy::DiffusionModel& model = setup.model;
+  // ---- gradient shards: a replica of the model for every shard but the first ------------------
+  GradientShards gradient_shards(static_cast<int>(ts.shards),
+                                 in.device.is_cpu() ? worker_threads() : 1);
+  std::vector<policy::DiffusionModel> replicas = teacher_replicas(in, setup.training.shape);
+  log_shard_layout(ts, setup.parallel, gradient_shards, in.policy, model->unet->input_dim(),
+                   in.device, "windows");
+
+  // ---- the loop --------------------------------------------------------------------------------
+  TrainResult result;
+  result.start_step = start;
+  result.last_val_loss = std::numeric_limits<double>::quiet_NaN();
+  model->train();
+  TrainingLoopHooks hooks;
+  hooks.loss = [&](std::int64_t, at::Generator& g, int s) {
+    const BatchShard& shard = setup.shards[static_cast<size_t>(s)];
+    policy::DiffusionModel& net = s == 0 ? model : replicas[static_cast<size_t>(s - 1)];
+    const auto batch = draw_batch(*setup.training.train, ts.batch_size, g, shard);
+    return StepLoss{diffusion_loss(net, setup.scheduler, setup.normalizer,
+                                   policy::to_policy_obs(batch.obs, setup.training.shape),
+                                   batch.action, g, in.device, shard, ts.batch_size),
+                    {}};
+  };
+  hooks.shard_parameters = [&](int s) {
+    return replicas[static_cast<size_t>(s - 1)]->parameters();
+  };
+  // The tensors matched by name once: every step refreshes the replicas and the EMA from them.
+  std::vector<models::ModulePairs> replica_pairs;
+  for (auto& replica : replicas) replica_pairs.emplace_back(*replica, *model);
+  const models::ModulePairs ema_pairs(*setup.ema, *model);
+  hooks.sync_shard = [&](int s) { replica_pairs[static_cast<size_t>(s - 1)].copy(); };
+  hooks.after_update = [&](std::int64_t step) {
+    if (ts.use_ema) ema_pairs.ema_update(models::ema_decay(ts.ema, step), gradient_shards.pool());
+  };
+  if (setup.training.val && setup.parallel.is_main()) {
+    hooks.validate = [&](std::int64_t done) {
+      result.last_val_loss = teacher_val_loss(setup);
+      spdlog::info("step {}: validation loss {:.5f}", done, result.last_val_loss);
+      return std::vector<Metric>{{"val_loss", result.last_val_loss}};
+    };
+  }
+  hooks.save = teacher_save_hook(setup);
+  const TrainingLoopResult loop =
+      setup.parallel.run_loop(ts,
+                              {"train", "training", "train.lr", in.seed, start,
+                               start > 0 ? in.resume_from : fs::path(), false, &gradient_shards},
+                              setup.optimizer, model->parameters(), setup.run.metrics, hooks,
+                              setup.run.run.path / "teacher.ckpt");
+  result.last_loss = loop.last_loss;
+  result.checkpoint = loop.checkpoint;
+  result.steps = std::max(start, ts.steps);
+  return result;
+}
+
 }  // namespace
 
 fs::path checkpoint_path(const RunDir& run, std::int64_t step) {
@@ -82,26 +249,13 @@ fs::path find_checkpoint(const fs::path& run_or_checkpoint) {
 
 TrainResult train_teacher(const TeacherTrainInputs& in) {
   const TrainSettings& ts = in.train;
-  if (in.dataset.path.empty()) throw ConfigError("dataset.path: required for training");
-  if (ts.betas.size() != 2) throw ConfigError("train.betas: expected two values [beta1, beta2]");
-  if (in.policy.unet.weights != models::WeightPrecision::fp32) {
-    throw ConfigError(
-        "policy.unet.weights: bf16 is for inference (hcp eval, bench, export); training needs "
-        "fp32");
-  }
+  check_teacher_inputs(in);
   const DataParallel parallel{in.group, in.dist_verify};
-  const int n_shards = static_cast<int>(ts.shards);
-  std::vector<BatchShard> shards;
-  for (int s = 0; s < n_shards; ++s) {
-    shards.push_back(
-        parallel.shard(ts.batch_size, "train.batch_size", s, n_shards, "train.shards"));
-  }
+  const std::vector<BatchShard> shards = gradient_batch_shards(parallel, ts, "train");
 
   // ---- data ------------------------------------------------------------------------------------
   const TrainingData training = load_training_data(in.dataset, in.policy, in.seed);
   const policy::PolicyShape& shape = training.shape;
-  const data::SequenceSampler& train_windows = *training.train;
-  const data::SequenceSampler* val_windows = training.val.get();
 
   // ---- model, EMA, optimizer
   // ---------------------------------------------------------------------
@@ -111,146 +265,25 @@ TrainResult train_teacher(const TeacherTrainInputs& in) {
   models::copy_module_state(*ema, *model);  // the EMA starts as a copy (DP: deepcopy)
   model->to(in.device);
   ema->to(in.device);
-  ema->eval();
-  for (auto& p : ema->parameters()) p.set_requires_grad(false);
-  torch::optim::AdamW optimizer(model->parameters(), torch::optim::AdamWOptions(ts.lr)
-                                                         .betas({ts.betas[0], ts.betas[1]})
-                                                         .eps(ts.adam_eps)
-                                                         .weight_decay(ts.weight_decay));
+  freeze_module(*ema);
+  torch::optim::AdamW optimizer(model->parameters(), adamw_options(ts));
   const diffusion::DdpmScheduler scheduler(in.policy.noise_scheduler);
   const std::string shape_json = policy::policy_shape_json(shape);
 
   data::Normalizer normalizer;
   std::int64_t start = 0;
   if (!in.resume_from.empty()) {
-    Checkpoint checkpoint = Checkpoint::open(in.resume_from);
-    if (checkpoint.info().kind != "teacher") {
-      throw Error(in.resume_from.string() + ": a " + checkpoint.info().kind +
-                  " checkpoint cannot resume teacher training");
-    }
-    if (checkpoint.info().shape_json != shape_json) {
-      throw Error(in.resume_from.string() +
-                  ": the checkpoint was trained on observations/actions " +
-                  checkpoint.info().shape_json + " but this config and dataset give " + shape_json);
-    }
-    checkpoint.load_model(*model);
-    if (ts.use_ema) checkpoint.load_ema(*ema);
-    checkpoint.load_optimizer(optimizer);
-    normalizer = checkpoint.normalizer();
-    start = checkpoint.info().step;
-    spdlog::info("resuming from {} at step {}", in.resume_from.string(), start);
-    if (start >= ts.steps) {
-      spdlog::warn("the checkpoint is at step {} >= train.steps {}: nothing to do", start,
-                   ts.steps);
-    }
+    start = resume_teacher(in, model, ema, optimizer, normalizer, shape_json);
   } else {
     normalizer = data::Normalizer::fit(training.episodes);
   }
-  spdlog::info(
-      "teacher: {} parameters, K = {} ({}), device {}",
-      [&] {
-        std::int64_t n = 0;
-        for (const auto& p : model->parameters()) n += p.numel();
-        return n;
-      }(),
-      in.policy.noise_scheduler.num_train_timesteps, in.policy.noise_scheduler.beta_schedule,
-      in.device.str());
+  log_teacher_model(in, model);
 
   parallel.broadcast({model.ptr().get(), ema.ptr().get()});  // every rank starts from rank 0's
-  const RunDir run = parallel.open_run([&] { return in.open_run ? in.open_run() : in.run; });
-  MetricsWriter metrics(parallel.is_main() ? run.metrics() : fs::path());
-  if (start > 0) metrics.restore("step", static_cast<double>(start));
-
-  const auto save = [&](std::int64_t step) {
-    const fs::path path = checkpoint_path(run, step);
-    if (!parallel.is_main()) return path;  // only rank 0 writes
-    CheckpointContents contents;
-    contents.model = model.ptr().get();
-    contents.ema = ts.use_ema ? ema.ptr().get() : nullptr;
-    contents.optimizer = &optimizer;
-    contents.normalizer = &normalizer;
-    save_checkpoint(path, contents, CheckpointInfo{"teacher", step, in.config_yaml, shape_json});
-    prune_checkpoints(path.parent_path(), ts.keep_last);
-    return path;
-  };
-
-  const auto validate = [&]() {
-    torch::NoGradGuard no_grad;
-    model->eval();
-    double total = 0.0;
-    for (std::int64_t b = 0; b < ts.val_batches; ++b) {
-      at::Generator g = step_generator(in.seed, "train.val", b);  // the same batches every time
-      const auto batch = draw_batch(*val_windows, ts.batch_size, g);
-      total += diffusion_loss(model, scheduler, normalizer, policy::to_policy_obs(batch.obs, shape),
-                              batch.action, g, in.device)
-                   .item<double>();
-    }
-    model->train();
-    return total / static_cast<double>(ts.val_batches);
-  };
-
-  // ---- gradient shards: a replica of the model for every shard but the first ------------------
-  GradientShards gradient_shards(n_shards, in.device.is_cpu() ? worker_threads() : 1);
-  std::vector<policy::DiffusionModel> replicas;
-  for (int s = 1; s < n_shards; ++s) {
-    replicas.emplace_back(shape, in.policy);
-    replicas.back()->to(in.device);
-    replicas.back()->train();
-  }
-  if (n_shards > 1) {
-    spdlog::info("{} gradient shards of {} windows on {} thread(s), {} intra-op thread(s) each",
-                 n_shards, ts.batch_size / n_shards / parallel.world_size(),
-                 gradient_shards.workers(), gradient_shards.intra_op_threads());
-  }
-  if (in.device.is_cpu()) {
-    spdlog::info("kernels: {}", models::describe_unet_kernels(
-                                    in.policy.unet, model->unet->input_dim(), in.policy.horizon,
-                                    ts.batch_size / n_shards / parallel.world_size(), true));
-  }
-
-  // ---- the loop --------------------------------------------------------------------------------
-  TrainResult result;
-  result.start_step = start;
-  result.last_val_loss = std::numeric_limits<double>::quiet_NaN();
-  model->train();
-  TrainingLoopHooks hooks;
-  hooks.loss = [&](std::int64_t, at::Generator& g, int s) {
-    const BatchShard& shard = shards[static_cast<size_t>(s)];
-    policy::DiffusionModel& net = s == 0 ? model : replicas[static_cast<size_t>(s - 1)];
-    const auto batch = draw_batch(train_windows, ts.batch_size, g, shard);
-    return StepLoss{
-        diffusion_loss(net, scheduler, normalizer, policy::to_policy_obs(batch.obs, shape),
-                       batch.action, g, in.device, shard, ts.batch_size),
-        {}};
-  };
-  hooks.shard_parameters = [&](int s) {
-    return replicas[static_cast<size_t>(s - 1)]->parameters();
-  };
-  // The tensors matched by name once: every step refreshes the replicas and the EMA from them.
-  std::vector<models::ModulePairs> replica_pairs;
-  for (auto& replica : replicas) replica_pairs.emplace_back(*replica, *model);
-  const models::ModulePairs ema_pairs(*ema, *model);
-  hooks.sync_shard = [&](int s) { replica_pairs[static_cast<size_t>(s - 1)].copy(); };
-  hooks.after_update = [&](std::int64_t step) {
-    if (ts.use_ema) ema_pairs.ema_update(models::ema_decay(ts.ema, step), gradient_shards.pool());
-  };
-  if (val_windows && parallel.is_main()) {
-    hooks.validate = [&](std::int64_t done) {
-      result.last_val_loss = validate();
-      spdlog::info("step {}: validation loss {:.5f}", done, result.last_val_loss);
-      return std::vector<Metric>{{"val_loss", result.last_val_loss}};
-    };
-  }
-  hooks.save = save;
-  const TrainingLoopResult loop =
-      parallel.run_loop(ts,
-                        {"train", "training", "train.lr", in.seed, start,
-                         start > 0 ? in.resume_from : fs::path(), false, &gradient_shards},
-                        optimizer, model->parameters(), metrics, hooks, run.path / "teacher.ckpt");
-  result.last_loss = loop.last_loss;
-  result.checkpoint = loop.checkpoint;
-  result.steps = std::max(start, ts.steps);
-  return result;
+  TrainerRun run = open_trainer_run(parallel, in.open_run, in.run, start);
+  const TeacherLoopSetup setup{in,         parallel, shards, training,  scheduler, normalizer,
+                               shape_json, model,    ema,    optimizer, run};
+  return run_teacher_loop(setup, start);
 }
 
 }  // namespace hcp::train
