@@ -195,3 +195,6 @@ endif()
 add_test(NAME layering COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_layers.sh)
 add_test(NAME layering_self_test
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_check_layers.sh)
+# No function in hcp/, envs/ or apps/ longer than 80 lines (scripts/function_lengths.sh lists
+# the offenders, longest first).
+add_test(NAME function_lengths COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/function_lengths.sh)
