@@ -144,7 +144,9 @@ TEST_CASE("when one rank dies the other stops within runtime.dist_timeout_s",
   REQUIRE(running(rank1));
   ::kill(rank1, SIGKILL);
   const auto killed = std::chrono::steady_clock::now();
-  while (!fs::exists(toy.dir.path() / "r0.rc") && std::chrono::steady_clock::now() < deadline) {
+  // The shell creates r0.rc before `echo` writes the code into it: wait for the whole line.
+  while (read_text(toy.dir.path() / "r0.rc").find('\n') == std::string::npos &&
+         std::chrono::steady_clock::now() < deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   const double seconds =
