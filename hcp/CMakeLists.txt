@@ -170,6 +170,8 @@ hcp_add_module(exporting
 
 # ---- bench: hcp bench's timing of samplers, whole networks and single layers (docs/benchmarks.md)
 hcp_add_module(bench
+  SOURCES
+    bench/fragment_entry.cpp
   TORCH_SOURCES
     bench/layer_bench.cpp
     bench/network_bench.cpp

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "hcp/bench/fragment_entry.h"
 #include "hcp/core/config.h"
 #include "hcp/core/error.h"
 #include "hcp/core/quantile.h"
@@ -72,21 +73,11 @@ std::vector<NetworkEntry> resolve_network_entries(const BenchSettings& settings,
                                                   const std::string& base_file) {
   std::vector<NetworkEntry> out;
   for (const std::string& entry : settings.networks) {
-    std::istringstream words(entry);
-    std::string fragment;
-    words >> fragment;
-    if (fragment.empty() || is_override(fragment)) {
-      throw ConfigError("bench.networks: '" + entry +
-                        "' should start with a policy fragment, e.g. policy/unet_small");
-    }
+    const FragmentEntry parsed_entry =
+        parse_fragment_entry(entry, "bench.networks", "policy", "policy/unet_small");
+    const std::string& fragment = parsed_entry.fragment;
     std::vector<std::string> overrides;
-    for (std::string word; words >> word;) {
-      if (!is_override(word)) {
-        throw ConfigError("bench.networks: '" + entry + "': '" + word +
-                          "' is not a key=value override");
-      }
-      overrides.push_back("policy.unet." + word);
-    }
+    for (const std::string& o : parsed_entry.overrides) overrides.push_back("policy.unet." + o);
     try {
       const Config config =
           load_config_text("defaults: [" + fragment + "]\n", base_file, overrides);

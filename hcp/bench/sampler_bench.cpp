@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "hcp/bench/fragment_entry.h"
 #include "hcp/core/config.h"
 #include "hcp/core/error.h"
 #include "hcp/core/quantile.h"
@@ -68,23 +69,11 @@ std::vector<BenchEntry> resolve_bench_entries(const BenchSettings& settings,
                                               const std::string& base_file) {
   std::vector<BenchEntry> out;
   for (const std::string& entry : settings.samplers) {
-    std::istringstream words(entry);
-    std::string fragment;
-    words >> fragment;
-    if (fragment.empty() || is_override(fragment)) {
-      throw ConfigError("bench.samplers: '" + entry +
-                        "' should start with a sampler fragment, e.g. sampler/hcp");
-    }
-    std::vector<std::string> overrides;
-    for (std::string word; words >> word;) {
-      if (!is_override(word)) {
-        throw ConfigError("bench.samplers: '" + entry + "': '" + word +
-                          "' is not a key=value override");
-      }
-      overrides.push_back(word);
-    }
+    const FragmentEntry parsed =
+        parse_fragment_entry(entry, "bench.samplers", "sampler", "sampler/hcp");
     try {
-      out.push_back({entry, policy::sampler_from_fragment(fragment, overrides, base_file)});
+      out.push_back(
+          {entry, policy::sampler_from_fragment(parsed.fragment, parsed.overrides, base_file)});
     } catch (const ConfigError& e) {
       throw ConfigError("bench.samplers: '" + entry + "': " + e.what());
     }
