@@ -21,7 +21,7 @@ struct Registered {
 struct Registry {
   std::mutex mutex;
   std::map<std::string, Registered> envs;
-  std::map<std::string, EnvSectionCodec> sections;  ///< env.<type>, for every registered type
+  SectionTypes sections;  ///< env.<type>, for every registered type
 };
 
 Registry& registry() {
@@ -64,42 +64,33 @@ void register_unavailable_env(const std::string& type, const std::string& descri
   add(type, {EnvFactory{}, description, needs});
 }
 
-void add_env_section(const std::string& type, EnvSectionCodec codec) {
+void add_env_section(const std::string& type, const std::function<void(SectionTypes&)>& add) {
+  HCP_CHECK(static_cast<bool>(add), "add_env_section: '" << type << "' adds nothing");
   Registry& r = registry();
   std::lock_guard<std::mutex> lock(r.mutex);
-  r.sections[type] = std::move(codec);
+  add(r.sections);
 }
 
-namespace {
-
-std::map<std::string, EnvSectionCodec> registered_sections() {
+SectionTypes env_section_types() {
   register_builtin_envs();
   Registry& r = registry();
   std::lock_guard<std::mutex> lock(r.mutex);
   return r.sections;
 }
 
-}  // namespace
-
 void visit_env_sections(SettingsReader& reader, EnvSettings& settings) {
-  for (const auto& [type, codec] : registered_sections()) {
-    codec.read(reader, type.c_str(), settings.sections.values()[type]);
-  }
+  env_section_types().read(reader, settings.sections, settings.type);
 }
 
 void visit_env_sections(SettingsWriter& writer, EnvSettings& settings) {
-  for (const auto& [type, codec] : registered_sections()) {
-    codec.write(writer, type.c_str(), settings.sections.values()[type]);
-  }
+  env_section_types().write(writer, settings.sections);
 }
 
 std::string env_key_yaml(const EnvSettings& settings) {
-  EnvSettings copy = settings;  // the writer takes its values by reference
+  std::string type = settings.type;  // the writer takes its values by reference
   SettingsWriter writer;
-  writer.field("type", copy.type);
-  for (const auto& [type, codec] : registered_sections()) {
-    if (type == copy.type) codec.write(writer, type.c_str(), copy.sections.values()[type]);
-  }
+  writer.field("type", type);
+  env_section_types().write_chosen(writer, settings.type, settings.sections);
   return yaml_text(writer.node());
 }
 

@@ -46,7 +46,7 @@ tasks:
   - {name: Avoiding-Sim}
 methods:
   - {name: DP-ddpm, set: {sampler: {type: ddpm, num_inference_steps: 0}}}          # NFE 80
-  - {name: DP-ddim, set: {sampler: {type: ddim, num_inference_steps: 50, eta: 0.0}}}  # NFE 50
+  - {name: DP-ddim, set: {sampler: {type: ddim, num_inference_steps: 50, ddim: {eta: 0.0}}}}  # NFE 50
   # The high-noise rows jump from t_c = 54 after the affine relabel of the top of the ODE
   # (sampler.relabel_to; docs/method.md, "The jump from high noise"): the 5-step prefix's x_74
   # (folded into its last step, NFE 6) and x_79 (one teacher step for the ray's mean, NFE 2).
@@ -56,7 +56,7 @@ methods:
   - {name: Consistency (t_c = 54), set: {sampler: {type: consistency, relabel_to: 54}}}   # NFE 2
   # Two jumps (CTM's gamma = 0 move along the student's own estimate): 5 steps, relabel, jump
   # from 54, back to t = 28 on the line through x_54 and that estimate, jump again. NFE 7.
-  - {name: HCP 5+1+1, set: {sampler: {type: hcp_chain, num_inference_steps: 0, prefix_steps: 5, relabel_to: 54, chain_times: [28], gamma: 0.0}}}
+  - {name: HCP 5+1+1, set: {sampler: {type: hcp_chain, num_inference_steps: 0, prefix_steps: 5, relabel_to: 54, hcp_chain: {chain_times: [28], gamma: 0.0}}}}
   # The bounds of every student row at the same t_s and seeds (docs/method.md): the teacher's own
   # clipped DDIM from x_{t_s} (what a perfect student returns) and its one-step denoiser there
   # (what a mode-averaging student returns); the table's "Gap closed" is measured between them.

@@ -32,7 +32,7 @@ tasks:
           dataset.obs_keys: [keypoints], dataset.val_ratio: 0.02}
 methods:
   - {name: DP-ddpm, set: {sampler: {type: ddpm, num_inference_steps: 0}}}
-  - {name: DP-ddim, set: {sampler: {type: ddim, num_inference_steps: 50, eta: 0.0}}}
+  - {name: DP-ddim, set: {sampler: {type: ddim, num_inference_steps: 50, ddim: {eta: 0.0}}}}
   - {name: HCP w/o t_s*, set: {sampler: {type: hcp, num_inference_steps: 0, prefix_steps: 5}}}
   - {name: HCP, set: {sampler: {type: hcp, num_inference_steps: 0, prefix_steps: 25}}}
   - {name: HCP t_s* auto, set: {sampler: {type: hcp, num_inference_steps: 0, prefix_steps: auto}}}

@@ -31,6 +31,7 @@ hcp_add_module(core
     core/settings_io.cpp
     core/settings_json.cpp
     core/text.cpp
+    core/typed_sections.cpp
     core/worker_pool.cpp
     core/zip_integrity.cpp
     ${HCP_GENERATED}/embedded_files.cpp

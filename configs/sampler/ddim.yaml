@@ -2,4 +2,5 @@
 sampler:
   type: ddim
   num_inference_steps: 50
-  eta: 0.0
+  ddim:        # the keys of type ddim
+    eta: 0.0

@@ -4,5 +4,6 @@ sampler:
   type: hcp_chain
   num_inference_steps: 0
   prefix_steps: 25
-  chain_times: [30, 15]
-  gamma: 1.0
+  hcp_chain:   # the keys of type hcp_chain
+    chain_times: [30, 15]
+    gamma: 1.0

@@ -123,6 +123,15 @@ void SettingsReader::finish() const {
   }
 }
 
+std::vector<std::string> SettingsReader::unknown_keys() const {
+  std::vector<std::string> out;
+  for (const auto& item : node_) {
+    const std::string key = item.first.Scalar();
+    if (std::find(known_.begin(), known_.end(), key) == known_.end()) out.push_back(key);
+  }
+  return out;
+}
+
 void SettingsReader::check_range(const char* key, double value, const Rule& rule) const {
   const auto text = [](double v) {
     std::string s = detail::format_double(v);

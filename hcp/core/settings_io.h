@@ -247,6 +247,8 @@ class SettingsReader {
 
   /// Rejects keys that no field() or section() asked for, suggesting the closest valid one.
   void finish() const;
+  /// The keys of this mapping that no field() or section() has asked for yet, in file order.
+  std::vector<std::string> unknown_keys() const;
 
   /// Throws ConfigError "origin: path.key: message". With at_parent, the origin is the enclosing
   /// section's (for a key that is absent).
@@ -282,6 +284,8 @@ class SettingsWriter {
     node_[key] = sub.node();
   }
   const YAML::Node& node() const { return node_; }
+  /// Sets `key` to a node written elsewhere (a section another writer built).
+  void put(const std::string& key, const YAML::Node& node) { node_[key] = node; }
 
  private:
   YAML::Node node_{YAML::NodeType::Map};

@@ -324,7 +324,7 @@ int Pipeline::plan_student(const std::string& task, const fs::path& task_folder,
     for (const Experiment& source : sources) {
       const policy::SamplerSettings& sampler = source.settings.sampler;
       student.jump_samplers.push_back(sampler);
-      key.section("jump sampler", sampler);
+      key.sampler("jump sampler", sampler);
       if (!sampler.prefix_steps.automatic) continue;
       const int sw = plan_switch(task, task_folder, source, t);
       if (student.switch_time >= 0 && student.switch_time != sw) {
@@ -351,7 +351,7 @@ int Pipeline::plan_eval(const std::string& task, const fs::path& task_folder, co
                                                             : evaluation.teacher) = model;
   evaluation.switch_time = switch_node;
   StageKey key("eval");
-  key.upstream(nodes_[static_cast<size_t>(model)].key).section("sampler", s.sampler);
+  key.upstream(nodes_[static_cast<size_t>(model)].key).sampler("sampler", s.sampler);
   if (switch_node >= 0) key.value("switch", nodes_[static_cast<size_t>(switch_node)].key);
   evaluation.key = key.section("eval", s.eval).env(s.env).run(run_identity(s)).digest();
   // Named by what determines it (the sampler type is in the key), not by the method's display

@@ -23,6 +23,10 @@ StageKey& StageKey::append_section(const char* name, const std::string& yaml) {
   return *this;
 }
 
+StageKey& StageKey::sampler(const char* name, const policy::SamplerSettings& sampler) {
+  return append_section(name, policy::sampler_key_yaml(sampler));
+}
+
 StageKey& StageKey::env(const envs::EnvSettings& env) {
   return append_section("env", envs::env_key_yaml(env));
 }

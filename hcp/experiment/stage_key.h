@@ -24,6 +24,7 @@
 #include "envs/env_settings.h"
 #include "hcp/core/settings_io.h"
 #include "hcp/data/dataset_settings.h"
+#include "hcp/policy/policy_settings.h"
 
 namespace hcp::experiment {
 
@@ -49,6 +50,9 @@ class StageKey {
   StageKey& section(const char* name, const S& settings) {
     return append_section(name, yaml_text(settings_to_yaml(settings)));
   }
+  /// A sampler as `name:`: its common keys and sampler.type's own fields beside them
+  /// (policy::sampler_key_yaml), so another type's section leaves the key.
+  StageKey& sampler(const char* name, const policy::SamplerSettings& sampler);
   /// The env a stage runs: env.type and that type's section alone (envs::env_key_yaml), so
   /// another type's section, a new env type or another env's default leaves the key.
   StageKey& env(const envs::EnvSettings& env);

@@ -311,7 +311,7 @@ nlohmann::ordered_json metadata(const policy::HybridPolicy& policy, const policy
   sm["jump_timestep"] = plan.jump_timestep;
   sm["chain_times"] = plan.chain_times;
   SettingsWriter options;  // the type's own keys (ddim: eta; hcp_chain: chain_times, gamma)
-  policy::sampler_registry().write_options(options, sampler);
+  policy::sampler_registry().sections().write_fields(options, sampler.type, sampler.sections);
   const nlohmann::json own = yaml_to_json(options.node());
   for (const auto& [key, value] : own.items()) {
     if (!sm.contains(key)) sm[key] = value;

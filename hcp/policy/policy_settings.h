@@ -1,15 +1,14 @@
 // The `policy:` and `sampler:` sections of an experiment.
 #pragma once
 
-#include <any>
 #include <cstdint>
 #include <map>
 #include <string>
-#include <type_traits>
 #include <vector>
 
 #include "hcp/core/error.h"
 #include "hcp/core/settings_io.h"
+#include "hcp/core/typed_sections.h"
 #include "hcp/diffusion/noise_schedule_settings.h"
 #include "hcp/models/obs_encoder_settings.h"
 #include "hcp/models/unet_settings.h"
@@ -67,29 +66,10 @@ struct PrefixSteps {
   }
 };
 
-/// The settings a sampler type reads beside the common keys (its own section, flat in
-/// `sampler:`), held for the type's file under hcp/policy/samplers/, which alone knows the struct.
-class SamplerOptions {
- public:
-  SamplerOptions() = default;
-  template <class T, class = std::enable_if_t<!std::is_same_v<std::decay_t<T>, SamplerOptions>>>
-  SamplerOptions(T options) : value_(std::move(options)) {}  // NOLINT: implicit on purpose
-  /// The options as T, or T's defaults when they hold another type's (or none).
-  template <class T>
-  T get() const {
-    const T* held = std::any_cast<T>(&value_);
-    return held ? *held : T{};
-  }
-  std::any& value() { return value_; }
-  const std::any& value() const { return value_; }
-
- private:
-  std::any value_;
-};
-
 /// How actions are sampled: the teacher's chains and the HCP family (docs/method.md). The type
 /// is looked up in the sampler registry (hcp/policy/sampler.h): it rejects unknown names, and
-/// reads and writes the type's own keys (`options`), e.g. ddim's eta, hcp_chain's chain_times.
+/// reads and writes each type's own section (`sections`: sampler.ddim.eta,
+/// sampler.hcp_chain.chain_times), as the env registry does the env.<type> sections.
 struct SamplerSettings {
   std::string type = "ddpm";             ///< a registered sampler type (`hcp export --help`)
   std::int64_t num_inference_steps = 0;  ///< N <= K steps of the teacher's chain; 0 = K
@@ -98,21 +78,34 @@ struct SamplerSettings {
   /// this grid index starts here instead, after the affine relabel of the top of the ODE
   /// (hcp/diffusion/affine_relabel.h); switch times at or below it are unchanged.
   std::int64_t relabel_to = -1;
-  SamplerOptions options;                ///< the keys of `type`'s own section
+  TypedSections sections;  ///< sampler.<type>: each type's own keys (its Options)
 };
 
-/// The registry's read_options / write_options (hcp/policy/sampler.h).
-void visit_sampler_options(SettingsReader& reader, SamplerSettings& settings);
-void visit_sampler_options(SettingsWriter& writer, SamplerSettings& settings);
-
+/// The keys every sampler type reads.
 template <class V>
-void visit_fields(V& v, SamplerSettings& s) {
+void visit_common_fields(V& v, SamplerSettings& s) {
   v.field("type", s.type);
   v.field("num_inference_steps", s.num_inference_steps, Rule().min(0));
   v.field("prefix_steps", s.prefix_steps);
   v.field("relabel_to", s.relabel_to, Rule().min(-1));
-  visit_sampler_options(v, s);  // after type: the keys depend on it
 }
+
+/// The sections of the registered types (the registry's, hcp/policy/sampler.h); reading also
+/// checks that sampler.type is registered.
+void visit_sampler_sections(SettingsReader& reader, SamplerSettings& settings);
+void visit_sampler_sections(SettingsWriter& writer, SamplerSettings& settings);
+
+template <class V>
+void visit_fields(V& v, SamplerSettings& s) {
+  visit_common_fields(v, s);
+  visit_sampler_sections(v, s);  // after type: its own section is the one named first
+}
+
+/// What a stage that samples with `sampler` reads of it, as YAML text: the common keys and the
+/// fields of sampler.type's own section alone, written beside them. The stage keys of `hcp run`
+/// (hcp/experiment/stage_key.h) are built from it, so another type's section leaves them
+/// unchanged; writing the fields flat keeps the key text that cached stages are named by.
+std::string sampler_key_yaml(const SamplerSettings& sampler);
 
 /// The `policy:` section alone, to read it out of a whole config (an experiment fragment, a
 /// checkpoint's stored config) with parse_settings.

@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <set>
 
 #include "hcp/core/text.h"
 #include "hcp/diffusion/affine_relabel.h"
@@ -186,9 +185,11 @@ ConfigError SamplerContext::error(const std::string& key, const std::string& mes
 }
 
 // ---- the registry ------------------------------------------------------------------------------
-void SamplerRegistry::add_entry(const std::string& type, Entry entry) {
+void SamplerRegistry::add_entry(const std::string& type, Entry entry,
+                                const std::function<void(SectionTypes&)>& add_section) {
   HCP_CHECK(!entries_.count(type), "sampler type '" << type << "' registered twice");
   entries_[type] = std::move(entry);
+  add_section(sections_);
 }
 
 const SamplerRegistry::Entry& SamplerRegistry::entry(const std::string& type) const {
@@ -205,13 +206,13 @@ std::unique_ptr<Sampler> SamplerRegistry::create(const SamplerModels& models,
   const Entry& e = entry(settings.type);
   const SamplerContext context(models, settings);
   if (e.traits.needs_student) context.require_student();
-  return std::make_unique<Sampler>(models, e.build(context, settings.options.value()));
+  return std::make_unique<Sampler>(models, e.build(context, settings.sections));
 }
 
 SamplerPlan SamplerRegistry::plan(const SamplerModels& models,
                                   const SamplerSettings& settings) const {
   const Entry& e = entry(settings.type);
-  return e.build(SamplerContext(models, settings), settings.options.value());
+  return e.build(SamplerContext(models, settings), settings.sections);
 }
 
 SamplerPlan sampler_plan(const SamplerSettings& sampler, const DiffusionPolicySettings& policy) {
@@ -236,53 +237,6 @@ std::string SamplerRegistry::help() const {
   return out;
 }
 
-namespace {
-
-// The keys an options struct writes (its field names), in order.
-std::vector<std::string> keys_of(const YAML::Node& node) {
-  std::vector<std::string> out;
-  for (const auto& kv : node) out.push_back(kv.first.as<std::string>());
-  return out;
-}
-
-}  // namespace
-
-void SamplerRegistry::read_options(SettingsReader& reader, SamplerSettings& s) const {
-  const auto it = entries_.find(s.type);
-  if (it == entries_.end()) {
-    reader.fail("type", "unknown sampler '" + s.type + "' (known: " + join(types(), ", ") + ")");
-  }
-  const Entry& own = it->second;
-  if (!own.holds(s.options.value())) s.options.value() = own.defaults();
-  own.read(reader, s.options.value());
-
-  SettingsWriter own_writer;
-  own.write(own_writer, s.options.value());
-  std::set<std::string> own_keys;
-  for (const std::string& k : keys_of(own_writer.node())) own_keys.insert(k);
-  // Another type's keys: accepted at their defaults, refused with a value.
-  for (const auto& [type, other] : entries_) {
-    if (type == s.type) continue;
-    std::any value = other.defaults();
-    SettingsWriter defaults_writer;
-    other.write(defaults_writer, value);
-    other.read(reader, value);
-    SettingsWriter value_writer;
-    other.write(value_writer, value);
-    for (const std::string& key : keys_of(value_writer.node())) {
-      if (own_keys.count(key)) continue;
-      if (yaml_text(value_writer.node()[key]) != yaml_text(defaults_writer.node()[key])) {
-        reader.fail(key, "used by sampler type " + type + ", not by type " + s.type);
-      }
-    }
-  }
-}
-
-void SamplerRegistry::write_options(SettingsWriter& writer, const SamplerSettings& s) const {
-  const auto it = entries_.find(s.type);
-  if (it != entries_.end()) it->second.write(writer, s.options.value());
-}
-
 SamplerRegistry& sampler_registry() {
   static SamplerRegistry registry = [] {
     SamplerRegistry r;
@@ -292,12 +246,25 @@ SamplerRegistry& sampler_registry() {
   return registry;
 }
 
-void visit_sampler_options(SettingsReader& reader, SamplerSettings& settings) {
-  sampler_registry().read_options(reader, settings);
+void visit_sampler_sections(SettingsReader& reader, SamplerSettings& settings) {
+  const SamplerRegistry& registry = sampler_registry();
+  if (!registry.has(settings.type)) {
+    reader.fail("type", "unknown sampler '" + settings.type +
+                            "' (known: " + join(registry.types(), ", ") + ")");
+  }
+  registry.sections().read(reader, settings.sections, settings.type);
 }
 
-void visit_sampler_options(SettingsWriter& writer, SamplerSettings& settings) {
-  sampler_registry().write_options(writer, settings);
+void visit_sampler_sections(SettingsWriter& writer, SamplerSettings& settings) {
+  sampler_registry().sections().write(writer, settings.sections);
+}
+
+std::string sampler_key_yaml(const SamplerSettings& sampler) {
+  SamplerSettings copy = sampler;  // the writer takes its values by reference
+  SettingsWriter writer;
+  visit_common_fields(writer, copy);
+  sampler_registry().sections().write_fields(writer, copy.type, copy.sections);
+  return yaml_text(writer.node());
 }
 
 void set_weight_precision(const SamplerModels& models, models::WeightPrecision weights) {

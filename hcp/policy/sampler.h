@@ -20,7 +20,6 @@
 
 #include <torch/torch.h>
 
-#include <any>
 #include <functional>
 #include <map>
 #include <memory>
@@ -207,26 +206,17 @@ using PlanBuilder = std::function<SamplerPlan(const SamplerContext&, const Optio
 
 class SamplerRegistry {
  public:
-  /// Registers `type` with its own settings struct `Options` (a visit_fields struct whose keys sit
-  /// in the `sampler:` section beside type, num_inference_steps and prefix_steps). A second
+  /// Registers `type` with its own settings struct `Options` (a visit_fields struct, read from
+  /// the section sampler.<type> beside type, num_inference_steps and prefix_steps). A second
   /// registration of the same type is a bug (hcp::Error).
   template <class Options>
   void add(const std::string& type, SamplerTraits traits, PlanBuilder<Options> build) {
     Entry e;
     e.traits = std::move(traits);
-    e.defaults = [] { return std::any(Options{}); };
-    e.holds = [](const std::any& o) { return std::any_cast<Options>(&o) != nullptr; };
-    e.read = [](SettingsReader& r, std::any& o) { visit_fields(r, std::any_cast<Options&>(o)); };
-    e.write = [](SettingsWriter& w, const std::any& o) {
-      const Options* held = std::any_cast<Options>(&o);
-      Options copy = held ? *held : Options{};
-      visit_fields(w, copy);
+    e.build = [type, build = std::move(build)](const SamplerContext& c, const TypedSections& s) {
+      return build(c, s.get<Options>(type));
     };
-    e.build = [build = std::move(build)](const SamplerContext& c, const std::any& o) {
-      const Options* held = std::any_cast<Options>(&o);
-      return build(c, held ? *held : Options{});
-    };
-    add_entry(type, std::move(e));
+    add_entry(type, std::move(e), [&type](SectionTypes& sections) { sections.add<Options>(type); });
   }
 
   /// Throws ConfigError "sampler.type: unknown sampler 'x' (known: ...)", or the type's own.
@@ -243,24 +233,19 @@ class SamplerRegistry {
   /// "  ddpm         N <= K ancestral teacher steps ...": one line per type, for help texts.
   std::string help() const;
 
-  /// The options of settings.type, read beside the common keys (visit_fields(SamplerSettings)).
-  /// A key of another type is refused unless it holds that type's default (resolved configs of
-  /// older versions list every key of every type).
-  void read_options(SettingsReader& reader, SamplerSettings& settings) const;
-  void write_options(SettingsWriter& writer, const SamplerSettings& settings) const;
+  /// The section structs of the registered types (hcp/core/typed_sections.h).
+  const SectionTypes& sections() const { return sections_; }
 
  private:
   struct Entry {
     SamplerTraits traits;
-    std::function<std::any()> defaults;
-    std::function<bool(const std::any&)> holds;
-    std::function<void(SettingsReader&, std::any&)> read;
-    std::function<void(SettingsWriter&, const std::any&)> write;
-    std::function<SamplerPlan(const SamplerContext&, const std::any&)> build;
+    std::function<SamplerPlan(const SamplerContext&, const TypedSections&)> build;
   };
-  void add_entry(const std::string& type, Entry entry);
+  void add_entry(const std::string& type, Entry entry,
+                 const std::function<void(SectionTypes&)>& add_section);
   const Entry& entry(const std::string& type) const;
   std::map<std::string, Entry> entries_;
+  SectionTypes sections_;
 };
 
 /// Adds every sampler under hcp/policy/samplers/ (one line each, samplers/builtin_samplers.cpp).

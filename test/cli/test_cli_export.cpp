@@ -42,7 +42,10 @@ TEST_CASE("hcp export writes a checked TorchScript policy and refuses bad input"
   CHECK_THAT(r.out, Catch::Contains("equals the eager policy's on a random batch"));
   CHECK(fs::exists(out));
   // The default for a student is hcp; a teacher checkpoint exports its own chain.
-  const auto chain = run_hcp("export '" + student.string() + "' --sampler hcp_chain prefix_steps=5 chain_times=[10,3] --out '" + out + "'", repo);
+  const auto chain = run_hcp(
+      "export '" + student.string() +
+          "' --sampler hcp_chain prefix_steps=5 hcp_chain.chain_times=[10,3] --out '" + out + "'",
+      repo);
   CHECK(chain.exit_code == 0);
   const auto from_teacher = run_hcp("export '" + teacher.string() + "' --sampler ddim num_inference_steps=4 --out '" +
                                     (dir.path() / "teacher.pt").string() + "'", repo);

@@ -99,6 +99,12 @@ TEST_CASE("an env's settings section is its own folder's struct, registered with
                     Catch::Contains("env.test_toy.size"));
   CHECK_THROWS_WITH(hcp::envs::parse_env_settings("env:\n  test_toyy: {}\n", "toy.yaml"),
                     Catch::Contains("env.test_toyy"));
+  // A type's key beside `type` (the flat form samplers once used) names where it goes.
+  CHECK_THROWS_WITH(
+      hcp::envs::parse_env_settings("env:\n  type: avoiding\n  size: 3\n", "toy.yaml"),
+      Catch::Contains("toy.yaml:3") &&
+          Catch::Contains("env.size: a key of type test_toy's own section: write it as "
+                          "env.test_toy.size"));
   // The built-in sections are there whatever the build has (configs list them side by side).
   CHECK(hcp::envs::env_settings_json(hcp::envs::EnvSettings{}).find("\"pusht\":{") != std::string::npos);
 }

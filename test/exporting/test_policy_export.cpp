@@ -83,9 +83,9 @@ policy::SamplerSettings sampler(const std::string& type, std::int64_t steps = 0,
 // The samplers of the family with the settings that take each code path.
 std::vector<std::pair<std::string, policy::SamplerSettings>> all_samplers() {
   auto ddim_noisy = sampler("ddim", 5);
-  ddim_noisy.options = policy::DdimOptions{0.5};
+  ddim_noisy.sections.set("ddim", policy::DdimOptions{0.5});
   auto chain = sampler("hcp_chain", 10, 4);
-  chain.options = policy::HcpChainOptions{{8, 3}, 0.6};
+  chain.sections.set("hcp_chain", policy::HcpChainOptions{{8, 3}, 0.6});
   auto relabelled = sampler("hcp", 0, 3);  // the relabel is a plan step: exported as one
   relabelled.relabel_to = 9;
   auto top_relabelled = sampler("consistency");
@@ -283,7 +283,7 @@ TEST_CASE("an image policy exports its ResNet encoders, and uint8 HWC frames wor
   test::TempDir dir;
   const ExportFixture f(/*with_image=*/true);
   auto chain = sampler("hcp_chain", 10, 4);
-  chain.options = policy::HcpChainOptions{{5}};
+  chain.sections.set("hcp_chain", policy::HcpChainOptions{{5}});
   for (const auto& s : {sampler("ddpm", 5), sampler("hcp", 10, 3), chain}) {
     INFO(s.type);
     policy::HybridPolicy eager(f.models, f.normalizer, s);
@@ -389,7 +389,7 @@ TEST_CASE("the archive carries metadata.json and config.json and is written atom
   test::TempDir dir;
   const ExportFixture f(/*with_image=*/true, false);
   auto chain = sampler("hcp_chain", 10, 4);
-  chain.options = policy::HcpChainOptions{{5}};
+  chain.sections.set("hcp_chain", policy::HcpChainOptions{{5}});
   policy::HybridPolicy eager(f.models, f.normalizer, chain);
   const fs::path file = dir.path() / "policy.pt";
   exporting::save_exported_policy(

@@ -19,7 +19,7 @@ namespace {
 // Every sampler type, with settings that give it teacher steps, a jump and chain times.
 std::vector<policy::SamplerSettings> graph_cases(const test::SamplerFixture& f) {
   auto ddim = f.sampler("ddim", 5);
-  ddim.options = policy::DdimOptions{0.5};
+  ddim.sections.set("ddim", policy::DdimOptions{0.5});
   return {f.sampler("ddpm"),
           ddim,
           f.sampler("hcp", 0, 5),

@@ -24,7 +24,7 @@ struct CudaCase {
 
 std::vector<CudaCase> cuda_cases(const test::SamplerFixture& f) {
   auto ddim = f.sampler("ddim", 5);
-  ddim.options = policy::DdimOptions{0.5};
+  ddim.sections.set("ddim", policy::DdimOptions{0.5});
   return {{f.sampler("ddpm"), "ddpm"},
           {ddim, "ddim"},
           {f.sampler("hcp", 0, 5), "hcp 5+1"},

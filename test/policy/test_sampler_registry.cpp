@@ -65,53 +65,74 @@ void ensure_registered() {
 
 }  // namespace
 
-TEST_CASE("each sampler type reads its own keys of the sampler section", "[policy][sampler]") {
-  const policy::SamplerSettings chain =
-      parse_sampler("{type: hcp_chain, prefix_steps: 6, chain_times: [9, 4], gamma: 0.5}");
+TEST_CASE("each sampler type reads its own section of the sampler section", "[policy][sampler]") {
+  const policy::SamplerSettings chain = parse_sampler(
+      "{type: hcp_chain, prefix_steps: 6, hcp_chain: {chain_times: [9, 4], gamma: 0.5}}");
   CHECK(chain.prefix_steps.steps == 6);
-  CHECK(chain.options.get<policy::HcpChainOptions>().chain_times ==
+  CHECK(chain.sections.get<policy::HcpChainOptions>("hcp_chain").chain_times ==
         std::vector<std::int64_t>{9, 4});
-  CHECK(chain.options.get<policy::HcpChainOptions>().gamma == 0.5);
-  CHECK(parse_sampler("{type: ddim, eta: 0.25}").options.get<policy::DdimOptions>().eta == 0.25);
-  // Options of another type read as that type's defaults.
-  CHECK(chain.options.get<policy::DdimOptions>().eta == 0.0);
+  CHECK(chain.sections.get<policy::HcpChainOptions>("hcp_chain").gamma == 0.5);
+  CHECK(parse_sampler("{type: ddim, ddim: {eta: 0.25}}")
+            .sections.get<policy::DdimOptions>("ddim")
+            .eta == 0.25);
+  // A type without a section reads as its defaults.
+  CHECK(chain.sections.get<policy::DdimOptions>("ddim").eta == 0.0);
 
-  SECTION("another type's key with a value is refused, naming the type that reads it") {
-    CHECK_THROWS_WITH(parse_sampler("{type: hcp, chain_times: [3]}"),
-                      Catch::Contains("s.yaml:1") &&
-                          Catch::Contains("sampler.chain_times: used by sampler type hcp_chain, "
-                                          "not by type hcp"));
-    CHECK_THROWS_WITH(parse_sampler("{type: ddpm, eta: 1.0}"),
-                      Catch::Contains("sampler.eta: used by sampler type ddim"));
+  SECTION("another type's section is read too, as env.<type> sections are, and left alone") {
+    // A base config can set sampler.ddim.eta while a sweep switches the type.
+    const auto hcp = parse_sampler("{type: hcp, ddim: {eta: 0.5}}");
+    CHECK(hcp.sections.get<policy::DdimOptions>("ddim").eta == 0.5);
+    CHECK(policy::sampler_key_yaml(hcp) == policy::sampler_key_yaml(parse_sampler("{type: hcp}")));
+    CHECK_THROWS_WITH(parse_sampler("{type: hcp, ddim: {eta: 2.0}}"),  // still checked
+                      Catch::Contains("sampler.ddim.eta"));
   }
-  SECTION("at its default it is accepted (resolved configs of older versions list every key)") {
-    const auto legacy = parse_sampler(
-        "{type: hcp, num_inference_steps: 0, eta: 0.0, prefix_steps: 25, "
-        "chain_times: [], gamma: 1.0}");
-    CHECK(legacy.type == "hcp");
-    CHECK(legacy.prefix_steps.steps == 25);
+  SECTION("a type's key in the old flat form is refused, naming where it goes") {
+    CHECK_THROWS_WITH(parse_sampler("{type: ddim, eta: 0.5}"),
+                      Catch::Contains("s.yaml:1") &&
+                          Catch::Contains("sampler.eta: a key of type ddim's own section: write "
+                                          "it as sampler.ddim.eta"));
+    CHECK_THROWS_WITH(parse_sampler("{type: hcp, chain_times: [3]}"),
+                      Catch::Contains("write it as sampler.hcp_chain.chain_times"));
+    // with the override syntax of the command line too
+    CHECK_THROWS_WITH(
+        policy::parse_sampler_settings("sampler: {type: ddim}\n", "s.yaml", {"sampler.eta=0.5"}),
+        Catch::Contains("sampler.ddim.eta"));
+    CHECK(policy::parse_sampler_settings("sampler: {type: ddim}\n", "s.yaml",
+                                         {"sampler.ddim.eta=0.5"})
+              .sections.get<policy::DdimOptions>("ddim")
+              .eta == 0.5);
   }
   SECTION("unknown keys and types are one error with the line") {
-    CHECK_THROWS_WITH(parse_sampler("{type: ddim, etta: 1.0}"),
-                      Catch::Contains("sampler.etta") && Catch::Contains("eta"));
+    CHECK_THROWS_WITH(parse_sampler("{type: ddim, ddim: {etta: 1.0}}"),
+                      Catch::Contains("sampler.ddim.etta") && Catch::Contains("eta"));
+    CHECK_THROWS_WITH(parse_sampler("{type: ddim, prefix_step: 3}"),
+                      Catch::Contains("sampler.prefix_step") && Catch::Contains("prefix_steps"));
     CHECK_THROWS_WITH(parse_sampler("{type: dpm}"),
                       Catch::Contains("s.yaml:1") &&
                           Catch::Contains("sampler.type: unknown sampler 'dpm' (known: "));
-    CHECK_THROWS_AS(parse_sampler("{type: ddim, eta: 2.0}"), ConfigError);  // the type's own rule
+    CHECK_THROWS_AS(parse_sampler("{type: ddim, ddim: {eta: 2.0}}"), ConfigError);  // its rule
   }
-  SECTION("the resolved settings list the common keys and the type's own, nothing else") {
+  SECTION("the resolved settings list the common keys and each type's section") {
     const YAML::Node written = settings_to_yaml(chain);
-    CHECK(written["chain_times"].size() == 2);
-    CHECK(written["gamma"].as<double>() == 0.5);
+    CHECK(written["hcp_chain"]["chain_times"].size() == 2);
+    CHECK(written["hcp_chain"]["gamma"].as<double>() == 0.5);
+    CHECK(written["ddim"]["eta"].as<double>() == 0.0);
+    CHECK_FALSE(written["hcp"]);  // a type without keys has no section
     CHECK_FALSE(written["eta"]);
-    const YAML::Node ddpm = settings_to_yaml(parse_sampler("{type: ddpm}"));
-    CHECK(ddpm.size() == 4);  // type, num_inference_steps, prefix_steps, relabel_to
     // and they read back to the same settings
     YAML::Node root;
     root["sampler"] = written;
     const auto back = policy::parse_sampler_settings(yaml_text(root), "back.yaml");
-    CHECK(back.options.get<policy::HcpChainOptions>().chain_times ==
+    CHECK(back.sections.get<policy::HcpChainOptions>("hcp_chain").chain_times ==
           std::vector<std::int64_t>{9, 4});
+  }
+  SECTION("the key text holds the common keys and the chosen type's fields alone") {
+    // The format the stage folders of `hcp run` are named by (hcp/experiment/stage_key.h).
+    CHECK(policy::sampler_key_yaml(chain) ==
+          "type: hcp_chain\nnum_inference_steps: 0\nprefix_steps: 6\nrelabel_to: -1\n"
+          "chain_times: [9, 4]\ngamma: 0.5\n");
+    CHECK(policy::sampler_key_yaml(parse_sampler("{type: ddpm, ddim: {eta: 1.0}}")) ==
+          "type: ddpm\nnum_inference_steps: 0\nprefix_steps: 25\nrelabel_to: -1\n");
   }
 }
 
@@ -141,8 +162,9 @@ TEST_CASE("a sampler added the documented way samples, counts its NFE and export
   ensure_registered();
   const test::SamplerFixture f;
   const policy::SamplerSettings s = parse_sampler(
-      "{type: test_ddim_denoise, num_inference_steps: 10, prefix_steps: 4, eta: 0.5}");
-  CHECK(s.options.get<DdimDenoiseOptions>().eta == 0.5);
+      "{type: test_ddim_denoise, num_inference_steps: 10, prefix_steps: 4, "
+      "test_ddim_denoise: {eta: 0.5}}");
+  CHECK(s.sections.get<DdimDenoiseOptions>("test_ddim_denoise").eta == 0.5);
   CHECK(policy::sampler_registry().help().find("test_ddim_denoise") != std::string::npos);
   const std::int64_t t_s = policy::switch_timestep(s, f.models.policy.noise_scheduler);
   REQUIRE(t_s > 0);  // after 4 of the 10 steps on the 20-step grid
@@ -167,7 +189,7 @@ TEST_CASE("a sampler added the documented way samples, counts its NFE and export
           1e-6);
     // Its own keys matter: another eta, other actions.
     auto other = s;
-    other.options = DdimDenoiseOptions{0.0, true};
+    other.sections.set("test_ddim_denoise", DdimDenoiseOptions{0.0, true});
     CHECK(test::max_abs_diff(f.run(other, 7).action_pred, f.run(s, 7).action_pred) > 1e-5);
   }
   SECTION("the exported archive replays the same plan, with no export code for it") {

@@ -29,7 +29,7 @@ TEST_CASE("every sampler reports its NFE and the family's identities hold", "[po
       int teacher, student;
     };
     auto chain = f.sampler("hcp_chain", 10, 4);
-    chain.options = policy::HcpChainOptions{{8, 3}};
+    chain.sections.set("hcp_chain", policy::HcpChainOptions{{8, 3}});
     const std::vector<Case> cases{{f.sampler("ddpm"), 20, 0},          {f.sampler("ddpm", 10), 10, 0},
                                   {f.sampler("ddim", 5), 5, 0},        {f.sampler("hcp", 0, 7), 7, 1},
                                   {f.sampler("hcp", 10, 3), 3, 1},     {f.sampler("consistency"), 0, 1},
@@ -117,7 +117,7 @@ TEST_CASE("every sampler reports its NFE and the family's identities hold", "[po
   SECTION("the same seed gives the same actions, another seed others") {
     for (const std::string type : {"ddpm", "ddim", "hcp", "consistency", "hcp_chain"}) {
       auto s = f.sampler(type, 0, 5);
-      if (type == "ddim") s.options = policy::DdimOptions{1.0};
+      if (type == "ddim") s.sections.set("ddim", policy::DdimOptions{1.0});
       if (type == "hcp_chain") s = f.chain_sampler(5, {6, 2});
       INFO(type);
       CHECK(torch::equal(f.run(s, 21).action, f.run(s, 21).action));

@@ -48,7 +48,7 @@ struct SamplerFixture {
   policy::SamplerSettings chain_sampler(std::int64_t prefix, std::vector<std::int64_t> times,
                                         double gamma = 1.0) const {
     policy::SamplerSettings s = sampler("hcp_chain", 0, prefix);
-    s.options = policy::HcpChainOptions{std::move(times), gamma};
+    s.sections.set("hcp_chain", policy::HcpChainOptions{std::move(times), gamma});
     return s;
   }
   /// The teacher's conditioning of `obs`, as HybridPolicy computes it once per action sequence.
