@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "hcp/core/config.h"
+#include "hcp/core/enum_names.h"
 
 namespace hcp {
 
@@ -121,22 +122,7 @@ struct Codec<std::string> {
   static YAML::Node encode(const std::string& value) { return YAML::Node(value); }
 };
 
-/// The YAML names of an enum class's values, for the enum Codec: specialise it next to the enum,
-///   template <> struct EnumNames<Mode> {
-///     static constexpr std::pair<Mode, const char*> values[] = {{Mode::a, "a"}, {Mode::b, "b"}};
-///   };
-template <class E>
-struct EnumNames;
-
-/// The YAML name of an enum value ("?" for a value without one).
-template <class E>
-const char* enum_name(E value) {
-  for (const auto& [v, name] : EnumNames<E>::values) {
-    if (v == value) return name;
-  }
-  return "?";
-}
-
+// An enum class is a field type once its names are listed (HCP_ENUM_NAMES, core/enum_names.h).
 template <class T>
 struct Codec<T, std::enable_if_t<std::is_enum_v<T>>> {
   static bool decode(const YAML::Node& node, T& out, std::string& expected) {

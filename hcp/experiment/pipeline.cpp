@@ -38,20 +38,9 @@ namespace {
 
 enum class Kind { dataset, teacher, switch_time, student, eval };
 
-const char* kind_name(Kind k) {
-  switch (k) {
-    case Kind::dataset:
-      return "dataset";
-    case Kind::teacher:
-      return "teacher";
-    case Kind::switch_time:
-      return "switch_time";
-    case Kind::student:
-      return "student";
-    case Kind::eval:
-      return "eval";
-  }
-  return "?";
+const char* kind_name(Kind k) {  // the stage folders' and --only's names, in Kind's order
+  static constexpr const char* names[] = {"dataset", "teacher", "switch_time", "student", "eval"};
+  return names[static_cast<int>(k)];
 }
 
 // The digest a stage's output is known by, which the stages downstream are keyed on. A file of

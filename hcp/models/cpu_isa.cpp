@@ -38,15 +38,8 @@ CpuIsa cpu_isa() {
 }
 
 const char* cpu_isa_name(CpuIsa isa) {
-  switch (isa) {
-    case CpuIsa::avx512:
-      return "avx512";
-    case CpuIsa::avx2:
-      return "avx2";
-    case CpuIsa::none:
-      break;
-  }
-  return "none";
+  static constexpr const char* names[] = {"none", "avx2", "avx512"};  // CpuIsa's order
+  return names[static_cast<int>(isa)];
 }
 
 }  // namespace hcp::models

@@ -3,7 +3,6 @@
 #pragma once
 
 #include <cstdint>
-#include <optional>
 #include <string>
 #include <vector>
 
@@ -15,8 +14,6 @@ enum class ObsKeyType { LowDim, Rgb };
 
 /// "low_dim" / "rgb".
 const char* to_string(ObsKeyType type);
-/// Inverse of to_string(); std::nullopt for any other text.
-std::optional<ObsKeyType> parse_obs_key_type(const std::string& text);
 
 struct ObsKeySpec {
   std::string name;                      ///< key in the observation map (and in the dataset)
@@ -35,19 +32,7 @@ void visit_fields(V& v, ObsKeySpec& s) {
 
 namespace hcp {
 
-template <>
-struct Codec<models::ObsKeyType> {
-  static bool decode(const YAML::Node& node, models::ObsKeyType& out, std::string& expected) {
-    expected = "low_dim or rgb";
-    if (!node || !node.IsScalar()) return false;
-    const auto parsed = models::parse_obs_key_type(node.Scalar());
-    if (!parsed) return false;
-    out = *parsed;
-    return true;
-  }
-  static YAML::Node encode(models::ObsKeyType value) {
-    return YAML::Node(std::string(models::to_string(value)));
-  }
-};
+HCP_ENUM_NAMES(models::ObsKeyType, {models::ObsKeyType::LowDim, "low_dim"},
+               {models::ObsKeyType::Rgb, "rgb"});
 
 }  // namespace hcp

@@ -37,16 +37,8 @@ void visit_fields(V& v, UnetSettings& s) {
 }  // namespace hcp::models
 
 namespace hcp {
-template <>
-struct EnumNames<models::ConvImpl> {
-  static constexpr std::pair<models::ConvImpl, const char*> values[] = {
-      {models::ConvImpl::automatic, "auto"},
-      {models::ConvImpl::aten, "aten"},
-      {models::ConvImpl::gemm, "gemm"}};
-};
-template <>
-struct EnumNames<models::WeightPrecision> {
-  static constexpr std::pair<models::WeightPrecision, const char*> values[] = {
-      {models::WeightPrecision::fp32, "fp32"}, {models::WeightPrecision::bf16, "bf16"}};
-};
+HCP_ENUM_NAMES(models::ConvImpl, {models::ConvImpl::automatic, "auto"},
+               {models::ConvImpl::aten, "aten"}, {models::ConvImpl::gemm, "gemm"});
+HCP_ENUM_NAMES(models::WeightPrecision, {models::WeightPrecision::fp32, "fp32"},
+               {models::WeightPrecision::bf16, "bf16"});
 }  // namespace hcp

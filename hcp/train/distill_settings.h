@@ -128,43 +128,19 @@ std::vector<std::int64_t> resolved_val_times(const DistillSettings& settings,
 
 namespace hcp {
 
-template <>
-struct EnumNames<train::CtmGradient> {
-  static constexpr std::pair<train::CtmGradient, const char*> values[] = {
-      {train::CtmGradient::noisier, "noisier"},
-      {train::CtmGradient::less_noisy, "less_noisy"},
-      {train::CtmGradient::both, "both"}};
-};
-template <>
-struct EnumNames<train::OdeSolver> {
-  static constexpr std::pair<train::OdeSolver, const char*> values[] = {
-      {train::OdeSolver::ddim, "ddim"}, {train::OdeSolver::heun, "heun"}};
-};
-template <>
-struct EnumNames<train::TimeSampling> {
-  static constexpr std::pair<train::TimeSampling, const char*> values[] = {
-      {train::TimeSampling::windows, "windows"}, {train::TimeSampling::uniform, "uniform"}};
-};
-template <>
-struct EnumNames<train::JumpWindows> {
-  static constexpr std::pair<train::JumpWindows, const char*> values[] = {
-      {train::JumpWindows::experiment, "experiment"}, {train::JumpWindows::sampler, "sampler"}};
-};
-template <>
-struct EnumNames<train::DistillTargets> {
-  static constexpr std::pair<train::DistillTargets, const char*> values[] = {
-      {train::DistillTargets::trajectories, "trajectories"},
-      {train::DistillTargets::forward, "forward"}};
-};
-template <>
-struct EnumNames<train::LossWeighting> {
-  static constexpr std::pair<train::LossWeighting, const char*> values[] = {
-      {train::LossWeighting::none, "none"}, {train::LossWeighting::cout, "cout"}};
-};
-template <>
-struct EnumNames<train::LossMetric> {
-  static constexpr std::pair<train::LossMetric, const char*> values[] = {
-      {train::LossMetric::mse, "mse"}, {train::LossMetric::pseudo_huber, "pseudo_huber"}};
-};
+HCP_ENUM_NAMES(train::CtmGradient, {train::CtmGradient::noisier, "noisier"},
+               {train::CtmGradient::less_noisy, "less_noisy"}, {train::CtmGradient::both, "both"});
+HCP_ENUM_NAMES(train::OdeSolver, {train::OdeSolver::ddim, "ddim"},
+               {train::OdeSolver::heun, "heun"});
+HCP_ENUM_NAMES(train::TimeSampling, {train::TimeSampling::windows, "windows"},
+               {train::TimeSampling::uniform, "uniform"});
+HCP_ENUM_NAMES(train::JumpWindows, {train::JumpWindows::experiment, "experiment"},
+               {train::JumpWindows::sampler, "sampler"});
+HCP_ENUM_NAMES(train::DistillTargets, {train::DistillTargets::trajectories, "trajectories"},
+               {train::DistillTargets::forward, "forward"});
+HCP_ENUM_NAMES(train::LossWeighting, {train::LossWeighting::none, "none"},
+               {train::LossWeighting::cout, "cout"});
+HCP_ENUM_NAMES(train::LossMetric, {train::LossMetric::mse, "mse"},
+               {train::LossMetric::pseudo_huber, "pseudo_huber"});
 
 }  // namespace hcp

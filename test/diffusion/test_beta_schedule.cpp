@@ -12,9 +12,7 @@
 #include "test/diffusion/reference_schedules.h"
 #include "test/support/skip.h"
 
-using hcp::diffusion::BetaSchedule;
-using hcp::diffusion::make_beta_schedule;
-using hcp::diffusion::NoiseScheduleSettings;
+using namespace hcp::diffusion;
 
 namespace {
 

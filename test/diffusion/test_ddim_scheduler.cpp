@@ -11,9 +11,7 @@
 #include "hcp/diffusion/ddpm_scheduler.h"
 #include "test/support/tensor_checks.h"
 
-using hcp::diffusion::DdimScheduler;
-using hcp::diffusion::DdpmScheduler;
-using hcp::diffusion::NoiseScheduleSettings;
+using namespace hcp::diffusion;
 
 using hcp::test::max_abs_diff;
 using hcp::test::noised;

@@ -14,9 +14,7 @@
 #include "test/support/skip.h"
 #include "test/support/tensor_checks.h"
 
-using hcp::diffusion::DdpmScheduler;
-using hcp::diffusion::NoiseScheduleSettings;
-using hcp::diffusion::SigmaSchedule;
+using namespace hcp::diffusion;
 
 using hcp::test::max_abs_diff;
 using hcp::test::noised;

@@ -10,11 +10,7 @@
 #include "hcp/models/parameter_count.h"
 #include "hcp/models/parameter_table.h"
 
-using hcp::models::ConditionalUnet1D;
-using hcp::models::count_parameters;
-using hcp::models::count_parameters_by_child;
-using hcp::models::SinusoidalPosEmb;
-using hcp::models::UnetSettings;
+using namespace hcp::models;
 
 namespace {
 

@@ -66,6 +66,6 @@ TEST_CASE("observation key specs parse their type", "[model_settings]") {
   CHECK(k.shape == std::vector<int64_t>{3, 96, 96});
   CHECK(parse_model<ObsKeySpec>("name: s\nshape: [5]\n").type == ObsKeyType::LowDim);
   CHECK_THROWS_WITH(parse_model<ObsKeySpec>("name: s\ntype: depth\nshape: [5]\n"),
-                    Catch::Contains("expected low_dim or rgb"));
+                    Catch::Contains("expected one of low_dim, rgb"));
   CHECK(std::string(to_string(ObsKeyType::LowDim)) == "low_dim");
 }

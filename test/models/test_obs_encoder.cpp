@@ -11,13 +11,7 @@
 #include "hcp/models/resnet18_gn.h"
 #include "hcp/models/spatial_softmax.h"
 
-using hcp::models::count_parameters;
-using hcp::models::CropRandomizer;
-using hcp::models::ObsEncoder;
-using hcp::models::ObsEncoderSettings;
-using hcp::models::ObsKeySpec;
-using hcp::models::ObsKeyType;
-using hcp::models::SpatialSoftmax;
+using namespace hcp::models;
 
 namespace {
 

@@ -164,14 +164,9 @@ H5Id open_object(hid_t location, const std::string& name, ObjectKind* kind) {
 }
 
 const char* kind_name(ObjectKind kind) {
-  switch (kind) {
-    case ObjectKind::kGroup:
-      return "a group";
-    case ObjectKind::kDataset:
-      return "a dataset";
-    default:
-      return "another kind of object";
-  }
+  return kind == ObjectKind::kGroup     ? "a group"
+         : kind == ObjectKind::kDataset ? "a dataset"
+                                        : "another kind of object";
 }
 
 std::vector<std::string> child_names(hid_t group, const std::string& source,
