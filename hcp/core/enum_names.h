@@ -1,19 +1,21 @@
 // The names of an enum class's values, listed once next to the enum: what settings files, help
 // texts and messages call them (the enum Codec of hcp/core/settings_io.h reads and writes them).
+//
+//   enum class OdeSolver { ddim, heun };
+//   HCP_ENUM_NAMES(OdeSolver, {OdeSolver::ddim, "ddim"}, {OdeSolver::heun, "heun"});
+//
+// in the enum's own namespace: enum_name() and the Codec find the list there by argument-dependent
+// lookup of enum_names_of(E).
 #pragma once
 
 #include <utility>
 
 namespace hcp {
 
-/// Specialise with HCP_ENUM_NAMES next to the enum.
-template <class E>
-struct EnumNames;
-
 /// The name of an enum value (`unknown` for a value without one).
 template <class E>
 const char* enum_name(E value, const char* unknown = "?") {
-  for (const auto& [v, name] : EnumNames<E>::values) {
+  for (const auto& [v, name] : enum_names_of(E{})) {
     if (v == value) return name;
   }
   return unknown;
@@ -21,11 +23,10 @@ const char* enum_name(E value, const char* unknown = "?") {
 
 }  // namespace hcp
 
-/// The names of enum E's values, in namespace hcp:
-///   HCP_ENUM_NAMES(models::WeightPrecision, {models::WeightPrecision::fp32, "fp32"},
-///                  {models::WeightPrecision::bf16, "bf16"});
-#define HCP_ENUM_NAMES(E, ...)                                           \
-  template <>                                                            \
-  struct EnumNames<E> {                                                  \
-    static constexpr std::pair<E, const char*> values[] = {__VA_ARGS__}; \
-  }
+/// Lists the names of enum E's values (pairs {E::value, "name"}), in E's namespace.
+#define HCP_ENUM_NAMES(E, ...)                                          \
+  inline const auto& enum_names_of(E) {                                 \
+    static constexpr std::pair<E, const char*> names[] = {__VA_ARGS__}; \
+    return names;                                                       \
+  }                                                                     \
+  static_assert(true)

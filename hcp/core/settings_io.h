@@ -128,12 +128,12 @@ struct Codec<T, std::enable_if_t<std::is_enum_v<T>>> {
   static bool decode(const YAML::Node& node, T& out, std::string& expected) {
     expected = "one of";
     const char* sep = " ";
-    for (const auto& [v, name] : EnumNames<T>::values) {
+    for (const auto& [v, name] : enum_names_of(T{})) {
       expected += sep + std::string(name);
       sep = ", ";
     }
     if (!node || !node.IsScalar()) return false;
-    for (const auto& [v, name] : EnumNames<T>::values) {
+    for (const auto& [v, name] : enum_names_of(T{})) {
       if (node.Scalar() == name) {
         out = v;
         return true;

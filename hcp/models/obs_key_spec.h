@@ -11,6 +11,7 @@
 namespace hcp::models {
 
 enum class ObsKeyType { LowDim, Rgb };
+HCP_ENUM_NAMES(ObsKeyType, {ObsKeyType::LowDim, "low_dim"}, {ObsKeyType::Rgb, "rgb"});
 
 /// "low_dim" / "rgb".
 const char* to_string(ObsKeyType type);
@@ -29,10 +30,3 @@ void visit_fields(V& v, ObsKeySpec& s) {
 }
 
 }  // namespace hcp::models
-
-namespace hcp {
-
-HCP_ENUM_NAMES(models::ObsKeyType, {models::ObsKeyType::LowDim, "low_dim"},
-               {models::ObsKeyType::Rgb, "rgb"});
-
-}  // namespace hcp

@@ -11,6 +11,12 @@
 
 namespace hcp::models {
 
+// The names of conv_impl.h's enums, for settings files (not in conv_impl.h: the kernels' library
+// compiles that header with nothing of hcp::core).
+HCP_ENUM_NAMES(ConvImpl, {ConvImpl::automatic, "auto"}, {ConvImpl::aten, "aten"},
+               {ConvImpl::gemm, "gemm"});
+HCP_ENUM_NAMES(WeightPrecision, {WeightPrecision::fp32, "fp32"}, {WeightPrecision::bf16, "bf16"});
+
 struct UnetSettings {
   std::vector<int64_t> down_dims{256, 512, 1024};  ///< channels per U-Net level, coarsest last
   int64_t kernel_size = 5;                         ///< temporal kernel of every Conv1dBlock
@@ -35,10 +41,3 @@ void visit_fields(V& v, UnetSettings& s) {
 }
 
 }  // namespace hcp::models
-
-namespace hcp {
-HCP_ENUM_NAMES(models::ConvImpl, {models::ConvImpl::automatic, "auto"},
-               {models::ConvImpl::aten, "aten"}, {models::ConvImpl::gemm, "gemm"});
-HCP_ENUM_NAMES(models::WeightPrecision, {models::WeightPrecision::fp32, "fp32"},
-               {models::WeightPrecision::bf16, "bf16"});
-}  // namespace hcp

@@ -26,18 +26,25 @@ enum class CtmGradient {
   less_noisy,  ///< f(x_u, u) online, sg f(x_t, t) the target: this code's old default
   both,        ///< no stop-gradient: Eq. 8 as printed
 };
+HCP_ENUM_NAMES(CtmGradient, {CtmGradient::noisier, "noisier"},
+               {CtmGradient::less_noisy, "less_noisy"}, {CtmGradient::both, "both"});
 /// The teacher's probability-flow ODE solver (never an ancestral step, docs/method.md).
 enum class OdeSolver { ddim, heun };
+HCP_ENUM_NAMES(OdeSolver, {OdeSolver::ddim, "ddim"}, {OdeSolver::heun, "heun"});
 /// Where t comes from.
 enum class TimeSampling {
   windows,  ///< mostly from windows around the jump times, the rest uniform on 1..K-1
   uniform,  ///< uniform on 1..K-1
 };
+HCP_ENUM_NAMES(TimeSampling, {TimeSampling::windows, "windows"},
+               {TimeSampling::uniform, "uniform"});
 /// Which jump times a student of `hcp run` is trained for (t_sampling: windows).
 enum class JumpWindows {
   experiment,  ///< every jump time of the task's methods: one student for all of them
   sampler,     ///< the method's own jump time: one student per jump time
 };
+HCP_ENUM_NAMES(JumpWindows, {JumpWindows::experiment, "experiment"},
+               {JumpWindows::sampler, "sampler"});
 /// Where the training pairs and their targets come from.
 enum class DistillTargets {
   trajectories,  ///< the teacher's clipped DDIM trajectories from the samplers' own starts, made
@@ -45,16 +52,20 @@ enum class DistillTargets {
   forward,  ///< per batch: x_t from the forward process, x_u by up to ode_steps unclipped DDIM /
             ///< Heun steps (the targets before issue 30)
 };
+HCP_ENUM_NAMES(DistillTargets, {DistillTargets::trajectories, "trajectories"},
+               {DistillTargets::forward, "forward"});
 /// Per-sample weight of both losses.
 enum class LossWeighting {
   none,  ///< 1 (uniform inside the windows)
   cout,  ///< sd^2 / ((sigma - sigma_min)^2 + sd^2) at the online time (EDM's c_skip)
 };
+HCP_ENUM_NAMES(LossWeighting, {LossWeighting::none, "none"}, {LossWeighting::cout, "cout"});
 /// The distance d of both losses, per sample.
 enum class LossMetric {
   mse,           ///< mean squared error over the T x Da elements
   pseudo_huber,  ///< sqrt(||a - b||^2 + c^2) - c over the elements (Song & Dhariwal 2023; CP)
 };
+HCP_ENUM_NAMES(LossMetric, {LossMetric::mse, "mse"}, {LossMetric::pseudo_huber, "pseudo_huber"});
 
 struct DistillSettings {
   TrainSettings optim;  ///< steps, batch_size, lr, ..., use_ema (the student EMA used for sampling), checkpoints
@@ -125,22 +136,3 @@ std::vector<std::int64_t> resolved_val_times(const DistillSettings& settings,
                                              std::int64_t num_train_timesteps);
 
 }  // namespace hcp::train
-
-namespace hcp {
-
-HCP_ENUM_NAMES(train::CtmGradient, {train::CtmGradient::noisier, "noisier"},
-               {train::CtmGradient::less_noisy, "less_noisy"}, {train::CtmGradient::both, "both"});
-HCP_ENUM_NAMES(train::OdeSolver, {train::OdeSolver::ddim, "ddim"},
-               {train::OdeSolver::heun, "heun"});
-HCP_ENUM_NAMES(train::TimeSampling, {train::TimeSampling::windows, "windows"},
-               {train::TimeSampling::uniform, "uniform"});
-HCP_ENUM_NAMES(train::JumpWindows, {train::JumpWindows::experiment, "experiment"},
-               {train::JumpWindows::sampler, "sampler"});
-HCP_ENUM_NAMES(train::DistillTargets, {train::DistillTargets::trajectories, "trajectories"},
-               {train::DistillTargets::forward, "forward"});
-HCP_ENUM_NAMES(train::LossWeighting, {train::LossWeighting::none, "none"},
-               {train::LossWeighting::cout, "cout"});
-HCP_ENUM_NAMES(train::LossMetric, {train::LossMetric::mse, "mse"},
-               {train::LossMetric::pseudo_huber, "pseudo_huber"});
-
-}  // namespace hcp
