@@ -137,11 +137,13 @@ hcp_add_module(diffusion
 file(GLOB HCP_SAMPLER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/policy/samplers/*.cpp)
 hcp_add_module(policy
   TORCH_SOURCES
+    policy/checkpoint.cpp
     policy/consistency_model.cpp
     policy/diffusion_model.cpp
     policy/hybrid_policy.cpp
     policy/obs_preprocess.cpp
     policy/policy.cpp
+    policy/policy_loader.cpp
     policy/sampler.cpp
     policy/teacher_chain.cpp
     ${HCP_SAMPLER_SOURCES}
@@ -187,13 +189,11 @@ if(HCP_WITH_HDF5)
       train/train_settings.cpp
     TORCH_SOURCES
       train/adamw_step.cpp
-      train/checkpoint.cpp
       train/consistency_loss.cpp
       train/data_parallel.cpp
       train/distill_trainer.cpp
       train/distill_validation.cpp
       train/gradient_shards.cpp
-      train/policy_loader.cpp
       train/teacher_trainer.cpp
       train/teacher_trajectories.cpp
       train/trainer_setup.cpp

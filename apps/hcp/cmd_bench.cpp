@@ -22,7 +22,7 @@
 #include "hcp/models/cpu_isa.h"
 #include "hcp/models/parameter_count.h"
 #include "hcp/policy/obs_preprocess.h"
-#include "hcp/train/policy_loader.h"
+#include "hcp/policy/policy_loader.h"
 
 namespace fs = std::filesystem;
 
@@ -31,11 +31,11 @@ namespace {
 
 // Untrained networks from the policy section (timing only): the student is initialised from
 // the teacher, as distillation starts.
-train::LoadedModels untrained_models(const experiment::ExperimentSettings& s,
-                                     const Runtime& runtime) {
+policy::LoadedModels untrained_models(const experiment::ExperimentSettings& s,
+                                      const Runtime& runtime) {
   const policy::PolicyShape shape = experiment::experiment_policy_shape(s);
   seed_torch(derive_seed(runtime.seed, "bench.init"));
-  train::LoadedModels out;
+  policy::LoadedModels out;
   out.models.policy = s.policy;
   out.models.device = runtime.device;
   out.models.teacher = policy::DiffusionModel(shape, s.policy);
@@ -45,12 +45,12 @@ train::LoadedModels untrained_models(const experiment::ExperimentSettings& s,
 
 // The networks to time: the checkpoints' (or untrained ones), with an untrained student from
 // the teacher where there is none (timing only).
-train::LoadedModels bench_models(const ExperimentCommandArgs& args,
-                                 const experiment::ExperimentSettings& s, const Runtime& runtime) {
-  train::LoadedModels loaded =
+policy::LoadedModels bench_models(const ExperimentCommandArgs& args,
+                                  const experiment::ExperimentSettings& s, const Runtime& runtime) {
+  policy::LoadedModels loaded =
       args.teacher.empty() && args.student.empty()
           ? untrained_models(s, runtime)
-          : train::load_models({args.teacher, args.student}, runtime.device, &s.policy);
+          : policy::load_models({args.teacher, args.student}, runtime.device, &s.policy);
   if (!loaded.models.student) {
     loaded.models.student =
         policy::ConsistencyModel(loaded.models.teacher->shape(), loaded.models.policy);
@@ -130,7 +130,7 @@ void add_bench_command(CLI::App& root, Commands& commands) {
     }
     const Runtime runtime = apply_runtime(s.runtime);
 
-    train::LoadedModels loaded = bench_models(args, s, runtime);
+    policy::LoadedModels loaded = bench_models(args, s, runtime);
     const std::string weights = weights_label(args);
     spdlog::info(
         "bench '{}': {} samplers, batch sizes {}, {} calls after {} warm-up, device {}, "

@@ -5,7 +5,7 @@
 #include "command.h"
 #include "hcp/core/error.h"
 #include "hcp/experiment/training_inputs.h"
-#include "hcp/train/checkpoint.h"
+#include "hcp/policy/checkpoint.h"
 #include "hcp/train/distill_trainer.h"
 #include "training_run.h"
 

@@ -19,10 +19,10 @@
 #include "hcp/core/text.h"
 #include "hcp/exporting/archive_check.h"
 #include "hcp/exporting/policy_export.h"
+#include "hcp/policy/checkpoint.h"
+#include "hcp/policy/policy_loader.h"
 #include "hcp/policy/sampler.h"
 #include "hcp/policy/sampler_fragment.h"
-#include "hcp/train/checkpoint.h"
-#include "hcp/train/policy_loader.h"
 
 namespace fs = std::filesystem;
 
@@ -78,16 +78,16 @@ void add_export_command(CLI::App& root, Commands& commands) {
       }
     }
     // Everything that can refuse the input comes before anything is written.
-    train::Checkpoint checkpoint = train::Checkpoint::open(args->checkpoint);
-    const train::CheckpointInfo info = checkpoint.info();
+    policy::Checkpoint checkpoint = policy::Checkpoint::open(args->checkpoint);
+    const policy::CheckpointInfo info = checkpoint.info();
     const bool student = info.kind == "student";
     const std::string fragment = args->sampler.empty() ? (student ? "hcp" : "ddpm") : args->sampler;
     const policy::SamplerSettings sampler = policy::sampler_from_fragment(
         fragment.find('/') == std::string::npos ? "sampler/" + fragment : fragment, args->overrides);
-    train::PolicyCheckpoints sources;
+    policy::PolicyCheckpoints sources;
     (student ? sources.student : sources.teacher) = args->checkpoint;
     const c10::Device cpu(c10::kCPU);
-    const auto policy = train::load_policy(sources, sampler, cpu);
+    const auto policy = policy::load_policy(sources, sampler, cpu);
     policy->set_allow_nonfinite_obs(args->allow_nonfinite_obs);
     const models::WeightPrecision weights =
         args->weights == "bf16" ? models::WeightPrecision::bf16 : models::WeightPrecision::fp32;

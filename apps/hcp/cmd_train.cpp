@@ -1,7 +1,7 @@
 // hcp train [FILE] [key=value ...] [--resume RUN_OR_CKPT]: trains the diffusion teacher.
 #include "command.h"
 #include "hcp/experiment/training_inputs.h"
-#include "hcp/train/checkpoint.h"
+#include "hcp/policy/checkpoint.h"
 #include "hcp/train/teacher_trainer.h"
 #include "training_run.h"
 

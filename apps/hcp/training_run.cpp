@@ -12,7 +12,7 @@
 #include "hcp/distributed/launch_env.h"
 #include "hcp/distributed/local_launch.h"
 #include "hcp/distributed/process_group.h"
-#include "hcp/train/checkpoint.h"
+#include "hcp/policy/checkpoint.h"
 
 namespace fs = std::filesystem;
 
@@ -25,7 +25,7 @@ experiment::Experiment load_training_experiment(ExperimentArgs& args, const fs::
   if (!file_given && !resume.empty()) {
     std::vector<std::string> overrides = args.positional;
     overrides.insert(overrides.end(), extra.begin(), extra.end());
-    return experiment::load_experiment_text(train::Checkpoint::open(resume).info().config_yaml,
+    return experiment::load_experiment_text(policy::Checkpoint::open(resume).info().config_yaml,
                                             resume.string() + " (stored config)", overrides);
   }
   resolve_experiment_args(args, /*file_optional=*/false);

@@ -9,7 +9,8 @@
 #include "hcp/core/seeding.h"
 #include "hcp/eval/rollout_runner.h"
 #include "hcp/policy/hybrid_policy.h"
-#include "hcp/train/policy_loader.h"
+#include "hcp/policy/policy_loader.h"
+#include "hcp/train/distill_settings.h"
 #ifdef HCP_WITH_OPENCV
 #include "hcp/eval/rollout_figures.h"
 #endif
@@ -30,11 +31,12 @@ PolicyEvaluation::PolicyEvaluation(const ExperimentSettings& settings,
     : impl_(std::make_unique<Impl>()) {
   impl_->settings = settings;
   impl_->policy =
-      train::load_policy({checkpoints.teacher, checkpoints.student}, settings.sampler, device);
+      policy::load_policy({checkpoints.teacher, checkpoints.student}, settings.sampler, device);
   impl_->jump_times = impl_->policy->plan().jump_times();
   if (!checkpoints.student.empty() && !impl_->jump_times.empty()) {
-    impl_->untrained = train::untrained_jump_times(train::Checkpoint::open(checkpoints.student),
-                                                   impl_->jump_times);
+    const policy::Checkpoint student = policy::Checkpoint::open(checkpoints.student);
+    impl_->untrained = train::untrained_jump_times(student.info().config_yaml,
+                                                   checkpoints.student.string(), impl_->jump_times);
     if (!impl_->untrained.empty()) {
       std::string list;
       for (const std::int64_t t : impl_->untrained)

@@ -29,7 +29,7 @@ struct EvaluationOutcome {
   std::vector<std::int64_t> jump_times, untrained_jump_times;
 };
 
-/// The checkpoints a policy is built from (train::load_policy): a teacher, or a student (which
+/// The checkpoints a policy is built from (policy::load_policy): a teacher, or a student (which
 /// holds its teacher), or both.
 struct EvaluationCheckpoints {
   std::filesystem::path teacher;

@@ -10,7 +10,7 @@
 #include "hcp/core/numerics.h"
 #include "hcp/core/system_info.h"
 #include "hcp/core/text.h"
-#include "hcp/train/checkpoint.h"
+#include "hcp/policy/checkpoint.h"
 
 namespace fs = std::filesystem;
 
@@ -55,7 +55,7 @@ RunDigest digest_run(const std::vector<std::pair<std::string, fs::path>>& checkp
   RunDigest d;
   Digest all;
   for (const auto& [name, path] : checkpoints) {
-    d.weights.emplace_back(name, train::Checkpoint::open(path).weights_digest());
+    d.weights.emplace_back(name, policy::Checkpoint::open(path).weights_digest());
     all.add(name + "=" + d.weights.back().second + "\n");
   }
   for (const auto& [name, path] : evaluations) {

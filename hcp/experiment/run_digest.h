@@ -13,7 +13,7 @@ namespace hcp::experiment {
 
 struct RunDigest {
   /// One per trained stage, in plan order: "<task> teacher", "<task> student 2", ... and the
-  /// digest of its checkpoint's weights (train/checkpoint.h).
+  /// digest of its checkpoint's weights (policy/checkpoint.h).
   std::vector<std::pair<std::string, std::string>> weights;
   /// One per evaluation stage: "<task> eval <method>" and the digest of its episodes (eval.json's
   /// "episodes" without their wall-clock times: seeds, steps, success, mode, final lag, ...).

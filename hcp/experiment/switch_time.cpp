@@ -18,9 +18,9 @@
 #include "hcp/core/seeding.h"
 #include "hcp/core/settings_json.h"
 #include "hcp/policy/obs_preprocess.h"
+#include "hcp/policy/policy_loader.h"
 #include "hcp/switching/chain_features.h"
 #include "hcp/switching/selection_seeds.h"
-#include "hcp/train/policy_loader.h"
 #ifdef HCP_WITH_HDF5
 #include "hcp/data/dataset_file.h"
 #endif
@@ -236,7 +236,7 @@ void write_switch_time_files(const fs::path& out_dir, const SwitchTimeOutcome& o
 
 struct SwitchTimeSelection::Impl {
   ExperimentSettings settings;
-  train::LoadedModels loaded;
+  policy::LoadedModels loaded;
   policy::ObsBatch observations;
   std::int64_t chain_steps = 0;
 
@@ -279,7 +279,7 @@ SwitchTimeSelection::SwitchTimeSelection(const ExperimentSettings& settings,
                                          const fs::path& teacher, c10::Device device)
     : impl_(std::make_unique<Impl>()) {
   impl_->settings = settings;
-  impl_->loaded = train::load_models({teacher, {}}, device);
+  impl_->loaded = policy::load_models({teacher, {}}, device);
   const policy::SamplerModels& m = impl_->loaded.models;
   impl_->chain_steps = policy::resolved_inference_steps(settings.sampler, m.policy.noise_scheduler);
   const std::int64_t to = m.policy.n_obs_steps;

@@ -173,11 +173,7 @@ std::int64_t SamplerContext::hand_over(SamplerPlan& plan) const {
 }
 
 void SamplerContext::require_student() const {
-  if (!models_.student) {
-    throw error("type", "'" + settings_.type +
-                            "' needs a consistency student (give a student checkpoint, e.g. "
-                            "--student)");
-  }
+  check_student_given(settings_.type, static_cast<bool>(models_.student));
 }
 
 ConfigError SamplerContext::error(const std::string& key, const std::string& message) const {
@@ -265,6 +261,13 @@ std::string sampler_key_yaml(const SamplerSettings& sampler) {
   visit_common_fields(writer, copy);
   sampler_registry().sections().write_fields(writer, copy.type, copy.sections);
   return yaml_text(writer.node());
+}
+
+void check_student_given(const std::string& type, bool student_given) {
+  if (student_given || !sampler_registry().needs_student(type)) return;
+  throw ConfigError("sampler.type: '" + type +
+                    "' needs a consistency student: give a student checkpoint (hcp distill's "
+                    "student.ckpt; --student on the command line)");
 }
 
 void set_weight_precision(const SamplerModels& models, models::WeightPrecision weights) {

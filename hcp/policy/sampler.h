@@ -258,6 +258,11 @@ SamplerRegistry& sampler_registry();
 /// (SamplerRegistry::plan): its jump times, teacher steps and relabel.
 SamplerPlan sampler_plan(const SamplerSettings& sampler, const DiffusionPolicySettings& policy);
 
+/// ConfigError "sampler.type: 'hcp' needs a consistency student ..." when `type` needs one
+/// (SamplerTraits::needs_student) and none is given: the one check of the samplers and of
+/// load_policy (policy_loader.h), before any checkpoint is read.
+void check_student_given(const std::string& type, bool student_given);
+
 /// N of a sampler: num_inference_steps, or K when it is 0.
 std::int64_t resolved_inference_steps(const SamplerSettings& sampler,
                                       const diffusion::NoiseScheduleSettings& schedule);

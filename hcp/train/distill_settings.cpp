@@ -1,8 +1,12 @@
 #include "hcp/train/distill_settings.h"
 
+#include <yaml-cpp/yaml.h>
+
 #include <algorithm>
 
+#include "hcp/core/config.h"
 #include "hcp/core/error.h"
+#include "hcp/core/settings_io.h"
 
 namespace hcp::train {
 
@@ -36,6 +40,45 @@ std::vector<std::int64_t> resolved_val_times(const DistillSettings& s,
   if (out.empty()) out = {K / 4, K / 2, (3 * K) / 4, K - 1};
   std::sort(out.begin(), out.end());
   out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
+namespace {
+
+struct DistillSection {
+  DistillSettings distill;
+};
+
+template <class V>
+void visit_fields(V& v, DistillSection& s) {
+  v.section("distill", s.distill);
+}
+
+}  // namespace
+
+std::vector<std::int64_t> untrained_jump_times(const std::string& config_yaml,
+                                               const std::string& source,
+                                               const std::vector<std::int64_t>& times) {
+  DistillSettings d;
+  try {
+    const YAML::Node stored = YAML::Load(config_yaml);
+    if (!stored.IsMap() || !stored["distill"]) return {};
+    YAML::Node root(YAML::NodeType::Map);
+    root["distill"] = stored["distill"];
+    d = parse_settings<DistillSection>(Config(root, {}, source)).distill;
+  } catch (const std::exception&) {
+    return {};  // a config of another version: nothing to compare with
+  }
+  if (d.t_sampling == TimeSampling::uniform || d.jump_times.empty()) return {};
+  const std::int64_t above = d.targets == DistillTargets::trajectories ? 0 : d.window_half_width;
+  std::vector<std::int64_t> out;
+  for (const std::int64_t t : times) {
+    bool trained = false;
+    for (const std::int64_t c : d.jump_times) {
+      trained = trained || (t >= c - d.window_half_width && t <= c + above);
+    }
+    if (!trained) out.push_back(t);
+  }
   return out;
 }
 

@@ -135,4 +135,13 @@ std::vector<std::int64_t> resolved_val_times(const DistillSettings& settings,
                                              const std::vector<std::int64_t>& jump_times,
                                              std::int64_t num_train_timesteps);
 
+/// The jump times among `times` that a student distilled with the `distill:` section of
+/// `config_yaml` (a student checkpoint's stored config, `source` its file) was not trained for:
+/// outside every window [c - w, c + w] (targets: trajectories: [c - w, c]) around its jump_times
+/// c. Empty when it was trained on the whole grid (t_sampling: uniform) or the config does not
+/// say (no distill section, or one of another version).
+std::vector<std::int64_t> untrained_jump_times(const std::string& config_yaml,
+                                               const std::string& source,
+                                               const std::vector<std::int64_t>& times);
+
 }  // namespace hcp::train

@@ -18,15 +18,15 @@
 #include "hcp/diffusion/sigma_schedule.h"
 #include "hcp/models/ema.h"
 #include "hcp/models/unet_layers.h"
+#include "hcp/policy/checkpoint.h"
 #include "hcp/policy/consistency_model.h"
 #include "hcp/policy/obs_preprocess.h"
+#include "hcp/policy/policy_loader.h"
 #include "hcp/policy/sampler.h"
-#include "hcp/train/checkpoint.h"
 #include "hcp/train/consistency_loss.h"
 #include "hcp/train/data_parallel.h"
 #include "hcp/train/distill_validation.h"
 #include "hcp/train/gradient_shards.h"
-#include "hcp/train/policy_loader.h"
 #include "hcp/train/teacher_trajectories.h"
 #include "hcp/train/trainer_setup.h"
 #include "hcp/train/training_data.h"
@@ -163,14 +163,14 @@ struct DistillNetworks {
   policy::ConsistencyModel target{nullptr};
   data::Normalizer normalizer;
   std::int64_t start = 0;
-  std::unique_ptr<Checkpoint> resumed;
+  std::unique_ptr<policy::Checkpoint> resumed;
 };
 
 // Opens the student checkpoint to resume from (its kind and shape checked) and loads the teacher
 // and the student from it, with its normalizer and step.
 void load_resumed_student(const DistillInputs& in, const policy::PolicyShape& shape,
                           const std::string& shape_json, DistillNetworks& net) {
-  net.resumed = std::make_unique<Checkpoint>(Checkpoint::open(in.resume_from));
+  net.resumed = std::make_unique<policy::Checkpoint>(policy::Checkpoint::open(in.resume_from));
   check_resume_checkpoint(*net.resumed, in.resume_from, "student",
                           "distillation (give a student checkpoint)", "the student was distilled",
                           shape_json);
@@ -193,8 +193,8 @@ DistillNetworks distill_networks(const DistillInputs& in, const policy::PolicySh
   if (!in.resume_from.empty()) {
     load_resumed_student(in, shape, shape_json, net);
   } else {
-    Checkpoint teacher_file = Checkpoint::open(in.teacher);
-    net.teacher = load_teacher_model(teacher_file, shape, in.policy);
+    policy::Checkpoint teacher_file = policy::Checkpoint::open(in.teacher);
+    net.teacher = policy::load_teacher_model(teacher_file, shape, in.policy);
     net.student->init_from_teacher(
         net.teacher);  // phi <- the teacher's EMA weights (docs/method.md)
     net.normalizer = teacher_file.normalizer();
@@ -448,7 +448,7 @@ std::function<std::vector<Metric>(std::int64_t)> distill_validate_hook(
 // teacher and the target network, with the config that records the jump times trained for.
 std::function<fs::path(std::int64_t)> distill_save_hook(const DistillLoopSetup& setup) {
   const DistillNetworks& net = setup.net;
-  CheckpointContents contents;
+  policy::CheckpointContents contents;
   contents.model = net.student.ptr().get();
   contents.ema = setup.in.distill.optim.use_ema ? net.ema.ptr().get() : nullptr;
   contents.optimizer = &setup.optimizer;
@@ -458,7 +458,7 @@ std::function<fs::path(std::int64_t)> distill_save_hook(const DistillLoopSetup& 
   return [&setup, contents](std::int64_t step) {
     return save_trainer_checkpoint(
         setup.parallel, setup.run.run, contents,
-        CheckpointInfo{"student", step, setup.stored_config, setup.data.shape_json},
+        policy::CheckpointInfo{"student", step, setup.stored_config, setup.data.shape_json},
         setup.in.distill.optim.keep_last);
   };
 }

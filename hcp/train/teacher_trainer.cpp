@@ -17,10 +17,10 @@
 #include "hcp/diffusion/ddpm_scheduler.h"
 #include "hcp/models/ema.h"
 #include "hcp/models/unet_layers.h"
+#include "hcp/policy/checkpoint.h"
 #include "hcp/policy/diffusion_model.h"
 #include "hcp/policy/obs_preprocess.h"
 #include "hcp/policy/sampler.h"
-#include "hcp/train/checkpoint.h"
 #include "hcp/train/data_parallel.h"
 #include "hcp/train/gradient_shards.h"
 #include "hcp/train/trainer_setup.h"
@@ -73,7 +73,7 @@ std::int64_t resume_teacher(const TeacherTrainInputs& in, policy::DiffusionModel
                             policy::DiffusionModel& ema, torch::optim::Optimizer& optimizer,
                             data::Normalizer& normalizer, const std::string& shape_json) {
   const TrainSettings& ts = in.train;
-  Checkpoint checkpoint = Checkpoint::open(in.resume_from);
+  policy::Checkpoint checkpoint = policy::Checkpoint::open(in.resume_from);
   check_resume_checkpoint(checkpoint, in.resume_from, "teacher", "teacher training",
                           "the checkpoint was trained", shape_json);
   checkpoint.load_model(*model);
@@ -140,7 +140,7 @@ double teacher_val_loss(const TeacherLoopSetup& setup) {
 
 // The loop's save hook: the model, the EMA (train.use_ema), the optimizer and the normalizer.
 std::function<fs::path(std::int64_t)> teacher_save_hook(const TeacherLoopSetup& setup) {
-  CheckpointContents contents;
+  policy::CheckpointContents contents;
   contents.model = setup.model.ptr().get();
   contents.ema = setup.in.train.use_ema ? setup.ema.ptr().get() : nullptr;
   contents.optimizer = &setup.optimizer;
@@ -148,7 +148,7 @@ std::function<fs::path(std::int64_t)> teacher_save_hook(const TeacherLoopSetup& 
   return [&setup, contents](std::int64_t step) {
     return save_trainer_checkpoint(
         setup.parallel, setup.run.run, contents,
-        CheckpointInfo{"teacher", step, setup.in.config_yaml, setup.shape_json},
+        policy::CheckpointInfo{"teacher", step, setup.in.config_yaml, setup.shape_json},
         setup.in.train.keep_last);
   };
 }

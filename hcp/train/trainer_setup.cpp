@@ -39,9 +39,10 @@ void freeze_module(torch::nn::Module& module) {
   for (auto& p : module.parameters()) p.set_requires_grad(false);
 }
 
-void check_resume_checkpoint(const Checkpoint& checkpoint, const std::filesystem::path& path,
-                             const std::string& kind, const std::string& cannot_resume,
-                             const std::string& made_on, const std::string& shape_json) {
+void check_resume_checkpoint(const policy::Checkpoint& checkpoint,
+                             const std::filesystem::path& path, const std::string& kind,
+                             const std::string& cannot_resume, const std::string& made_on,
+                             const std::string& shape_json) {
   if (checkpoint.info().kind != kind) {
     throw Error(path.string() + ": a " + checkpoint.info().kind + " checkpoint cannot resume " +
                 cannot_resume);
@@ -61,11 +62,12 @@ TrainerRun open_trainer_run(const DataParallel& parallel, const std::function<Ru
 }
 
 std::filesystem::path save_trainer_checkpoint(const DataParallel& parallel, const RunDir& run,
-                                              const CheckpointContents& contents,
-                                              const CheckpointInfo& info, std::int64_t keep_last) {
+                                              const policy::CheckpointContents& contents,
+                                              const policy::CheckpointInfo& info,
+                                              std::int64_t keep_last) {
   const std::filesystem::path path = checkpoint_path(run, info.step);
   if (!parallel.is_main()) return path;  // only rank 0 writes
-  save_checkpoint(path, contents, info);
+  policy::save_checkpoint(path, contents, info);
   prune_checkpoints(path.parent_path(), keep_last);
   return path;
 }

@@ -14,8 +14,8 @@
 
 #include "hcp/core/metrics_writer.h"
 #include "hcp/core/run_dir.h"
+#include "hcp/policy/checkpoint.h"
 #include "hcp/policy/policy_settings.h"
-#include "hcp/train/checkpoint.h"
 #include "hcp/train/data_parallel.h"
 #include "hcp/train/gradient_shards.h"
 #include "hcp/train/train_settings.h"
@@ -41,9 +41,10 @@ void freeze_module(torch::nn::Module& module);
 /// Throws Error unless `checkpoint` (opened from `path`) is of `kind` and was made for
 /// `shape_json`: "<path>: a <kind> checkpoint cannot resume <cannot_resume>", or
 /// "<path>: <made_on> on observations/actions <its shape> but this config and dataset give <ours>".
-void check_resume_checkpoint(const Checkpoint& checkpoint, const std::filesystem::path& path,
-                             const std::string& kind, const std::string& cannot_resume,
-                             const std::string& made_on, const std::string& shape_json);
+void check_resume_checkpoint(const policy::Checkpoint& checkpoint,
+                             const std::filesystem::path& path, const std::string& kind,
+                             const std::string& cannot_resume, const std::string& made_on,
+                             const std::string& shape_json);
 
 /// The run folder and its metrics.csv (written by rank 0 only).
 struct TrainerRun {
@@ -59,8 +60,9 @@ TrainerRun open_trainer_run(const DataParallel& parallel, const std::function<Ru
 /// Writes the checkpoint of step info.step to the run's checkpoints/ on rank 0, keeping the newest
 /// `keep_last`; returns its path on every rank.
 std::filesystem::path save_trainer_checkpoint(const DataParallel& parallel, const RunDir& run,
-                                              const CheckpointContents& contents,
-                                              const CheckpointInfo& info, std::int64_t keep_last);
+                                              const policy::CheckpointContents& contents,
+                                              const policy::CheckpointInfo& info,
+                                              std::int64_t keep_last);
 
 /// Logs the gradient shards (with several: how many rows of `unit` each computes, on how many
 /// threads) and, on the CPU, the UNet's kernels for a shard's rows.

@@ -6,7 +6,7 @@
 
 #include "hcp/core/runtime.h"
 #include "hcp/experiment/experiment_settings.h"
-#include "hcp/train/checkpoint.h"
+#include "hcp/policy/checkpoint.h"
 #include "test/support/cli_checks.h"
 #include "test/support/run_process.h"
 #include "test/support/temp_dir.h"
@@ -99,7 +99,7 @@ TEST_CASE("hcp train past a file-size limit fails in one line and keeps the last
   }
   CHECK(hcp::test::read_text(last) == before);
   CHECK(hcp::train::find_checkpoint(run) == last);
-  CHECK(hcp::train::Checkpoint::open(last).info().step == 5);
+  CHECK(hcp::policy::Checkpoint::open(last).info().step == 5);
 }
 
 TEST_CASE("hcp bench times every sampler and writes bench.json", "[cli][bench]") {

@@ -17,7 +17,7 @@
 #include <string>
 #include <thread>
 
-#include "hcp/train/checkpoint.h"
+#include "hcp/policy/checkpoint.h"
 #include "test/support/cli_checks.h"
 #include "test/support/run_process.h"
 #include "test/support/temp_dir.h"
@@ -167,7 +167,7 @@ TEST_CASE("hcp run killed -9 in every phase resumes to the uninterrupted run's r
   for (const auto& entry : fs::recursive_directory_iterator(runs)) {
     if (entry.path().extension() != ".ckpt") continue;
     INFO(entry.path());
-    CHECK_NOTHROW(hcp::train::Checkpoint::open(entry.path()));
+    CHECK_NOTHROW(hcp::policy::Checkpoint::open(entry.path()));
     ++checkpoints;
   }
   CHECK(checkpoints > 4);

@@ -14,7 +14,7 @@
 #include "hcp/experiment/experiment_settings.h"
 #include "hcp/policy/hybrid_policy.h"
 #include "hcp/policy/obs_preprocess.h"
-#include "hcp/train/policy_loader.h"
+#include "hcp/policy/policy_loader.h"
 #include "test/support/temp_dir.h"
 #include "test/support/toy_training.h"
 
@@ -105,7 +105,7 @@ TEST_CASE("push-t image policy: trains on rendered frames and acts through the r
   const fs::path ckpt = test::train_toy_teacher(e, dir.path() / "teacher");
   REQUIRE(fs::exists(ckpt));
 
-  auto policy = train::load_policy({ckpt, {}}, e.settings.sampler, torch::kCPU);
+  auto policy = policy::load_policy({ckpt, {}}, e.settings.sampler, torch::kCPU);
   // one batched call on env frames: [B, Ta, Da], finite, inside a sane range of pixels
   pt::PushTEnv env(image_env());
   const task::Observation obs = env.reset(5);

@@ -8,22 +8,22 @@
 #include <filesystem>
 #include <vector>
 
-#include "hcp/train/checkpoint.h"
-#include "hcp/train/policy_loader.h"
+#include "hcp/policy/checkpoint.h"
+#include "hcp/policy/policy_loader.h"
 
 namespace hcp::test {
 
 /// The EMA weights, then the model's, of a teacher or student checkpoint.
 inline std::vector<torch::Tensor> checkpoint_weights(const std::filesystem::path& checkpoint,
                                                      bool student) {
-  train::PolicyCheckpoints files;
+  policy::PolicyCheckpoints files;
   (student ? files.student : files.teacher) = checkpoint;
-  train::LoadedModels loaded = train::load_models(files, c10::kCPU);
+  policy::LoadedModels loaded = policy::load_models(files, c10::kCPU);
   torch::nn::Module& ema = student ? static_cast<torch::nn::Module&>(*loaded.models.student)
                                    : static_cast<torch::nn::Module&>(*loaded.models.teacher);
   std::vector<torch::Tensor> out;
   for (const auto& p : ema.parameters()) out.push_back(p.detach().clone());
-  train::Checkpoint::open(checkpoint).load_model(ema);
+  policy::Checkpoint::open(checkpoint).load_model(ema);
   for (const auto& p : ema.parameters()) out.push_back(p.detach().clone());
   return out;
 }

@@ -12,8 +12,8 @@
 #include "hcp/core/runtime.h"
 #include "hcp/experiment/experiment_settings.h"
 #include "hcp/policy/obs_preprocess.h"
+#include "hcp/policy/policy_loader.h"
 #include "hcp/train/distill_trainer.h"
-#include "hcp/train/policy_loader.h"
 #include "hcp/train/teacher_trainer.h"
 #include "test/support/run_process.h"
 #include "test/support/temp_dir.h"
@@ -135,7 +135,7 @@ ToyDistillation distill_toy(const ToyTeacher& toy, const fs::path& run, const st
   const auto sample = [&](const std::string& type) {
     policy::SamplerSettings s = out.e.settings.sampler;
     s.type = type;
-    const auto policy = train::load_policy({"", run / "student.ckpt"}, s, torch::kCPU);
+    const auto policy = policy::load_policy({"", run / "student.ckpt"}, s, torch::kCPU);
     at::Generator g = policy::make_generator(123);
     return mode_share(policy->predict_action({{"state", torch::zeros({512, 2, 1})}}, g).action_pred);
   };
@@ -183,16 +183,16 @@ TEST_CASE("distillation on the two-mode toy task: one jump from 0.7 K lands on b
   }
   SECTION("a student checkpoint pairs only with its own teacher") {
     const experiment::Experiment& e = d.e;
-    CHECK_NOTHROW(train::load_models({toy.teacher, run / "student.ckpt"}, torch::kCPU));
+    CHECK_NOTHROW(policy::load_models({toy.teacher, run / "student.ckpt"}, torch::kCPU));
     const fs::path other = test::train_toy_teacher(
         experiment::load_experiment_text(toy_yaml(toy.dataset), "toy.yaml",
                                          {"train.steps=2", "runtime.seed=5"}),
         toy.dir.path() / "other_teacher");
-    CHECK_THROWS_WITH(train::load_models({other, run / "student.ckpt"}, torch::kCPU),
+    CHECK_THROWS_WITH(policy::load_models({other, run / "student.ckpt"}, torch::kCPU),
                       Catch::Contains("was distilled from another teacher"));
-    CHECK_THROWS_WITH(train::load_models({run / "student.ckpt", ""}, torch::kCPU),
+    CHECK_THROWS_WITH(policy::load_models({run / "student.ckpt", ""}, torch::kCPU),
                       Catch::Contains("not a teacher"));
-    CHECK_THROWS_WITH(train::load_policy({toy.teacher, ""}, e.settings.sampler, torch::kCPU),
+    CHECK_THROWS_WITH(policy::load_policy({toy.teacher, ""}, e.settings.sampler, torch::kCPU),
                       Catch::Contains("needs a consistency student"));
   }
 }
@@ -304,7 +304,7 @@ TEST_CASE("one jump from t = K - 1 through the relabel lands on both toy modes",
     s.type = type;
     s.prefix_steps.steps = 0;
     s.relabel_to = relabel_to;
-    const auto policy = train::load_policy({"", run / "student.ckpt"}, s, torch::kCPU);
+    const auto policy = policy::load_policy({"", run / "student.ckpt"}, s, torch::kCPU);
     at::Generator g = policy::make_generator(321);
     return std::make_pair(
         policy->nfe().total(),
@@ -325,8 +325,9 @@ TEST_CASE("one jump from t = K - 1 through the relabel lands on both toy modes",
   CHECK(floor.at_mode < 0.5);
 
   SECTION("a sampler that jumps from times the student was not trained for is named") {
-    const train::Checkpoint ckpt = train::Checkpoint::open(run / "student.ckpt");
-    CHECK(train::untrained_jump_times(ckpt, {14, 11, 19, 5}) == std::vector<std::int64_t>{19, 5});
+    const policy::Checkpoint ckpt = policy::Checkpoint::open(run / "student.ckpt");
+    CHECK(train::untrained_jump_times(ckpt.info().config_yaml, "student.ckpt", {14, 11, 19, 5}) ==
+          std::vector<std::int64_t>{19, 5});
   }
 }
 

@@ -9,9 +9,9 @@
 #include "hcp/core/error.h"
 #include "hcp/core/runtime.h"
 #include "hcp/experiment/experiment_settings.h"
+#include "hcp/policy/checkpoint.h"
 #include "hcp/policy/hybrid_policy.h"
 #include "hcp/policy/obs_preprocess.h"
-#include "hcp/train/checkpoint.h"
 #include "hcp/train/teacher_trainer.h"
 #include "test/support/run_process.h"
 #include "test/support/temp_dir.h"
@@ -53,7 +53,7 @@ TEST_CASE("a tiny teacher learns both modes of a two-mode toy task", "[train][sl
   REQUIRE(fs::exists(dir.path() / "run" / "teacher.ckpt"));
   CHECK(result.steps == 1000);
 
-  train::Checkpoint checkpoint = train::Checkpoint::open(dir.path() / "run" / "teacher.ckpt");
+  policy::Checkpoint checkpoint = policy::Checkpoint::open(dir.path() / "run" / "teacher.ckpt");
   const policy::PolicyShape shape = policy::policy_shape_from_json(checkpoint.info().shape_json);
   policy::DiffusionModel model(shape, e.settings.policy);
   checkpoint.load_ema(*model);
@@ -120,7 +120,7 @@ TEST_CASE("a diverging loss stops training and keeps the last good checkpoint", 
     const auto last = train::find_checkpoint(run);
     CHECK_THAT(message, Catch::Contains(last.string()));
     // The kept checkpoint is readable and finite.
-    train::Checkpoint checkpoint = train::Checkpoint::open(last);
+    policy::Checkpoint checkpoint = policy::Checkpoint::open(last);
     policy::DiffusionModel model(policy::policy_shape_from_json(checkpoint.info().shape_json),
                                  e.settings.policy);
     checkpoint.load_model(*model);
@@ -151,13 +151,14 @@ TEST_CASE("bad checkpoints are refused with what is wrong", "[train][checkpoint]
     const auto size = fs::file_size(good);
     fs::copy_file(good, dir.path() / "cut.ckpt");
     fs::resize_file(dir.path() / "cut.ckpt", size / 2);
-    CHECK_THROWS_WITH(train::Checkpoint::open(dir.path() / "cut.ckpt"),
+    CHECK_THROWS_WITH(policy::Checkpoint::open(dir.path() / "cut.ckpt"),
                       Catch::Contains("cut.ckpt: not a readable checkpoint"));
   }
   SECTION("not a checkpoint") {
     const auto junk = dir.write("junk.ckpt", "hello");
-    CHECK_THROWS_WITH(train::Checkpoint::open(junk), Catch::Contains("junk.ckpt"));
-    CHECK_THROWS_WITH(train::Checkpoint::open(dir.path() / "none.ckpt"), Catch::Contains("not found"));
+    CHECK_THROWS_WITH(policy::Checkpoint::open(junk), Catch::Contains("junk.ckpt"));
+    CHECK_THROWS_WITH(policy::Checkpoint::open(dir.path() / "none.ckpt"),
+                      Catch::Contains("not found"));
   }
   SECTION("NaN weights") {
     torch::nn::Linear saved(3, 2), loaded(3, 2);
@@ -169,11 +170,11 @@ TEST_CASE("bad checkpoints are refused with what is wrong", "[train][checkpoint]
     shape.obs.push_back({"state", models::ObsKeyType::LowDim, {3}});
     shape.action_dim = 2;
     const data::Normalizer normalizer = policy::identity_normalizer(shape);
-    train::CheckpointContents contents;
+    policy::CheckpointContents contents;
     contents.model = saved.get();
     contents.normalizer = &normalizer;
-    train::save_checkpoint(dir.path() / "nan.ckpt", contents, {});
-    auto checkpoint = train::Checkpoint::open(dir.path() / "nan.ckpt");
+    policy::save_checkpoint(dir.path() / "nan.ckpt", contents, {});
+    auto checkpoint = policy::Checkpoint::open(dir.path() / "nan.ckpt");
     const torch::Tensor before = loaded->weight.clone();
     CHECK_THROWS_WITH(checkpoint.load_model(*loaded),
                       (dir.path() / "nan.ckpt").string() +

@@ -1,4 +1,4 @@
-#include "hcp/train/policy_loader.h"
+#include "hcp/policy/policy_loader.h"
 
 #include <yaml-cpp/yaml.h>
 
@@ -6,19 +6,9 @@
 #include "hcp/core/error.h"
 #include "hcp/core/settings_io.h"
 #include "hcp/policy/obs_preprocess.h"
-#include "hcp/train/distill_settings.h"
 
-namespace hcp::train {
+namespace hcp::policy {
 namespace {
-
-struct DistillSection {
-  DistillSettings distill;
-};
-
-template <class V>
-void visit_fields(V& v, DistillSection& s) {
-  v.section("distill", s.distill);
-}
 
 void freeze(torch::nn::Module& module) {
   module.eval();
@@ -40,7 +30,7 @@ bool same_weights(const torch::nn::Module& a, const torch::nn::Module& b) {
 
 }  // namespace
 
-policy::DiffusionPolicySettings policy_settings_of(const Checkpoint& checkpoint) {
+DiffusionPolicySettings policy_settings_of(const Checkpoint& checkpoint) {
   YAML::Node stored;
   try {
     stored = YAML::Load(checkpoint.info().config_yaml);
@@ -50,47 +40,22 @@ policy::DiffusionPolicySettings policy_settings_of(const Checkpoint& checkpoint)
   YAML::Node root(YAML::NodeType::Map);
   if (stored.IsMap() && stored["policy"]) root["policy"] = stored["policy"];
   const Config config(root, {}, checkpoint.path().string() + " (stored config)");
-  return parse_settings<policy::PolicySection>(config).policy;
+  return parse_settings<PolicySection>(config).policy;
 }
 
-std::vector<std::int64_t> untrained_jump_times(const Checkpoint& checkpoint,
-                                               const std::vector<std::int64_t>& times) {
-  DistillSettings d;
-  try {
-    const YAML::Node stored = YAML::Load(checkpoint.info().config_yaml);
-    if (!stored.IsMap() || !stored["distill"]) return {};
-    YAML::Node root(YAML::NodeType::Map);
-    root["distill"] = stored["distill"];
-    d = parse_settings<DistillSection>(Config(root, {}, checkpoint.path().string())).distill;
-  } catch (const std::exception&) {
-    return {};  // a config of another version: nothing to compare with
-  }
-  if (d.t_sampling == TimeSampling::uniform || d.jump_times.empty()) return {};
-  const std::int64_t above = d.targets == DistillTargets::trajectories ? 0 : d.window_half_width;
-  std::vector<std::int64_t> out;
-  for (const std::int64_t t : times) {
-    bool trained = false;
-    for (const std::int64_t c : d.jump_times) {
-      trained = trained || (t >= c - d.window_half_width && t <= c + above);
-    }
-    if (!trained) out.push_back(t);
-  }
-  return out;
-}
-
-policy::DiffusionModel load_teacher_model(Checkpoint& checkpoint, const policy::PolicyShape& shape,
-                                          const policy::DiffusionPolicySettings& settings) {
+DiffusionModel load_teacher_model(Checkpoint& checkpoint, const PolicyShape& shape,
+                                  const DiffusionPolicySettings& settings) {
   const std::string& file = checkpoint.path().string();
   if (checkpoint.info().kind != "teacher") {
     throw Error(file + ": a " + checkpoint.info().kind +
                 " checkpoint, not a teacher (hcp train writes those)");
   }
-  const std::string shape_json = policy::policy_shape_json(shape);
+  const std::string shape_json = policy_shape_json(shape);
   if (checkpoint.info().shape_json != shape_json) {
     throw Error(file + ": the teacher was trained on observations/actions " +
                 checkpoint.info().shape_json + " but this config and dataset give " + shape_json);
   }
-  policy::DiffusionModel teacher(shape, settings);
+  DiffusionModel teacher(shape, settings);
   if (checkpoint.has_ema()) {
     checkpoint.load_ema(*teacher);
   } else {
@@ -101,7 +66,7 @@ policy::DiffusionModel load_teacher_model(Checkpoint& checkpoint, const policy::
 }
 
 LoadedModels load_models(const PolicyCheckpoints& paths, c10::Device device,
-                         const policy::DiffusionPolicySettings* architecture) {
+                         const DiffusionPolicySettings* architecture) {
   if (paths.teacher.empty() && paths.student.empty()) {
     throw UsageError("a policy needs a teacher checkpoint, a student checkpoint, or both");
   }
@@ -113,22 +78,20 @@ LoadedModels load_models(const PolicyCheckpoints& paths, c10::Device device,
                   " checkpoint, not a student (hcp distill writes those)");
     }
     out.models.policy = architecture ? *architecture : policy_settings_of(student_file);
-    const policy::PolicyShape shape =
-        policy::policy_shape_from_json(student_file.info().shape_json);
-    policy::ConsistencyModel student(shape, out.models.policy);
+    const PolicyShape shape = policy_shape_from_json(student_file.info().shape_json);
+    ConsistencyModel student(shape, out.models.policy);
     if (student_file.has_ema()) {
       student_file.load_ema(*student);
     } else {
       student_file.load_model(*student);
     }
     freeze(*student);
-    policy::DiffusionModel teacher(shape, out.models.policy);
+    DiffusionModel teacher(shape, out.models.policy);
     student_file.load_module("teacher", *teacher);
     freeze(*teacher);
     if (!paths.teacher.empty()) {
       Checkpoint teacher_file = Checkpoint::open(paths.teacher);
-      const policy::DiffusionModel given =
-          load_teacher_model(teacher_file, shape, out.models.policy);
+      const DiffusionModel given = load_teacher_model(teacher_file, shape, out.models.policy);
       if (!same_weights(*given, *teacher)) {
         throw Error(paths.student.string() + " was distilled from another teacher than " +
                     paths.teacher.string() + " (their weights differ); give only the student");
@@ -140,8 +103,7 @@ LoadedModels load_models(const PolicyCheckpoints& paths, c10::Device device,
   } else {
     Checkpoint teacher_file = Checkpoint::open(paths.teacher);
     out.models.policy = architecture ? *architecture : policy_settings_of(teacher_file);
-    const policy::PolicyShape shape =
-        policy::policy_shape_from_json(teacher_file.info().shape_json);
+    const PolicyShape shape = policy_shape_from_json(teacher_file.info().shape_json);
     out.models.teacher = load_teacher_model(teacher_file, shape, out.models.policy);
     out.normalizer = teacher_file.normalizer();
   }
@@ -151,16 +113,13 @@ LoadedModels load_models(const PolicyCheckpoints& paths, c10::Device device,
   return out;
 }
 
-std::unique_ptr<policy::HybridPolicy> load_policy(
-    const PolicyCheckpoints& checkpoints, const policy::SamplerSettings& sampler,
-    c10::Device device, const policy::DiffusionPolicySettings* architecture) {
-  if (policy::sampler_registry().needs_student(sampler.type) && checkpoints.student.empty()) {
-    throw ConfigError("sampler.type: '" + sampler.type +
-                      "' needs a consistency student: give a student checkpoint (hcp distill)");
-  }
+std::unique_ptr<HybridPolicy> load_policy(const PolicyCheckpoints& checkpoints,
+                                          const SamplerSettings& sampler, c10::Device device,
+                                          const DiffusionPolicySettings* architecture) {
+  check_student_given(sampler.type, !checkpoints.student.empty());
   LoadedModels loaded = load_models(checkpoints, device, architecture);
-  return std::make_unique<policy::HybridPolicy>(std::move(loaded.models),
-                                                std::move(loaded.normalizer), sampler);
+  return std::make_unique<HybridPolicy>(std::move(loaded.models), std::move(loaded.normalizer),
+                                        sampler);
 }
 
-}  // namespace hcp::train
+}  // namespace hcp::policy

@@ -14,7 +14,7 @@
 
 #include "hcp/data/normalizer.h"
 
-namespace hcp::train {
+namespace hcp::policy {
 
 struct CheckpointInfo {
   std::string kind = "teacher";  ///< what wrote it: teacher | student
@@ -24,10 +24,10 @@ struct CheckpointInfo {
 };
 
 struct CheckpointContents {
-  const torch::nn::Module* model = nullptr;             ///< required
-  const torch::nn::Module* ema = nullptr;               ///< optional
-  const torch::optim::Optimizer* optimizer = nullptr;   ///< optional
-  const data::Normalizer* normalizer = nullptr;         ///< required
+  const torch::nn::Module* model = nullptr;            ///< required
+  const torch::nn::Module* ema = nullptr;              ///< optional
+  const torch::optim::Optimizer* optimizer = nullptr;  ///< optional
+  const data::Normalizer* normalizer = nullptr;        ///< required
   /// Further named modules, e.g. a student's frozen "teacher" and its "target" network; each
   /// is stored under its name (not model, ema, optimizer, normalizer or hcp).
   std::vector<std::pair<std::string, const torch::nn::Module*>> modules;
@@ -73,4 +73,4 @@ class Checkpoint {
   bool has_optimizer_ = false;
 };
 
-}  // namespace hcp::train
+}  // namespace hcp::policy

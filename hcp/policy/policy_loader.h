@@ -2,7 +2,7 @@
 // the teacher from a teacher checkpoint (`hcp train`), the student (and the teacher it was
 // distilled from) from a student checkpoint (`hcp distill`), and any sampler of the family on top.
 //
-//   auto policy = train::load_policy({teacher_ckpt, student_ckpt}, experiment.sampler, device);
+//   auto policy = policy::load_policy({teacher_ckpt, student_ckpt}, experiment.sampler, device);
 //   policy::PolicyOutput out = policy->predict_action(obs, generator);   // out.nfe
 #pragma once
 
@@ -12,11 +12,11 @@
 #include <memory>
 
 #include "hcp/data/normalizer.h"
+#include "hcp/policy/checkpoint.h"
 #include "hcp/policy/hybrid_policy.h"
 #include "hcp/policy/policy_settings.h"
-#include "hcp/train/checkpoint.h"
 
-namespace hcp::train {
+namespace hcp::policy {
 
 /// Which checkpoints a policy is built from; at least one is needed.
 struct PolicyCheckpoints {
@@ -26,38 +26,30 @@ struct PolicyCheckpoints {
 
 /// The networks (eval mode, on `device`) and the normalizer of a pair of checkpoints.
 struct LoadedModels {
-  policy::SamplerModels models;  ///< teacher always, student when a student checkpoint was given
-  data::Normalizer normalizer;   ///< the teacher's (the student was distilled with it)
+  SamplerModels models;         ///< teacher always, student when a student checkpoint was given
+  data::Normalizer normalizer;  ///< the teacher's (the student was distilled with it)
 };
 
 /// The `policy:` section stored in a checkpoint's config (the architecture it was trained with).
-policy::DiffusionPolicySettings policy_settings_of(const Checkpoint& checkpoint);
+DiffusionPolicySettings policy_settings_of(const Checkpoint& checkpoint);
 
 /// The frozen teacher of a teacher checkpoint: its EMA weights when it has them, else its model;
 /// eval mode, no gradients. Refuses a checkpoint of another kind or another observation/action
 /// shape than `shape`, or one whose parameters do not match `settings` (hcp::Error).
-policy::DiffusionModel load_teacher_model(Checkpoint& checkpoint, const policy::PolicyShape& shape,
-                                          const policy::DiffusionPolicySettings& settings);
+DiffusionModel load_teacher_model(Checkpoint& checkpoint, const PolicyShape& shape,
+                                  const DiffusionPolicySettings& settings);
 
 /// Loads the checkpoints. The architecture is `architecture` when given, else the one stored in the
 /// (student, else teacher) checkpoint. With a student checkpoint the sampling student is its EMA
 /// when it has one, and the teacher is the one stored in it; a teacher checkpoint given as well
 /// must hold exactly those weights (else hcp::Error: "distilled from another teacher").
 LoadedModels load_models(const PolicyCheckpoints& checkpoints, c10::Device device,
-                         const policy::DiffusionPolicySettings* architecture = nullptr);
-
-/// The jump times among `times` that the student of `checkpoint` (kind student) was not
-/// distilled for, read from its stored distill section: outside every window [c - w, c + w]
-/// (targets: trajectories: [c - w, c]) around its jump_times c. Empty when it was trained on the
-/// whole grid (t_sampling: uniform) or the stored config does not say.
-std::vector<std::int64_t> untrained_jump_times(const Checkpoint& checkpoint,
-                                               const std::vector<std::int64_t>& times);
+                         const DiffusionPolicySettings* architecture = nullptr);
 
 /// load_models + HybridPolicy for any sampler type (ConfigError for an hcp / consistency /
 /// hcp_chain sampler without a student checkpoint, or an unknown type).
-std::unique_ptr<policy::HybridPolicy> load_policy(const PolicyCheckpoints& checkpoints,
-                                                  const policy::SamplerSettings& sampler,
-                                                  c10::Device device,
-                                                  const policy::DiffusionPolicySettings* architecture = nullptr);
+std::unique_ptr<HybridPolicy> load_policy(const PolicyCheckpoints& checkpoints,
+                                          const SamplerSettings& sampler, c10::Device device,
+                                          const DiffusionPolicySettings* architecture = nullptr);
 
-}  // namespace hcp::train
+}  // namespace hcp::policy

@@ -1,4 +1,4 @@
-#include "hcp/train/checkpoint.h"
+#include "hcp/policy/checkpoint.h"
 
 #include <algorithm>
 #include <set>
@@ -11,7 +11,7 @@
 
 namespace fs = std::filesystem;
 
-namespace hcp::train {
+namespace hcp::policy {
 namespace {
 
 constexpr std::int64_t kFormatVersion = 1;
@@ -25,7 +25,8 @@ std::string shape_text(at::IntArrayRef sizes) {
 // Flat "<prefix>.<dotted name>" entries for every parameter and buffer.
 void write_state(torch::serialize::OutputArchive& archive, const std::string& prefix,
                  const torch::nn::Module& module) {
-  for (const auto& p : module.named_parameters(true)) archive.write(prefix + "." + p.key(), p.value());
+  for (const auto& p : module.named_parameters(true))
+    archive.write(prefix + "." + p.key(), p.value());
   for (const auto& b : module.named_buffers(true)) {
     archive.write(prefix + "." + b.key(), b.value(), /*is_buffer=*/true);
   }
@@ -99,14 +100,17 @@ Checkpoint Checkpoint::open(const fs::path& path) {
   try {
     checkpoint.archive_.load_from(path.string());
   } catch (const c10::Error& e) {
-    throw Error(path.string() + ": not a readable checkpoint (truncated or not a LibTorch "
-                "archive): " + one_line(e.what_without_backtrace()).substr(0, 200));
+    throw Error(path.string() +
+                ": not a readable checkpoint (truncated or not a LibTorch "
+                "archive): " +
+                one_line(e.what_without_backtrace()).substr(0, 200));
   }
   auto& archive = checkpoint.archive_;
   const std::int64_t version = read_int(archive, "hcp.format", path);
   if (version != kFormatVersion) {
     throw Error(path.string() + ": checkpoint format " + std::to_string(version) +
-                " is not supported (this build reads format " + std::to_string(kFormatVersion) + ")");
+                " is not supported (this build reads format " + std::to_string(kFormatVersion) +
+                ")");
   }
   checkpoint.info_.kind = read_string(archive, "hcp.kind", path);
   checkpoint.info_.step = read_int(archive, "hcp.step", path);
@@ -223,9 +227,10 @@ bool Checkpoint::has_module(const std::string& name) {
 
 void Checkpoint::load_module(const std::string& name, torch::nn::Module& module) {
   if (!has_module(name)) {
-    throw Error(path_.string() + ": the " + info_.kind + " checkpoint holds no '" + name + "' model");
+    throw Error(path_.string() + ": the " + info_.kind + " checkpoint holds no '" + name +
+                "' model");
   }
   load_state(name, module);
 }
 
-}  // namespace hcp::train
+}  // namespace hcp::policy
