@@ -15,23 +15,6 @@
 namespace hcp::cli {
 namespace {
 
-// docs/experiments.md's `hcp run experiments/ablation_prefix.yaml sampler.prefix_steps=[0,5,10]`:
-// a list given for the key the experiment sweeps replaces the sweep's values.
-std::vector<std::string> sweep_overrides(const std::string& file,
-                                         const std::vector<std::string>& overrides) {
-  std::vector<std::string> out = overrides;
-  for (size_t i = 0; i < out.size(); ++i) {
-    const size_t eq = out[i].find('=');
-    const std::string key = out[i].substr(0, eq);
-    if (eq == std::string::npos || key.rfind("sweep.", 0) == 0 || out[i][eq + 1] != '[') continue;
-    std::vector<std::string> others = out;
-    others.erase(others.begin() + static_cast<std::ptrdiff_t>(i));
-    if (experiment::load_experiment(file, others).settings.sweep.key == key)
-      out[i] = "sweep." + out[i];
-  }
-  return out;
-}
-
 struct EmitOptions {
   std::string format;  ///< --emit: "slurm"
   std::string folder;  ///< --emit-dir
@@ -141,7 +124,8 @@ void add_run_command(CLI::App& root, Commands& commands) {
   commands.push_back(command.runs([options, emit](ExperimentCommandArgs& args) {
     resolve_experiment_args(args.experiment, /*file_optional=*/true);
     const experiment::PipelineInput input{
-        args.experiment.file, sweep_overrides(args.experiment.file, args.experiment.overrides)};
+        args.experiment.file,
+        experiment::sweep_overrides(args.experiment.file, args.experiment.overrides)};
     if (!experiment::load_experiment(input.file, input.overrides).settings.run.seeds.empty()) {
       if (!emit->format.empty()) {
         throw UsageError(

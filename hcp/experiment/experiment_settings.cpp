@@ -29,4 +29,20 @@ Experiment load_experiment_text(const std::string& text, const std::string& sour
   return experiment;
 }
 
+std::vector<std::string> sweep_overrides(const std::string& file,
+                                         const std::vector<std::string>& overrides) {
+  std::vector<std::string> out = overrides;
+  for (size_t i = 0; i < out.size(); ++i) {
+    const size_t eq = out[i].find('=');
+    if (eq == std::string::npos || out[i].rfind("sweep.", 0) == 0 || out[i][eq + 1] != '[')
+      continue;
+    std::vector<std::string> others = out;
+    others.erase(others.begin() + static_cast<std::ptrdiff_t>(i));
+    if (load_experiment(file, others).settings.sweep.key == out[i].substr(0, eq)) {
+      out[i] = "sweep." + out[i];
+    }
+  }
+  return out;
+}
+
 }  // namespace hcp::experiment

@@ -78,6 +78,13 @@ std::string default_experiment_file();
 /// Loads, composes, overrides and validates. Throws ConfigError with file:line: key on bad input.
 Experiment load_experiment(const std::string& file, const std::vector<std::string>& overrides);
 
+/// `overrides` with a list given for the key the experiment sweeps (sweep.key) turned into the
+/// sweep's values: `hcp run experiments/ablation_prefix.yaml sampler.prefix_steps=[0,5,10]` runs
+/// those three points (docs/experiments.md, "Tasks, methods, sweeps") instead of setting the key to
+/// a list.
+std::vector<std::string> sweep_overrides(const std::string& file,
+                                         const std::vector<std::string>& overrides);
+
 /// Same, from YAML text (e.g. the config stored in a checkpoint); `source` names it in errors.
 Experiment load_experiment_text(const std::string& text, const std::string& source,
                                 const std::vector<std::string>& overrides);

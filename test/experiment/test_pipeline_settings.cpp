@@ -2,6 +2,7 @@
 // records and names.
 #include <catch2/catch.hpp>
 
+#include "hcp/core/atomic_file.h"
 #include "hcp/core/digest.h"
 #include "hcp/core/error.h"
 #include "hcp/experiment/experiment_settings.h"
@@ -60,6 +61,22 @@ TEST_CASE("pipeline settings: a sweep has one list, an override replaces its val
       "resolved.yaml", {});
   CHECK(again.settings.sweep.key == "sampler.prefix_steps");
   CHECK(again.settings.sweep.values == std::vector<std::string>{"3", "4"});
+}
+
+TEST_CASE("pipeline settings: a list for the swept key on the command line is the sweep's values",
+          "[experiment]") {
+  hcp::test::TempDir dir;
+  const std::string file = (dir.path() / "e.yaml").string();
+  hcp::write_file_atomic(dir.path() / "e.yaml",
+                         "name: e\nsweep: {method: HCP, sampler.prefix_steps: [0, 5, 10]}\n");
+  using hcp::experiment::sweep_overrides;
+  CHECK(sweep_overrides(file, {"sampler.prefix_steps=[3,4]", "train.steps=5"}) ==
+        std::vector<std::string>{"sweep.sampler.prefix_steps=[3,4]", "train.steps=5"});
+  // Another key's list, a plain value and an explicit sweep.* stay as given.
+  CHECK(sweep_overrides(file, {"eval.video_episodes=[0]", "sampler.prefix_steps=7"}) ==
+        std::vector<std::string>{"eval.video_episodes=[0]", "sampler.prefix_steps=7"});
+  CHECK(sweep_overrides(file, {"sweep.sampler.prefix_steps=[1]"}) ==
+        std::vector<std::string>{"sweep.sampler.prefix_steps=[1]"});
 }
 
 TEST_CASE("pipeline settings: malformed methods and sweeps are refused with the place", "[experiment]") {
