@@ -11,16 +11,20 @@ struct FakeClock {
   std::function<double()> fn() {
     return [this] { return t; };
   }
+  /// Settings that read this clock, in terminal or plain mode.
+  hcp::ProgressSettings settings(bool terminal) {
+    hcp::ProgressSettings s;
+    s.terminal = terminal;
+    s.clock = fn();
+    return s;
+  }
 };
 }  // namespace
 
 TEST_CASE("a progress line shows done/total, rate, ETA and the latest metrics", "[progress]") {
   std::ostringstream out;
   FakeClock clock;
-  hcp::ProgressSettings settings;
-  settings.terminal = false;
-  settings.clock = clock.fn();
-  hcp::ProgressReporter progress("train", 1000, out, settings);
+  hcp::ProgressReporter progress("train", 1000, out, clock.settings(false));
   CHECK(progress.format(250, 10.0, {{"loss", 0.0123}}) ==
         "train 250/1000 25% | 25 it/s | ETA 30s | loss 0.0123");
   CHECK(progress.format(1000, 125.0, {}) == "train 1000/1000 100% | 8 it/s | 2m05s");
@@ -31,10 +35,8 @@ TEST_CASE("plain mode prints the first line, then at most one per interval, then
           "[progress]") {
   std::ostringstream out;
   FakeClock clock;
-  hcp::ProgressSettings settings;
-  settings.terminal = false;
+  hcp::ProgressSettings settings = clock.settings(false);
   settings.plain_interval_s = 10.0;
-  settings.clock = clock.fn();
   {
     hcp::ProgressReporter progress("rollouts", 100, out, settings);
     for (int i = 1; i <= 100; ++i) {
@@ -51,10 +53,7 @@ TEST_CASE("plain mode prints the first line, then at most one per interval, then
 TEST_CASE("terminal mode redraws one line in place", "[progress]") {
   std::ostringstream out;
   FakeClock clock;
-  hcp::ProgressSettings settings;
-  settings.terminal = true;
-  settings.clock = clock.fn();
-  hcp::ProgressReporter progress("steps", 3, out, settings);
+  hcp::ProgressReporter progress("steps", 3, out, clock.settings(true));
   for (int i = 1; i <= 3; ++i) {
     clock.t = i;
     progress.update(i);

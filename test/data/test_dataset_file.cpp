@@ -490,51 +490,39 @@ TEST_CASE("bad files give one clear hcp::Error naming the file, episode and key"
     CHECK_THAT(message, Catch::Contains("truncated"));
     CHECK(message.find('\n') == std::string::npos);
   }
-  SECTION("no /data") {
+  // One malformed part each: how the raw file is changed, and the end of the message (for the
+  // missing /data group, a part of it).
+  struct Malformed {
+    const char* file;
+    void (*change)(RawSpec&);
+    const char* message_end;
+  };
+  const Malformed cases[] = {
+      {"no_data.h5", [](RawSpec& r) { r.with_data = false; }, "no group 'data'"},
+      {"no_demos.h5", [](RawSpec& r) { r.with_demos = false; }, "data: no demo_<i> groups"},
+      {"no_actions.h5", [](RawSpec& r) { r.with_actions = false; },
+       "data/demo_0: no dataset 'actions'"},
+      {"rows.h5", [](RawSpec& r) { r.obs_rows_delta = -1; },
+       "data/demo_1/obs/agent_pos: 4 rows, but actions has 5"},
+      {"num_samples.h5", [](RawSpec& r) { r.num_samples_delta = 2; },
+       "data/demo_1: num_samples = 7, but actions has 5 rows"},
+      {"f64.h5", [](RawSpec& r) { r.float64_actions = true; },
+       "data/demo_1/actions: expected float32, got float64"},
+      {"i32.h5", [](RawSpec& r) { r.int32_obs = true; },
+       "data/demo_1/obs/agent_pos: expected float32 or uint8, got int32"},
+      {"total.h5", [](RawSpec& r) { r.total_delta = 1; },
+       "data: attribute total = 11, but the episodes have 10 steps"},
+  };
+  for (const Malformed& c : cases) {
+    INFO(c.file);
     RawSpec spec;
-    spec.with_data = false;
-    CHECK_THAT(raw_error("no_data.h5", spec), Catch::Contains("no group 'data'"));
-  }
-  SECTION("no demos") {
-    RawSpec spec;
-    spec.with_demos = false;
-    CHECK_THAT(raw_error("no_demos.h5", spec), Catch::EndsWith("data: no demo_<i> groups"));
-  }
-  SECTION("missing actions") {
-    RawSpec spec;
-    spec.with_actions = false;
-    CHECK_THAT(raw_error("no_actions.h5", spec),
-               Catch::EndsWith("data/demo_0: no dataset 'actions'"));
-  }
-  SECTION("obs and actions of different lengths") {
-    RawSpec spec;
-    spec.obs_rows_delta = -1;
-    CHECK_THAT(raw_error("rows.h5", spec),
-               Catch::EndsWith("data/demo_1/obs/agent_pos: 4 rows, but actions has 5"));
-  }
-  SECTION("num_samples disagrees with the data") {
-    RawSpec spec;
-    spec.num_samples_delta = 2;
-    CHECK_THAT(raw_error("num_samples.h5", spec),
-               Catch::EndsWith("data/demo_1: num_samples = 7, but actions has 5 rows"));
-  }
-  SECTION("float64 actions") {
-    RawSpec spec;
-    spec.float64_actions = true;
-    CHECK_THAT(raw_error("f64.h5", spec),
-               Catch::EndsWith("data/demo_1/actions: expected float32, got float64"));
-  }
-  SECTION("int32 obs") {
-    RawSpec spec;
-    spec.int32_obs = true;
-    CHECK_THAT(raw_error("i32.h5", spec),
-               Catch::EndsWith("data/demo_1/obs/agent_pos: expected float32 or uint8, got int32"));
-  }
-  SECTION("total disagrees") {
-    RawSpec spec;
-    spec.total_delta = 1;
-    CHECK_THAT(raw_error("total.h5", spec),
-               Catch::EndsWith("data: attribute total = 11, but the episodes have 10 steps"));
+    c.change(spec);
+    const std::string message = raw_error(c.file, spec);
+    if (c.change == cases[0].change) {
+      CHECK_THAT(message, Catch::Contains(c.message_end));
+    } else {
+      CHECK_THAT(message, Catch::EndsWith(c.message_end));
+    }
   }
 }
 

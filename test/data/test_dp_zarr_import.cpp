@@ -4,6 +4,7 @@
 #include <blosc.h>
 #include <torch/torch.h>
 
+#include <array>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <fstream>
@@ -265,22 +266,21 @@ TEST_CASE("the importer refuses bad zarr groups with one line and no output file
     zt::refuses(z, out, "episode_ends/.zarray: missing zarr array header");
   }
   SECTION("an unsupported dtype, order, filter or compressor") {
-    const fs::path z = zt::lowdim_copy(tmp.path());
-    SECTION("dtype") {
-      zt::edit_zarray(z, "data/state", "\"<f4\"", "\">f4\"");
-      zt::refuses(z, out, "state/.zarray: unsupported dtype '>f4'");
-    }
-    SECTION("order") {
-      zt::edit_zarray(z, "data/state", "\"C\"", "\"F\"");
-      zt::refuses(z, out, "unsupported order");
-    }
-    SECTION("filter") {
-      zt::edit_zarray(z, "data/action", "\"filters\": null", "\"filters\": [{\"id\": \"delta\"}]");
-      zt::refuses(z, out, "action/.zarray: unsupported filters");
-    }
-    SECTION("compressor") {
-      zt::edit_zarray(z, "data/keypoint", "\"id\": \"blosc\"", "\"id\": \"lzma\"");
-      zt::refuses(z, out, "keypoint/.zarray: unsupported compressor 'lzma'");
+    // {array, text in its .zarray, replaced by, the message}
+    const std::array<std::array<const char*, 4>, 4> cases{{
+        {"data/state", "\"<f4\"", "\">f4\"", "state/.zarray: unsupported dtype '>f4'"},
+        {"data/state", "\"C\"", "\"F\"", "unsupported order"},
+        {"data/action", "\"filters\": null", "\"filters\": [{\"id\": \"delta\"}]",
+         "action/.zarray: unsupported filters"},
+        {"data/keypoint", "\"id\": \"blosc\"", "\"id\": \"lzma\"",
+         "keypoint/.zarray: unsupported compressor 'lzma'"},
+    }};
+    for (const auto& [array, from, to, message] : cases) {
+      INFO(message);
+      const fs::path z = zt::lowdim_copy(tmp.path());
+      zt::edit_zarray(z, array, from, to);
+      zt::refuses(z, out, message);
+      fs::remove_all(z);
     }
   }
   SECTION("a missing, truncated or wrong-size chunk") {

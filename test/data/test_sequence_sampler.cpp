@@ -1,7 +1,8 @@
 // DP's sequence sampler semantics: window starts, edge padding, obs/action slices, splits.
-#include <catch2/catch.hpp>
-
 #include <torch/torch.h>
+
+#include <catch2/catch.hpp>
+#include <vector>
 
 #include "hcp/data/sequence_sampler.h"
 
@@ -30,21 +31,14 @@ TEST_CASE("window indices follow DP's create_indices", "[sampler]") {
   // n = 10, T = 4, pad_before = 1, pad_after = 2: starts -1..8 -> 10 windows.
   const auto w = make_windows({10}, {0}, 4, 1, 2);
   REQUIRE(w.size() == 10);
-  // s = -1: frames [0, 3) fill positions [1, 4)
-  CHECK(w[0].buffer_start == 0);
-  CHECK(w[0].buffer_end == 3);
-  CHECK(w[0].sample_start == 1);
-  CHECK(w[0].sample_end == 4);
-  // s = 3: fully inside
-  CHECK(w[4].buffer_start == 3);
-  CHECK(w[4].buffer_end == 7);
-  CHECK(w[4].sample_start == 0);
-  CHECK(w[4].sample_end == 4);
-  // s = 8: frames [8, 10) fill positions [0, 2)
-  CHECK(w[9].buffer_start == 8);
-  CHECK(w[9].buffer_end == 10);
-  CHECK(w[9].sample_start == 0);
-  CHECK(w[9].sample_end == 2);
+  // {buffer_start, buffer_end, sample_start, sample_end} of a window
+  const auto spans = [&](size_t i) {
+    return std::vector<int64_t>{w[i].buffer_start, w[i].buffer_end, w[i].sample_start,
+                                w[i].sample_end};
+  };
+  CHECK(spans(0) == std::vector<int64_t>{0, 3, 1, 4});   // s = -1: frames [0, 3) at [1, 4)
+  CHECK(spans(4) == std::vector<int64_t>{3, 7, 0, 4});   // s = 3: fully inside
+  CHECK(spans(9) == std::vector<int64_t>{8, 10, 0, 2});  // s = 8: frames [8, 10) at [0, 2)
 }
 
 TEST_CASE("samples repeat the first and last frame at both episode edges", "[sampler]") {

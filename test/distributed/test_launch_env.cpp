@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "hcp/core/error.h"
 #include "hcp/distributed/launch_env.h"
@@ -50,11 +51,8 @@ TEST_CASE("torchrun's variables", "[distributed]") {
                               {"TORCHELASTIC_USE_AGENT_STORE", "True"},
                               {"TORCHELASTIC_RESTART_COUNT", "2"}});
   CHECK(env.launcher == "torchrun");
-  CHECK(env.rank == 3);
-  CHECK(env.world_size == 4);
-  CHECK(env.local_rank == 1);
-  CHECK(env.master_addr == "node7");
-  CHECK(env.master_port == 29555);
+  CHECK(std::vector<int>{env.rank, env.world_size, env.local_rank} == std::vector<int>{3, 4, 1});
+  CHECK(env.master_addr + ":" + std::to_string(env.master_port) == "node7:29555");
   CHECK(env.agent_store);
   CHECK(env.restart_count == 2);
   CHECK(env.distributed());
@@ -66,11 +64,8 @@ TEST_CASE("Slurm's variables, the master from MASTER_ADDR or the node list", "[d
                               {"SLURM_LOCALID", "1"},
                               {"SLURM_JOB_NODELIST", "gpu[03-04,9],cpu1"}});
   CHECK(env.launcher == "slurm");
-  CHECK(env.rank == 5);
-  CHECK(env.world_size == 8);
-  CHECK(env.local_rank == 1);
-  CHECK(env.master_addr == "gpu03");
-  CHECK(env.master_port == 29500);
+  CHECK(std::vector<int>{env.rank, env.world_size, env.local_rank} == std::vector<int>{5, 8, 1});
+  CHECK(env.master_addr + ":" + std::to_string(env.master_port) == "gpu03:29500");
   CHECK(read({{"SLURM_PROCID", "0"},
               {"SLURM_NTASKS", "2"},
               {"SLURM_JOB_NODELIST", "a,b"},
