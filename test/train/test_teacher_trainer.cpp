@@ -24,6 +24,16 @@ using namespace hcp;
 
 namespace {
 
+// The tiny teacher experiment on the two-mode toy dataset `dir`/toy.h5 (written when absent),
+// with `overrides`; its runtime settings applied.
+experiment::Experiment toy_teacher(const fs::path& dir, const std::vector<std::string>& overrides) {
+  if (!fs::exists(dir / "toy.h5")) test::write_two_mode_dataset(dir / "toy.h5");
+  experiment::Experiment e = experiment::load_experiment_text(
+      test::tiny_teacher_yaml(dir / "toy.h5"), "toy.yaml", overrides);
+  apply_runtime(e.settings.runtime);
+  return e;
+}
+
 std::vector<std::string> metric_lines(const fs::path& run) {
   std::ifstream in(run / "metrics.csv");
   std::vector<std::string> lines;
@@ -43,12 +53,9 @@ std::string without_rate(const std::string& line) {
 
 TEST_CASE("a tiny teacher learns both modes of a two-mode toy task", "[train][slow]") {
   test::TempDir dir;
-  test::write_two_mode_dataset(dir.path() / "toy.h5");
   const experiment::Experiment e =
-      experiment::load_experiment_text(test::tiny_teacher_yaml(dir.path() / "toy.h5"), "toy.yaml",
-                                       {"train.steps=1000", "train.checkpoint_every=1000",
-                                        "train.log_every=100", "train.batch_size=64"});
-  apply_runtime(e.settings.runtime);
+      toy_teacher(dir.path(), {"train.steps=1000", "train.checkpoint_every=1000",
+                               "train.log_every=100", "train.batch_size=64"});
   const auto result = train::train_teacher(hcp::test::toy_teacher_inputs(e, dir.path() / "run"));
   REQUIRE(fs::exists(dir.path() / "run" / "teacher.ckpt"));
   CHECK(result.steps == 1000);
@@ -77,10 +84,7 @@ TEST_CASE("a tiny teacher learns both modes of a two-mode toy task", "[train][sl
 
 TEST_CASE("resuming from a checkpoint continues with exactly the same losses", "[train]") {
   test::TempDir dir;
-  test::write_two_mode_dataset(dir.path() / "toy.h5");
-  const experiment::Experiment e = experiment::load_experiment_text(
-      test::tiny_teacher_yaml(dir.path() / "toy.h5"), "toy.yaml", {});
-  apply_runtime(e.settings.runtime);
+  const experiment::Experiment e = toy_teacher(dir.path(), {});
   train::train_teacher(hcp::test::toy_teacher_inputs(e, dir.path() / "full"));
   const auto full = metric_lines(dir.path() / "full");
   REQUIRE(full.size() == 21);  // header + 20 steps
@@ -102,12 +106,9 @@ TEST_CASE("resuming from a checkpoint continues with exactly the same losses", "
 
 TEST_CASE("a diverging loss stops training and keeps the last good checkpoint", "[train]") {
   test::TempDir dir;
-  test::write_two_mode_dataset(dir.path() / "toy.h5");
   const experiment::Experiment e =
-      experiment::load_experiment_text(test::tiny_teacher_yaml(dir.path() / "toy.h5"), "toy.yaml",
-                                       {"train.lr=1e30", "train.lr_schedule=constant",
-                                        "train.warmup_steps=0", "train.checkpoint_every=1"});
-  apply_runtime(e.settings.runtime);
+      toy_teacher(dir.path(), {"train.lr=1e30", "train.lr_schedule=constant",
+                               "train.warmup_steps=0", "train.checkpoint_every=1"});
   const fs::path run = dir.path() / "run";
   try {
     train::train_teacher(hcp::test::toy_teacher_inputs(e, run));
@@ -130,17 +131,12 @@ TEST_CASE("a diverging loss stops training and keeps the last good checkpoint", 
 
 TEST_CASE("bad checkpoints are refused with what is wrong", "[train][checkpoint]") {
   test::TempDir dir;
-  test::write_two_mode_dataset(dir.path() / "toy.h5");
-  const experiment::Experiment e = experiment::load_experiment_text(
-      test::tiny_teacher_yaml(dir.path() / "toy.h5"), "toy.yaml", {"train.steps=10"});
-  apply_runtime(e.settings.runtime);
+  const experiment::Experiment e = toy_teacher(dir.path(), {"train.steps=10"});
   train::train_teacher(hcp::test::toy_teacher_inputs(e, dir.path() / "run"));
   const fs::path good = dir.path() / "run" / "teacher.ckpt";
 
   SECTION("a model of another size") {
-    const experiment::Experiment other =
-        experiment::load_experiment_text(test::tiny_teacher_yaml(dir.path() / "toy.h5"), "toy.yaml",
-                                         {"policy.unet.down_dims=[8, 16]"});
+    const experiment::Experiment other = toy_teacher(dir.path(), {"policy.unet.down_dims=[8, 16]"});
     auto in = hcp::test::toy_teacher_inputs(other, dir.path() / "other");
     in.resume_from = good;
     CHECK_THROWS_WITH(train::train_teacher(in),
@@ -189,8 +185,7 @@ TEST_CASE("bad checkpoints are refused with what is wrong", "[train][checkpoint]
     const std::size_t target = test::middle_of_largest_record(bytes, "/data/");
     REQUIRE(target != std::string::npos);
     const auto bad = dir.write("flipped.ckpt", test::flipped(bytes, target));
-    const experiment::Experiment same = experiment::load_experiment_text(
-        test::tiny_teacher_yaml(dir.path() / "toy.h5"), "toy.yaml", {"train.steps=12"});
+    const experiment::Experiment same = toy_teacher(dir.path(), {"train.steps=12"});
     auto in = hcp::test::toy_teacher_inputs(same, dir.path() / "resumed");
     in.resume_from = bad;
     CHECK_THROWS_WITH(train::train_teacher(in),
