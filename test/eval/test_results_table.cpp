@@ -206,24 +206,18 @@ TEST_CASE("results_table: sweep CSV and markdown", "[results_table]") {
 
 TEST_CASE("wilson_interval: known values at 95%", "[results_table][wilson]") {
   using hcp::eval::wilson_interval;
-  const auto seventy = wilson_interval(70, 100);
-  REQUIRE(seventy);
-  CHECK(seventy->low == Approx(0.604).margin(5e-4));
-  CHECK(seventy->high == Approx(0.781).margin(5e-4));
-  // Unlike the normal approximation, no zero-width interval at 0 or n successes.
-  const auto none = wilson_interval(0, 100);
-  REQUIRE(none);
-  CHECK(none->low == 0.0);
-  CHECK(none->high == Approx(0.037).margin(5e-4));
-  const auto all = wilson_interval(100, 100);
-  REQUIRE(all);
-  CHECK(all->low == Approx(0.963).margin(5e-4));
-  CHECK(all->high == Approx(1.0).margin(1e-12));
-  CHECK(all->high <= 1.0);
-  const auto third = wilson_interval(1, 3);
-  REQUIRE(third);
-  CHECK(third->low == Approx(0.061).margin(5e-4));
-  CHECK(third->high == Approx(0.792).margin(5e-4));
+  // {successes, n, low, high}; unlike the normal approximation, no zero-width interval at 0 or n.
+  const double known[][4] = {
+      {70, 100, 0.604, 0.781}, {0, 100, 0.0, 0.037}, {100, 100, 0.963, 1.0}, {1, 3, 0.061, 0.792}};
+  for (const auto& [k, n, low, high] : known) {
+    INFO(k << " of " << n);
+    const auto interval = wilson_interval(static_cast<int>(k), static_cast<int>(n));
+    REQUIRE(interval);
+    CHECK(interval->low == Approx(low).margin(5e-4));
+    CHECK(interval->high == Approx(high).margin(5e-4));
+    CHECK(interval->high <= 1.0);
+  }
+  CHECK(wilson_interval(0, 100)->low == 0.0);
   // 100 episodes at 50%: about +-9.6 points.
   const auto half = wilson_interval(50, 100);
   REQUIRE(half);
