@@ -112,11 +112,9 @@ NetworkResults run_network_benches(const std::vector<bench::NetworkEntry>& netwo
 void add_bench_command(CLI::App& root, Commands& commands) {
   const ExperimentCommand command = add_experiment_command(
       root, "bench",
-      "Time every sampler of bench.samplers: NFE, median and p90 latency, ratio to DDPM");
-  command.app->add_option("--teacher", command.args->teacher,
-                          "a teacher checkpoint (default: untrained weights)");
-  command.app->add_option("--student", command.args->student,
-                          "a student checkpoint (holds its teacher)");
+      "Time every sampler of bench.samplers: NFE, median and p90 latency, ratio to DDPM",
+      {"a teacher checkpoint (default: untrained weights)",
+       "a student checkpoint (holds its teacher)"});
   commands.push_back(command.runs([](ExperimentCommandArgs& args) {
     const experiment::Experiment experiment = load_experiment_args(args.experiment);
     const experiment::ExperimentSettings& s = experiment.settings;

@@ -17,9 +17,8 @@ void add_distill_command(CLI::App& root, Commands& commands) {
   const ExperimentCommand command = add_experiment_command(
       root, "distill",
       "Distil the consistency student from a trained teacher (CTM + DSM; the dataset, policy, "
-      "sampler and distill sections)");
-  command.app->add_option("--teacher", command.args->teacher,
-                          "the teacher checkpoint (hcp train's teacher.ckpt)");
+      "sampler and distill sections)",
+      {"the teacher checkpoint (hcp train's teacher.ckpt)"});
   command.app->add_option("--resume", command.args->resume,
                           "continue a distillation run folder (its newest checkpoint) or a student "
                           "checkpoint exactly; without FILE, the checkpoint's own config is used");

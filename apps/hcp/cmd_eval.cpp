@@ -17,11 +17,9 @@ void add_eval_command(CLI::App& root, Commands& commands) {
   const ExperimentCommand command = add_experiment_command(
       root, "eval",
       "Roll a trained policy out in its env (env, sampler and eval sections): success, entropy, "
-      "modes, NFE, latency, a figure of all rollouts and videos");
-  command.app->add_option("--teacher", command.args->teacher,
-                          "a teacher checkpoint (for ddpm / ddim samplers)");
-  command.app->add_option("--student", command.args->student,
-                          "a student checkpoint (hcp distill; holds its teacher): any sampler");
+      "modes, NFE, latency, a figure of all rollouts and videos",
+      {"a teacher checkpoint (for ddpm / ddim samplers)",
+       "a student checkpoint (hcp distill; holds its teacher): any sampler"});
   commands.push_back(command.runs([](ExperimentCommandArgs& args) {
     if (args.teacher.empty() && args.student.empty()) {
       throw UsageError("hcp eval needs --teacher CKPT or --student CKPT");

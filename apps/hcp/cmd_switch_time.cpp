@@ -17,9 +17,8 @@ void add_switch_time_command(CLI::App& root, Commands& commands) {
   const ExperimentCommand command = add_experiment_command(
       root, "switch-time",
       "Select the switch time t_s* of a trained teacher (the switch section): per-step mode gap, "
-      "noise share and density change, curves and figure");
-  command.app->add_option("--teacher", command.args->teacher, "a teacher checkpoint (hcp train)")
-      ->required();
+      "noise share and density change, curves and figure",
+      {"a teacher checkpoint (hcp train)", "", /*teacher_required=*/true});
   commands.push_back(command.runs([](ExperimentCommandArgs& args) {
     const experiment::Experiment experiment = load_experiment_args(args.experiment);
     const experiment::ExperimentSettings& s = experiment.settings;

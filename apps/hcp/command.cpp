@@ -30,10 +30,19 @@ void add_experiment_args(CLI::App& app, ExperimentArgs& args) {
 }
 
 ExperimentCommand add_experiment_command(CLI::App& parent, const std::string& name,
-                                         const std::string& description) {
+                                         const std::string& description,
+                                         const CheckpointOptions& checkpoints) {
   ExperimentCommand command{parent.add_subcommand(name, description),
                             std::make_shared<ExperimentCommandArgs>()};
   add_experiment_args(*command.app, command.args->experiment);
+  if (!checkpoints.teacher.empty()) {
+    CLI::Option* teacher =
+        command.app->add_option("--teacher", command.args->teacher, checkpoints.teacher);
+    if (checkpoints.teacher_required) teacher->required();
+  }
+  if (!checkpoints.student.empty()) {
+    command.app->add_option("--student", command.args->student, checkpoints.student);
+  }
   return command;
 }
 

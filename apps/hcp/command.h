@@ -71,9 +71,18 @@ struct ExperimentCommand {
   Command runs(std::function<int(ExperimentCommandArgs&)> body) const;
 };
 
-/// Adds subcommand `name` of `parent` with the "FILE key=value ..." positionals.
+/// The --teacher / --student CKPT options a subcommand takes: their help texts, empty for none.
+struct CheckpointOptions {
+  std::string teacher;            ///< --teacher's help
+  std::string student;            ///< --student's help
+  bool teacher_required = false;  ///< --teacher must be given
+};
+
+/// Adds subcommand `name` of `parent` with the "FILE key=value ..." positionals and the
+/// checkpoint options of `checkpoints`.
 ExperimentCommand add_experiment_command(CLI::App& parent, const std::string& name,
-                                         const std::string& description);
+                                         const std::string& description,
+                                         const CheckpointOptions& checkpoints = {});
 
 /// Splits positionals into the file and the overrides. A missing file becomes the default
 /// experiment when `file_optional`, else a UsageError.

@@ -84,8 +84,8 @@ std::vector<NetworkEntry> resolve_network_entries(const BenchSettings& settings,
       if (!config.root()["policy"] || !config.root()["policy"]["unet"]) {
         throw ConfigError(fragment + ": no policy.unet section");
       }
-      const policy::PolicySection parsed = parse_settings<policy::PolicySection>(config);
-      out.push_back({entry, parsed.policy.unet, parsed.policy.horizon});
+      const auto parsed = parse_section<policy::DiffusionPolicySettings>(config, "policy");
+      out.push_back({entry, parsed.unet, parsed.horizon});
     } catch (const ConfigError& e) {
       throw ConfigError("bench.networks: '" + entry + "': " + e.what());
     }

@@ -287,6 +287,16 @@ S parse_settings(const Config& config) {
   return settings;
 }
 
+/// The section `name` of `config` alone as S (a fragment, a checkpoint's stored config): the
+/// section's keys are checked as parse_settings checks them, other top-level keys are ignored.
+template <class S>
+S parse_section(const Config& config, const char* name) {
+  S settings;
+  SettingsReader reader(config);
+  reader.section(name, settings);
+  return settings;
+}
+
 /// The settings as a YAML tree, every field present.
 template <class S>
 YAML::Node settings_to_yaml(const S& settings) {

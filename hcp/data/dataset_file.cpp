@@ -189,30 +189,15 @@ CheckedLayout check_layouts(const std::string& source, const std::vector<Episode
 // ---- tensors ------------------------------------------------------------------------------------
 
 std::string tensor_type_name(at::ScalarType type) {
-  switch (type) {
-    case at::kFloat:
-      return "float32";
-    case at::kDouble:
-      return "float64";
-    case at::kHalf:
-      return "float16";
-    case at::kBFloat16:
-      return "bfloat16";
-    case at::kByte:
-      return "uint8";
-    case at::kChar:
-      return "int8";
-    case at::kShort:
-      return "int16";
-    case at::kInt:
-      return "int32";
-    case at::kLong:
-      return "int64";
-    case at::kBool:
-      return "bool";
-    default:
-      return std::string(c10::toString(type));
+  static constexpr std::pair<at::ScalarType, const char*> names[] = {
+      {at::kFloat, "float32"},     {at::kDouble, "float64"}, {at::kHalf, "float16"},
+      {at::kBFloat16, "bfloat16"}, {at::kByte, "uint8"},     {at::kChar, "int8"},
+      {at::kShort, "int16"},       {at::kInt, "int32"},      {at::kLong, "int64"},
+      {at::kBool, "bool"}};
+  for (const auto& [t, name] : names) {
+    if (t == type) return name;
   }
+  return std::string(c10::toString(type));
 }
 
 Layout tensor_layout(const at::Tensor& tensor, const std::string& source,

@@ -32,22 +32,24 @@ void write_state(torch::serialize::OutputArchive& archive, const std::string& pr
   }
 }
 
-std::string read_string(torch::serialize::InputArchive& archive, const std::string& key,
-                        const fs::path& path) {
+// The record `key`, which `holds` (an IValue::is... test) must accept.
+c10::IValue read_record(torch::serialize::InputArchive& archive, const std::string& key,
+                        const fs::path& path, bool (c10::IValue::*holds)() const) {
   c10::IValue value;
-  if (!archive.try_read(key, value) || !value.isString()) {
+  if (!archive.try_read(key, value) || !(value.*holds)()) {
     throw Error(path.string() + ": not an hcp checkpoint (no '" + key + "')");
   }
-  return value.toStringRef();
+  return value;
+}
+
+std::string read_string(torch::serialize::InputArchive& archive, const std::string& key,
+                        const fs::path& path) {
+  return read_record(archive, key, path, &c10::IValue::isString).toStringRef();
 }
 
 std::int64_t read_int(torch::serialize::InputArchive& archive, const std::string& key,
                       const fs::path& path) {
-  c10::IValue value;
-  if (!archive.try_read(key, value) || !value.isInt()) {
-    throw Error(path.string() + ": not an hcp checkpoint (no '" + key + "')");
-  }
-  return value.toInt();
+  return read_record(archive, key, path, &c10::IValue::isInt).toInt();
 }
 
 }  // namespace

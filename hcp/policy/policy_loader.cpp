@@ -37,10 +37,9 @@ DiffusionPolicySettings policy_settings_of(const Checkpoint& checkpoint) {
   } catch (const YAML::Exception&) {
     throw Error(checkpoint.path().string() + ": the stored config is not valid YAML");
   }
-  YAML::Node root(YAML::NodeType::Map);
-  if (stored.IsMap() && stored["policy"]) root["policy"] = stored["policy"];
-  const Config config(root, {}, checkpoint.path().string() + " (stored config)");
-  return parse_settings<PolicySection>(config).policy;
+  if (!stored.IsMap()) stored = YAML::Node(YAML::NodeType::Map);
+  const Config config(stored, {}, checkpoint.path().string() + " (stored config)");
+  return parse_section<DiffusionPolicySettings>(config, "policy");
 }
 
 DiffusionModel load_teacher_model(Checkpoint& checkpoint, const PolicyShape& shape,

@@ -107,17 +107,6 @@ void visit_fields(V& v, SamplerSettings& s) {
 /// unchanged; writing the fields flat keeps the key text that cached stages are named by.
 std::string sampler_key_yaml(const SamplerSettings& sampler);
 
-/// The `policy:` section alone, to read it out of a whole config (an experiment fragment, a
-/// checkpoint's stored config) with parse_settings.
-struct PolicySection {
-  DiffusionPolicySettings policy;
-};
-
-template <class V>
-void visit_fields(V& v, PolicySection& s) {
-  v.section("policy", s.policy);
-}
-
 }  // namespace hcp::policy
 
 namespace hcp {

@@ -43,19 +43,6 @@ std::vector<std::int64_t> resolved_val_times(const DistillSettings& s,
   return out;
 }
 
-namespace {
-
-struct DistillSection {
-  DistillSettings distill;
-};
-
-template <class V>
-void visit_fields(V& v, DistillSection& s) {
-  v.section("distill", s.distill);
-}
-
-}  // namespace
-
 std::vector<std::int64_t> untrained_jump_times(const std::string& config_yaml,
                                                const std::string& source,
                                                const std::vector<std::int64_t>& times) {
@@ -63,9 +50,7 @@ std::vector<std::int64_t> untrained_jump_times(const std::string& config_yaml,
   try {
     const YAML::Node stored = YAML::Load(config_yaml);
     if (!stored.IsMap() || !stored["distill"]) return {};
-    YAML::Node root(YAML::NodeType::Map);
-    root["distill"] = stored["distill"];
-    d = parse_settings<DistillSection>(Config(root, {}, source)).distill;
+    d = parse_section<DistillSettings>(Config(stored, {}, source), "distill");
   } catch (const std::exception&) {
     return {};  // a config of another version: nothing to compare with
   }

@@ -15,6 +15,13 @@ using hcp::distributed::read_launch_env;
 
 namespace {
 
+// Where a launch puts this process, as one line to compare.
+std::string where(const LaunchEnv& e) {
+  return "rank " + std::to_string(e.rank) + " of " + std::to_string(e.world_size) + ", local " +
+         std::to_string(e.local_rank) + ", master " + e.master_addr + ":" +
+         std::to_string(e.master_port);
+}
+
 LaunchEnv read(const std::map<std::string, std::string>& vars) {
   return read_launch_env([&](const std::string& name) -> std::optional<std::string> {
     const auto it = vars.find(name);
@@ -51,8 +58,7 @@ TEST_CASE("torchrun's variables", "[distributed]") {
                               {"TORCHELASTIC_USE_AGENT_STORE", "True"},
                               {"TORCHELASTIC_RESTART_COUNT", "2"}});
   CHECK(env.launcher == "torchrun");
-  CHECK(std::vector<int>{env.rank, env.world_size, env.local_rank} == std::vector<int>{3, 4, 1});
-  CHECK(env.master_addr + ":" + std::to_string(env.master_port) == "node7:29555");
+  CHECK(where(env) == "rank 3 of 4, local 1, master node7:29555");
   CHECK(env.agent_store);
   CHECK(env.restart_count == 2);
   CHECK(env.distributed());
@@ -64,8 +70,7 @@ TEST_CASE("Slurm's variables, the master from MASTER_ADDR or the node list", "[d
                               {"SLURM_LOCALID", "1"},
                               {"SLURM_JOB_NODELIST", "gpu[03-04,9],cpu1"}});
   CHECK(env.launcher == "slurm");
-  CHECK(std::vector<int>{env.rank, env.world_size, env.local_rank} == std::vector<int>{5, 8, 1});
-  CHECK(env.master_addr + ":" + std::to_string(env.master_port) == "gpu03:29500");
+  CHECK(where(env) == "rank 5 of 8, local 1, master gpu03:29500");
   CHECK(read({{"SLURM_PROCID", "0"},
               {"SLURM_NTASKS", "2"},
               {"SLURM_JOB_NODELIST", "a,b"},
