@@ -259,6 +259,17 @@ Overall overall_of(const std::vector<const MethodResult*>& cells) {
   return overall;
 }
 
+// Appends the Overall columns (success over the tasks, entropy) of a row of `cells`, "-" without
+// any; `accuracy(rate, successes, episodes)` writes the success cell in the table's format.
+template <class Accuracy>
+void append_overall(std::vector<std::string>& row, const std::vector<const MethodResult*>& cells,
+                    Accuracy accuracy) {
+  const Overall overall = overall_of(cells);
+  row.push_back(overall.any ? accuracy(overall.success_rate, overall.successes, overall.episodes)
+                            : "-");
+  row.push_back(overall.any ? format_entropy(overall.entropy_bits) : "-");
+}
+
 // ---- CSV rows -----------------------------------------------------------------------------------
 
 const char* const kResultFields =
@@ -426,11 +437,7 @@ std::string results_markdown(const ResultsTable& table) {
       append_task_cells(row, cell, layout.scored[t], [](std::string text) { return text; });
       if (gaps) row.push_back(format_gap(table, cell));
     }
-    const Overall overall = overall_of(cells);
-    row.push_back(overall.any
-                      ? format_accuracy(overall.success_rate, overall.successes, overall.episodes)
-                      : "-");
-    row.push_back(overall.any ? format_entropy(overall.entropy_bits) : "-");
+    append_overall(row, cells, format_accuracy);
     out << "| " << join(row, " | ") << " |\n";
   }
   const std::string note = untrained_note(table);
@@ -499,11 +506,7 @@ std::string results_latex(const ResultsTable& table) {
         row.push_back(gap.rfind("undefined", 0) == 0 ? "undef." : gap);
       }
     }
-    const Overall overall = overall_of(cells);
-    row.push_back(overall.any
-                      ? latex_accuracy(overall.success_rate, overall.successes, overall.episodes)
-                      : "-");
-    row.push_back(overall.any ? format_entropy(overall.entropy_bits) : "-");
+    append_overall(row, cells, latex_accuracy);
     out << "    " << join(row, " & ") << " \\\\\n";
   }
   out << "    \\bottomrule\n";

@@ -89,25 +89,26 @@ std::vector<eval::PlotSeries> loss_series(const fs::path& folder, const std::str
   return out;
 }
 
+// Adds a panel of one run's losses on a log axis, unless its metrics hold none of `columns`.
+void add_loss_panel(std::vector<task::Image>& panels, const std::string& title, const fs::path& run,
+                    const std::string& who, const std::vector<std::string>& columns) {
+  eval::LinePlot plot;
+  plot.title = title;
+  plot.x_label = "step";
+  plot.y_label = "loss";
+  plot.log_y = true;
+  plot.series = loss_series(run, who, columns);
+  if (!plot.series.empty()) panels.push_back(eval::render_line_plot(plot));
+}
+
 void write_training_figure(const TaskArtifacts& a, const fs::path& path) {
   std::vector<task::Image> panels;
   for (const fs::path& t : a.teachers) {
-    eval::LinePlot plot;
-    plot.title = a.task + ": teacher (epsilon MSE)";
-    plot.x_label = "step";
-    plot.y_label = "loss";
-    plot.log_y = true;
-    plot.series = loss_series(t, "teacher", {"loss", "val_loss"});
-    if (!plot.series.empty()) panels.push_back(eval::render_line_plot(plot));
+    add_loss_panel(panels, a.task + ": teacher (epsilon MSE)", t, "teacher", {"loss", "val_loss"});
   }
   for (const fs::path& s : a.students) {
-    eval::LinePlot plot;
-    plot.title = a.task + ": student (CTM + DSM)";
-    plot.x_label = "step";
-    plot.y_label = "loss";
-    plot.log_y = true;
-    plot.series = loss_series(s, "student", {"loss", "loss_ctm", "loss_dsm"});
-    if (!plot.series.empty()) panels.push_back(eval::render_line_plot(plot));
+    add_loss_panel(panels, a.task + ": student (CTM + DSM)", s, "student",
+                   {"loss", "loss_ctm", "loss_dsm"});
   }
   if (!panels.empty()) task::write_png(path, eval::hstack(panels));
 }

@@ -160,20 +160,21 @@ task::Image phases_figure(const SwitchTimeOutcome& o, double tau) {
         o.found ? "t_s* (" + format_switch_range(o) + ")" : "fallback " + format_switch_range(o);
     return eval::PlotSeries{label, {x, x}, {*lo, *hi}, axis, false};
   };
-  eval::LinePlot a;
-  a.title = "(a) modality formation";
-  a.x_label = "SDE step (sampling order)";
-  a.y_label = "inter-mode gap (smoothed)";
-  a.y2_label = "K(t) by BIC";
+  const auto per_step = [](const char* title, const char* y_label, const char* y2_label) {
+    eval::LinePlot plot;
+    plot.title = title;
+    plot.x_label = "SDE step (sampling order)";
+    plot.y_label = y_label;
+    plot.y2_label = y2_label;
+    return plot;
+  };
+  eval::LinePlot a = per_step("(a) modality formation", "inter-mode gap (smoothed)", "K(t) by BIC");
   a.series.push_back({"gap_s(t)", steps, c.gap_smoothed, 0, false});
   a.series.push_back({"tau", {0.0, steps.back()}, {tau, tau}, 0, false});
   a.series.push_back({"K(t)", steps, k, 1, false});
   a.series.push_back(marker(c.gap_smoothed, 0));
-  eval::LinePlot b;
-  b.title = "(b) contraction speed and noise share";
-  b.x_label = "SDE step (sampling order)";
-  b.y_label = "c(t)";
-  b.y2_label = "1 - alphas_cumprod(t)";
+  eval::LinePlot b =
+      per_step("(b) contraction speed and noise share", "c(t)", "1 - alphas_cumprod(t)");
   b.series.push_back({"c(t)", steps, c.change, 0, false});
   b.series.push_back({"noise share", steps, c.noise_share, 1, false});
   b.series.push_back(marker(c.change, 0));

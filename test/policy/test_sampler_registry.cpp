@@ -178,8 +178,7 @@ TEST_CASE("a sampler added the documented way samples, counts its NFE and export
     torch::NoGradGuard no_grad;
     policy::DiffusionModel teacher = f.models.teacher;
     const torch::Tensor cond = f.teacher_cond();
-    const diffusion::DdpmScheduler ddpm(f.models.policy.noise_scheduler);
-    const diffusion::DdimScheduler ddim(f.models.policy.noise_scheduler);
+    const auto [ddpm, ddim] = f.schedulers();
     at::Generator g = policy::make_generator(7);
     policy::TeacherChain chain{teacher, &ddpm, &ddim, 10, true, 0.5};
     const torch::Tensor x = chain.run(policy::cpu_randn({5, 8, 1}, g, torch::kCPU), cond, 0, 4, g);

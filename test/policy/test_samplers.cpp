@@ -51,8 +51,7 @@ TEST_CASE("every sampler reports its NFE and the family's identities hold", "[po
     torch::NoGradGuard no_grad;
     policy::DiffusionModel teacher = f.models.teacher;
     const torch::Tensor cond = f.teacher_cond();
-    const diffusion::DdpmScheduler ddpm(f.models.policy.noise_scheduler);
-    const diffusion::DdimScheduler ddim(f.models.policy.noise_scheduler);
+    const auto [ddpm, ddim] = f.schedulers();
     for (const bool use_ddim : {false, true}) {
       const std::int64_t n = use_ddim ? 5 : 20;
       at::Generator g = policy::make_generator(9);
@@ -132,8 +131,7 @@ TEST_CASE("hcp_ode and hcp_denoise bracket the student at the same t_s and seeds
       policy::prepare_obs(f.obs, f.models.teacher->shape(), f.models.policy, f.normalizer, torch::kCPU);
   policy::DiffusionModel teacher = f.models.teacher;
   const torch::Tensor cond = teacher->encode(normalized);
-  const diffusion::DdpmScheduler ddpm(f.models.policy.noise_scheduler);
-  const diffusion::DdimScheduler ddim(f.models.policy.noise_scheduler);
+  const auto [ddpm, ddim] = f.schedulers();
   // The 5-step ancestral prefix of the 20-step chain, as the hcp sampler runs it.
   const auto prefix = [&](at::Generator& g) {
     torch::Tensor x = policy::cpu_randn({5, 8, 1}, g, torch::kCPU);

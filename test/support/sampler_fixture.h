@@ -52,6 +52,16 @@ struct SamplerFixture {
     return s;
   }
   /// The teacher's conditioning of `obs`, as HybridPolicy computes it once per action sequence.
+  /// The teacher's DDPM and DDIM schedulers.
+  struct Schedulers {
+    diffusion::DdpmScheduler ddpm;
+    diffusion::DdimScheduler ddim;
+  };
+  Schedulers schedulers() const {
+    return {diffusion::DdpmScheduler(models.policy.noise_scheduler),
+            diffusion::DdimScheduler(models.policy.noise_scheduler)};
+  }
+
   torch::Tensor teacher_cond() const {
     torch::NoGradGuard no_grad;
     const policy::ObsBatch normalized =
