@@ -12,13 +12,13 @@
 
 namespace hcp {
 
-/// The name of an enum value (`unknown` for a value without one).
+/// The name of an enum value ("?" for a value without one).
 template <class E>
-const char* enum_name(E value, const char* unknown = "?") {
+const char* enum_name(E value) {
   for (const auto& [v, name] : enum_names_of(E{})) {
     if (v == value) return name;
   }
-  return unknown;
+  return "?";
 }
 
 }  // namespace hcp

@@ -13,12 +13,6 @@ std::vector<std::string> keys_of(const YAML::Node& node) {
 
 }  // namespace
 
-std::vector<std::string> SectionTypes::types() const {
-  std::vector<std::string> out;
-  for (const auto& entry : codecs_) out.push_back(entry.first);
-  return out;
-}
-
 std::vector<std::string> SectionTypes::keys(const std::string& type) const {
   const auto it = codecs_.find(type);
   if (it == codecs_.end()) return {};

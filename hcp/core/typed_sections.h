@@ -72,9 +72,6 @@ class SectionTypes {
     };
     codecs_[type] = std::move(codec);
   }
-  bool has(const std::string& type) const { return codecs_.count(type) > 0; }
-  /// The registered types, sorted.
-  std::vector<std::string> types() const;
   /// The keys of `type`'s struct, in field order (empty for an unknown type).
   std::vector<std::string> keys(const std::string& type) const;
 

@@ -491,14 +491,15 @@ TEST_CASE("bad files give one clear hcp::Error naming the file, episode and key"
     CHECK(message.find('\n') == std::string::npos);
   }
   // One malformed part each: how the raw file is changed, and the end of the message (for the
-  // missing /data group, a part of it).
+  // missing /data group, a part of it: `at_end` false).
   struct Malformed {
     const char* file;
     void (*change)(RawSpec&);
     const char* message_end;
+    bool at_end = true;
   };
   const Malformed cases[] = {
-      {"no_data.h5", [](RawSpec& r) { r.with_data = false; }, "no group 'data'"},
+      {"no_data.h5", [](RawSpec& r) { r.with_data = false; }, "no group 'data'", false},
       {"no_demos.h5", [](RawSpec& r) { r.with_demos = false; }, "data: no demo_<i> groups"},
       {"no_actions.h5", [](RawSpec& r) { r.with_actions = false; },
        "data/demo_0: no dataset 'actions'"},
@@ -518,10 +519,10 @@ TEST_CASE("bad files give one clear hcp::Error naming the file, episode and key"
     RawSpec spec;
     c.change(spec);
     const std::string message = raw_error(c.file, spec);
-    if (c.change == cases[0].change) {
-      CHECK_THAT(message, Catch::Contains(c.message_end));
-    } else {
+    if (c.at_end) {
       CHECK_THAT(message, Catch::EndsWith(c.message_end));
+    } else {
+      CHECK_THAT(message, Catch::Contains(c.message_end));
     }
   }
 }

@@ -218,6 +218,7 @@ TEST_CASE("wilson_interval: known values at 95%", "[results_table][wilson]") {
     CHECK(interval->high <= 1.0);
   }
   CHECK(wilson_interval(0, 100)->low == 0.0);
+  CHECK(wilson_interval(100, 100)->high == Approx(1.0).margin(1e-12));
   // 100 episodes at 50%: about +-9.6 points.
   const auto half = wilson_interval(50, 100);
   REQUIRE(half);
